@@ -1,0 +1,11 @@
+// Vector aliases used throughout the engine (Eigen fixed-size types, no heap).
+#pragma once
+
+#include <Eigen/Core>
+
+namespace magbrush {
+
+using Vec3 = Eigen::Vector3d;
+using Mat3 = Eigen::Matrix3d;
+
+}  // namespace magbrush
