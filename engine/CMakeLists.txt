@@ -1,8 +1,30 @@
-# magbrush_engine: the DEM engine (particles, neighbours, forces, integration, scene, I/O).
-# Sources are globbed so that each new model is one new file and nothing else.
-file(GLOB_RECURSE ENGINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+# The DEM engine, as a few libraries so that each builds and tests on its own:
+#   magbrush_engine     core, particles, neighbours, contact/vdW/gravity/walls, integration, runs
+#   magbrush_magnetics  magnet field B(x) and induced dipoles (eqs 9-12)
+#   magbrush_electric   finite-difference electric potential (eqs 14-16)
+# Sources are globbed per folder so that each new model is one new file and nothing else.
+set(CORE_DIRS core particles neighbors forces integrate diagnostics sim)
+set(ENGINE_SOURCES "")
+foreach(dir ${CORE_DIRS})
+  file(GLOB_RECURSE s CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*.cc)
+  list(APPEND ENGINE_SOURCES ${s})
+endforeach()
 add_library(magbrush_engine STATIC ${ENGINE_SOURCES} ${CMAKE_BINARY_DIR}/generated/build_info.cc)
 add_dependencies(magbrush_engine magbrush_build_info)
 target_include_directories(magbrush_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(magbrush_engine PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
-  OpenMP::OpenMP_CXX hdf5::hdf5 PkgConfig::CAIRO)
+  OpenMP::OpenMP_CXX)
+
+function(magbrush_engine_module name dir)
+  file(GLOB_RECURSE s CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*.cc)
+  if(s)
+    add_library(${name} STATIC ${s})
+    target_link_libraries(${name} PUBLIC magbrush_engine ${ARGN})
+  else()
+    add_library(${name} INTERFACE)
+    target_link_libraries(${name} INTERFACE magbrush_engine)
+  endif()
+endfunction()
+
+magbrush_engine_module(magbrush_magnetics magnetics hdf5::hdf5 PkgConfig::CAIRO)
+magbrush_engine_module(magbrush_electric electric)

@@ -8,6 +8,7 @@ if(SERVER_LIB_SOURCES)
   target_link_libraries(magbrush_server PUBLIC magbrush_jobs PkgConfig::HTTPLIB Threads::Threads)
 else()
   add_library(magbrush_server INTERFACE)
+  target_link_libraries(magbrush_server INTERFACE magbrush_jobs)
 endif()
 
 file(GLOB COMMAND_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/commands/*.cc)

@@ -1,22 +1,34 @@
-# Test executables, one per area; tests sit under the same path as the code they test.
+# Test executables, one per library; tests sit under the same path as the code they test.
 # Benchmarks (tests/bench) are not tests: they build into `magbrush bench ...` and never run here.
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-function(magbrush_test_exe name dir)
-  file(GLOB_RECURSE srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*_test.cc)
+# magbrush_test_exe(NAME DIRS d1 [d2...] [EXCLUDE e1...] LIBS l1 [l2...])
+function(magbrush_test_exe name)
+  cmake_parse_arguments(T "" "" "DIRS;EXCLUDE;LIBS" ${ARGN})
+  set(srcs "")
+  foreach(dir ${T_DIRS})
+    file(GLOB_RECURSE s CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*_test.cc)
+    list(APPEND srcs ${s})
+  endforeach()
+  foreach(dir ${T_EXCLUDE})
+    list(FILTER srcs EXCLUDE REGEX "/${dir}/")
+  endforeach()
   if(NOT srcs)
     return()
   endif()
   add_executable(${name} ${srcs})
   target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR})
-  target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     MAGBRUSH_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-    MAGBRUSH_BINARY="$<TARGET_FILE:magbrush>")
+    MAGBRUSH_BINARY="${CMAKE_BINARY_DIR}/magbrush")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
-magbrush_test_exe(engine_tests engine magbrush_engine)
-magbrush_test_exe(jobs_tests jobs magbrush_jobs magbrush_engine)
-magbrush_test_exe(server_tests server magbrush_server magbrush_jobs magbrush_engine)
+magbrush_test_exe(engine_tests DIRS engine EXCLUDE engine/magnetics engine/electric
+  LIBS magbrush_engine)
+magbrush_test_exe(magnetics_tests DIRS engine/magnetics LIBS magbrush_magnetics)
+magbrush_test_exe(electric_tests DIRS engine/electric LIBS magbrush_electric)
+magbrush_test_exe(jobs_tests DIRS jobs LIBS magbrush_jobs)
+magbrush_test_exe(server_tests DIRS server LIBS magbrush_server)
