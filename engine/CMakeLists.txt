@@ -2,6 +2,8 @@
 #   magbrush_engine     core, particles, neighbours, contact/vdW/gravity/walls, integration, runs
 #   magbrush_magnetics  magnet field B(x) and induced dipoles (eqs 9-12)
 #   magbrush_electric   finite-difference electric potential (eqs 14-16)
+#   magbrush_io         HDF5 (H5MD) result files, XDMF sidecars, checkpoints
+#   magbrush_render     PNG/SVG pictures through cairo (field maps, brush snapshots)
 # Sources are globbed per folder so that each new model is one new file and nothing else.
 set(CORE_DIRS core particles neighbors forces integrate diagnostics sim)
 set(ENGINE_SOURCES "")
@@ -26,5 +28,7 @@ function(magbrush_engine_module name dir)
   endif()
 endfunction()
 
-magbrush_engine_module(magbrush_magnetics magnetics hdf5::hdf5 PkgConfig::CAIRO)
+magbrush_engine_module(magbrush_io io hdf5::hdf5)
+magbrush_engine_module(magbrush_render render PkgConfig::CAIRO)
+magbrush_engine_module(magbrush_magnetics magnetics magbrush_io magbrush_render)
 magbrush_engine_module(magbrush_electric electric)

@@ -26,8 +26,10 @@ function(magbrush_test_exe name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
-magbrush_test_exe(engine_tests DIRS engine EXCLUDE engine/magnetics engine/electric
-  LIBS magbrush_engine)
+magbrush_test_exe(engine_tests DIRS engine
+  EXCLUDE engine/magnetics engine/electric engine/io engine/render LIBS magbrush_engine)
+magbrush_test_exe(io_tests DIRS engine/io LIBS magbrush_io)
+magbrush_test_exe(render_tests DIRS engine/render LIBS magbrush_render)
 magbrush_test_exe(magnetics_tests DIRS engine/magnetics LIBS magbrush_magnetics)
 magbrush_test_exe(electric_tests DIRS engine/electric LIBS magbrush_electric)
 magbrush_test_exe(jobs_tests DIRS jobs LIBS magbrush_jobs)
