@@ -16,6 +16,9 @@ option(MAGBRUSH_BUILD_TESTS "Build the test suite" ON)
 option(MAGBRUSH_NATIVE "Tune for the build machine (-march=native)" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+# g++ 12 warns on designated initializers that leave members to their default initializers
+# (Where{.pointer = p}); that is the intended use, so this one warning is off.
+add_compile_options(-Wno-missing-field-initializers)
 if(MAGBRUSH_NATIVE)
   add_compile_options(-march=native)
 endif()

@@ -1,0 +1,196 @@
+#include "neighbors/neighbor_list.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+#include "core/error.h"
+
+namespace magbrush {
+
+NeighborList::NeighborList(NeighborSettings settings) : settings_(settings) {
+  require_positive("neighbor radius_scale", settings_.radius_scale);
+  require_range("neighbor extra_m", settings_.extra_m, 0.0, 1.0);
+  require_range("neighbor skin_m", settings_.skin_m, 0.0, 1.0);
+}
+
+bool NeighborList::needs_rebuild(const ParticleStore& p, const Box& box) const {
+  if (builds_ == 0 || position_at_build_.size() != p.size()) return true;
+  const double limit2 = 0.25 * settings_.skin_m * settings_.skin_m;
+  const std::size_t n = p.size();
+  bool moved = false;
+#pragma omp parallel for schedule(static) reduction(|| : moved)
+  for (std::size_t i = 0; i < n; ++i) {
+    Vec3 d = p.position[i] - position_at_build_[i];
+    box.minimum_image(d);
+    if (d.squaredNorm() > limit2) moved = true;
+  }
+  return moved;
+}
+
+bool NeighborList::update(const ParticleStore& p, const Box& box) {
+  if (!needs_rebuild(p, box)) return false;
+  build(p, box);
+  return true;
+}
+
+void NeighborList::build(const ParticleStore& p, const Box& box) {
+  const std::size_t n = p.size();
+  double r_max = 0.0;
+  for (double r : p.radius) r_max = std::max(r_max, r);
+  const double reach = pair_cutoff(r_max, r_max) + settings_.skin_m;
+
+  // Grid: over the box on periodic axes, over the particles' bounding box otherwise.
+  Vec3 lo, hi;
+  for (int k = 0; k < 3; ++k) {
+    if (box.periodic[k]) {
+      lo[k] = box.lo[k];
+      hi[k] = box.hi[k];
+      if (box.hi[k] - box.lo[k] < 2.0 * reach) {
+        throw Error(Code::kInvalidInput,
+                    "periodic box length " + std::to_string(box.hi[k] - box.lo[k]) +
+                        " m along axis " + std::to_string(k) +
+                        " is below twice the neighbour reach " + std::to_string(reach) + " m",
+                    Where{.model = "neighbor_list"});
+      }
+    } else {
+      lo[k] = std::numeric_limits<double>::infinity();
+      hi[k] = -std::numeric_limits<double>::infinity();
+    }
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    for (int k = 0; k < 3; ++k) {
+      if (box.periodic[k]) continue;
+      lo[k] = std::min(lo[k], p.position[i][k]);
+      hi[k] = std::max(hi[k], p.position[i][k]);
+    }
+  }
+  std::array<int, 3> ncell;
+  Vec3 inv_cell;
+  for (int k = 0; k < 3; ++k) {
+    if (n == 0) {
+      lo[k] = 0.0;
+      hi[k] = 1.0;
+    }
+    const double len = std::max(hi[k] - lo[k], 0.0);
+    // Cap the count so the grid never outgrows the particle count by much.
+    const double cap = std::max(1.0, std::cbrt(8.0 * static_cast<double>(n) + 1.0) * 4.0);
+    ncell[k] = static_cast<int>(std::clamp(std::floor(len / reach), 1.0, cap));
+    inv_cell[k] = len > 0.0 ? ncell[k] / len : 0.0;
+  }
+  const std::size_t cells = static_cast<std::size_t>(ncell[0]) * ncell[1] * ncell[2];
+
+  auto cell_coord = [&](const Vec3& x, int k) {
+    int c = static_cast<int>((x[k] - lo[k]) * inv_cell[k]);
+    return std::clamp(c, 0, ncell[k] - 1);
+  };
+
+  // Counting sort of the particles into cells (stable: keeps index order inside a cell).
+  particle_cell_.resize(n);
+  cell_start_.assign(cells + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3& x = p.position[i];
+    const std::uint32_t c = static_cast<std::uint32_t>(
+        (cell_coord(x, 2) * ncell[1] + cell_coord(x, 1)) * ncell[0] + cell_coord(x, 0));
+    particle_cell_[i] = c;
+    ++cell_start_[c + 1];
+  }
+  for (std::size_t c = 0; c < cells; ++c) cell_start_[c + 1] += cell_start_[c];
+  cell_particles_.resize(n);
+  {
+    std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
+    for (std::size_t i = 0; i < n; ++i) cell_particles_[fill[particle_cell_[i]]++] = i;
+  }
+
+  // The distinct neighbouring cells of a cell (27 at most; fewer on small periodic grids,
+  // where several offsets wrap onto the same cell, and at non-periodic grid edges).
+  auto stencil = [&](std::uint32_t c, std::array<std::uint32_t, 27>& out) {
+    const int cx = c % ncell[0];
+    const int cy = (c / ncell[0]) % ncell[1];
+    const int cz = c / (ncell[0] * ncell[1]);
+    int count = 0;
+    for (int dz = -1; dz <= 1; ++dz) {
+      int z = cz + dz;
+      if (z < 0 || z >= ncell[2]) {
+        if (!box.periodic[2]) continue;
+        z = (z + ncell[2]) % ncell[2];
+      }
+      for (int dy = -1; dy <= 1; ++dy) {
+        int y = cy + dy;
+        if (y < 0 || y >= ncell[1]) {
+          if (!box.periodic[1]) continue;
+          y = (y + ncell[1]) % ncell[1];
+        }
+        for (int dx = -1; dx <= 1; ++dx) {
+          int x = cx + dx;
+          if (x < 0 || x >= ncell[0]) {
+            if (!box.periodic[0]) continue;
+            x = (x + ncell[0]) % ncell[0];
+          }
+          out[count++] = static_cast<std::uint32_t>((z * ncell[1] + y) * ncell[0] + x);
+        }
+      }
+    }
+    std::sort(out.begin(), out.begin() + count);
+    return static_cast<int>(std::unique(out.begin(), out.begin() + count) - out.begin());
+  };
+
+  const double skin = settings_.skin_m;
+  const double scale = settings_.radius_scale;
+  const double extra = settings_.extra_m;
+  auto visit = [&](std::size_t i, auto&& emit) {
+    std::array<std::uint32_t, 27> near;
+    const int count = stencil(particle_cell_[i], near);
+    const Vec3& xi = p.position[i];
+    const double ri = p.radius[i];
+    for (int s = 0; s < count; ++s) {
+      for (std::uint32_t q = cell_start_[near[s]]; q < cell_start_[near[s] + 1]; ++q) {
+        const std::uint32_t j = cell_particles_[q];
+        if (j <= i) continue;
+        Vec3 d = xi - p.position[j];
+        box.minimum_image(d);
+        const double cut = scale * (ri + p.radius[j]) + extra + skin;
+        if (d.squaredNorm() < cut * cut) emit(j);
+      }
+    }
+  };
+
+  // Two passes (count, then fill) keep the build parallel and its output independent of the
+  // thread count.
+  std::vector<std::uint32_t> new_offsets(n + 1, 0);
+#pragma omp parallel for schedule(dynamic, 256)
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint32_t count = 0;
+    visit(i, [&](std::uint32_t) { ++count; });
+    new_offsets[i + 1] = count;
+  }
+  for (std::size_t i = 0; i < n; ++i) new_offsets[i + 1] += new_offsets[i];
+  std::vector<std::uint32_t> new_neighbors(new_offsets[n]);
+#pragma omp parallel for schedule(dynamic, 256)
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint32_t* row = new_neighbors.data() + new_offsets[i];
+    std::uint32_t k = 0;
+    visit(i, [&](std::uint32_t j) { row[k++] = j; });
+    std::sort(row, row + k);
+  }
+
+  // Map each new slot to the same pair's slot in the previous list (both rows are sorted).
+  previous_slot_.assign(new_neighbors.size(), kNoSlot);
+  if (offsets_.size() == n + 1) {
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      std::uint32_t a = offsets_[i];
+      const std::uint32_t a_end = offsets_[i + 1];
+      for (std::uint32_t b = new_offsets[i]; b < new_offsets[i + 1]; ++b) {
+        while (a < a_end && neighbors_[a] < new_neighbors[b]) ++a;
+        if (a < a_end && neighbors_[a] == new_neighbors[b]) previous_slot_[b] = a;
+      }
+    }
+  }
+  offsets_ = std::move(new_offsets);
+  neighbors_ = std::move(new_neighbors);
+  position_at_build_ = p.position;
+  ++builds_;
+}
+
+}  // namespace magbrush
