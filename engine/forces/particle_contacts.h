@@ -1,0 +1,62 @@
+// ParticleContacts<Law>: contacts and van der Waals attraction between particles, written once
+// for any contact law (VoigtContact, LinearContact).
+//
+// The model owns a half neighbour list (cutoff r_i + r_j + vdW cutoff gap, plus a skin) and one
+// tangential spring per listed pair, in an array parallel to the list; springs follow their
+// pairs across rebuilds through NeighborList::previous_slot(). A pair's spring is reset when it
+// separates. Forces on both particles of a pair are accumulated in per-thread buffers that are
+// summed in thread order, so a run is bit-identical for a given thread count (the order of
+// floating-point sums, and so the last bits, differs between thread counts).
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "forces/force_model.h"
+#include "forces/van_der_waals.h"
+#include "neighbors/neighbor_list.h"
+
+namespace magbrush {
+
+struct ContactStatistics {
+  std::int64_t contacts = 0;        // particle pairs in contact at the last compute
+  std::int64_t listed_pairs = 0;    // pairs in the neighbour list
+  std::int64_t list_builds = 0;     // neighbour list builds so far
+};
+
+template <class Law>
+class ParticleContacts final : public ForceModel {
+ public:
+  // skin_m: Verlet skin of the neighbour list.
+  ParticleContacts(const Law& law, const VanDerWaalsParams& vdw, double skin_m);
+
+  std::string name() const override { return std::string(Law::law_name()) + "+van_der_waals"; }
+  void compute(const ParticleStore& p, ForceContext& ctx) override;
+  double critical_time_step(const ParticleStore& p) const override;
+  StabilityReport stability() const override { return stability_; }
+
+  const ContactStatistics& statistics() const { return stats_; }
+  const NeighborList& neighbor_list() const { return list_; }
+  // Tangential springs, parallel to neighbor_list().neighbors() (for checkpoints and tests).
+  const std::vector<Vec3>& springs() const { return springs_; }
+  std::vector<Vec3>& mutable_springs() { return springs_; }
+  // The overlap / radius used to estimate the stiffest Hertz contact in critical_time_step().
+  void set_reference_overlap_ratio(double ratio) { reference_overlap_ratio_ = ratio; }
+
+ private:
+  Law law_;
+  VanDerWaals vdw_;
+  NeighborList list_;
+  std::vector<Vec3> springs_;
+  std::vector<std::vector<Vec3>> thread_force_, thread_torque_;
+  ContactStatistics stats_;
+  StabilityReport stability_;
+  double reference_overlap_ratio_ = 0.05;
+};
+
+// Critical time step of explicit (central-difference / velocity-Verlet) integration for one
+// damped linear oscillator of frequency omega_0 and damping ratio zeta:
+//   dt_c = (2 / omega_0) (sqrt(1 + zeta^2) - zeta)   (Belytschko, Liu & Moran 2000, eq. 6.3.29)
+double damped_critical_time_step(double omega0_per_s, double zeta);
+
+}  // namespace magbrush

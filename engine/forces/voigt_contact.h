@@ -1,0 +1,78 @@
+// VoigtContact: the paper's contact law, Mio et al. (2008) eqs. (3)-(8).
+//
+//   F_n = K_n delta + eta_n d(delta)/dt                                   eq. (3)
+//   F_t = min{mu_f |F_n|, K_t xi + eta_t d(xi)/dt}                         eq. (4)
+//   K_n = (2/3) E / (1 - nu^2) b                                          eq. (5)
+//   K_t = 8 b G / (2 (2 - nu)),  G = E / (2 (1 + nu))                     eq. (6)
+//   eta_n = 2 sqrt(m K_n)                                                 eq. (7)
+//   eta_t = eta_n sqrt(K_t / K_n)                                         eq. (8)
+//
+// b, the radius of the contact area, is Hertz's b = sqrt(R* delta) (Johnson 1985, eq. 4.22), so
+// K_n delta = (4/3) E* sqrt(R*) delta^(3/2) with E* = E / (2 (1 - nu^2)) for two bodies of one
+// material: the Hertz force. K_n is thus the secant stiffness; its tangent is 1.5 K_n. K_t is
+// Mindlin's tangential stiffness 8 G* b with G* = G / (2 (2 - nu)). m in eq. (7) is taken as the
+// effective mass m* of the pair (m for a wall), which makes the normal dashpot exactly critical
+// (damping ratio 1 against the secant stiffness) for every pair; the paper writes "mass of a
+// particle", which for two equal particles would be 2 m* and give a ratio of sqrt(2).
+#pragma once
+
+#include <cmath>
+
+#include "core/error.h"
+#include "forces/contact_kinematics.h"
+
+namespace magbrush {
+
+struct VoigtMaterial {
+  double young_modulus_Pa = 1.0e8;  // E, paper: 0.1 GPa
+  double poisson_ratio = 0.3;       // nu
+  double friction = 0.58;           // mu_f
+};
+
+class VoigtContact {
+ public:
+  explicit VoigtContact(const VoigtMaterial& m) : material_(m) {
+    require_positive("young_modulus_Pa", m.young_modulus_Pa);
+    require_range("poisson_ratio", m.poisson_ratio, 0.0, 0.5);
+    require_range("friction coefficient", m.friction, 0.0, 10.0);
+    const double e = m.young_modulus_Pa, nu = m.poisson_ratio;
+    kn_per_b_ = 2.0 / 3.0 * e / (1.0 - nu * nu);                  // eq. (5)
+    kt_per_b_ = 8.0 / (2.0 * (1.0 + nu)) * e / (2.0 * (2.0 - nu));  // eq. (6)
+    eta_ratio_ = std::sqrt(kt_per_b_ / kn_per_b_);                 // eq. (8)
+  }
+
+  ContactForce evaluate(const ContactKinematics& c, double dt_s, Vec3& spring) const {
+    const double b = std::sqrt(c.r_eff * c.overlap);  // Hertz contact radius
+    const double k_n = kn_per_b_ * b;
+    const double k_t = kt_per_b_ * b;
+    const double eta_n = 2.0 * std::sqrt(c.m_eff * k_n);  // eq. (7)
+    const double eta_t = eta_n * eta_ratio_;              // eq. (8)
+    const double f_n = k_n * c.overlap - eta_n * c.v_n;   // eq. (3)
+    return {f_n, tangential_spring_force(c, k_t, eta_t, material_.friction, f_n, dt_s, spring)};
+  }
+
+  // Normal and tangential stiffness (tangent, N/m) and dashpots at a given overlap, for the
+  // critical time step.
+  double normal_tangent_stiffness(double r_eff, double overlap) const {
+    return 1.5 * kn_per_b_ * std::sqrt(r_eff * overlap);
+  }
+  double tangential_stiffness(double r_eff, double overlap) const {
+    return kt_per_b_ * std::sqrt(r_eff * overlap);
+  }
+  double normal_damping(double r_eff, double m_eff, double overlap) const {
+    return 2.0 * std::sqrt(m_eff * kn_per_b_ * std::sqrt(r_eff * overlap));
+  }
+  double tangential_damping(double r_eff, double m_eff, double overlap) const {
+    return normal_damping(r_eff, m_eff, overlap) * eta_ratio_;
+  }
+  const VoigtMaterial& material() const { return material_; }
+  static const char* law_name() { return "voigt_contact"; }
+
+ private:
+  VoigtMaterial material_;
+  double kn_per_b_;
+  double kt_per_b_;
+  double eta_ratio_;
+};
+
+}  // namespace magbrush

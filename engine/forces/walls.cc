@@ -1,0 +1,187 @@
+#include "forces/walls.h"
+
+#include <cmath>
+
+#include <omp.h>
+
+#include "core/error.h"
+#include "forces/linear_contact.h"
+#include "forces/particle_contacts.h"
+#include "forces/voigt_contact.h"
+
+namespace magbrush {
+namespace {
+
+// Geometry of particle (x, r) against a wall: unit normal from the wall to the particle,
+// surface gap (negative in overlap), effective radius, the wall's surface velocity at the
+// contact point and the lever of the contact point about the wall axis.
+struct WallGeometry {
+  Vec3 n;
+  double gap;
+  double r_eff;
+  Vec3 wall_velocity;
+  Vec3 lever;             // contact point relative to the wall axis (cylinders) or origin
+  Vec3 motion_direction;  // unit direction of the wall's surface motion (zero if at rest)
+};
+
+WallGeometry geometry(const PlaneWall& w, const Vec3& x, double r) {
+  const double s = (x - w.point_m).dot(w.normal);
+  const double speed = w.velocity_m_per_s.norm();
+  return {w.normal, s - r, r, w.velocity_m_per_s, x - s * w.normal,
+          speed > 0.0 ? Vec3(w.velocity_m_per_s / speed) : Vec3::Zero()};
+}
+
+WallGeometry geometry(const CylinderWall& w, const Vec3& x, double r) {
+  const double dx = x.x() - w.center_x_m, dy = x.y() - w.center_y_m;
+  const double dist = std::sqrt(dx * dx + dy * dy);
+  const Vec3 n(dx / dist, dy / dist, 0.0);
+  const Vec3 e_theta(-n.y(), n.x(), 0.0);  // counter-clockwise tangent
+  const double r_across = r * w.radius_m / (r + w.radius_m);
+  return {n,
+          dist - w.radius_m - r,
+          std::sqrt(r_across * r),
+          w.surface_speed_m_per_s * e_theta,
+          w.radius_m * n,
+          w.surface_speed_m_per_s >= 0.0 ? e_theta : Vec3(-e_theta)};
+}
+
+WallGeometry geometry(const Wall& w, const Vec3& x, double r) {
+  return std::visit([&](const auto& shape) { return geometry(shape, x, r); }, w.shape);
+}
+
+}  // namespace
+
+template <class Law>
+WallContacts<Law>::WallContacts(const Law& law, const VanDerWaalsParams& vdw,
+                                std::vector<Wall> walls)
+    : law_(law), vdw_(vdw), walls_(std::move(walls)) {
+  for (const Wall& w : walls_) {
+    if (const auto* c = std::get_if<CylinderWall>(&w.shape)) {
+      require_positive("wall '" + w.name + "' radius_m", c->radius_m);
+    }
+    if (const auto* pl = std::get_if<PlaneWall>(&w.shape)) {
+      if (std::abs(pl->normal.norm() - 1.0) > 1e-9) {
+        throw Error(Code::kInvalidInput, "wall '" + w.name + "' normal must be a unit vector");
+      }
+    }
+  }
+  springs_.resize(walls_.size());
+  loads_.resize(walls_.size());
+}
+
+template <class Law>
+void WallContacts<Law>::check_initial_overlaps(const ParticleStore& p) const {
+  for (const Wall& w : walls_) {
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const WallGeometry g = geometry(w, p.position[i], p.radius[i]);
+      if (-g.gap > p.radius[i]) {
+        throw Error(Code::kInvalidInput,
+                    "particle overlaps wall '" + w.name + "' by " + std::to_string(-g.gap) +
+                        " m, more than its radius " + std::to_string(p.radius[i]) +
+                        " m (allowed: overlap <= radius)",
+                    Where{.particle = static_cast<std::int64_t>(i), .model = name()});
+      }
+    }
+  }
+}
+
+template <class Law>
+void WallContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
+  const std::size_t n = p.size();
+  const std::size_t nw = walls_.size();
+  for (auto& s : springs_) s.resize(n, Vec3::Zero());
+  const int threads = omp_get_max_threads();
+  std::vector<WallLoad> partial(static_cast<std::size_t>(threads) * nw);
+  std::vector<StabilityReport> worst(threads);
+  const double dt = ctx.dt_s;
+  const double vdw_reach = vdw_.reach_m();
+
+#pragma omp parallel num_threads(threads)
+  {
+    const int t = omp_get_thread_num();
+    WallLoad* my = partial.data() + static_cast<std::size_t>(t) * nw;
+    StabilityReport& my_worst = worst[t];
+#pragma omp for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      const double r = p.radius[i];
+      for (std::size_t w = 0; w < nw; ++w) {
+        Vec3& spring = springs_[w][i];
+        const WallGeometry g = geometry(walls_[w], p.position[i], r);
+        if (g.gap >= vdw_reach) {
+          spring.setZero();
+          continue;
+        }
+        const double f_vdw = vdw_.attraction(g.gap, 2.0 * r);
+        Vec3 f = -f_vdw * g.n;
+        Vec3 f_t = Vec3::Zero();
+        double f_n = 0.0;
+        if (g.gap < 0.0) {
+          const double overlap = -g.gap;
+          const Vec3 v_rel = p.velocity[i] - r * p.angular_velocity[i].cross(g.n) - g.wall_velocity;
+          const double v_n = v_rel.dot(g.n);
+          ContactKinematics c{g.n, overlap, v_n, v_rel - v_n * g.n, g.r_eff, p.mass[i]};
+          const ContactForce cf = law_.evaluate(c, dt, spring);
+          f += cf.f_n * g.n + cf.f_t;
+          f_t = cf.f_t;
+          f_n = cf.f_n;
+          ctx.torque[i] -= r * g.n.cross(cf.f_t);
+          const double ratio = overlap / r;
+          if (ratio > my_worst.max_overlap_ratio) {
+            my_worst = {ratio, static_cast<std::int64_t>(i)};
+          }
+          ++my[w].contacts;
+          my[w].shear_sum_N += f_t.norm();
+          my[w].normal_sum_N += f_n;
+          // The particle pushes the wall with -f_t.
+          my[w].shear_along_motion_sum_N -= f_t.dot(g.motion_direction);
+        } else {
+          spring.setZero();
+        }
+        ctx.force[i] += f;
+        my[w].force_N -= f;
+        my[w].torque_z_N_m -= g.lever.x() * f.y() - g.lever.y() * f.x();
+      }
+    }
+  }
+  // Sum per-thread partials in thread order: deterministic for a given thread count.
+  for (std::size_t w = 0; w < nw; ++w) {
+    WallLoad total;
+    for (int t = 0; t < threads; ++t) {
+      const WallLoad& q = partial[static_cast<std::size_t>(t) * nw + w];
+      total.force_N += q.force_N;
+      total.torque_z_N_m += q.torque_z_N_m;
+      total.contacts += q.contacts;
+      total.shear_sum_N += q.shear_sum_N;
+      total.normal_sum_N += q.normal_sum_N;
+      total.shear_along_motion_sum_N += q.shear_along_motion_sum_N;
+    }
+    loads_[w] = total;
+  }
+  stability_ = {};
+  for (const auto& s : worst) {
+    if (s.max_overlap_ratio > stability_.max_overlap_ratio) stability_ = s;
+  }
+}
+
+template <class Law>
+double WallContacts<Law>::critical_time_step(const ParticleStore& p) const {
+  // A wall is a partner of infinite mass: m* = m, R* = r (plane). Same estimate as for pairs.
+  double dt = std::numeric_limits<double>::infinity();
+  if (p.size() == 0 || walls_.empty()) return dt;
+  const double r = *std::min_element(p.radius.begin(), p.radius.end());
+  const double m = *std::min_element(p.mass.begin(), p.mass.end());
+  const double overlap = 0.05 * r;
+  const double kn = law_.normal_tangent_stiffness(r, overlap);
+  const double cn = law_.normal_damping(r, m, overlap);
+  dt = std::min(dt, damped_critical_time_step(std::sqrt(kn / m), cn / (2.0 * std::sqrt(kn * m))));
+  const double kt = law_.tangential_stiffness(r, overlap);
+  const double ct = law_.tangential_damping(r, m, overlap);
+  const double m_t = 2.0 / 7.0 * m;  // contact point of a sphere against a fixed wall
+  dt = std::min(dt, damped_critical_time_step(std::sqrt(kt / m_t), ct / (2.0 * std::sqrt(kt * m_t))));
+  return dt;
+}
+
+template class WallContacts<VoigtContact>;
+template class WallContacts<LinearContact>;
+
+}  // namespace magbrush

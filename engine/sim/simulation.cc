@@ -1,0 +1,85 @@
+#include "sim/simulation.h"
+
+#include <cmath>
+#include <sstream>
+
+#include <omp.h>
+
+#include "core/error.h"
+#include "integrate/velocity_verlet.h"
+
+namespace magbrush {
+
+Simulation::Simulation(ParticleStore particles, Box box, SimulationSettings settings)
+    : particles_(std::move(particles)),
+      box_(box),
+      settings_(settings),
+      monitor_(settings.stability) {
+  require_positive("dt_s", settings_.dt_s);
+  require_range("threads", settings_.threads, 1, 1024);
+}
+
+double Simulation::critical_time_step() const {
+  double dt = std::numeric_limits<double>::infinity();
+  for (const auto& m : models_) dt = std::min(dt, m->critical_time_step(particles_));
+  return dt;
+}
+
+void Simulation::setup() {
+  omp_set_num_threads(settings_.threads);
+  critical_dt_s_ = critical_time_step();
+  if (settings_.enforce_critical_time_step && settings_.dt_s > critical_dt_s_) {
+    std::ostringstream s;
+    s.precision(4);
+    s << "dt_s = " << settings_.dt_s << " s exceeds the estimated critical time step "
+      << critical_dt_s_ << " s of explicit integration (stiffest contact); use dt_s <= "
+      << suggested_time_step(settings_.dt_s, critical_dt_s_) << " s";
+    throw Error(Code::kInvalidInput, s.str(), Where{.model = "integrator"});
+  }
+  compute_forces();
+  set_up_ = true;
+}
+
+void Simulation::compute_forces() {
+  particles_.clear_forces();
+  ForceContext ctx{box_, settings_.dt_s, step_, time_s_, particles_.force, particles_.torque};
+  for (std::size_t k = 0; k < models_.size(); ++k) {
+    const double t0 = omp_get_wtime();
+    models_[k]->compute(particles_, ctx);
+    timings_[k].seconds += omp_get_wtime() - t0;
+  }
+}
+
+void Simulation::step() {
+  if (!set_up_) throw Error(Code::kInternal, "Simulation::step() before setup()");
+  const double dt = settings_.dt_s;
+  double t0 = omp_get_wtime();
+  kick_drift(particles_, box_, dt);
+  integrate_seconds_ += omp_get_wtime() - t0;
+  ++step_;
+  time_s_ = static_cast<double>(step_) * dt;
+  compute_forces();
+  t0 = omp_get_wtime();
+  kick(particles_, dt);
+  integrate_seconds_ += omp_get_wtime() - t0;
+  std::vector<const ForceModel*> models;
+  if (step_ % settings_.stability.check_every == 0) {
+    for (const auto& m : models_) models.push_back(m.get());
+    monitor_.check(particles_, box_, models, step_, dt, critical_dt_s_);
+  }
+}
+
+void Simulation::run(std::int64_t steps) {
+  for (std::int64_t s = 0; s < steps; ++s) step();
+}
+
+double Simulation::kinetic_energy_J() const {
+  double ke = 0.0;
+  for (std::size_t i = 0; i < particles_.size(); ++i) {
+    ke += 0.5 * particles_.mass[i] * particles_.velocity[i].squaredNorm() +
+          0.5 * particles_.inertia[i] * particles_.angular_velocity[i].squaredNorm();
+  }
+  return ke;
+}
+
+}  // namespace magbrush

@@ -1,0 +1,93 @@
+// Simulation: owns the particles, the box and the force models, and advances them in time
+// with velocity Verlet (integrate/velocity_verlet.h) under a StabilityMonitor.
+//
+//   Simulation sim(std::move(particles), box, settings);
+//   sim.add_model(std::make_unique<Gravity>(g));
+//   sim.setup();     // validates dt against the critical time step, computes initial forces
+//   sim.run(steps);  // throws Error when the run goes unstable: no silent garbage
+//
+// One step: half kick + drift, forces from every model in the order added, half kick, then
+// the monitor's checks every `check_every` steps. The OpenMP thread count is set by
+// `threads`; results are bit-identical for the same input and thread count.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "diagnostics/stability_monitor.h"
+#include "forces/force_model.h"
+#include "particles/box.h"
+#include "particles/particle_store.h"
+
+namespace magbrush {
+
+struct SimulationSettings {
+  double dt_s = 1e-8;  // paper: 1e-8 s
+  int threads = 1;
+  // Refuse to start when dt exceeds the estimated critical time step (turn off only to
+  // demonstrate the failure the monitor then catches).
+  bool enforce_critical_time_step = true;
+  StabilitySettings stability;
+};
+
+struct ModelTiming {
+  std::string model;
+  double seconds = 0.0;
+};
+
+class Simulation {
+ public:
+  // Throws kInvalidInput for dt <= 0 or threads < 1.
+  Simulation(ParticleStore particles, Box box, SimulationSettings settings);
+
+  // Adds a model; returns a reference to it. Models run in the order added.
+  template <class Model>
+  Model& add(std::unique_ptr<Model> model) {
+    Model& ref = *model;
+    models_.push_back(std::move(model));
+    timings_.push_back({models_.back()->name(), 0.0});
+    return ref;
+  }
+
+  // The smallest critical time step over the models (s), +infinity if none sets a limit.
+  double critical_time_step() const;
+
+  // Validates the time step and computes the forces of the initial state. Call once before
+  // step()/run(); add_model after setup is not allowed.
+  void setup();
+
+  void step();
+  void run(std::int64_t steps);
+
+  ParticleStore& particles() { return particles_; }
+  const ParticleStore& particles() const { return particles_; }
+  Box& box() { return box_; }
+  const Box& box() const { return box_; }
+  std::int64_t step_index() const { return step_; }
+  double time_s() const { return time_s_; }
+  double dt_s() const { return settings_.dt_s; }
+  const SimulationSettings& settings() const { return settings_; }
+  const std::vector<ModelTiming>& timings() const { return timings_; }
+  double integrate_seconds() const { return integrate_seconds_; }
+  double kinetic_energy_J() const;
+  // Restores the step counter and time (for checkpoints).
+  void set_clock(std::int64_t step, double time_s) { step_ = step; time_s_ = time_s; }
+
+ private:
+  void compute_forces();
+
+  ParticleStore particles_;
+  Box box_;
+  SimulationSettings settings_;
+  std::vector<std::unique_ptr<ForceModel>> models_;
+  std::vector<ModelTiming> timings_;
+  StabilityMonitor monitor_;
+  double critical_dt_s_ = 0.0;
+  double integrate_seconds_ = 0.0;
+  std::int64_t step_ = 0;
+  double time_s_ = 0.0;
+  bool set_up_ = false;
+};
+
+}  // namespace magbrush
