@@ -1,5 +1,6 @@
 #include "magnetics/magnet_block.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -69,6 +70,18 @@ bool MagnetBlock::contains(const Vec2& p_m) const {
     if (cross2(b - a, p_m - a) < 0.0) return false;
   }
   return true;
+}
+
+double MagnetBlock::distance_m(const Vec2& p_m) const {
+  if (contains(p_m)) return 0.0;
+  double d = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < vertices_.size(); ++i) {
+    const Vec2& a = vertices_[i];
+    const Vec2 e = vertices_[(i + 1) % vertices_.size()] - a;
+    const double s = std::clamp((p_m - a).dot(e) / e.squaredNorm(), 0.0, 1.0);
+    d = std::min(d, (p_m - a - s * e).norm());
+  }
+  return d;
 }
 
 std::vector<ChargedFace> MagnetBlock::charged_faces() const {

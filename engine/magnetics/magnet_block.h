@@ -72,6 +72,8 @@ class MagnetBlock {
   Vec2 line_moment_A_m() const;
   // True if p is inside or on the boundary.
   bool contains(const Vec2& p_m) const;
+  // Distance from p to the block (0 inside or on the boundary).
+  double distance_m(const Vec2& p_m) const;
   // The faces with nonzero charge (|sigma| above 1e-12 of |M|), equation (1).
   std::vector<ChargedFace> charged_faces() const;
 

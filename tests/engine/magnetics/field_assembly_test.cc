@@ -20,10 +20,14 @@ Vec3 polar(double r_m, double deg) {
 // across the gap at the nip, on the development-roll surface. All are >= 0.6 mm from a magnet.
 std::vector<Vec3> air_points(const RollGeometry& g) {
   std::vector<Vec3> p;
-  for (double deg = -180; deg < 180; deg += 7.5)
-    for (double dr : {0.0, 2e-4, 1e-3}) p.push_back(polar(g.magnet_roll_radius_m + dr, deg));
-  for (double y = -2e-3; y <= 2e-3; y += 5e-4) p.push_back(Vec3(g.magnet_roll_radius_m + 0.5 * g.gap_m, y, 0));
   const Vec3 cd = g.development_roll_centre_m();
+  for (double deg = -180; deg < 180; deg += 7.5) {
+    for (double dr : {0.0, 2e-4, 1e-3}) {
+      const Vec3 x = polar(g.magnet_roll_radius_m + dr, deg);
+      if ((x - cd).norm() >= g.development_roll_radius_m) p.push_back(x);  // not in the roll
+    }
+  }
+  for (double y = -2e-3; y <= 2e-3; y += 5e-4) p.push_back(Vec3(g.magnet_roll_radius_m + 0.5 * g.gap_m, y, 0));
   for (double deg = -30; deg <= 30; deg += 10)
     p.push_back(cd + polar(g.development_roll_radius_m, 180 - deg));
   return p;
@@ -180,10 +184,14 @@ TEST(FieldAssembly, CounterMagnetStrengthensNipFieldAndFollowsItsAngle) {
   EXPECT_GT(with, without * 1.2);
   c.counter_magnet.angle_deg = 10.0;
   const MagnetAssembly counter({make_magnet_blocks(c, g, true).back()});
+  // Normal component on the development-roll surface (|B| itself peaks near the face edges,
+  // where the tangential field of a charged face grows logarithmically).
   const Vec3 cd = g.development_roll_centre_m();
-  const double downstream = counter.sample(cd + polar(g.development_roll_radius_m, 170)).B_T.norm();
-  const double upstream = counter.sample(cd + polar(g.development_roll_radius_m, 190)).B_T.norm();
-  EXPECT_GT(downstream, 2 * upstream);
+  auto normal_T = [&](double deg) {
+    const Vec3 n = polar(1.0, deg);
+    return std::abs(counter.sample(cd + g.development_roll_radius_m * n).B_T.dot(n));
+  };
+  EXPECT_GT(normal_T(170), 2 * normal_T(190));
   EXPECT_GT(counter.blocks()[0].centroid_m().y(), 0.0);
 }
 
