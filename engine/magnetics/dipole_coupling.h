@@ -1,0 +1,121 @@
+// DipoleCoupling: the linear system for self-consistent induced moments at fixed positions,
+// in symmetric form, applied matrix-free from per-pair tensors.
+//
+// eq. (12) with the mutual fields of eqs (10)-(11) reads, with beta = (mu_r - 1)/(mu_r + 2)
+// and T_ij the dipole tensor of dipole_pair.h,
+//     m_i = m0_i + beta r_i^3 sum_j T_ij m_j,      m0_i = (4 pi / mu_0) beta r_i^3 B_ext(x_i),
+// i.e. (I - beta D T) m = m0 with D = diag(r_i^3). D T is not symmetric for unequal radii, so we
+// solve for the scaled moments y_i = m_i / s_i, s_i = r_i^{3/2}:
+//     S y = b,   S = I - K,   K_ij = beta s_i s_j T_ij,   b_i = m0_i / s_i,
+// where K is symmetric (T_ij = T_ji and each 3x3 block is symmetric), so conjugate gradients
+// apply whenever S is positive definite (true for non-overlapping spheres in every
+// arrangement we tested; the solver falls back to BiCGSTAB otherwise). The residual measured
+// everywhere is |b - S y| / |b| (the D^{-1/2}-weighted moment residual), in which the
+// fixed-point iteration y <- y + omega (b - S y) is monotone exactly when it converges.
+//
+// Pairs enter when |x_i - x_j| < cutoff_scale (r_i + r_j) (minimum image on periodic axes),
+// taken from a NeighborList whose listing radius covers that cutoff.
+//
+// Storage: 6 doubles per listed pair (the upper triangle of K_ij), parallel to the list's
+// slots (zero for listed pairs beyond the cutoff, i.e. in the skin). apply() runs the half list
+// once: each pair adds K_ij x_j to row i and K_ij x_i to row j, rows split into fixed
+// partitions of about equal pair counts, one scatter buffer per partition, summed in partition
+// order: the result is bit-identical for a fixed thread count.
+//
+// Thread safety: apply() is const but uses internal scratch buffers: one call at a time.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+#include <omp.h>
+
+#include "core/vec.h"
+#include "neighbors/neighbor_list.h"
+#include "particles/box.h"
+#include "particles/particle_store.h"
+
+namespace magbrush {
+
+// Rows of a half list split into `parts` contiguous ranges with about equal pair counts, and
+// one Vec3 scatter buffer per range. for_each_pair_scatter() below uses it.
+class RowPartition {
+ public:
+  void reset(const std::vector<std::uint32_t>& offsets, int parts);
+  int parts() const { return static_cast<int>(begin_.size()) - 1; }
+  std::uint32_t begin(int part) const { return begin_[part]; }
+  std::uint32_t end(int part) const { return begin_[part + 1]; }
+  std::vector<Vec3>& buffer(int part) { return buffers_[part]; }
+
+ private:
+  std::vector<std::uint32_t> begin_;
+  std::vector<std::vector<Vec3>> buffers_;
+};
+
+// Runs row_fn(i, acc) for every row i, where acc is the buffer of i's partition (indexed by
+// particle) to which row_fn adds the contributions of i's pairs to both ends; then
+// out[k] = sum over partitions, in partition order, of their buffers at k. OpenMP over
+// partitions; the result depends on the partition count, not on the threads that ran it.
+template <class RowFn>
+void for_each_pair_scatter(RowPartition& part, std::size_t n, RowFn&& row_fn, Vec3* out) {
+  const int parts = part.parts();
+#pragma omp parallel
+  {
+    const int team = omp_get_num_threads();
+    for (int q = omp_get_thread_num(); q < parts; q += team) {
+      std::vector<Vec3>& acc = part.buffer(q);
+      for (std::size_t k = part.begin(q); k < n; ++k) acc[k].setZero();
+      for (std::uint32_t i = part.begin(q); i < part.end(q); ++i) row_fn(i, acc);
+    }
+  }
+#pragma omp parallel for schedule(static)
+  for (std::size_t k = 0; k < n; ++k) {
+    Vec3 s = Vec3::Zero();
+    for (int q = 0; q < parts && part.begin(q) <= k; ++q) s += part.buffer(q)[k];
+    out[k] = s;
+  }
+}
+
+class DipoleCoupling {
+ public:
+  // Builds K for the current positions. `list` must be up to date for p and list a superset
+  // of the pairs within cutoff_scale (r_i + r_j). beta in [0, 1).
+  void build(const ParticleStore& p, const Box& box, const NeighborList& list, double beta,
+             double cutoff_scale);
+
+  std::size_t size() const { return scale_.size(); }  // particles; the system has 3 size()
+  // s_i = r_i^{3/2}, m^{3/2}: m_i = s_i y_i.
+  const std::vector<double>& scale() const { return scale_; }
+  std::size_t coupled_pairs() const { return coupled_pairs_; }
+
+  // y = S x = x - K x; x and y hold 3 size() doubles and must not alias.
+  void apply(const double* x, double* y) const;
+  // Calls of apply() since the last build().
+  std::int64_t applications() const { return applications_; }
+
+  // The largest set of particles connected through pairs within the cutoff.
+  std::size_t largest_cluster() const;
+
+  // S as an assembled sparse matrix (3 size() square, row-major), for comparison with the
+  // matrix-free apply().
+  Eigen::SparseMatrix<double, Eigen::RowMajor> assemble() const;
+
+ private:
+  struct PairTensor {
+    double xx, yy, zz, xy, xz, yz;
+  };
+  const std::uint32_t* offsets_ = nullptr;    // the list's CSR, valid until it rebuilds
+  const std::uint32_t* neighbors_ = nullptr;
+  std::vector<PairTensor> tensor_;            // parallel to the list's slots
+  std::vector<std::uint8_t> coupled_;         // per slot: 1 when within the cutoff
+  std::vector<double> scale_;
+  std::size_t coupled_pairs_ = 0;
+  mutable RowPartition partition_;
+  mutable std::vector<Vec3> sum_;
+  mutable std::int64_t applications_ = 0;
+};
+
+}  // namespace magbrush

@@ -1,0 +1,395 @@
+#include "magnetics/induced_dipole.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include <Eigen/IterativeLinearSolvers>
+
+#include "core/error.h"
+#include "core/units.h"
+#include "magnetics/dipole_operator.h"
+#include "magnetics/dipole_pair.h"
+
+namespace magbrush {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kZeta3 = 1.2020569031595942;  // Apery's constant, sum 1/k^3
+constexpr std::size_t kSampleChunk = 1024;     // particles per ExternalField::sample_many call
+constexpr int kGrowthWindow = 3;               // residual rises in a row that mean divergence
+constexpr double kBlowUp = 1.0e3;              // or: residual above this times its minimum
+constexpr int kUnderRelaxAttempts = 8;
+
+// eq. (12): beta = (mu_r - 1) / (mu_r + 2).
+double beta_of(double mu_r) { return (mu_r - 1.0) / (mu_r + 2.0); }
+
+// (4 pi / mu_0) beta: m = that * r^3 * B, in A m^2 / (m^3 T).
+double moment_factor(double beta) { return 4.0 * kPi / kMu0_H_per_m * beta; }
+
+std::string num(double v) {
+  std::ostringstream s;
+  s.precision(6);
+  s << v;
+  return s.str();
+}
+
+}  // namespace
+
+void validate(const InducedDipoleOptions& o) {
+  require_range("dipoles relative_permeability", o.relative_permeability, 1.0, 1.0e12);
+  require_range("dipoles cutoff_diameters", o.cutoff_diameters, 1.0, 1.0e6);
+  require_range("dipoles skin_diameters", o.skin_diameters, 0.0, 10.0);
+  require_positive("dipoles tolerance", o.tolerance);
+  require_range("dipoles tolerance", o.tolerance, 0.0, 0.5);
+  require_range("dipoles max_iterations", o.max_iterations, 1, 1.0e6);
+  require_positive("dipoles damping", o.damping);
+  require_range("dipoles damping", o.damping, 0.0, 1.0);
+  require_range("dipoles update_interval_steps", o.update_interval_steps, 1, 1.0e9);
+}
+
+InducedDipoleModel::InducedDipoleModel(std::shared_ptr<const ExternalField> field,
+                                       InducedDipoleOptions options)
+    : field_(std::move(field)), options_(options), beta_(0.0) {
+  validate(options_);
+  if (!field_) {
+    throw Error(Code::kInvalidInput, "induced dipoles need an external field (got none)",
+                Where{.model = "induced_dipole"});
+  }
+  beta_ = beta_of(options_.relative_permeability);
+}
+
+void InducedDipoleModel::sample_field(const ParticleStore& p) {
+  const std::size_t n = p.size();
+  sample_.resize(n);
+  const std::size_t chunks = (n + kSampleChunk - 1) / kSampleChunk;
+#pragma omp parallel
+  {
+    std::vector<Vec3> x;
+    std::vector<FieldSample> out;
+#pragma omp for schedule(static)
+    for (std::size_t c = 0; c < chunks; ++c) {
+      const std::size_t lo = c * kSampleChunk;
+      const std::size_t hi = std::min(n, lo + kSampleChunk);
+      x.assign(p.position.begin() + lo, p.position.begin() + hi);
+      field_->sample_many(x, out);
+      std::copy(out.begin(), out.end(), sample_.begin() + lo);
+    }
+  }
+}
+
+void InducedDipoleModel::compute(const ParticleStore& p, ForceContext& ctx) {
+  const std::size_t n = p.size();
+  if (n == 0) return;
+  sample_field(p);
+  if (options_.method == DipoleMethod::kExternal) {
+    const double c = moment_factor(beta_);
+    moments_.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double r = p.radius[i];
+      moments_[i] = c * r * r * r * sample_[i].B_T;  // eq. (12) with B_i = B_ext(x_i)
+    }
+    moment_ids_ = p.id;
+    stats_.last_solver = "external";
+  } else {
+    const bool same_particles = moment_ids_ == p.id;
+    const bool due = !solved_ || !same_particles ||
+                     ctx.step - last_solve_step_ >= options_.update_interval_steps ||
+                     ctx.step < last_solve_step_;
+    if (!list_) {
+      double r_max = 0.0;
+      for (double r : p.radius) r_max = std::max(r_max, r);
+      list_.emplace(NeighborSettings{.radius_scale = options_.cutoff_diameters,
+                                     .extra_m = 0.0,
+                                     .skin_m = options_.skin_diameters * 2.0 * r_max});
+    }
+    list_->update(p, ctx.box);
+    if (due) {
+      solve_sampled(p, ctx.box, ctx.step);
+      last_solve_step_ = ctx.step;
+    }
+  }
+  add_forces(p, ctx.box, ctx.force);
+}
+
+void InducedDipoleModel::solve_moments(const ParticleStore& p, const Box& box,
+                                       std::int64_t step) {
+  if (p.size() == 0) return;
+  sample_field(p);
+  if (options_.method == DipoleMethod::kExternal) {
+    const double c = moment_factor(beta_);
+    moments_.resize(p.size());
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const double r = p.radius[i];
+      moments_[i] = c * r * r * r * sample_[i].B_T;
+    }
+    moment_ids_ = p.id;
+    return;
+  }
+  if (!list_) {
+    double r_max = 0.0;
+    for (double r : p.radius) r_max = std::max(r_max, r);
+    list_.emplace(NeighborSettings{.radius_scale = options_.cutoff_diameters,
+                                   .extra_m = 0.0,
+                                   .skin_m = options_.skin_diameters * 2.0 * r_max});
+  }
+  list_->update(p, box);
+  solve_sampled(p, box, step);
+  last_solve_step_ = step;
+}
+
+void InducedDipoleModel::solve_sampled(const ParticleStore& p, const Box& box,
+                                       std::int64_t step) {
+  const std::size_t n = p.size();
+  coupling_.build(p, box, *list_, beta_, options_.cutoff_diameters);
+  const std::vector<double>& s = coupling_.scale();
+  const double c = moment_factor(beta_);
+  const bool warm = moment_ids_ == p.id && moments_.size() == n;
+  b_.resize(3 * n);
+  y_.resize(3 * n);
+  for (std::size_t i = 0; i < n; ++i) {
+    // b_i = m0_i / s_i = c r_i^3 B_ext / r_i^{3/2} = c s_i B_ext(x_i)
+    const Vec3 bi = c * s[i] * sample_[i].B_T;
+    const Vec3 yi = warm ? Vec3(moments_[i] / s[i]) : bi;
+    for (int k = 0; k < 3; ++k) {
+      b_[3 * i + k] = bi[k];
+      y_[3 * i + k] = yi[k];
+    }
+  }
+  const double b_norm = b_.norm();
+  applies_ = 0;
+  Attempt a;
+  if (b_norm == 0.0) {
+    y_.setZero();
+    a.converged = true;
+    stats_.last_solver = "none";
+  } else {
+    const Eigen::VectorXd y0 = y_;
+    if (options_.solver == DipoleSolver::kFixedPoint) {
+      double omega = options_.damping;
+      a = fixed_point(omega, y_, b_norm);
+      stats_.last_solver = "fixed_point";
+      if (a.diverged) {
+        ++stats_.divergences;
+        switch (options_.on_divergence) {
+          case DivergencePolicy::kError:
+            fail("fixed-point iteration diverged (damping " + num(omega) + ")", a, step);
+          case DivergencePolicy::kUnderRelax:
+            for (int t = 0; t < kUnderRelaxAttempts && a.diverged; ++t) {
+              // The divergent mode has S-eigenvalue sigma = (1 + g) / omega; the iteration
+              // contracts it for omega' < 2 / sigma. Take 0.9 of that.
+              omega = 0.9 * 2.0 * omega / (1.0 + std::max(a.growth, 1.0));
+              y_ = y0;
+              a = fixed_point(omega, y_, b_norm);
+            }
+            if (a.diverged) {
+              fail("fixed-point iteration diverged even under-relaxed (damping " + num(omega) +
+                       ")",
+                   a, step);
+            }
+            break;
+          case DivergencePolicy::kKrylov:
+            y_ = y0;
+            a = krylov(y_, false);
+            break;
+        }
+      }
+      stats_.last_damping = omega;
+      if (!a.converged && !a.diverged && stats_.last_solver == "fixed_point") {
+        fail("fixed-point iteration did not converge within max_iterations = " +
+                 std::to_string(options_.max_iterations) + " (damping " + num(omega) + ")",
+             a, step);
+      }
+    } else {
+      a = krylov(y_, false);
+    }
+    if (!a.converged && (stats_.last_solver == "cg")) {
+      y_ = y0;
+      a = krylov(y_, true);
+    }
+    if (!a.converged) {
+      fail(stats_.last_solver + " did not converge within max_iterations = " +
+               std::to_string(options_.max_iterations),
+           a, step);
+    }
+  }
+  moments_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    moments_[i] = s[i] * Vec3(y_[3 * i], y_[3 * i + 1], y_[3 * i + 2]);
+    if (!moments_[i].allFinite()) {
+      throw Error(Code::kNonFinite, "induced magnetic moment",
+                  Where{.step = step, .particle = static_cast<std::int64_t>(i),
+                        .model = "induced_dipole"});
+    }
+  }
+  moment_ids_ = p.id;
+  solved_ = true;
+  ++stats_.solves;
+  stats_.iterations += applies_;
+  stats_.last_iterations = static_cast<int>(applies_);
+  stats_.last_residual = a.residual;
+  stats_.last_coupled_pairs = coupling_.coupled_pairs();
+}
+
+InducedDipoleModel::Attempt InducedDipoleModel::fixed_point(double omega, Eigen::VectorXd& y,
+                                                            double b_norm) {
+  Attempt a;
+  sy_.resize(y.size());
+  double previous = kInf;
+  double minimum = kInf;
+  int rises = 0;
+  for (;;) {
+    coupling_.apply(y.data(), sy_.data());
+    ++applies_;
+    ++a.iterations;
+    r_ = b_ - sy_;
+    const double res = r_.norm() / b_norm;
+    a.residual = res;
+    if (res <= options_.tolerance) {
+      a.converged = true;
+      return a;
+    }
+    rises = res > previous ? rises + 1 : 0;
+    minimum = std::min(minimum, res);
+    if (rises >= kGrowthWindow || res > kBlowUp * minimum || !std::isfinite(res)) {
+      a.diverged = true;
+      a.growth = std::isfinite(res) && previous > 0.0 ? res / previous : 10.0;
+      return a;
+    }
+    if (a.iterations >= options_.max_iterations) return a;
+    y += omega * r_;  // y <- y + omega (b - S y): damped Jacobi (the diagonal of S is 1)
+    previous = res;
+  }
+}
+
+InducedDipoleModel::Attempt InducedDipoleModel::krylov(Eigen::VectorXd& y, bool bicgstab) {
+  Attempt a;
+  auto run = [&](auto& solver, const auto& matrix, bool counted) {
+    solver.setTolerance(options_.tolerance);
+    solver.setMaxIterations(options_.max_iterations);
+    solver.compute(matrix);
+    y = solver.solveWithGuess(b_, y).eval();
+    a.iterations = static_cast<int>(solver.iterations());
+    a.residual = solver.error();
+    a.converged = solver.info() == Eigen::Success && a.residual <= options_.tolerance;
+    if (counted) return;
+    // Assembled matrix: Eigen's iterations() leaves out the final (converging) iteration and
+    // the initial residual; BiCGSTAB uses two products per iteration.
+    applies_ += (bicgstab ? 2 : 1) * (solver.iterations() + 1) + 1;
+  };
+  stats_.last_solver = bicgstab ? "bicgstab" : "cg";
+  using Sparse = Eigen::SparseMatrix<double, Eigen::RowMajor>;
+  if (options_.assemble_matrix) {
+    const Sparse s = coupling_.assemble();
+    if (bicgstab) {
+      Eigen::BiCGSTAB<Sparse, Eigen::IdentityPreconditioner> solver;
+      run(solver, s, false);
+    } else {
+      Eigen::ConjugateGradient<Sparse, Eigen::Lower | Eigen::Upper,
+                               Eigen::IdentityPreconditioner>
+          solver;
+      run(solver, s, false);
+    }
+  } else {
+    const DipoleOperator op(coupling_);
+    const std::int64_t before = coupling_.applications();
+    if (bicgstab) {
+      Eigen::BiCGSTAB<DipoleOperator, Eigen::IdentityPreconditioner> solver;
+      run(solver, op, true);
+    } else {
+      Eigen::ConjugateGradient<DipoleOperator, Eigen::Lower | Eigen::Upper,
+                               Eigen::IdentityPreconditioner>
+          solver;
+      run(solver, op, true);
+    }
+    applies_ += coupling_.applications() - before;
+  }
+  return a;
+}
+
+void InducedDipoleModel::fail(const std::string& what, const Attempt& a,
+                              std::int64_t step) const {
+  std::ostringstream m;
+  m << "induced dipoles: " << what << ": relative residual " << num(a.residual) << " after "
+    << a.iterations << " iterations (tolerance " << num(options_.tolerance)
+    << "); solve size " << coupling_.size() << " particles, largest coupled cluster "
+    << coupling_.largest_cluster() << " particles, " << coupling_.coupled_pairs()
+    << " coupled pairs (mu_r " << num(options_.relative_permeability) << ", cutoff "
+    << num(options_.cutoff_diameters) << " diameters)";
+  throw Error(Code::kDiverged, m.str(), Where{.step = step, .model = "induced_dipole"});
+}
+
+void InducedDipoleModel::add_forces(const ParticleStore& p, const Box& box,
+                                    std::vector<Vec3>& force) {
+  const std::size_t n = p.size();
+  if (options_.method == DipoleMethod::kExternal || !list_) {
+    // eq. (9), external part: (m . grad) B = grad B * m (grad_B(a, b) = dB_a / dx_b).
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) force[i] += sample_[i].grad_B_T_per_m * moments_[i];
+    return;
+  }
+  if (force_partition_.parts() < 1 || list_->builds() != force_partition_builds_ ||
+      force_sum_.size() != n) {
+    force_partition_.reset(list_->offsets(), omp_get_max_threads());
+    force_partition_builds_ = list_->builds();
+    force_sum_.resize(n);
+  }
+  const std::uint32_t* offsets = list_->offsets().data();
+  const std::uint32_t* neighbors = list_->neighbors().data();
+  const double scale = options_.cutoff_diameters;
+  auto row = [&](std::uint32_t i, std::vector<Vec3>& acc) {
+    const Vec3& xi = p.position[i];
+    const Vec3& mi = moments_[i];
+    const double ri = p.radius[i];
+    Vec3 fi = Vec3::Zero();
+    for (std::uint32_t s = offsets[i]; s < offsets[i + 1]; ++s) {
+      const std::uint32_t j = neighbors[s];
+      Vec3 d = xi - p.position[j];
+      box.minimum_image(d);
+      const double cut = scale * (ri + p.radius[j]);
+      if (d.squaredNorm() >= cut * cut) continue;  // the same pair set as the moment solve
+      const Vec3 f = dipole_pair_force_N(mi, moments_[j], d);  // mutual part of eq. (9)
+      fi += f;
+      acc[j] -= f;
+    }
+    acc[i] += fi;
+  };
+  for_each_pair_scatter(force_partition_, n, row, force_sum_.data());
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    force[i] += sample_[i].grad_B_T_per_m * moments_[i] + force_sum_[i];
+  }
+}
+
+double InducedDipoleModel::critical_time_step(const ParticleStore& p) const {
+  const std::size_t n = p.size();
+  if (n == 0 || beta_ == 0.0) return kInf;
+  double r_min = kInf;
+  double mass_min = kInf;
+  for (std::size_t i = 0; i < n; ++i) {
+    r_min = std::min(r_min, p.radius[i]);
+    mass_min = std::min(mass_min, p.mass[i]);
+  }
+  double m_max = 0.0;
+  if (moments_.size() == n && moment_ids_ == p.id) {
+    for (const Vec3& m : moments_) m_max = std::max(m_max, m.norm());
+  } else {
+    const double amplification =
+        options_.method == DipoleMethod::kMutual ? 1.0 / (1.0 - beta_ * kZeta3 / 2.0) : 1.0;
+    const double c = moment_factor(beta_);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double r = p.radius[i];
+      const double m = c * r * r * r * field_->sample(p.position[i]).B_T.norm() * amplification;
+      m_max = std::max(m_max, m);
+    }
+  }
+  if (m_max == 0.0) return kInf;
+  const double d = 2.0 * r_min;
+  const double f = 3.0 * kMu0_H_per_m * m_max * m_max / (2.0 * kPi * std::pow(d, 4));
+  const double k = 4.0 * f / d;
+  return 2.0 * std::sqrt(0.5 * mass_min / k);
+}
+
+}  // namespace magbrush

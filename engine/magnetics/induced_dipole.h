@@ -1,0 +1,169 @@
+// InducedDipoleModel: carriers as linear, isotropic magnetisable spheres (Mio et al. 2008,
+// eqs (9)-(12)).
+//
+// Moments, eq. (12):  m_i = (4 pi / mu_0) beta r_i^3 B_i,  beta = (mu_r - 1) / (mu_r + 2),
+// with B_i the flux density at x_i: eq. (10) B_i = B_ext(x_i) + sum_j B_ij, the sum over the
+// other dipoles within the cutoff, each B_ij the point-dipole field of eq. (11).
+//   method kExternal: B_i = B_ext(x_i) only (no mutual terms, no neighbour list).
+//   method kMutual:   the moments solve the linear system (I - beta D T) m = m0 of
+//                     dipole_coupling.h self-consistently, by damped fixed-point (Jacobi)
+//                     iteration or by conjugate gradients on its symmetric form, warm-started
+//                     from the previous moments, to |b - S y| / |b| <= tolerance.
+//
+// Force, eq. (9): F_i = (m_i . grad) B_i at fixed moments, from the total field:
+//   - external part: grad B_ext(x_i) m_i (in air curl B = 0, so (m . grad) B = grad(m . B)
+//     at fixed m and the gradient matrix may be applied either way round);
+//   - mutual part: the exact force between two point dipoles (dipole_pair.h), equal and
+//     opposite, = -grad of U = -(mu_0/4pi) [3 (m_i.r)(m_j.r)/r^5 - m_i.m_j/r^3] at fixed
+//     moments. For self-consistent linear moments this is the full force: the energy is
+//     stationary in the moments, so their change with position adds nothing.
+//   Pairs beyond the cutoff are dropped both from the moment solve and from the force.
+// Torque: none. A linear isotropic sphere's moment is parallel to the field at its centre
+// (m_i = c_i B_i), so m_i x B_i = 0. Between solves (update interval > 1) the moments are
+// frozen while the field changes, so m x B is not exactly zero then; it is still not applied,
+// being an artefact of the frozen moments (the true moments follow the field instantly).
+//
+// Update interval k: the moments are re-solved every k steps (and at the first step); the
+// forces are computed at every step from the current moments and the current positions.
+// With kExternal the moments follow the field at every step (its sample is needed anyway).
+//
+// Failure detection: with method kMutual the fixed-point iteration diverges for dense
+// arrangements at large mu_r (a touching hexagonal monolayer perpendicular to the field has a
+// mode with eigenvalue -beta S / 8 of the iteration matrix, S ~ 11.03, so plain iteration
+// diverges above mu_r ~ 9). Divergence = the residual grew in each of the last 3 iterations
+// or exceeds 1e3 times its minimum. Then on_divergence decides: kKrylov solves with CG,
+// kUnderRelax retries with damping 0.9 * 2 omega / (1 + g) (g the observed growth factor per
+// iteration: the largest damping that still contracts the divergent mode, times 0.9), up to 8
+// times, kError throws. Any solver that ends without reaching the tolerance throws
+// Error(kDiverged) naming the step, the solve size, the largest coupled cluster and the
+// residual.
+//
+// Determinism: OpenMP over particles with fixed row partitions (dipole_coupling.h): results
+// are bit-identical for a fixed thread count.
+//
+// The model keeps the moments as its own state (moments()); ParticleStore::magnetic_moment is
+// not written because compute() receives the store as const.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "forces/force_model.h"
+#include "magnetics/dipole_coupling.h"
+#include "magnetics/external_field.h"
+#include "neighbors/neighbor_list.h"
+
+namespace magbrush {
+
+enum class DipoleMethod { kExternal, kMutual };
+enum class DipoleSolver { kFixedPoint, kKrylov };
+enum class DivergencePolicy { kKrylov, kUnderRelax, kError };
+
+struct InducedDipoleOptions {
+  DipoleMethod method = DipoleMethod::kMutual;
+  // mu_r >= 1 (paper: 1e4, beta = 0.9997). mu_r = 1 switches magnetism off.
+  double relative_permeability = 1.0e4;
+  // Pairs interact when |x_i - x_j| < cutoff_diameters (r_i + r_j); >= 1. Larger is more
+  // accurate and costs ~cutoff^3 (see docs/physics.md for the measured error).
+  double cutoff_diameters = 3.0;
+  // Verlet skin of the dipole neighbour list, in diameters of the largest particle; >= 0.
+  // Larger: fewer rebuilds, more listed pairs outside the cutoff.
+  double skin_diameters = 0.1;
+  DipoleSolver solver = DipoleSolver::kKrylov;
+  // Relative residual |b - S y| / |b| at which a solve stops; in (0, 1).
+  double tolerance = 1.0e-6;
+  // Iterations per solve (and per fallback attempt) before Error(kDiverged); >= 1.
+  int max_iterations = 500;
+  // Fixed-point relaxation factor omega in (0, 1]: y <- y + omega (b - S y); 1 = plain Jacobi.
+  double damping = 1.0;
+  DivergencePolicy on_divergence = DivergencePolicy::kKrylov;
+  // Re-solve the moments every update_interval_steps steps; >= 1.
+  int update_interval_steps = 1;
+  // Krylov only: assemble S as an Eigen sparse matrix instead of the matrix-free operator
+  // (slower; kept for the benchmark's comparison).
+  bool assemble_matrix = false;
+};
+
+// Throws Error(kInvalidInput) naming the first option out of range and its allowed range.
+void validate(const InducedDipoleOptions& options);
+
+struct DipoleSolveStats {
+  std::int64_t solves = 0;           // moment solves so far (kMutual)
+  std::int64_t iterations = 0;       // operator applications over all solves
+  std::int64_t divergences = 0;      // fixed-point divergences detected (and recovered)
+  int last_iterations = 0;
+  double last_residual = 0.0;        // |b - S y| / |b| at the end of the last solve
+  double last_damping = 1.0;         // omega of the last fixed-point attempt
+  std::string last_solver;           // "fixed_point", "cg", "bicgstab", "external"
+  std::size_t last_coupled_pairs = 0;
+  double iterations_per_solve() const {
+    return solves > 0 ? static_cast<double>(iterations) / static_cast<double>(solves) : 0.0;
+  }
+};
+
+class InducedDipoleModel final : public ForceModel {
+ public:
+  // Throws kInvalidInput for bad options or a null field.
+  InducedDipoleModel(std::shared_ptr<const ExternalField> field, InducedDipoleOptions options);
+
+  std::string name() const override { return "induced_dipole"; }
+
+  // Updates the moments when due (see the header comment) and adds eq. (9) forces.
+  // Throws Error(kDiverged) when a solve fails, Error(kNonFinite) for a non-finite moment.
+  void compute(const ParticleStore& p, ForceContext& ctx) override;
+
+  // Magnetic stiffness of two touching spheres: |dF/dr| = 4 F / d for the coaxial attraction
+  // F = 3 mu_0 m^2 / (2 pi d^4), with d the smallest diameter and m the largest moment (the
+  // current moments once solved; before that the moment in the largest external field at a
+  // particle times the infinite-chain amplification 1/(1 - beta zeta(3)/2)). Returns
+  // 2 sqrt(m_eff / k) (the velocity-Verlet limit for that stiffness), m_eff = half the
+  // smallest mass. External-field gradients add a stiffness ~ c |grad B|^2, smaller by
+  // (d / field length scale)^2 ~ 1e-4, which is neglected.
+  double critical_time_step(const ParticleStore& p) const override;
+
+  // Moments of the last compute(), A m^2, indexed like the particles.
+  const std::vector<Vec3>& moments() const { return moments_; }
+  const DipoleSolveStats& stats() const { return stats_; }
+  const InducedDipoleOptions& options() const { return options_; }
+  double beta() const { return beta_; }
+  // Solves the moments now for the given positions (regardless of the update interval) and
+  // stores them; compute() calls it when due. `step` is used in error messages.
+  void solve_moments(const ParticleStore& p, const Box& box, std::int64_t step);
+ private:
+  struct Attempt {
+    bool converged = false;
+    bool diverged = false;
+    int iterations = 0;
+    double residual = 0.0;  // relative, at the end
+    double growth = 1.0;    // last residual ratio
+  };
+  void sample_field(const ParticleStore& p);
+  void solve_sampled(const ParticleStore& p, const Box& box, std::int64_t step);
+  // Adds eq. (9) forces of the current moments at the current positions (sample_ current).
+  void add_forces(const ParticleStore& p, const Box& box, std::vector<Vec3>& force);
+  Attempt fixed_point(double omega, Eigen::VectorXd& y, double b_norm);
+  Attempt krylov(Eigen::VectorXd& y, bool bicgstab);
+  [[noreturn]] void fail(const std::string& what, const Attempt& a, std::int64_t step) const;
+
+  std::shared_ptr<const ExternalField> field_;
+  InducedDipoleOptions options_;
+  double beta_;
+  std::optional<NeighborList> list_;
+  DipoleCoupling coupling_;
+  std::vector<FieldSample> sample_;
+  std::vector<Vec3> moments_;
+  std::vector<std::int64_t> moment_ids_;  // ids the moments belong to (warm start check)
+  Eigen::VectorXd b_, y_, r_, sy_;        // scaled right-hand side, unknowns, scratch
+  RowPartition force_partition_;
+  std::int64_t force_partition_builds_ = -1;  // list build the partition was made for
+  std::int64_t applies_ = 0;                  // operator applications in the current solve
+  std::vector<Vec3> force_sum_;
+  std::int64_t last_solve_step_ = 0;
+  bool solved_ = false;
+  DipoleSolveStats stats_;
+};
+
+}  // namespace magbrush
