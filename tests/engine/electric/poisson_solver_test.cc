@@ -62,11 +62,12 @@ Errors concentric_errors(const Annulus& c, double h, int* iterations = nullptr) 
 TEST(PoissonSolver, ConcentricCylindersMatchLogarithm) {
   // b - a = 1 mm resolved by 50 cells. The truncation error of the ghost-fluid scheme is
   // O(h^2) with a constant set by phi'' ~ V/(ln 2 a^2) = 1.4e8 V/m^2; h^2 phi'' / 8 ~ 7e-3 V.
-  // Measured max error 2.6e-3 V (2.6e-5 of V); allow 1e-4 V relative.
+  // Measured max error 6.5e-3 V (6.5e-5 of V), rms 1.4e-3 V; allow 1e-4 and 3e-5 of V.
   const Annulus c;
   const Errors e = concentric_errors(c, 20e-6);
+  std::printf("concentric, h = 20 um: max error %.3e V, rms %.3e V\n", e.max_V, e.rms_V);
   EXPECT_LT(e.max_V, 1e-4 * c.v_V);
-  EXPECT_LT(e.rms_V, 0.5e-4 * c.v_V);
+  EXPECT_LT(e.rms_V, 3e-5 * c.v_V);
 }
 
 TEST(PoissonSolver, ConcentricCylindersConvergeAtSecondOrder) {
@@ -94,12 +95,17 @@ TEST(PoissonSolver, ConcentricCylindersConvergeAtSecondOrder) {
 // the interior field is uniform, E_in = 2 E0 / (eps_r + 1). The outer square's sides carry the
 // exact exterior potential, so the only errors are the discretisation and the grid-averaged
 // permittivity of the interface cells (area fraction, Maxwell Garnett mixing).
-TEST(PoissonSolver, DielectricCylinderInteriorFieldIsTwoOverEpsPlusOne) {
-  const double a = 1e-3, e0 = 1e5, eps_r = 15.0, h = 25e-6, half = 3e-3;
+// Largest deviation of E_x from E_in, relative to E_in, over cells with r < 0.6 a; and the
+// largest |E_y| relative to E_in.
+struct InteriorError {
+  double ex_rel = 0.0, ey_rel = 0.0;
+};
+
+InteriorError dielectric_cylinder_error(double h) {
+  const double a = 1e-3, e0 = 1e5, eps_r = 15.0, half = 3e-3;
   const double amp = (eps_r - 1) / (eps_r + 1);
   const auto outside = [=](double x, double y) {
-    const double r2 = x * x + y * y;
-    return -e0 * x * (1.0 - amp * a * a / r2);
+    return -e0 * x * (1.0 - amp * a * a / (x * x + y * y));
   };
   PoissonGeometry geo;
   geo.grid = GridLayout::covering(-half, half, -half, half, h);
@@ -110,21 +116,30 @@ TEST(PoissonSolver, DielectricCylinderInteriorFieldIsTwoOverEpsPlusOne) {
   const Grid2D ey = solver.field_y_V_per_m();
   const GridLayout& g = geo.grid;
   const double expected = 2.0 * e0 / (eps_r + 1.0);
-  double worst = 0.0, worst_y = 0.0;
+  InteriorError e;
   for (int j = 0; j < g.ny; ++j) {
     for (int i = 0; i < g.nx; ++i) {
       if (std::hypot(g.x_m(i), g.y_m(j)) > 0.6 * a) continue;
-      worst = std::max(worst, std::abs(ex(i, j) - expected));
-      worst_y = std::max(worst_y, std::abs(ey(i, j)));
+      e.ex_rel = std::max(e.ex_rel, std::abs(ex(i, j) - expected) / expected);
+      e.ey_rel = std::max(e.ey_rel, std::abs(ey(i, j)) / expected);
     }
   }
-  std::printf("interior field %.6g V/m expected %.6g: max deviation %.3e rel, max |Ey| %.3e rel\n",
-              ex.interpolate(0, 0), expected, worst / expected, worst_y / expected);
-  // Tolerance 1% of E_in: the interface is smeared over one cell (h/a = 0.025), which shifts
-  // the effective interface by O(h) and the interior field by O(h/a) ~ 2.5% at worst; measured
-  // well below that (see the printout).
-  EXPECT_LT(worst, 0.01 * expected);
-  EXPECT_LT(worst_y, 0.01 * expected);
+  return e;
+}
+
+TEST(PoissonSolver, DielectricCylinderInteriorFieldIsTwoOverEpsPlusOne) {
+  // The interface is smeared over one cell (area fraction, Maxwell Garnett mixing), which
+  // perturbs the interior field at O(h/a): measured 2.7% at a/h = 20 and 1.4% at a/h = 40 (max
+  // over r < 0.6 a; 1.2% at the centre). Tolerance: 2% at a/h = 40, and the error must fall at
+  // least 1.6x when h halves (first order).
+  const InteriorError coarse = dielectric_cylinder_error(50e-6);
+  const InteriorError fine = dielectric_cylinder_error(25e-6);
+  std::printf("dielectric cylinder: max |Ex - E_in|/E_in %.3e (a/h = 20), %.3e (a/h = 40); "
+              "max |Ey|/E_in %.3e\n",
+              coarse.ex_rel, fine.ex_rel, fine.ey_rel);
+  EXPECT_LT(fine.ex_rel, 0.02);
+  EXPECT_LT(fine.ey_rel, 0.02);
+  EXPECT_GT(coarse.ex_rel / fine.ex_rel, 1.6);
 }
 
 }  // namespace
