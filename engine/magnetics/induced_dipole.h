@@ -85,6 +85,8 @@ struct InducedDipoleOptions {
   // Krylov only: assemble S as an Eigen sparse matrix instead of the matrix-free operator
   // (slower; kept for the benchmark's comparison).
   bool assemble_matrix = false;
+
+  bool operator==(const InducedDipoleOptions&) const = default;
 };
 
 // Throws Error(kInvalidInput) naming the first option out of range and its allowed range.
