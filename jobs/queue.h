@@ -1,0 +1,215 @@
+// The job queue: sweeps, jobs, leases and summaries in one SQLite database.
+//
+// The server is the only process that opens the database; workers reach it over HTTP. The file
+// must be on a local disk: SQLite's WAL mode needs shared memory between connections, which
+// network file systems (NFS, SMB) do not provide reliably.
+//
+// Schema (versioned migrations, table schema_version; docs/service.md has the details):
+//   sweeps     one row per submitted sweep (its spec, mode, axes)
+//   jobs       one row per job: state, canonical spec and its hash, attempts, lease owner,
+//              token and expiry, progress, error code and text, result path, summary JSON,
+//              the cache note (hit, or why not)
+//   summaries  one row per succeeded job: job_id, sweep_id, then one column per swept
+//              parameter (named by its JSON pointer, e.g. "/magnets/counter_magnet/angle_deg")
+//              and one per metric (named by the metric), added with ALTER TABLE as new names
+//              appear, so plain SQL queries it:
+//                SELECT "/magnets/counter_magnet/angle_deg", carriers_in_nip FROM summaries
+//                WHERE sweep_id = 3 ORDER BY 1;
+//   workers    workers seen, for the metrics
+//
+// Concurrency: one connection, guarded by a mutex, so every public method is thread-safe and
+// atomic. Every method that reads and then writes runs in BEGIN IMMEDIATE.
+//
+// Leases: claim() gives the oldest runnable queued job to a worker with a random token and an
+// expiry; heartbeat() extends it and reports progress; complete()/fail() end it. A lease that
+// expires (worker died or hung) puts the job back in the queue, or fails it after
+// max_attempts claims. A job whose spec hash is running elsewhere waits for that run and then
+// reuses its result (unless it asked for a rerun).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "jobs/sqlite.h"
+#include "jobs/sweep.h"
+
+namespace magbrush {
+
+// Persisted in the jobs table: do not renumber.
+enum class JobState : int {
+  kQueued = 0,
+  kRunning = 1,
+  kSucceeded = 2,
+  kFailed = 3,
+  kCancelled = 4,
+};
+inline constexpr int kJobStateCount = 5;
+
+const char* state_name(JobState state);
+// "queued" -> kQueued, ...; nullopt for an unknown name.
+std::optional<JobState> parse_state(const std::string& name);
+bool is_finished(JobState state);
+
+struct QueueOptions {
+  int max_attempts = 3;           // claims of one job before an expired lease fails it
+  double lease_s = 30.0;          // lease length; heartbeats extend it by this much
+  int busy_timeout_ms = 10000;    // SQLite busy timeout (another connection holding the lock)
+  std::function<double()> clock;  // seconds since the epoch; empty: the system clock
+};
+
+struct JobRecord {
+  std::int64_t id = 0;
+  std::int64_t sweep_id = 0;  // 0 for a job submitted alone
+  std::int64_t sweep_index = 0;
+  JobState state = JobState::kQueued;
+  nlohmann::json spec;  // canonical
+  std::string spec_hash;
+  nlohmann::json params = nlohmann::json::object();  // {axis pointer: value}
+  bool rerun = false;
+  int attempts = 0;
+  int max_attempts = 0;
+  std::string lease_owner;
+  double lease_expires_at_s = 0.0;
+  double progress = 0.0;  // 0..1
+  nlohmann::json progress_detail;  // {simulated_time_s, steps_per_s, phase} or null
+  bool cancel_requested = false;
+  std::string error_code;  // code_name() of the Error, or a service code ("lease_expired")
+  std::string error_message;
+  std::string result_path;
+  nlohmann::json summary;  // null until succeeded
+  std::int64_t cache_source_job = 0;  // the job whose result this one reuses, 0 if none
+  std::string cache_note;
+  double created_at_s = 0.0, started_at_s = 0.0, finished_at_s = 0.0;  // 0: not yet
+};
+
+// What happened to a submitted job with respect to the cache.
+struct SubmitOutcome {
+  std::int64_t job_id = 0;
+  JobState state = JobState::kQueued;
+  bool cache_hit = false;
+  std::int64_t cache_source_job = 0;
+  std::string cache_note;  // "cache hit: ..." or why not
+};
+
+struct SweepRecord {
+  std::int64_t id = 0;
+  std::string name, description, mode;
+  nlohmann::json spec;
+  std::vector<std::string> axes;  // pointers, in order
+  std::int64_t job_count = 0;
+  std::int64_t counts[kJobStateCount] = {};  // by JobState
+  double progress = 0.0;  // 0..1: finished jobs count 1, running ones their progress
+  std::optional<double> eta_s;  // from the rate of finished runs; none before the first
+  double created_at_s = 0.0;
+};
+
+struct Lease {
+  std::int64_t job_id = 0;
+  std::string token;
+  nlohmann::json spec;
+  int attempt = 0;
+  double expires_at_s = 0.0;
+};
+
+enum class HeartbeatReply { kContinue, kCancel, kLost };
+
+struct SummaryTable {
+  std::vector<std::string> columns;              // job_id, params..., metrics...
+  std::vector<std::vector<nlohmann::json>> rows;  // one per succeeded job, by job id
+};
+
+struct QueueStats {
+  std::int64_t jobs_by_state[kJobStateCount] = {};
+  std::int64_t workers_seen = 0;               // workers seen in the last 2 lease lengths
+  std::vector<double> run_durations_s;          // of jobs that ran and succeeded
+  std::int64_t sweeps = 0;
+};
+
+class Queue {
+ public:
+  // Opens or creates the database and applies pending migrations. Throws Error(kIo) if the
+  // file cannot be opened or was written by a newer schema.
+  explicit Queue(const std::string& path, QueueOptions options = {});
+  Queue(const Queue&) = delete;
+  Queue& operator=(const Queue&) = delete;
+
+  static int schema_version_supported();
+  int schema_version();
+
+  // Adds one job (canonical spec). Cache: a job whose hash already succeeded is recorded as
+  // succeeded with that result unless `rerun`.
+  SubmitOutcome submit_job(const nlohmann::json& canonical_spec, bool rerun);
+  // Adds a sweep and all its jobs in one transaction. Throws Error(kInvalidInput) for an axis
+  // pointer that cannot be a summary column.
+  std::int64_t submit_sweep(const SweepSpec& sweep, const nlohmann::json& sweep_spec,
+                            const std::vector<SweepJob>& jobs, bool rerun,
+                            std::vector<SubmitOutcome>* outcomes);
+
+  std::optional<JobRecord> job(std::int64_t id);
+  // Jobs by id; sweep_id 0 = any sweep; state empty = any state.
+  std::vector<JobRecord> jobs(std::int64_t sweep_id, std::optional<JobState> state,
+                              std::int64_t limit, std::int64_t offset);
+  std::optional<SweepRecord> sweep(std::int64_t id);
+  std::vector<SweepRecord> sweeps(std::int64_t limit, std::int64_t offset);
+
+  // Gives the oldest runnable job to `owner`; nullopt when none. Expires stale leases first.
+  std::optional<Lease> claim(const std::string& owner);
+  // Extends the lease and stores the progress. kCancel when a cancel was requested, kLost when
+  // the token no longer holds the job (it expired and went to someone else, or finished).
+  HeartbeatReply heartbeat(const std::string& token, double fraction,
+                           const nlohmann::json& detail);
+  // The job of a live lease, or nullopt.
+  std::optional<std::int64_t> lease_job(const std::string& token);
+  // Ends the lease with success: stores result path and summary (flat object name -> value,
+  // names [A-Za-z_][A-Za-z0-9_]*), fills the summaries row, and completes queued jobs with the
+  // same hash as cache hits. False when the lease was lost. Throws Error(kInvalidInput) for a
+  // bad summary.
+  bool complete(const std::string& token, const std::string& result_path,
+                const nlohmann::json& summary);
+  // Ends the lease with failure (kCancelled -> cancelled). False when the lease was lost.
+  bool fail(const std::string& token, const std::string& code, const std::string& message);
+
+  // Cancels a queued job at once, asks a running one to stop at its next heartbeat. Returns
+  // the state after the call; nullopt if no such job. A finished job is left as it is.
+  std::optional<JobState> cancel_job(std::int64_t id);
+  // Cancels every unfinished job of the sweep; nullopt if no such sweep, else jobs affected.
+  std::optional<std::int64_t> cancel_sweep(std::int64_t id);
+
+  // Re-queues (or fails, after max_attempts; or cancels, if asked) jobs whose lease expired.
+  // Returns how many leases it ended.
+  int expire_leases();
+  // Ends every lease of `owner` now as if expired (the server saw that local worker die).
+  int release_owner(const std::string& owner);
+
+  SummaryTable summary_table(std::int64_t sweep_id);
+  QueueStats stats();
+  // Row counts of sweeps, jobs and summaries (tests check that refused requests change none).
+  std::vector<std::int64_t> row_counts();
+
+ private:
+  double now() const;
+  void migrate();
+  JobRecord read_job(Stmt& s);
+  SubmitOutcome insert_job(const nlohmann::json& spec, const std::string& hash,
+                           const nlohmann::json& params, std::int64_t sweep_id,
+                           std::int64_t index, bool rerun);
+  void insert_summary_row(std::int64_t job_id, std::int64_t sweep_id,
+                          const nlohmann::json& params, const nlohmann::json& summary);
+  void ensure_summary_column(const std::string& name);
+  int end_leases(const std::string* owner, const std::string& why);
+  void touch_worker(const std::string& owner, bool claimed);
+
+  QueueOptions options_;
+  std::mutex mutex_;
+  std::unique_ptr<Db> db_;
+  std::vector<std::string> summary_columns_;  // lower-case names of existing columns
+};
+
+}  // namespace magbrush

@@ -1,0 +1,275 @@
+#include "jobs/queue.h"
+
+#include <atomic>
+#include <set>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "jobs/spec_hash.h"
+#include "temp_dir.h"
+
+namespace magbrush {
+namespace {
+
+using nlohmann::json;
+using testing::TempDir;
+
+// A clock the test moves by hand, for lease expiry without waiting.
+struct ManualClock {
+  double t = 1000.0;
+  std::function<double()> fn() {
+    return [this] { return t; };
+  }
+};
+
+QueueOptions options(ManualClock& clock, int max_attempts = 3) {
+  QueueOptions o;
+  o.clock = clock.fn();
+  o.max_attempts = max_attempts;
+  o.lease_s = 10.0;
+  return o;
+}
+
+json spec(int seed) { return json{{"run", {{"seed", seed}}}}; }
+
+TEST(Queue, FreshDatabaseIsAtLatestSchemaAndReopensWithData) {
+  TempDir dir;
+  {
+    Queue q(dir.file("q.db"));
+    EXPECT_EQ(q.schema_version(), Queue::schema_version_supported());
+    q.submit_job(spec(1), false);
+  }
+  Queue q(dir.file("q.db"));
+  EXPECT_EQ(q.schema_version(), Queue::schema_version_supported());
+  ASSERT_TRUE(q.job(1).has_value());
+  EXPECT_EQ(q.job(1)->spec, spec(1));
+  EXPECT_EQ(q.job(1)->spec_hash, spec_hash(spec(1)));
+}
+
+TEST(Queue, DatabaseFromNewerSchemaIsRefused) {
+  TempDir dir;
+  { Queue q(dir.file("q.db")); }
+  {
+    Db db(dir.file("q.db"), 1000);
+    db.exec("UPDATE schema_version SET version = 999");
+  }
+  try {
+    Queue q(dir.file("q.db"));
+    FAIL() << "opened a newer schema";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("schema version 999"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Queue, StatesArePersistedWithTheirDocumentedNumbers) {
+  // The numbers are on disk: a renumbering would silently change old databases.
+  EXPECT_EQ(int(JobState::kQueued), 0);
+  EXPECT_EQ(int(JobState::kRunning), 1);
+  EXPECT_EQ(int(JobState::kSucceeded), 2);
+  EXPECT_EQ(int(JobState::kFailed), 3);
+  EXPECT_EQ(int(JobState::kCancelled), 4);
+  EXPECT_EQ(parse_state("cancelled"), JobState::kCancelled);
+  EXPECT_FALSE(parse_state("done").has_value());
+}
+
+TEST(Queue, ClaimsOldestFirstAndNeverTheSameJobTwice) {
+  ManualClock clock;
+  Queue q(":memory:", options(clock));
+  for (int i = 0; i < 3; ++i) q.submit_job(spec(i), false);
+  auto a = q.claim("w1"), b = q.claim("w2"), c = q.claim("w1");
+  ASSERT_TRUE(a && b && c);
+  EXPECT_EQ(a->job_id, 1);
+  EXPECT_EQ(b->job_id, 2);
+  EXPECT_EQ(c->job_id, 3);
+  EXPECT_NE(a->token, b->token);
+  EXPECT_FALSE(q.claim("w3").has_value());
+  EXPECT_EQ(q.job(2)->state, JobState::kRunning);
+  EXPECT_EQ(q.job(2)->lease_owner, "w2");
+  EXPECT_EQ(q.job(2)->attempts, 1);
+}
+
+TEST(Queue, ExpiredLeaseRequeuesThenFailsAfterMaxAttempts) {
+  ManualClock clock;
+  Queue q(":memory:", options(clock, 2));
+  q.submit_job(spec(1), false);
+  auto first = q.claim("w1");
+  ASSERT_TRUE(first);
+  clock.t += 9.0;  // within the 10 s lease
+  EXPECT_EQ(q.expire_leases(), 0);
+  clock.t += 2.0;
+  EXPECT_EQ(q.expire_leases(), 1);
+  EXPECT_EQ(q.job(1)->state, JobState::kQueued);
+  EXPECT_EQ(q.job(1)->error_code, "lease_expired");
+  // The old holder has lost it.
+  EXPECT_EQ(q.heartbeat(first->token, 0.5, json::object()), HeartbeatReply::kLost);
+  EXPECT_FALSE(q.complete(first->token, "x.h5", json::object()));
+  auto second = q.claim("w2");
+  ASSERT_TRUE(second);
+  EXPECT_EQ(second->attempt, 2);
+  clock.t += 11.0;
+  // claim() expires leases itself; attempt 2 of 2 -> failed with the reason.
+  EXPECT_FALSE(q.claim("w3").has_value());
+  const auto j = q.job(1);
+  EXPECT_EQ(j->state, JobState::kFailed);
+  EXPECT_EQ(j->error_code, "lease_expired");
+  EXPECT_NE(j->error_message.find("no attempts left"), std::string::npos) << j->error_message;
+}
+
+TEST(Queue, HeartbeatExtendsLeaseStoresProgressAndDeliversCancel) {
+  ManualClock clock;
+  Queue q(":memory:", options(clock));
+  q.submit_job(spec(1), false);
+  auto lease = q.claim("w1");
+  for (int i = 0; i < 3; ++i) {
+    clock.t += 8.0;  // 24 s in all, more than one lease, each beat within one
+    EXPECT_EQ(q.heartbeat(lease->token, 0.25 * (i + 1), json{{"phase", "warmup"}}),
+              HeartbeatReply::kContinue);
+    EXPECT_EQ(q.expire_leases(), 0);
+  }
+  EXPECT_DOUBLE_EQ(q.job(1)->progress, 0.75);
+  EXPECT_EQ(q.job(1)->progress_detail["phase"], "warmup");
+  EXPECT_EQ(q.cancel_job(1), JobState::kRunning);  // asked; it stops at the next beat
+  EXPECT_EQ(q.heartbeat(lease->token, 0.8, json::object()), HeartbeatReply::kCancel);
+  EXPECT_TRUE(q.fail(lease->token, "cancelled", "cancelled on request"));
+  EXPECT_EQ(q.job(1)->state, JobState::kCancelled);
+}
+
+TEST(Queue, CancelOfQueuedJobIsImmediateAndFinishedJobStays) {
+  ManualClock clock;
+  Queue q(":memory:", options(clock));
+  q.submit_job(spec(1), false);
+  q.submit_job(spec(2), false);
+  EXPECT_EQ(q.cancel_job(1), JobState::kCancelled);
+  auto lease = q.claim("w");
+  ASSERT_TRUE(lease);
+  EXPECT_EQ(lease->job_id, 2);  // the cancelled job is not handed out
+  ASSERT_TRUE(q.complete(lease->token, "r.h5", json{{"m", 1.0}}));
+  EXPECT_EQ(q.cancel_job(2), JobState::kSucceeded);
+  EXPECT_FALSE(q.cancel_job(99).has_value());
+}
+
+TEST(Queue, SucceededHashIsACacheHitUnlessRerun) {
+  ManualClock clock;
+  Queue q(":memory:", options(clock));
+  const auto first = q.submit_job(spec(7), false);
+  EXPECT_FALSE(first.cache_hit);
+  EXPECT_NE(first.cache_note.find("no job with this spec hash has succeeded"), std::string::npos);
+  auto lease = q.claim("w");
+  ASSERT_TRUE(q.complete(lease->token, "/data/r1.h5", json{{"carriers_in_nip", 42.0}}));
+  const auto again = q.submit_job(spec(7), false);
+  EXPECT_TRUE(again.cache_hit);
+  EXPECT_EQ(again.state, JobState::kSucceeded);
+  EXPECT_EQ(again.cache_source_job, first.job_id);
+  const auto j = q.job(again.job_id);
+  EXPECT_EQ(j->result_path, "/data/r1.h5");
+  EXPECT_EQ(j->summary["carriers_in_nip"], 42.0);
+  const auto rerun = q.submit_job(spec(7), true);
+  EXPECT_FALSE(rerun.cache_hit);
+  EXPECT_EQ(rerun.cache_note, "not cached: rerun requested");
+  EXPECT_EQ(q.job(rerun.job_id)->state, JobState::kQueued);
+}
+
+TEST(Queue, QueuedTwinWaitsForRunningJobThenReusesItsResult) {
+  ManualClock clock;
+  Queue q(":memory:", options(clock));
+  q.submit_job(spec(1), false);
+  auto lease = q.claim("w1");
+  const auto twin = q.submit_job(spec(1), false);
+  EXPECT_NE(twin.cache_note.find("is running"), std::string::npos) << twin.cache_note;
+  q.submit_job(spec(2), false);
+  auto other = q.claim("w2");
+  ASSERT_TRUE(other);
+  EXPECT_EQ(other->job_id, 3);  // the twin is skipped: it would repeat job 1
+  EXPECT_FALSE(q.claim("w3").has_value());
+  ASSERT_TRUE(q.complete(lease->token, "r.h5", json{{"m", 2.0}}));
+  const auto j = q.job(twin.job_id);
+  EXPECT_EQ(j->state, JobState::kSucceeded);
+  EXPECT_EQ(j->cache_source_job, 1);
+  EXPECT_EQ(j->summary["m"], 2.0);
+}
+
+TEST(Queue, SummaryRowsHaveParameterAndMetricColumnsForPlainSql) {
+  TempDir dir;
+  ManualClock clock;
+  Queue q(dir.file("q.db"), options(clock));
+  const json sweep_json = json::parse(R"({"name": "s", "base": {"m": {"angle_deg": 0.0}},
+    "axes": [{"pointer": "/m/angle_deg", "values": [-5.0, 5.0]}, {"pointer": "/k", "values": ["a"]}]})");
+  const SweepSpec sweep = parse_sweep_spec(sweep_json);
+  const auto jobs = expand_sweep(sweep, [](const json& s) { return s; });
+  std::vector<SubmitOutcome> outcomes;
+  const auto sweep_id = q.submit_sweep(sweep, sweep_json, jobs, false, &outcomes);
+  ASSERT_EQ(outcomes.size(), 2u);
+  for (int i = 0; i < 2; ++i) {
+    auto lease = q.claim("w");
+    ASSERT_TRUE(q.complete(lease->token, "r.h5", json{{"carriers_in_nip", 10.0 * (i + 1)}, {"ok", true}}));
+  }
+  const SummaryTable t = q.summary_table(sweep_id);
+  EXPECT_EQ(t.columns, (std::vector<std::string>{"job_id", "/m/angle_deg", "/k", "carriers_in_nip", "ok"}));
+  ASSERT_EQ(t.rows.size(), 2u);
+  EXPECT_EQ(t.rows[1][1], 5.0);
+  EXPECT_EQ(t.rows[1][2], "a");
+  EXPECT_EQ(t.rows[1][3], 20.0);
+  // Plain SQL on the same file (a second connection, read only here).
+  Db db(dir.file("q.db"), 1000);
+  Stmt s(db, "SELECT carriers_in_nip FROM summaries WHERE sweep_id = ? AND \"/m/angle_deg\" > 0");
+  s.bind(1, sweep_id);
+  ASSERT_TRUE(s.step());
+  EXPECT_EQ(s.real(0), 20.0);
+  const auto r = q.sweep(sweep_id);
+  EXPECT_EQ(r->counts[int(JobState::kSucceeded)], 2);
+  EXPECT_DOUBLE_EQ(r->progress, 1.0);
+}
+
+TEST(Queue, BadMetricNameIsRefusedAndChangesNothing) {
+  ManualClock clock;
+  Queue q(":memory:", options(clock));
+  q.submit_job(spec(1), false);
+  auto lease = q.claim("w");
+  const auto before = q.row_counts();
+  EXPECT_THROW(q.complete(lease->token, "r.h5", json{{"bad name; DROP TABLE jobs", 1.0}}), Error);
+  EXPECT_THROW(q.complete(lease->token, "r.h5", json{{"job_id", 1.0}}), Error);
+  EXPECT_EQ(q.row_counts(), before);
+  EXPECT_EQ(q.job(1)->state, JobState::kRunning);
+}
+
+TEST(Queue, WorkerDeathReleasesItsLeasesAtOnce) {
+  ManualClock clock;
+  Queue q(":memory:", options(clock));
+  q.submit_job(spec(1), false);
+  q.claim("local-1");
+  EXPECT_EQ(q.release_owner("local-1"), 1);
+  EXPECT_EQ(q.job(1)->state, JobState::kQueued);
+  EXPECT_NE(q.job(1)->error_message.find("died"), std::string::npos);
+}
+
+TEST(Queue, ConnectionsRacingForLeasesNeverShareAJob) {
+  // Four connections to one file, two threads each: BEGIN IMMEDIATE serialises the claims
+  // across connections, the mutex within one.
+  TempDir dir;
+  { Queue setup(dir.file("q.db")); for (int i = 0; i < 200; ++i) setup.submit_job(spec(i), false); }
+  std::vector<std::unique_ptr<Queue>> queues;
+  for (int i = 0; i < 4; ++i) queues.push_back(std::make_unique<Queue>(dir.file("q.db")));
+  std::vector<std::vector<std::int64_t>> claimed(8);
+  std::vector<std::thread> threads;
+  for (int w = 0; w < 8; ++w) {
+    threads.emplace_back([&, w] {
+      Queue& q = *queues[w % 4];
+      std::string name = "w";
+      name += std::to_string(w);  // not "w" + ...: g++ 12 warns falsely (-Wrestrict)
+      while (auto lease = q.claim(name)) {
+        claimed[w].push_back(lease->job_id);
+        if (!q.complete(lease->token, "r.h5", json::object())) claimed[w].push_back(-1);
+      }
+    });
+  }
+  for (auto& t : threads) t.join();
+  std::multiset<std::int64_t> all;
+  for (const auto& c : claimed) all.insert(c.begin(), c.end());
+  EXPECT_EQ(all.size(), 200u);
+  EXPECT_EQ(std::set<std::int64_t>(all.begin(), all.end()).size(), 200u);
+  EXPECT_EQ(all.count(-1), 0u);
+}
+
+}  // namespace
+}  // namespace magbrush
