@@ -322,6 +322,11 @@ void PoissonSolver::set_electrode_potential(std::size_t k, double potential_V) {
   geometry_.electrodes[k].potential_V = potential_V;
 }
 
+void PoissonSolver::scale_warm_start(double factor) {
+  require_range("warm start factor", factor, -1e12, 1e12);
+  impl_->x *= factor;
+}
+
 void PoissonSolver::assemble(const Grid2D& eps_r) {
   Impl& m = *impl_;
   const int n = static_cast<int>(m.cell_of.size());

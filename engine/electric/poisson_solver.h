@@ -91,6 +91,9 @@ class PoissonSolver {
 
   // Changes electrode k's potential (e.g. the bias V(t)) for the following solves.
   void set_electrode_potential(std::size_t k, double potential_V);
+  // Multiplies the warm start (the last solution) by factor: with rho = 0 the potential is
+  // linear in the boundary values, so scaling them all by s makes s phi the right guess.
+  void scale_warm_start(double factor);
 
   // Solves with relative permittivity eps_r (>= 1 in every free cell; same layout as the grid)
   // and charge density rho_C_per_m3 (empty grid = no charge), starting from the previous
