@@ -2,7 +2,9 @@
 
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -129,6 +131,171 @@ TEST(NipPotential, NipFieldCloseToBipolarSolutionInDefaultRegion) {
   std::printf("default region: gap centre E_x %.6e exact %.6e (rel %.2e), %zu unknowns\n", e_mid,
               e_mid_exact, e_mid / e_mid_exact - 1, nip.solver().unknown_count());
   EXPECT_NEAR(e_mid, e_mid_exact, 1e-4 * std::abs(e_mid_exact));
+}
+
+// One layer of touching carriers (radius r) on the magnet sleeve along its arc, |angle| <=
+// half_angle, stacked along z with period 2r over the slab.
+struct Carriers {
+  std::vector<Vec3> centres;
+  std::vector<double> radii;
+};
+Carriers sleeve_layer(const NipGeometry& geo, double r, double slab, double half_angle,
+                      double shift_rad = 0.0) {
+  Carriers c;
+  const double rc = geo.magnet_radius_m + r;  // centres one radius off the sleeve
+  const double step = 2 * r / rc;
+  for (double t = -half_angle; t <= half_angle; t += step) {
+    for (double z = r; z < slab; z += 2 * r) {
+      c.centres.emplace_back(rc * std::cos(t + shift_rad), rc * std::sin(t + shift_rad), z);
+      c.radii.push_back(r);
+    }
+  }
+  return c;
+}
+
+TEST(NipPotential, DielectricCarrierLayerRaisesTheAirGapField) {
+  // A dielectric layer of thickness t on one electrode of a gap g puts the layer in series with
+  // the remaining air gap: V = E_air (g - t) + E_layer t with eps_eff E_layer = E_air (normal D
+  // continuous), so E_air = V / (g - t + t/eps_eff): above V/g for any eps_eff > 1 and below
+  // V/(g - t) (the conducting-layer limit). At the nip, g = 0.3 mm, t = 50 um, so the
+  // development-roll field must rise by a factor in (1, 1.2); with the layer's mean column
+  // fraction (~0.5, eps_eff ~ 3 by Maxwell Garnett) the 1D estimate is 1.13. Tolerance: the
+  // enhancement at the nip must lie in (1.05, 1.2).
+  NipElectricOptions o;
+  NipPotential nip(o);
+  const double slab = 0.5e-3;
+  const Carriers layer = sleeve_layer(o.geometry, 25e-6, slab, 0.25);
+  nip.solve(layer.centres, layer.radii, slab, 1000.0);
+  const auto e = nip.surface_normal_field_V_per_m();
+  const auto& ref = nip.reference_field_V_per_m_per_V();
+  const std::size_t mid = nip.arc_angles_rad().size() / 2;
+  const double enhancement = e[mid] / (1000.0 * ref[mid]);
+  std::printf("carrier layer: nip field enhancement %.4f\n", enhancement);
+  EXPECT_GT(enhancement, 1.05);
+  EXPECT_LT(enhancement, 1.2);
+}
+
+TEST(NipPotential, FluctuationIsZeroWithoutCarriers) {
+  // Without carriers E_n(t, s) = V(t) e_ref(s) exactly (linearity), so g = 1 and every spread
+  // is zero up to the solver tolerance (relative residual 1e-10 -> ~1e-9); the sample at
+  // V = 0 cannot be normalised and is skipped. Tolerance 1e-7.
+  NipElectricOptions o;
+  o.solver.relative_tolerance = 1e-10;
+  NipPotential nip(o);
+  std::vector<SurfaceFieldSample> series;
+  for (double t_s : {0.0, 20e-6, 50e-6, 90e-6, 140e-6}) {
+    nip.solve_at(t_s, {}, {}, 0.5e-3);
+    series.push_back(nip.surface_sample(t_s));
+  }
+  nip.solve({}, {}, 0.5e-3, 0.0);
+  series.push_back(nip.surface_sample(1.0));
+  const FieldFluctuation f = field_fluctuation(series, nip.reference_field_V_per_m_per_V());
+  EXPECT_EQ(f.samples_used, 5u);
+  EXPECT_EQ(f.samples_skipped, 1u);
+  EXPECT_NEAR(f.mean_enhancement, 1.0, 1e-7);
+  EXPECT_LT(f.relative_std, 1e-7);
+  EXPECT_LT(f.time_std, 1e-7);
+  EXPECT_LT(f.surface_std, 1e-7);
+}
+
+TEST(NipPotential, MovingCarriersMakeTheFieldFluctuate) {
+  // A carrier layer that moves along the sleeve between samples changes the field along the
+  // surface and in time: the spreads must be clearly non-zero (> 1e-3; the enhancement itself
+  // is ~0.1, see above) and the mean enhancement above 1.
+  NipElectricOptions o;
+  NipPotential nip(o);
+  const double slab = 0.5e-3;
+  std::vector<SurfaceFieldSample> series;
+  int iterations_first = 0, iterations_later = 0;
+  for (int k = 0; k < 4; ++k) {
+    const double t_s = k * 10e-6;
+    const Carriers c = sleeve_layer(o.geometry, 25e-6, slab, 0.05, 0.0123 * k);
+    const SolveStats st = nip.solve_at(t_s, c.centres, c.radii, slab);
+    (k == 0 ? iterations_first : iterations_later) = st.iterations;
+    series.push_back(nip.surface_sample(t_s));
+  }
+  const FieldFluctuation f = field_fluctuation(series, nip.reference_field_V_per_m_per_V());
+  std::printf("moving layer: mean %.4f std %.4f time %.4f surface %.4f; iterations %d then %d\n",
+              f.mean_enhancement, f.relative_std, f.time_std, f.surface_std, iterations_first,
+              iterations_later);
+  EXPECT_GT(f.mean_enhancement, 1.0);
+  EXPECT_GT(f.relative_std, 1e-3);
+  EXPECT_GT(f.time_std, 1e-3);
+  EXPECT_GT(f.surface_std, 1e-3);
+}
+
+TEST(NipPotential, WarmStartAfterBiasChangeNeedsNoIterations) {
+  // Without carriers a new bias only rescales phi, and the warm start is rescaled with it, so
+  // the second solve starts at the solution (relative residual ~1e-8 already).
+  NipElectricOptions o;
+  NipPotential nip(o);
+  nip.solve({}, {}, 0.5e-3, 1000.0);
+  const SolveStats st = nip.solve({}, {}, 0.5e-3, -700.0);
+  EXPECT_LE(st.iterations, 2);
+  EXPECT_FALSE(st.refactored);
+}
+
+void expect_invalid(const std::function<void()>& f, const std::string& needle) {
+  try {
+    f();
+    ADD_FAILURE() << "expected an Error mentioning \"" << needle << "\"";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), Code::kInvalidInput) << e.what();
+    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+  }
+}
+
+TEST(NipPotential, BadInputThrowsWithClearMessage) {
+  expect_invalid([] {
+    NipElectricOptions o;
+    o.geometry.spacing_m = 0.0;
+    NipPotential nip(o);
+  }, "spacing_m");
+  expect_invalid([] {
+    NipElectricOptions o;
+    o.geometry.spacing_m = -1e-6;
+    NipPotential nip(o);
+  }, "spacing_m");
+  expect_invalid([] {
+    NipElectricOptions o;
+    o.carrier_eps_r = 0.5;
+    NipPotential nip(o);
+  }, "eps_r");
+  expect_invalid([] {
+    NipElectricOptions o;
+    o.geometry.region = Rectangle{10.2e-3, 11e-3, -1e-3, 1e-3};  // starts inside the gap
+    NipPotential nip(o);
+  }, "does not contain the nip gap");
+  expect_invalid([] {
+    NipElectricOptions o;
+    o.geometry.spacing_m = 0.1e-3;  // 3 cells across the gap
+    NipPotential nip(o);
+  }, "fewer than 4 cells");
+  // eps_r < 1 in the permittivity grid handed to the solver.
+  NipElectricOptions o;
+  PoissonSolver solver(nip_poisson_geometry(o.geometry, 1.0));
+  expect_invalid([&] { solver.solve(Grid2D(solver.grid(), 0.9)); }, "eps_r");
+  // Wrong layout.
+  expect_invalid([&] { solver.solve(Grid2D(GridLayout::covering(0, 1e-3, 0, 1e-3, 1e-5))); },
+                 "layout");
+  // Free cells no Dirichlet boundary reaches: a rectangle with Neumann sides and no electrode.
+  expect_invalid([] {
+    PoissonGeometry g;
+    g.grid = GridLayout::covering(0, 1e-3, 0, 1e-3, 1e-4);
+    PoissonSolver s(g);
+  }, "not connected");
+}
+
+TEST(NipPotential, SolverThatCannotConvergeThrowsDiverged) {
+  NipElectricOptions o;
+  o.solver.max_iterations = 3;
+  try {
+    NipPotential nip(o);
+    FAIL() << "expected kDiverged";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), Code::kDiverged);
+    EXPECT_NE(std::string(e.what()).find("3 iterations"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
