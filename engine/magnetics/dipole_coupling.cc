@@ -4,6 +4,8 @@
 #include <cmath>
 #include <numeric>
 
+#include "magnetics/dipole_pair.h"
+
 namespace magbrush {
 
 void RowPartition::reset(const std::vector<std::uint32_t>& offsets, int parts) {
@@ -25,12 +27,12 @@ void RowPartition::reset(const std::vector<std::uint32_t>& offsets, int parts) {
 void DipoleCoupling::build(const ParticleStore& p, const Box& box, const NeighborList& list,
                            double beta, double cutoff_scale) {
   const std::size_t n = p.size();
+  beta_ = beta;
   scale_.resize(n);
   for (std::size_t i = 0; i < n; ++i) scale_[i] = p.radius[i] * std::sqrt(p.radius[i]);
   offsets_ = list.offsets().data();
   neighbors_ = list.neighbors().data();
-  tensor_.resize(list.num_pairs());
-  coupled_.resize(list.num_pairs());
+  pair_.resize(list.num_pairs());
   std::size_t coupled = 0;
 #pragma omp parallel for schedule(dynamic, 256) reduction(+ : coupled)
   for (std::size_t i = 0; i < n; ++i) {
@@ -42,23 +44,13 @@ void DipoleCoupling::build(const ParticleStore& p, const Box& box, const Neighbo
       box.minimum_image(d);
       const double r2 = d.squaredNorm();
       const double cut = cutoff_scale * (ri + p.radius[j]);
-      PairTensor& t = tensor_[s];
+      PairGeometry& g = pair_[s];
       if (r2 >= cut * cut) {
-        t = PairTensor{0, 0, 0, 0, 0, 0};
-        coupled_[s] = 0;
+        g = PairGeometry{0.0, 0.0, 0.0, 0.0};
         continue;
       }
-      // K_ij = beta s_i s_j (3 n n^T - I) / r^3 = c (3 d d^T / r^2 - I), c = beta s_i s_j / r^3
-      const double inv_r2 = 1.0 / r2;
-      const double c = beta * scale_[i] * scale_[j] * inv_r2 * std::sqrt(inv_r2);
-      const double c3 = 3.0 * c * inv_r2;
-      t.xx = c3 * d.x() * d.x() - c;
-      t.yy = c3 * d.y() * d.y() - c;
-      t.zz = c3 * d.z() * d.z() - c;
-      t.xy = c3 * d.x() * d.y();
-      t.xz = c3 * d.x() * d.z();
-      t.yz = c3 * d.y() * d.z();
-      coupled_[s] = 1;
+      const double inv_r = 1.0 / std::sqrt(r2);
+      g = PairGeometry{d.x() * inv_r, d.y() * inv_r, d.z() * inv_r, inv_r};
       ++coupled;
     }
   }
@@ -71,28 +63,59 @@ void DipoleCoupling::build(const ParticleStore& p, const Box& box, const Neighbo
 void DipoleCoupling::apply(const double* x, double* y) const {
   const std::size_t n = size();
   ++applications_;
+  const double* s = scale_.data();
   auto row = [&](std::uint32_t i, std::vector<Vec3>& acc) {
-    const Eigen::Map<const Vec3> xi(x + 3 * static_cast<std::size_t>(i));
-    Vec3 ai = Vec3::Zero();
-    for (std::uint32_t s = offsets_[i]; s < offsets_[i + 1]; ++s) {
-      const std::uint32_t j = neighbors_[s];
-      const PairTensor& t = tensor_[s];
-      const Eigen::Map<const Vec3> xj(x + 3 * static_cast<std::size_t>(j));
-      ai.x() += t.xx * xj.x() + t.xy * xj.y() + t.xz * xj.z();
-      ai.y() += t.xy * xj.x() + t.yy * xj.y() + t.yz * xj.z();
-      ai.z() += t.xz * xj.x() + t.yz * xj.y() + t.zz * xj.z();
+    const double xi0 = x[3 * i], xi1 = x[3 * i + 1], xi2 = x[3 * i + 2];
+    const double bsi = beta_ * s[i];
+    double a0 = 0.0, a1 = 0.0, a2 = 0.0;
+    for (std::uint32_t k = offsets_[i]; k < offsets_[i + 1]; ++k) {
+      const std::uint32_t j = neighbors_[k];
+      const PairGeometry& g = pair_[k];
+      // K_ij v = c (3 n (n . v) - v), c = beta s_i s_j / r^3
+      const double c = bsi * s[j] * (g.inv_r * g.inv_r * g.inv_r);
+      const double xj0 = x[3 * j], xj1 = x[3 * j + 1], xj2 = x[3 * j + 2];
+      const double pj = 3.0 * c * (g.nx * xj0 + g.ny * xj1 + g.nz * xj2);
+      a0 += pj * g.nx - c * xj0;
+      a1 += pj * g.ny - c * xj1;
+      a2 += pj * g.nz - c * xj2;
+      const double pi = 3.0 * c * (g.nx * xi0 + g.ny * xi1 + g.nz * xi2);
       Vec3& aj = acc[j];
-      aj.x() += t.xx * xi.x() + t.xy * xi.y() + t.xz * xi.z();
-      aj.y() += t.xy * xi.x() + t.yy * xi.y() + t.yz * xi.z();
-      aj.z() += t.xz * xi.x() + t.yz * xi.y() + t.zz * xi.z();
+      aj.x() += pi * g.nx - c * xi0;
+      aj.y() += pi * g.ny - c * xi1;
+      aj.z() += pi * g.nz - c * xi2;
     }
-    acc[i] += ai;
+    acc[i] += Vec3(a0, a1, a2);
   };
   for_each_pair_scatter(partition_, n, row, sum_.data());
 #pragma omp parallel for schedule(static)
   for (std::size_t k = 0; k < n; ++k) {
     for (int c = 0; c < 3; ++c) y[3 * k + c] = x[3 * k + c] - sum_[k][c];
   }
+}
+
+void DipoleCoupling::pair_forces(const std::vector<Vec3>& m, std::vector<Vec3>& out) const {
+  const std::size_t n = size();
+  out.resize(n);
+  auto row = [&](std::uint32_t i, std::vector<Vec3>& acc) {
+    const Vec3& mi = m[i];
+    Vec3 fi = Vec3::Zero();
+    for (std::uint32_t k = offsets_[i]; k < offsets_[i + 1]; ++k) {
+      const PairGeometry& g = pair_[k];
+      const std::uint32_t j = neighbors_[k];
+      const Vec3& mj = m[j];
+      // dipole_pair.h: F_ij = (3 k / r^4) [(m_i.n) m_j + (m_j.n) m_i + (m_i.m_j - 5 (m_i.n)(m_j.n)) n]
+      const Vec3 nv(g.nx, g.ny, g.nz);
+      const double mi_n = mi.dot(nv);
+      const double mj_n = mj.dot(nv);
+      const double ir2 = g.inv_r * g.inv_r;
+      const double pre = 3.0 * kMu0Over4Pi * ir2 * ir2;
+      const Vec3 f = pre * (mi_n * mj + mj_n * mi + (mi.dot(mj) - 5.0 * (mi_n * mj_n)) * nv);
+      fi += f;
+      acc[j] -= f;
+    }
+    acc[i] += fi;
+  };
+  for_each_pair_scatter(partition_, n, row, out.data());
 }
 
 std::size_t DipoleCoupling::largest_cluster() const {
@@ -106,7 +129,7 @@ std::size_t DipoleCoupling::largest_cluster() const {
   };
   for (std::size_t i = 0; i < n; ++i) {
     for (std::uint32_t s = offsets_[i]; s < offsets_[i + 1]; ++s) {
-      if (!coupled_[s]) continue;  // beyond the cutoff
+      if (pair_[s].inv_r == 0.0) continue;  // beyond the cutoff
       const std::uint32_t a = find(static_cast<std::uint32_t>(i));
       const std::uint32_t b = find(neighbors_[s]);
       if (a != b) parent[std::max(a, b)] = std::min(a, b);
@@ -125,14 +148,16 @@ Eigen::SparseMatrix<double, Eigen::RowMajor> DipoleCoupling::assemble() const {
   for (std::size_t k = 0; k < 3 * n; ++k) entries.emplace_back(k, k, 1.0);
   for (std::size_t i = 0; i < n; ++i) {
     for (std::uint32_t s = offsets_[i]; s < offsets_[i + 1]; ++s) {
-      if (!coupled_[s]) continue;
-      const PairTensor& t = tensor_[s];
+      const PairGeometry& g = pair_[s];
+      if (g.inv_r == 0.0) continue;
       const std::size_t j = neighbors_[s];
-      const double block[3][3] = {{t.xx, t.xy, t.xz}, {t.xy, t.yy, t.yz}, {t.xz, t.yz, t.zz}};
+      const double c = beta_ * scale_[i] * scale_[j] * g.inv_r * g.inv_r * g.inv_r;
+      const Vec3 nv(g.nx, g.ny, g.nz);
+      const Mat3 k = c * (3.0 * nv * nv.transpose() - Mat3::Identity());
       for (int a = 0; a < 3; ++a) {
         for (int b = 0; b < 3; ++b) {
-          entries.emplace_back(3 * i + a, 3 * j + b, -block[a][b]);
-          entries.emplace_back(3 * j + a, 3 * i + b, -block[a][b]);
+          entries.emplace_back(3 * i + a, 3 * j + b, -k(a, b));
+          entries.emplace_back(3 * j + a, 3 * i + b, -k(a, b));
         }
       }
     }

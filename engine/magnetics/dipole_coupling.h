@@ -16,9 +16,11 @@
 // Pairs enter when |x_i - x_j| < cutoff_scale (r_i + r_j) (minimum image on periodic axes),
 // taken from a NeighborList whose listing radius covers that cutoff.
 //
-// Storage: 6 doubles per listed pair (the upper triangle of K_ij), parallel to the list's
-// slots (zero for listed pairs beyond the cutoff, i.e. in the skin). apply() runs the half list
-// once: each pair adds K_ij x_j to row i and K_ij x_i to row j, rows split into fixed
+// Storage: per listed pair (parallel to the list's slots) the unit vector n = r_ij / r and
+// 1 / r (zero for listed pairs beyond the cutoff, i.e. in the skin, so the loops need no
+// branch); K_ij x = c (3 n (n . x) - x) with c = beta s_i s_j / r^3. The same geometry gives
+// the pair forces at the positions of the solve without another square root. apply() runs the
+// half list once: each pair adds K_ij x_j to row i and K_ij x_i to row j, rows split into fixed
 // partitions of about equal pair counts, one scatter buffer per partition, summed in partition
 // order: the result is bit-identical for a fixed thread count.
 //
@@ -96,6 +98,10 @@ class DipoleCoupling {
   // Calls of apply() since the last build().
   std::int64_t applications() const { return applications_; }
 
+  // out_i = sum_j F_ij over the pairs within the cutoff, F_ij the exact point-dipole force of
+  // dipole_pair.h for the moments m (A m^2), at the positions of the last build().
+  void pair_forces(const std::vector<Vec3>& m, std::vector<Vec3>& out) const;
+
   // The largest set of particles connected through pairs within the cutoff.
   std::size_t largest_cluster() const;
 
@@ -104,13 +110,14 @@ class DipoleCoupling {
   Eigen::SparseMatrix<double, Eigen::RowMajor> assemble() const;
 
  private:
-  struct PairTensor {
-    double xx, yy, zz, xy, xz, yz;
+  struct PairGeometry {
+    double nx, ny, nz;  // unit vector from j to i
+    double inv_r;       // 1/m; 0 beyond the cutoff
   };
   const std::uint32_t* offsets_ = nullptr;    // the list's CSR, valid until it rebuilds
   const std::uint32_t* neighbors_ = nullptr;
-  std::vector<PairTensor> tensor_;            // parallel to the list's slots
-  std::vector<std::uint8_t> coupled_;         // per slot: 1 when within the cutoff
+  std::vector<PairGeometry> pair_;            // parallel to the list's slots
+  double beta_ = 0.0;
   std::vector<double> scale_;
   std::size_t coupled_pairs_ = 0;
   mutable RowPartition partition_;

@@ -11,6 +11,8 @@
 // The diagonal of S is exactly 1, so the identity preconditioner is the Jacobi preconditioner.
 #pragma once
 
+#include <type_traits>
+
 #include <Eigen/Core>
 #include <Eigen/IterativeLinearSolvers>
 #include <Eigen/SparseCore>
@@ -53,9 +55,11 @@ class DipoleOperator : public Eigen::EigenBase<DipoleOperator> {
   }
 
   const DipoleCoupling& coupling() const { return *coupling_; }
+  Eigen::VectorXd& scratch() const { return scratch_; }
 
  private:
   const DipoleCoupling* coupling_;
+  mutable Eigen::VectorXd scratch_;
 };
 
 }  // namespace magbrush
@@ -68,13 +72,19 @@ struct generic_product_impl<magbrush::DipoleOperator, Rhs, SparseShape, DenseSha
                                 generic_product_impl<magbrush::DipoleOperator, Rhs>> {
   using Scalar = typename Product<magbrush::DipoleOperator, Rhs>::Scalar;
 
-  // dst += alpha * S rhs
+  // dst += alpha * S rhs. Eigen's CG and BiCGSTAB pass plain vectors: no copy of rhs then,
+  // and the product goes to the operator's scratch vector (no allocation per iteration).
   template <typename Dest>
   static void scaleAndAddTo(Dest& dst, const magbrush::DipoleOperator& lhs, const Rhs& rhs,
                             const Scalar& alpha) {
-    const Eigen::VectorXd x = rhs;
-    Eigen::VectorXd y(x.size());
-    lhs.coupling().apply(x.data(), y.data());
+    Eigen::VectorXd& y = lhs.scratch();
+    y.resize(rhs.size());
+    if constexpr (std::is_same_v<std::decay_t<Rhs>, Eigen::VectorXd>) {
+      lhs.coupling().apply(rhs.data(), y.data());
+    } else {
+      const Eigen::VectorXd x = rhs;
+      lhs.coupling().apply(x.data(), y.data());
+    }
     dst.noalias() += alpha * y;
   }
 };

@@ -18,7 +18,7 @@ namespace {
 const char* const kKeys[] = {"method",        "relative_permeability", "cutoff_diameters",
                              "skin_diameters", "solver",               "tolerance",
                              "max_iterations", "damping",              "on_divergence",
-                             "update_interval_steps"};
+                             "update_interval_steps", "predictor"};
 
 // Range [lo, hi], or (lo, hi] when open_lo.
 double number(const nlohmann::json& j, const char* key, const std::string& pointer,
@@ -80,6 +80,10 @@ const std::vector<std::pair<const char*, DivergencePolicy>> kPolicies = {
     {"under_relax", DivergencePolicy::kUnderRelax},
     {"error", DivergencePolicy::kError}};
 
+using Predictor = InducedDipoleOptions::Predictor;
+const std::vector<std::pair<const char*, Predictor>> kPredictors = {
+    {"previous", Predictor::kPrevious}, {"linear", Predictor::kLinear}};
+
 template <class Enum>
 const char* name_of(Enum value, const std::vector<std::pair<const char*, Enum>>& names) {
   for (const auto& [name, v] : names) {
@@ -114,6 +118,7 @@ InducedDipoleOptions parse_dipoles(const nlohmann::json& j, const std::string& p
   o.on_divergence = choice(j, "on_divergence", pointer, o.on_divergence, kPolicies);
   o.update_interval_steps =
       integer(j, "update_interval_steps", pointer, o.update_interval_steps, 1, 1000000000);
+  o.predictor = choice(j, "predictor", pointer, o.predictor, kPredictors);
   validate(o);
   return o;
 }
@@ -128,7 +133,8 @@ nlohmann::json to_json(const InducedDipoleOptions& o) {
                         {"max_iterations", o.max_iterations},
                         {"damping", o.damping},
                         {"on_divergence", name_of(o.on_divergence, kPolicies)},
-                        {"update_interval_steps", o.update_interval_steps}};
+                        {"update_interval_steps", o.update_interval_steps},
+                        {"predictor", name_of(o.predictor, kPredictors)}};
 }
 
 }  // namespace magbrush

@@ -10,7 +10,9 @@
 //     "max_iterations": 500,           // per solve, >= 1
 //     "damping": 1.0,                  // fixed-point relaxation factor, (0, 1]
 //     "on_divergence": "krylov",       // fixed point diverged: "krylov" | "under_relax" | "error"
-//     "update_interval_steps": 1       // re-solve the moments every k steps, >= 1
+//     "update_interval_steps": 1,      // re-solve the moments every k steps, >= 1
+//     "predictor": "previous"          // initial guess: "previous" solution | "linear"
+//                                      // extrapolation from the last two
 //   }
 // Every key is optional (defaults as shown, those of InducedDipoleOptions); unknown keys, wrong
 // types and out-of-range values throw Error(kInvalidInput) naming the JSON pointer.

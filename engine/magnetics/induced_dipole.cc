@@ -59,6 +59,7 @@ InducedDipoleModel::InducedDipoleModel(std::shared_ptr<const ExternalField> fiel
                 Where{.model = "induced_dipole"});
   }
   beta_ = beta_of(options_.relative_permeability);
+  damping_now_ = options_.damping;
 }
 
 void InducedDipoleModel::sample_field(const ParticleStore& p) {
@@ -83,6 +84,7 @@ void InducedDipoleModel::sample_field(const ParticleStore& p) {
 void InducedDipoleModel::compute(const ParticleStore& p, ForceContext& ctx) {
   const std::size_t n = p.size();
   if (n == 0) return;
+  geometry_current_ = false;
   sample_field(p);
   if (options_.method == DipoleMethod::kExternal) {
     const double c = moment_factor(beta_);
@@ -146,17 +148,23 @@ void InducedDipoleModel::solve_sampled(const ParticleStore& p, const Box& box,
   coupling_.build(p, box, *list_, beta_, options_.cutoff_diameters);
   const std::vector<double>& s = coupling_.scale();
   const double c = moment_factor(beta_);
-  const bool warm = moment_ids_ == p.id && moments_.size() == n;
+  const bool warm = moment_ids_ == p.id && moments_.size() == n && solved_;
+  if (!warm) have_previous_ = false;
   b_.resize(3 * n);
-  y_.resize(3 * n);
   for (std::size_t i = 0; i < n; ++i) {
     // b_i = m0_i / s_i = c r_i^3 B_ext / r_i^{3/2} = c s_i B_ext(x_i)
     const Vec3 bi = c * s[i] * sample_[i].B_T;
-    const Vec3 yi = warm ? Vec3(moments_[i] / s[i]) : bi;
-    for (int k = 0; k < 3; ++k) {
-      b_[3 * i + k] = bi[k];
-      y_[3 * i + k] = yi[k];
+    for (int k = 0; k < 3; ++k) b_[3 * i + k] = bi[k];
+  }
+  // y_ still holds the last solution when warm.
+  Eigen::VectorXd& last = y_last_;
+  if (warm) {
+    last = y_;
+    if (options_.predictor == InducedDipoleOptions::Predictor::kLinear && have_previous_) {
+      y_ = 2.0 * last - y_previous_;
     }
+  } else {
+    y_ = b_;
   }
   const double b_norm = b_.norm();
   applies_ = 0;
@@ -166,9 +174,12 @@ void InducedDipoleModel::solve_sampled(const ParticleStore& p, const Box& box,
     a.converged = true;
     stats_.last_solver = "none";
   } else {
-    const Eigen::VectorXd y0 = y_;
-    if (options_.solver == DipoleSolver::kFixedPoint) {
-      double omega = options_.damping;
+    y0_ = y_;
+    const Eigen::VectorXd& y0 = y0_;
+    if (options_.solver == DipoleSolver::kFixedPoint && use_krylov_fallback_) {
+      a = krylov(y_, false);  // the fixed point diverged at an earlier solve
+    } else if (options_.solver == DipoleSolver::kFixedPoint) {
+      double omega = damping_now_;
       a = fixed_point(omega, y_, b_norm);
       stats_.last_solver = "fixed_point";
       if (a.diverged) {
@@ -189,9 +200,11 @@ void InducedDipoleModel::solve_sampled(const ParticleStore& p, const Box& box,
                        ")",
                    a, step);
             }
+            damping_now_ = omega;
             break;
           case DivergencePolicy::kKrylov:
             y_ = y0;
+            use_krylov_fallback_ = true;
             a = krylov(y_, false);
             break;
         }
@@ -215,6 +228,11 @@ void InducedDipoleModel::solve_sampled(const ParticleStore& p, const Box& box,
            a, step);
     }
   }
+  if (warm) {
+    y_previous_.swap(last);
+    have_previous_ = true;
+  }
+  geometry_current_ = true;
   moments_.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
     moments_[i] = s[i] * Vec3(y_[3 * i], y_[3 * i + 1], y_[3 * i + 2]);
@@ -328,6 +346,15 @@ void InducedDipoleModel::add_forces(const ParticleStore& p, const Box& box,
     // eq. (9), external part: (m . grad) B = grad B * m (grad_B(a, b) = dB_a / dx_b).
 #pragma omp parallel for schedule(static)
     for (std::size_t i = 0; i < n; ++i) force[i] += sample_[i].grad_B_T_per_m * moments_[i];
+    return;
+  }
+  if (geometry_current_) {
+    // The moments were solved at these positions: reuse the pair geometry of the solve.
+    coupling_.pair_forces(moments_, force_sum_);
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      force[i] += sample_[i].grad_B_T_per_m * moments_[i] + force_sum_[i];
+    }
     return;
   }
   if (force_partition_.parts() < 1 || list_->builds() != force_partition_builds_ ||

@@ -34,7 +34,9 @@
 // or exceeds 1e3 times its minimum. Then on_divergence decides: kKrylov solves with CG,
 // kUnderRelax retries with damping 0.9 * 2 omega / (1 + g) (g the observed growth factor per
 // iteration: the largest damping that still contracts the divergent mode, times 0.9), up to 8
-// times, kError throws. Any solver that ends without reaching the tolerance throws
+// times, kError throws. The fallback then stays in force for the rest of the run (every later
+// solve starts with the Krylov solver or the reduced damping), so a dense bed does not pay for
+// the detection at every solve. Any solver that ends without reaching the tolerance throws
 // Error(kDiverged) naming the step, the solve size, the largest coupled cluster and the
 // residual.
 //
@@ -82,6 +84,10 @@ struct InducedDipoleOptions {
   DivergencePolicy on_divergence = DivergencePolicy::kKrylov;
   // Re-solve the moments every update_interval_steps steps; >= 1.
   int update_interval_steps = 1;
+  // Initial guess of a solve: kPrevious = the last solution; kLinear = linear extrapolation
+  // from the last two solutions, 2 m_n - m_{n-1} (second-order accurate in the time between
+  // solves for smooth motion; falls back to kPrevious when only one solution is known).
+  enum class Predictor { kPrevious, kLinear } predictor = Predictor::kPrevious;
   // Krylov only: assemble S as an Eigen sparse matrix instead of the matrix-free operator
   // (slower; kept for the benchmark's comparison).
   bool assemble_matrix = false;
@@ -159,6 +165,12 @@ class InducedDipoleModel final : public ForceModel {
   std::vector<Vec3> moments_;
   std::vector<std::int64_t> moment_ids_;  // ids the moments belong to (warm start check)
   Eigen::VectorXd b_, y_, r_, sy_;        // scaled right-hand side, unknowns, scratch
+  Eigen::VectorXd y_previous_;            // the solution before the last (kLinear predictor)
+  Eigen::VectorXd y_last_, y0_;           // scratch: last solution, initial guess
+  bool have_previous_ = false;
+  bool geometry_current_ = false;         // coupling_ was built at the current positions
+  bool use_krylov_fallback_ = false;      // fixed point diverged earlier: go to Krylov
+  double damping_now_ = 1.0;              // fixed-point damping after under-relaxation
   RowPartition force_partition_;
   std::int64_t force_partition_builds_ = -1;  // list build the partition was made for
   std::int64_t applies_ = 0;                  // operator applications in the current solve

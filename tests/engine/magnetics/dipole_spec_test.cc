@@ -34,7 +34,8 @@ TEST(DipoleSpec, RoundTripsEveryKey) {
                   {"cutoff_diameters", 4.5},  {"skin_diameters", 0.2},
                   {"solver", "fixed_point"},  {"tolerance", 1e-8},
                   {"max_iterations", 77},     {"damping", 0.7},
-                  {"on_divergence", "error"}, {"update_interval_steps", 10}};
+                  {"on_divergence", "error"}, {"update_interval_steps", 10},
+                  {"predictor", "linear"}};
   const InducedDipoleOptions o = parse_dipoles(j, "/dipoles");
   EXPECT_EQ(o.solver, DipoleSolver::kFixedPoint);
   EXPECT_EQ(o.on_divergence, DivergencePolicy::kError);
