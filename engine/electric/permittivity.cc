@@ -172,12 +172,23 @@ Grid2D carrier_volume_fraction(const GridLayout& g, const std::vector<Vec3>& cen
     const double cx = centres_m[k].x(), cy = centres_m[k].y(), r = radii_m[k];
     const auto [i0, i1] = cell_range(cx - r, cx + r, g.x_min_m, h, g.nx);
     const auto [j0, j1] = cell_range(cy - r, cy + r, g.y_min_m, h, g.ny);
-    for (int j = j0; j <= j1; ++j) {
-      const double y0 = g.y_min_m + j * h;
-      for (int i = i0; i <= i1; ++i) {
-        const double x0 = g.x_min_m + i * h;
-        const double v = sphere_column_volume_m3(cx, cy, r, x0, x0 + h, y0, y0 + h);
-        if (v > 0.0) pieces[k].push_back({g.index(i, j), v / column_m3});
+    if (i0 > i1 || j0 > j1) continue;  // wholly outside the grid
+    // The corner function at every grid node of the sphere's cells, once: each cell is the
+    // inclusion-exclusion of its four corners (as in sphere_column_volume_m3).
+    const int ni = i1 - i0 + 2, nj = j1 - j0 + 2;
+    std::vector<double> w(static_cast<std::size_t>(ni) * nj);
+    for (int b = 0; b < nj; ++b) {
+      const double y = g.y_min_m + (j0 + b) * h - cy;
+      for (int a = 0; a < ni; ++a) {
+        w[static_cast<std::size_t>(b) * ni + a] = corner_volume(g.x_min_m + (i0 + a) * h - cx, y, r);
+      }
+    }
+    pieces[k].reserve(static_cast<std::size_t>(ni - 1) * (nj - 1));
+    for (int b = 0; b + 1 < nj; ++b) {
+      for (int a = 0; a + 1 < ni; ++a) {
+        const std::size_t c = static_cast<std::size_t>(b) * ni + a;
+        const double v = w[c + ni + 1] - w[c + ni] - w[c + 1] + w[c];
+        if (v > 0.0) pieces[k].push_back({g.index(i0 + a, j0 + b), v / column_m3});
       }
     }
   }

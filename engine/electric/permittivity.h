@@ -6,7 +6,8 @@
 // L_z) divided by the column volume h^2 L_z. Because a sphere no larger than the slab lies
 // wholly inside the slab's z-range (with its periodic images), the overlap is exactly the
 // volume of the sphere above the square; it is computed in closed form (below), so the only
-// error is rounding (relative 1e-13 or better; see permittivity_test.cc). Spheres are summed, so
+// error is rounding (summed over cells it gives the sphere volume to 1e-12; single cells agree
+// with quadrature to its 1e-6 error; see permittivity_test.cc). Spheres are summed, so
 // fractions of spheres that overlap in 3D (DEM contacts overlap slightly) count twice; f is
 // clamped to 1.
 //

@@ -198,6 +198,30 @@ TEST(NipPotential, FluctuationIsZeroWithoutCarriers) {
   EXPECT_LT(f.surface_std, 1e-7);
 }
 
+TEST(FieldFluctuation, SyntheticSeriesGivesHandComputedSpreads) {
+  // Reference e = (1, 2) V/m per V. Two samples, at 10 V and -5 V, with
+  //   g(t0) = (1.1, 0.9), g(t1) = (1.3, 0.7):
+  // mean 1; all values 1 +- (0.1, 0.1, 0.3, 0.3) -> relative_std = sqrt((0.01*2 + 0.09*2)/4)
+  // = sqrt(0.05); per point: means (1.2, 0.8), std over time 0.1 each -> time_std = 0.1;
+  // surface_std = std of (1.2, 0.8) = 0.2. A third sample at 0 V is skipped.
+  // Exact arithmetic up to rounding: 1e-12.
+  const std::vector<double> ref = {1.0, 2.0};
+  const std::vector<SurfaceFieldSample> series = {
+      {0.0, 10.0, {10.0 * 1.0 * 1.1, 10.0 * 2.0 * 0.9}},
+      {1.0, -5.0, {-5.0 * 1.0 * 1.3, -5.0 * 2.0 * 0.7}},
+      {2.0, 0.0, {0.0, 0.0}}};
+  const FieldFluctuation f = field_fluctuation(series, ref);
+  EXPECT_EQ(f.samples_used, 2u);
+  EXPECT_EQ(f.samples_skipped, 1u);
+  EXPECT_NEAR(f.mean_enhancement, 1.0, 1e-12);
+  EXPECT_NEAR(f.relative_std, std::sqrt(0.05), 1e-12);
+  EXPECT_NEAR(f.time_std, 0.1, 1e-12);
+  EXPECT_NEAR(f.surface_std, 0.2, 1e-12);
+  // Mismatched lengths and a zero reference are refused.
+  EXPECT_THROW(field_fluctuation(series, {1.0}), Error);
+  EXPECT_THROW(field_fluctuation(series, {1.0, 0.0}), Error);
+}
+
 TEST(NipPotential, MovingCarriersMakeTheFieldFluctuate) {
   // A carrier layer that moves along the sleeve between samples changes the field along the
   // surface and in time: the spreads must be clearly non-zero (> 1e-3; the enhancement itself

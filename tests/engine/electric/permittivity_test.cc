@@ -4,6 +4,7 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include "core/error.h"
 #include "core/units.h"
@@ -110,6 +111,26 @@ TEST(Permittivity, BadCarrierInputThrowsNamingTheProblem) {
   EXPECT_THROW(carrier_volume_fraction(g, c, {25e-6}, 0.0), Error);        // slab length
   EXPECT_THROW(carrier_permittivity(g, c, {25e-6}, 0.5e-3, 0.5), Error);   // eps_r < 1
   EXPECT_THROW(parse_mixing_rule("average"), Error);
+}
+
+TEST(Permittivity, CarrierFractionIsBitIdenticalForAnyThreadCount) {
+  // Contributions are computed per carrier in parallel and added in carrier order, so one and
+  // two threads must give the same bits.
+  GridLayout g = GridLayout::covering(0.0, 1e-3, 0.0, 1e-3, 10e-6);
+  std::vector<Vec3> c;
+  std::vector<double> r;
+  for (int k = 0; k < 400; ++k) {
+    // Deterministic scatter with many overlapping columns.
+    c.emplace_back(1e-3 * std::fmod(0.6180339887 * k, 1.0), 1e-3 * std::fmod(0.4142135623 * k, 1.0),
+                   0.0);
+    r.push_back(k % 2 ? 25e-6 : 17.5e-6);
+  }
+  omp_set_num_threads(1);
+  const Grid2D one = carrier_volume_fraction(g, c, r, 0.5e-3);
+  omp_set_num_threads(2);
+  const Grid2D two = carrier_volume_fraction(g, c, r, 0.5e-3);
+  omp_set_num_threads(omp_get_num_procs());
+  EXPECT_EQ(one.values(), two.values());
 }
 
 }  // namespace
