@@ -1,0 +1,120 @@
+#include "server/lib/client.h"
+
+#include <cstdlib>
+#include <fstream>
+
+#include "core/error.h"
+
+namespace magbrush {
+
+nlohmann::json HttpReply::json() const { return nlohmann::json::parse(body, nullptr, false, true); }
+
+std::string HttpReply::error_message() const {
+  const auto j = json();
+  if (j.is_object() && j.contains("error") && j["error"].is_object()) {
+    std::string m = j["error"].value("message", "");
+    const std::string p = j["error"].value("pointer", "");
+    return p.empty() ? m : m + " (at " + p + ")";
+  }
+  return body;
+}
+
+ApiClient::ApiClient(const std::string& url, const std::string& token) : token_(token) {
+  std::string u = url;
+  while (!u.empty() && u.back() == '/') u.pop_back();
+  if (u.size() >= 7 && u.compare(u.size() - 7, 7, "/api/v1") == 0) u.resize(u.size() - 7);
+  if (u.rfind("http://", 0) != 0) {
+    throw Error(Code::kInvalidInput, "server URL must start with http://, got \"" + url + "\"");
+  }
+  url_ = u;
+  client_ = std::make_unique<httplib::Client>(url_);
+  client_->set_connection_timeout(5, 0);
+  client_->set_read_timeout(120, 0);
+  client_->set_write_timeout(120, 0);
+}
+
+httplib::Headers ApiClient::headers() const {
+  httplib::Headers h;
+  if (!token_.empty()) h.emplace("Authorization", "Bearer " + token_);
+  return h;
+}
+
+namespace {
+HttpReply reply_of(const httplib::Result& r, const std::string& url, const std::string& path) {
+  if (!r) {
+    throw Error(Code::kIo, "cannot reach the magbrush server at " + url + " (" + path + "): " +
+                               httplib::to_string(r.error()));
+  }
+  return HttpReply{r->status, r->body};
+}
+}  // namespace
+
+HttpReply ApiClient::get(const std::string& path) {
+  return reply_of(client_->Get(("/api/v1" + path).c_str(), headers()), url_, path);
+}
+
+HttpReply ApiClient::post(const std::string& path, const nlohmann::json& body) {
+  return reply_of(client_->Post(("/api/v1" + path).c_str(), headers(), body.dump(), "application/json"),
+                  url_, path);
+}
+
+HttpReply ApiClient::put_file(const std::string& path, const std::string& file) {
+  auto in = std::make_shared<std::ifstream>(file, std::ios::binary);
+  if (!*in) throw Error(Code::kIo, "cannot read " + file);
+  in->seekg(0, std::ios::end);
+  const auto size = std::size_t(in->tellg());
+  in->seekg(0);
+  auto r = client_->Put(("/api/v1" + path).c_str(), headers(), size,
+                        [in](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
+                          std::vector<char> buf(std::min<std::size_t>(length, 1 << 20));
+                          in->seekg(std::streamoff(offset));
+                          in->read(buf.data(), std::streamsize(buf.size()));
+                          const auto n = std::size_t(in->gcount());
+                          if (n == 0) return false;
+                          sink.write(buf.data(), n);
+                          return true;
+                        },
+                        "application/x-hdf5");
+  return reply_of(r, url_, path);
+}
+
+int ApiClient::download(const std::string& path, const std::string& file) {
+  const std::string part = file + ".part";
+  std::ofstream out(part, std::ios::binary | std::ios::trunc);
+  int status = 0;
+  auto r = client_->Get(
+      ("/api/v1" + path).c_str(), headers(),
+      [&](const httplib::Response& res) {
+        status = res.status;
+        return true;
+      },
+      [&](const char* data, std::size_t n) {
+        if (status == 200) out.write(data, std::streamsize(n));
+        return true;
+      });
+  out.close();
+  if (!r) {
+    std::remove(part.c_str());
+    throw Error(Code::kIo, "cannot reach the magbrush server at " + url_ + ": " + httplib::to_string(r.error()));
+  }
+  if (status == 200) {
+    std::rename(part.c_str(), file.c_str());
+  } else {
+    std::remove(part.c_str());
+  }
+  return status;
+}
+
+std::string default_server_url(const std::string& flag) {
+  if (!flag.empty()) return flag;
+  if (const char* env = std::getenv("MAGBRUSH_SERVER"); env && *env) return env;
+  return "http://127.0.0.1:8080";
+}
+
+std::string default_token(const std::string& flag) {
+  if (!flag.empty()) return flag;
+  if (const char* env = std::getenv("MAGBRUSH_TOKEN"); env) return env;
+  return "";
+}
+
+}  // namespace magbrush

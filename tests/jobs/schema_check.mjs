@@ -1,0 +1,51 @@
+// Checks schemas/sweep.schema.json (and job.schema.json when present) with ajv, a real JSON
+// Schema 2020-12 validator, against the same corpus the C++ parser test reads
+// (sweep_corpus_test.cc): valid/ and parser_only/ must pass the schema, invalid/ must fail
+// it; the sweep examples must pass, and their bases the job schema. Run by scripts/test:
+//   node tests/jobs/schema_check.mjs
+import { readFileSync, readdirSync, existsSync } from "node:fs";
+import { join, dirname } from "node:path";
+import { fileURLToPath } from "node:url";
+import { createRequire } from "node:module";
+
+const root = join(dirname(fileURLToPath(import.meta.url)), "..", "..");
+const require = createRequire(join(root, "package.json"));
+const Ajv2020 = require("ajv/dist/2020").default;
+
+const load = (p) => JSON.parse(readFileSync(p, "utf8"));
+// strictRequired off: oneOf branches name properties declared one level up, as intended.
+const ajv = new Ajv2020({ allErrors: true, strict: true, strictRequired: false });
+const sweep = ajv.compile(load(join(root, "schemas/sweep.schema.json")));
+const jobPath = join(root, "schemas/job.schema.json");
+const job = existsSync(jobPath) ? new Ajv2020({ allErrors: true, strict: false }).compile(load(jobPath)) : null;
+
+let failures = 0, checks = 0;
+const expect = (ok, what) => {
+  checks++;
+  if (!ok) {
+    failures++;
+    console.error("FAIL " + what);
+  }
+};
+
+const corpus = join(root, "tests/jobs/sweep_corpus");
+for (const [dir, shouldPass] of [["valid", true], ["parser_only", true], ["invalid", false]]) {
+  for (const f of readdirSync(join(corpus, dir)).sort()) {
+    const ok = sweep(load(join(corpus, dir, f)));
+    expect(ok === shouldPass, `${dir}/${f}: schema ${ok ? "accepted" : "refused"} it` +
+      (ok ? "" : " " + ajv.errorsText(sweep.errors)));
+  }
+}
+const examples = join(root, "schemas/examples");
+for (const f of readdirSync(examples).sort()) {
+  const spec = load(join(examples, f));
+  if (f.endsWith("-sweep.json")) {
+    expect(sweep(spec), `examples/${f}: ${ajv.errorsText(sweep.errors)}`);
+    if (job) expect(job(spec.base), `examples/${f} base: job schema: ${JSON.stringify(job.errors)}`);
+  } else if (job) {
+    expect(job(spec), `examples/${f}: job schema: ${JSON.stringify(job.errors)}`);
+  }
+}
+JSON.parse(readFileSync(join(root, "schemas/openapi.json"), "utf8"));
+console.log(`schema checks: ${checks - failures} of ${checks} passed` + (job ? "" : " (no job.schema.json yet)"));
+process.exit(failures ? 1 : 0);
