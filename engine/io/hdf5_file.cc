@@ -180,6 +180,40 @@ void H5Object::set_attribute(const std::string& name, std::span<const std::int64
   }
 }
 
+void H5Object::set_attribute(const std::string& name, const std::vector<std::string>& values) {
+  const hsize_t n = values.size();
+  H5Id space(H5Screate_simple(1, &n, nullptr), H5Sclose);
+  H5Id type = string_type();
+  std::vector<const char*> ptrs;
+  for (const auto& v : values) ptrs.push_back(v.c_str());
+  if (!write_attribute(id(), name, type.get(), space.get(), type.get(), ptrs.data())) {
+    fail("cannot write attribute '" + name + "' of", "");
+  }
+}
+
+std::vector<std::string> H5Object::attribute_strings(const std::string& name) const {
+  quiet_hdf5();
+  H5Id attr(H5Aopen(id(), name.c_str(), H5P_DEFAULT), H5Aclose);
+  if (!attr.valid()) fail("no attribute '" + name + "' on", "");
+  H5Id type(H5Aget_type(attr.get()), H5Tclose);
+  if (H5Tget_class(type.get()) != H5T_STRING || H5Tis_variable_str(type.get()) <= 0) {
+    fail("attribute '" + name + "' is not a variable-length string array on", "");
+  }
+  H5Id space(H5Aget_space(attr.get()), H5Sclose);
+  const hssize_t n = H5Sget_simple_extent_npoints(space.get());
+  std::vector<char*> ptrs(static_cast<std::size_t>(std::max<hssize_t>(n, 0)), nullptr);
+  H5Id mem = string_type();
+  if (H5Aread(attr.get(), mem.get(), ptrs.data()) < 0) {
+    fail("cannot read attribute '" + name + "' of", "");
+  }
+  std::vector<std::string> out;
+  for (char* p : ptrs) {
+    out.emplace_back(p != nullptr ? p : "");
+    H5free_memory(p);
+  }
+  return out;
+}
+
 bool H5Object::has_attribute(const std::string& name) const {
   quiet_hdf5();
   const htri_t r = H5Aexists(id(), name.c_str());
@@ -326,6 +360,24 @@ void H5Dataset::append_raw(const void* data, hid_t mem_type, std::size_t count, 
   }
 }
 
+void H5Dataset::resize_rows(hsize_t rows) {
+  quiet_hdf5();
+  std::vector<hsize_t> dims = shape();
+  if (dims.empty()) fail("cannot resize scalar dataset", "");
+  dims[0] = rows;
+  if (H5Dset_extent(id(), dims.data()) < 0) fail("cannot resize", "");
+}
+
+void H5Dataset::replace(std::span<const double> data, hsize_t rows) {
+  resize_rows(0);
+  append(data, rows);
+}
+
+void H5Dataset::replace(std::span<const std::int64_t> data, hsize_t rows) {
+  resize_rows(0);
+  append(data, rows);
+}
+
 // ---- H5Group -------------------------------------------------------------------------------
 
 H5Group H5Group::create_group(const std::string& name) {
@@ -389,6 +441,20 @@ std::vector<std::string> H5Group::members() const {
     fail("cannot list members of", "");
   }
   return names;
+}
+
+bool H5Group::is_group(const std::string& name) const {
+  if (!contains(name)) return false;
+  H5O_info_t info;
+  if (H5Oget_info_by_name(id(), name.c_str(), &info, H5P_DEFAULT) < 0) {
+    fail("cannot inspect", name);
+  }
+  return info.type == H5O_TYPE_GROUP;
+}
+
+void H5Group::remove(const std::string& name) {
+  quiet_hdf5();
+  if (H5Ldelete(id(), name.c_str(), H5P_DEFAULT) < 0) fail("cannot remove", name);
 }
 
 H5Dataset H5Group::write_raw(const std::string& name, const void* data, std::size_t count,
@@ -553,6 +619,40 @@ AtomicFile::AtomicFile(std::string final_path)
       temp_path_(final_path_ + ".tmp-" + std::to_string(::getpid())),
       file_(H5File::create(temp_path_)) {}
 
+namespace {
+std::string renamed_for_adoption(const std::string& from, const std::string& to) {
+  std::error_code ec;
+  if (from != to) std::filesystem::rename(from, to, ec);
+  if (ec) {
+    throw Error(Code::kIo, "cannot adopt partial file '" + from + "': " + ec.message(),
+                Where{.model = "hdf5"});
+  }
+  return to;
+}
+}  // namespace
+
+AtomicFile::AtomicFile(std::string final_path, const std::string& partial_path)
+    : final_path_(std::move(final_path)),
+      temp_path_(final_path_ + ".tmp-" + std::to_string(::getpid())),
+      file_(H5File::open_read_write(renamed_for_adoption(partial_path, temp_path_))) {}
+
+std::vector<std::string> AtomicFile::partial_files(const std::string& final_path) {
+  namespace fs = std::filesystem;
+  const fs::path p(final_path);
+  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+  const std::string prefix = p.filename().string() + ".tmp-";
+  std::vector<std::string> out;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind(prefix, 0) == 0 && e.is_regular_file()) {
+      out.push_back((p.has_parent_path() ? (dir / name) : fs::path(name)).string());
+    }
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
 AtomicFile::~AtomicFile() {
   if (committed_) return;
   try {
@@ -564,14 +664,13 @@ AtomicFile::~AtomicFile() {
   std::filesystem::remove(temp_path_, ec);
 }
 
-void AtomicFile::commit() {
+void AtomicFile::commit_to(const std::string& path) {
   if (committed_) throw Error(Code::kInternal, "AtomicFile::commit called twice: " + final_path_);
   file_.close();
   std::error_code ec;
-  std::filesystem::rename(temp_path_, final_path_, ec);
+  std::filesystem::rename(temp_path_, path, ec);
   if (ec) {
-    throw Error(Code::kIo,
-                "cannot rename '" + temp_path_ + "' to '" + final_path_ + "': " + ec.message(),
+    throw Error(Code::kIo, "cannot rename '" + temp_path_ + "' to '" + path + "': " + ec.message(),
                 Where{.model = "hdf5"});
   }
   committed_ = true;

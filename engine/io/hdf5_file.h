@@ -79,6 +79,7 @@ class H5Object {
   }
   void set_attribute(const std::string& name, std::span<const double> values);        // 1-D
   void set_attribute(const std::string& name, std::span<const std::int64_t> values);  // 1-D
+  void set_attribute(const std::string& name, const std::vector<std::string>& values);  // 1-D
   // The `units` attribute (H5MD and this project: SI unit string such as "m s-1").
   void set_units(const std::string& units) { set_attribute("units", units); }
 
@@ -88,6 +89,7 @@ class H5Object {
   std::string attribute_string(const std::string& name) const;
   std::vector<double> attribute_doubles(const std::string& name) const;
   std::vector<std::int64_t> attribute_int64s(const std::string& name) const;
+  std::vector<std::string> attribute_strings(const std::string& name) const;  // 1-D
 
  protected:
   H5Object(H5Id id, std::string file, std::string path)
@@ -113,6 +115,11 @@ class H5Dataset : public H5Object {
   // first dimension; `data` holds rows x (product of the other dimensions) values.
   void append(std::span<const double> data, hsize_t rows);
   void append(std::span<const std::int64_t> data, hsize_t rows);
+  // Extendable datasets: sets the first dimension to `rows` (cutting or growing).
+  void resize_rows(hsize_t rows);
+  // Extendable datasets: replaces the whole content by `rows` rows.
+  void replace(std::span<const double> data, hsize_t rows);
+  void replace(std::span<const std::int64_t> data, hsize_t rows);
 
  private:
   friend class H5Group;
@@ -130,6 +137,10 @@ class H5Group : public H5Object {
   bool contains(const std::string& name) const;
   // Names of the direct members, in HDF5's name order.
   std::vector<std::string> members() const;
+  // True when member `name` is a group (false for datasets and missing names).
+  bool is_group(const std::string& name) const;
+  // Unlinks member `name` (the file does not shrink; HDF5 reuses the space only later).
+  void remove(const std::string& name);
 
   // Writes a new dataset of the given shape (empty shape = scalar); data.size() must equal
   // the product of the shape.
@@ -190,7 +201,12 @@ class H5File : public H5Group {
 class AtomicFile {
  public:
   explicit AtomicFile(std::string final_path);
+  // Adopts `partial_path`, the temporary file of an interrupted run (see partial_files): renames
+  // it to this process's temporary path and opens it for writing.
+  AtomicFile(std::string final_path, const std::string& partial_path);
   ~AtomicFile();
+  // Temporary files left for `final_path` by earlier processes (`<path>.tmp-*`), by name.
+  static std::vector<std::string> partial_files(const std::string& final_path);
   AtomicFile(const AtomicFile&) = delete;
   AtomicFile& operator=(const AtomicFile&) = delete;
 
@@ -199,7 +215,9 @@ class AtomicFile {
   const std::string& final_path() const { return final_path_; }
   bool committed() const { return committed_; }
   // REQUIRES: not committed yet. Throws Error(kIo) if the rename fails (the temp file stays).
-  void commit();
+  void commit() { commit_to(final_path_); }
+  // As commit(), renaming to `path` instead of the final path (e.g. a "failed" name).
+  void commit_to(const std::string& path);
 
  private:
   std::string final_path_;
