@@ -1,6 +1,7 @@
 #include "electric/nip_potential.h"
 
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <functional>
 #include <string>
@@ -173,6 +174,49 @@ TEST(NipPotential, DielectricCarrierLayerRaisesTheAirGapField) {
   std::printf("carrier layer: nip field enhancement %.4f\n", enhancement);
   EXPECT_GT(enhancement, 1.05);
   EXPECT_LT(enhancement, 1.2);
+}
+
+TEST(NipPotential, PotentialWithRandomCarriersObeysTheMaximumPrinciple) {
+  // With rho = 0 the discrete operator is an M-matrix (positive face coefficients, harmonic
+  // means of eps >= 1), so every free cell's potential is a weighted mean of its neighbours'
+  // and of boundary values: 0 <= phi <= V everywhere, whatever the carriers. Checked for 2000
+  // overlapping random carriers, up to the solver tolerance (1e-6 V on 1000 V).
+  NipElectricOptions o;
+  NipPotential nip(o);
+  const NipGeometry& g = o.geometry;
+  std::vector<Vec3> c;
+  std::uint64_t state = 12345;
+  const auto uniform = [&state] {  // SplitMix64, so the test does not depend on <random>
+    state += 0x9E3779B97F4A7C15ull;
+    std::uint64_t z = state;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return static_cast<double>((z ^ (z >> 31)) >> 11) * 0x1.0p-53;
+  };
+  while (c.size() < 2000) {
+    const double r = g.magnet_radius_m + 25e-6 + 0.4e-3 * uniform();
+    const double t = -0.25 + 0.5 * uniform();
+    const Vec3 x(r * std::cos(t), r * std::sin(t), 0.5e-3 * uniform());
+    if (std::hypot(x.x() - g.development_centre_x_m(), x.y()) > g.development_radius_m + 25e-6) {
+      c.push_back(x);
+    }
+  }
+  const SolveStats st = nip.solve(c, std::vector<double>(c.size(), 25e-6), 0.5e-3, 1000.0);
+  double lo = 1e300, hi = -1e300;
+  for (double v : nip.potential().values()) {
+    lo = std::min(lo, v);
+    hi = std::max(hi, v);
+  }
+  std::printf("random carriers: phi in [%.3e, %.6f] V after %d iterations\n", lo, hi,
+              st.iterations);
+  EXPECT_GE(lo, -1e-6);
+  EXPECT_LE(hi, 1000.0 + 1e-6);
+  // And the carriers raise the mean surface field (see DielectricCarrierLayerRaises...).
+  const auto e = nip.surface_normal_field_V_per_m();
+  const auto& ref = nip.reference_field_V_per_m_per_V();
+  double mean_g = 0.0;
+  for (std::size_t j = 0; j < e.size(); ++j) mean_g += e[j] / (1000.0 * ref[j]) / e.size();
+  EXPECT_GT(mean_g, 1.0);
 }
 
 TEST(NipPotential, FluctuationIsZeroWithoutCarriers) {
