@@ -30,14 +30,13 @@ struct ContactForce {
 // old length, so a rolling pair carries its spring along), then incremented by v_t dt. The force
 // is F_t = -(k_t xi + c_t v_t), capped at mu |F_n|; when capped, xi is reset to the displacement
 // that the capped force implies (xi = -(F_t + c_t v_t) / k_t), so sliding does not store energy.
+// The rotation is the projection xi - (xi . n) n, as in LAMMPS and LIGGGHTS: it shortens xi by
+// 1 - cos(theta) ~ theta^2 / 2 for a turn theta of the normal per step: for a pair rolling at
+// 1 m/s with dt = 1e-7 s, theta = 4e-3 rad and the loss 8e-6 per step, 3e-4 over a 40-step
+// contact; the peers' results carry the same approximation.
 inline Vec3 tangential_spring_force(const ContactKinematics& c, double k_t, double c_t,
                                     double mu, double f_n, double dt_s, Vec3& spring) {
-  const double old2 = spring.squaredNorm();
-  if (old2 > 0.0) {
-    spring -= spring.dot(c.n) * c.n;
-    const double new2 = spring.squaredNorm();
-    if (new2 > 0.0) spring *= std::sqrt(old2 / new2);
-  }
+  spring -= spring.dot(c.n) * c.n;
   spring += c.v_t * dt_s;
   Vec3 f_t = -(k_t * spring + c_t * c.v_t);
   const double cap = mu * std::abs(f_n);

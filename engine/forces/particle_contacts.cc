@@ -44,15 +44,29 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   const bool any_periodic = box.periodic[0] || box.periodic[1] || box.periodic[2];
   const double dt = ctx.dt_s;
   const double vdw_reach = vdw_.reach_m();
+  const bool vdw_on = vdw_reach > 0.0;
   std::int64_t contacts = 0;
   double worst_ratio = 0.0;
   std::int64_t worst_particle = -1;
 
+  // Box lengths and periodic flags as locals: the compiler cannot keep members of `box` in
+  // registers across the force stores (they might alias), and this is the innermost loop.
+  const Vec3 box_len = box.length();
+  const bool per_x = box.periodic[0], per_y = box.periodic[1], per_z = box.periodic[2];
+  const Vec3* __restrict pos = p.position.data();
+  const Vec3* __restrict vel = p.velocity.data();
+  const Vec3* __restrict omg = p.angular_velocity.data();
+  const double* __restrict rad = p.radius.data();
+  const double* __restrict inv_m = p.inv_mass.data();
+  Vec3* __restrict spr = springs_.data();
+  const std::uint32_t* __restrict off = offsets.data();
+  const std::uint32_t* __restrict nbr = neighbors.data();
+
 #pragma omp parallel num_threads(threads) reduction(+ : contacts)
   {
     const int t = omp_get_thread_num();
-    Vec3* force = ctx.force.data();
-    Vec3* torque = ctx.torque.data();
+    Vec3* __restrict force = ctx.force.data();
+    Vec3* __restrict torque = ctx.torque.data();
     if (threads > 1) {
       auto& tf = thread_force_[t];
       auto& tt = thread_torque_[t];
@@ -65,29 +79,36 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
     std::int64_t my_particle = -1;
 #pragma omp for schedule(static)
     for (std::size_t i = 0; i < n; ++i) {
-      const Vec3 xi = p.position[i];
-      const double ri = p.radius[i];
-      const double mi = p.mass[i];
+      const Vec3 xi = pos[i];
+      const Vec3 vi = vel[i];
+      const Vec3 wi = omg[i];
+      const double ri = rad[i];
+      const double inv_mi = inv_m[i];
       Vec3 fi = Vec3::Zero();
       Vec3 ti = Vec3::Zero();
-      for (std::uint32_t s = offsets[i]; s < offsets[i + 1]; ++s) {
-        const std::uint32_t j = neighbors[s];
-        Vec3 d = xi - p.position[j];
-        if (any_periodic) box.minimum_image(d);
-        const double rj = p.radius[j];
+      const std::uint32_t s_end = off[i + 1];
+      for (std::uint32_t s = off[i]; s < s_end; ++s) {
+        const std::uint32_t j = nbr[s];
+        Vec3 d = xi - pos[j];
+        if (any_periodic) {
+          if (per_x) d.x() -= box_len.x() * (d.x() > 0.5 * box_len.x() ? 1.0 : (d.x() < -0.5 * box_len.x() ? -1.0 : 0.0));
+          if (per_y) d.y() -= box_len.y() * (d.y() > 0.5 * box_len.y() ? 1.0 : (d.y() < -0.5 * box_len.y() ? -1.0 : 0.0));
+          if (per_z) d.z() -= box_len.z() * (d.z() > 0.5 * box_len.z() ? 1.0 : (d.z() < -0.5 * box_len.z() ? -1.0 : 0.0));
+        }
+        const double rj = rad[j];
         const double rsum = ri + rj;
         const double reach = rsum + vdw_reach;
         const double dist2 = d.squaredNorm();
-        Vec3& spring = springs_[s];
+        Vec3& spring = spr[s];
         if (dist2 >= reach * reach) {
           spring.setZero();
           continue;
         }
         const double dist = std::sqrt(dist2);
-        const Vec3 nrm = d / dist;
+        const Vec3 nrm = d * (1.0 / dist);
         const double overlap = rsum - dist;
-        const double d_harmonic = 2.0 * ri * rj / rsum;  // d_i d_j / (d_i + d_j)
-        const double f_vdw = vdw_.attraction(-overlap, d_harmonic);
+        const double r_eff = ri * rj / rsum;  // dead (and dropped) for laws that do not use it
+        const double f_vdw = vdw_on ? vdw_.attraction(-overlap, 2.0 * r_eff) : 0.0;  // d_i d_j / (d_i + d_j)
         if (overlap <= 0.0) {
           spring.setZero();
           const Vec3 f = -f_vdw * nrm;
@@ -96,18 +117,15 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
           continue;
         }
         ++contacts;
-        const double ratio = overlap / std::min(ri, rj);
-        if (ratio > my_ratio) {
-          my_ratio = ratio;
+        if (overlap > my_ratio * std::min(ri, rj)) {  // rarely true: divide only then
+          my_ratio = overlap / std::min(ri, rj);
           my_particle = static_cast<std::int64_t>(i);
         }
         // Relative velocity of the contact points: i's at x_i - r_i n, j's at x_j + r_j n.
-        const Vec3 v_rel = (p.velocity[i] - p.velocity[j]) -
-                           (ri * p.angular_velocity[i] + rj * p.angular_velocity[j]).cross(nrm);
+        const Vec3 v_rel = (vi - vel[j]) - (ri * wi + rj * omg[j]).cross(nrm);
         const double v_n = v_rel.dot(nrm);
-        const double mj = p.mass[j];
-        ContactKinematics c{nrm, overlap, v_n, v_rel - v_n * nrm, ri * rj / rsum,
-                            mi * mj / (mi + mj)};
+        ContactKinematics c{nrm, overlap, v_n, v_rel - v_n * nrm, r_eff,
+                            1.0 / (inv_mi + inv_m[j])};
         const ContactForce cf = law_.evaluate(c, dt, spring);
         const Vec3 f = (cf.f_n - f_vdw) * nrm + cf.f_t;
         fi += f;

@@ -24,29 +24,58 @@ struct WallGeometry {
   Vec3 motion_direction;  // unit direction of the wall's surface motion (zero if at rest)
 };
 
-WallGeometry geometry(const PlaneWall& w, const Vec3& x, double r) {
-  const double s = (x - w.point_m).dot(w.normal);
-  const double speed = w.velocity_m_per_s.norm();
-  return {w.normal, s - r, r, w.velocity_m_per_s, x - s * w.normal,
-          speed > 0.0 ? Vec3(w.velocity_m_per_s / speed) : Vec3::Zero()};
+// A wall with everything that does not depend on the particle computed once per compute().
+struct PreparedWall {
+  bool cylinder;
+  // plane
+  Vec3 normal;
+  double offset;  // normal . point
+  Vec3 velocity;
+  Vec3 motion_direction;
+  // cylinder
+  double cx, cy, radius, speed, motion_sign;
+};
+
+PreparedWall prepare(const Wall& w) {
+  PreparedWall p{};
+  if (const auto* pl = std::get_if<PlaneWall>(&w.shape)) {
+    p.cylinder = false;
+    p.normal = pl->normal;
+    p.offset = pl->normal.dot(pl->point_m);
+    p.velocity = pl->velocity_m_per_s;
+    const double speed = pl->velocity_m_per_s.norm();
+    p.motion_direction = speed > 0.0 ? Vec3(pl->velocity_m_per_s / speed) : Vec3::Zero();
+  } else {
+    const auto& c = std::get<CylinderWall>(w.shape);
+    p.cylinder = true;
+    p.cx = c.center_x_m;
+    p.cy = c.center_y_m;
+    p.radius = c.radius_m;
+    p.speed = c.surface_speed_m_per_s;
+    p.motion_sign = c.surface_speed_m_per_s >= 0.0 ? 1.0 : -1.0;
+  }
+  return p;
 }
 
-WallGeometry geometry(const CylinderWall& w, const Vec3& x, double r) {
-  const double dx = x.x() - w.center_x_m, dy = x.y() - w.center_y_m;
+// Surface gap only: the cheap test that skips walls out of reach.
+inline double gap_of(const PreparedWall& w, const Vec3& x, double r) {
+  if (!w.cylinder) return w.normal.dot(x) - w.offset - r;
+  const double dx = x.x() - w.cx, dy = x.y() - w.cy;
+  return std::sqrt(dx * dx + dy * dy) - w.radius - r;
+}
+
+WallGeometry geometry(const PreparedWall& w, const Vec3& x, double r) {
+  if (!w.cylinder) {
+    const double s = w.normal.dot(x) - w.offset;
+    return {w.normal, s - r, r, w.velocity, x - s * w.normal, w.motion_direction};
+  }
+  const double dx = x.x() - w.cx, dy = x.y() - w.cy;
   const double dist = std::sqrt(dx * dx + dy * dy);
   const Vec3 n(dx / dist, dy / dist, 0.0);
   const Vec3 e_theta(-n.y(), n.x(), 0.0);  // counter-clockwise tangent
-  const double r_across = r * w.radius_m / (r + w.radius_m);
-  return {n,
-          dist - w.radius_m - r,
-          std::sqrt(r_across * r),
-          w.surface_speed_m_per_s * e_theta,
-          w.radius_m * n,
-          w.surface_speed_m_per_s >= 0.0 ? e_theta : Vec3(-e_theta)};
-}
-
-WallGeometry geometry(const Wall& w, const Vec3& x, double r) {
-  return std::visit([&](const auto& shape) { return geometry(shape, x, r); }, w.shape);
+  const double r_across = r * w.radius / (r + w.radius);
+  return {n, dist - w.radius - r, std::sqrt(r_across * r), w.speed * e_theta, w.radius * n,
+          w.motion_sign * e_theta};
 }
 
 }  // namespace
@@ -72,11 +101,12 @@ WallContacts<Law>::WallContacts(const Law& law, const VanDerWaalsParams& vdw,
 template <class Law>
 void WallContacts<Law>::check_initial_overlaps(const ParticleStore& p) const {
   for (const Wall& w : walls_) {
+    const PreparedWall pw = prepare(w);
     for (std::size_t i = 0; i < p.size(); ++i) {
-      const WallGeometry g = geometry(w, p.position[i], p.radius[i]);
-      if (-g.gap > p.radius[i]) {
+      const double gap = gap_of(pw, p.position[i], p.radius[i]);
+      if (-gap > p.radius[i]) {
         throw Error(Code::kInvalidInput,
-                    "particle overlaps wall '" + w.name + "' by " + std::to_string(-g.gap) +
+                    "particle overlaps wall '" + w.name + "' by " + std::to_string(-gap) +
                         " m, more than its radius " + std::to_string(p.radius[i]) +
                         " m (allowed: overlap <= radius)",
                     Where{.particle = static_cast<std::int64_t>(i), .model = name()});
@@ -95,6 +125,8 @@ void WallContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   std::vector<StabilityReport> worst(threads);
   const double dt = ctx.dt_s;
   const double vdw_reach = vdw_.reach_m();
+  std::vector<PreparedWall> prepared;
+  for (const Wall& w : walls_) prepared.push_back(prepare(w));
 
 #pragma omp parallel num_threads(threads)
   {
@@ -106,11 +138,11 @@ void WallContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
       const double r = p.radius[i];
       for (std::size_t w = 0; w < nw; ++w) {
         Vec3& spring = springs_[w][i];
-        const WallGeometry g = geometry(walls_[w], p.position[i], r);
-        if (g.gap >= vdw_reach) {
+        if (gap_of(prepared[w], p.position[i], r) >= vdw_reach) {
           spring.setZero();
           continue;
         }
+        const WallGeometry g = geometry(prepared[w], p.position[i], r);
         const double f_vdw = vdw_.attraction(g.gap, 2.0 * r);
         Vec3 f = -f_vdw * g.n;
         Vec3 f_t = Vec3::Zero();

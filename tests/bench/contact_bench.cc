@@ -1,0 +1,121 @@
+// `magbrush bench contact`: the contact-only benchmark scene (contact-scene.md), timed.
+#include <ctime>
+#include <iostream>
+
+#include <omp.h>
+
+#include "bench_registry.h"
+#include "contact_scene.h"
+#include "forces/gravity.h"
+#include "forces/particle_contacts.h"
+#include "forces/walls.h"
+#include "particles/spatial_sort.h"
+#include "sim/simulation.h"
+
+namespace magbrush {
+namespace {
+
+double process_cpu_seconds() {
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+struct ContactBenchOptions {
+  std::string packing;
+  int warmup = 2000;
+  int steps = 5000;
+  int threads = 1;
+  int repeat = 3;
+  double skin_m = 5e-6;
+  std::uint64_t seed = 1;
+};
+
+void run_contact_bench(const ContactBenchOptions& o) {
+  const double t_build0 = omp_get_wtime();
+  ContactScene scene = o.packing.empty() ? build_contact_packing(10000, o.seed, o.threads)
+                                         : read_lammps_packing(o.packing);
+  // Particles in spatial order (as any engine keeps them): cells of one diameter.
+  sort_spatially(scene.particles, scene.box, kBenchDiameter_m);
+  const double build_s = omp_get_wtime() - t_build0;
+  const LinearContact law(benchmark_contact_law());
+  const VanDerWaalsParams no_vdw{.enabled = false};
+  std::vector<double> ns_samples, cpu_samples;
+  double contacts_per_particle = 0.0, builds_per_1000 = 0.0;
+  nlohmann::json breakdown;
+  for (int r = 0; r < o.repeat; ++r) {
+    SimulationSettings s;
+    s.dt_s = kBenchDt_s;
+    s.threads = o.threads;
+    s.stability.check_every = 1000;
+    Simulation sim(ParticleStore(scene.particles), scene.box, s);
+    auto& pairs = sim.add(std::make_unique<ParticleContacts<LinearContact>>(law, no_vdw, o.skin_m));
+    std::vector<Wall> walls{{"floor", PlaneWall{}},
+                            {"ceiling", PlaneWall{.point_m = Vec3(0, scene.box.hi.y(), 0),
+                                                  .normal = -Vec3::UnitY()}}};
+    auto& wall_model = sim.add(std::make_unique<WallContacts<LinearContact>>(law, no_vdw, walls));
+    sim.add(std::make_unique<Gravity>(Vec3(0, -9.81, 0)));
+    sim.setup();
+    sim.run(o.warmup);
+    const std::int64_t builds0 = pairs.statistics().list_builds;
+    std::vector<double> model_s0;
+    for (const auto& t : sim.timings()) model_s0.push_back(t.seconds);
+    const double integ0 = sim.integrate_seconds();
+    double contact_sum = 0.0;
+    const double t0 = omp_get_wtime();
+    const double cpu0 = process_cpu_seconds();
+    for (int k = 0; k < o.steps; ++k) {
+      sim.step();
+      contact_sum += 2.0 * pairs.statistics().contacts + wall_model.loads()[0].contacts +
+                     wall_model.loads()[1].contacts;
+    }
+    const double wall_s = omp_get_wtime() - t0;
+    const double cpu_s = process_cpu_seconds() - cpu0;
+    const double n = static_cast<double>(sim.particles().size());
+    ns_samples.push_back(wall_s * 1e9 / (o.steps * n));
+    cpu_samples.push_back(cpu_s * 1e9 / (o.steps * n));
+    contacts_per_particle = contact_sum / (o.steps * n);
+    builds_per_1000 = 1000.0 * (pairs.statistics().list_builds - builds0) / o.steps;
+    breakdown = nlohmann::json::object();
+    for (std::size_t k = 0; k < sim.timings().size(); ++k) {
+      breakdown[sim.timings()[k].model] =
+          (sim.timings()[k].seconds - model_s0[k]) * 1e9 / (o.steps * n);
+    }
+    breakdown["integrate"] = (sim.integrate_seconds() - integ0) * 1e9 / (o.steps * n);
+  }
+  nlohmann::json out = bench_environment(o.threads);
+  out["bench"] = "contact";
+  out["packing"] = o.packing.empty() ? "built (seed " + std::to_string(o.seed) + ")" : o.packing;
+  out["particles"] = scene.particles.size();
+  out["steps"] = o.steps;
+  out["warmup"] = o.warmup;
+  out["repeat"] = o.repeat;
+  out["ns_per_particle_step"] = median(ns_samples);
+  out["ns_per_particle_step_samples"] = ns_samples;
+  // CPU time of all threads per particle-step: on a busy machine a steadier figure than wall
+  // time (for one thread they agree on an idle machine).
+  out["cpu_ns_per_particle_step"] = median(cpu_samples);
+  out["contacts_per_particle"] = contacts_per_particle;
+  out["neighbor_builds_per_1000_steps"] = builds_per_1000;
+  out["skin_m"] = o.skin_m;
+  out["ns_per_particle_step_by_part"] = breakdown;
+  out["setup_s"] = build_s;
+  std::cout << out.dump() << std::endl;
+}
+
+const BenchRegistrar kContactBench("contact", [](CLI::App& bench) {
+  auto opts = std::make_shared<ContactBenchOptions>();
+  auto* c = bench.add_subcommand("contact", "Contact-only scene: 10,000 spheres settled in a box");
+  c->add_option("--packing", opts->packing, "LAMMPS data file (Atoms # sphere); built if absent");
+  c->add_option("--warmup", opts->warmup, "untimed steps first")->check(CLI::NonNegativeNumber);
+  c->add_option("--steps", opts->steps, "timed steps")->check(CLI::PositiveNumber);
+  c->add_option("--threads", opts->threads, "OpenMP threads")->check(CLI::Range(1, 256));
+  c->add_option("--repeat", opts->repeat, "timed repetitions (median reported)")
+      ->check(CLI::Range(1, 100));
+  c->add_option("--skin", opts->skin_m, "neighbour skin (m)")->check(CLI::PositiveNumber);
+  c->add_option("--seed", opts->seed, "seed of the built packing");
+  c->callback([opts] { run_contact_bench(*opts); });
+});
+
+}  // namespace
+}  // namespace magbrush
