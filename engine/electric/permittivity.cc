@@ -33,8 +33,8 @@ MixingRule parse_mixing_rule(const std::string& name) {
 double mix_permittivity(double f, double eps_p, MixingRule rule) {
   switch (rule) {
     case MixingRule::kMaxwellGarnett: {
-      // Maxwell Garnett for spheres in a host of eps = 1 (e.g. Sihvola 1999, "Electromagnetic
-      // mixing formulas and applications", eq. 4.31): (e - 1)/(e + 2) = f (eps_p - 1)/(eps_p + 2).
+      // Maxwell Garnett for spheres in a host of eps = 1 (Sihvola 1999, "Electromagnetic
+      // mixing formulas and applications", ch. 3): (e - 1)/(e + 2) = f (eps_p - 1)/(eps_p + 2).
       const double beta = (eps_p - 1.0) / (eps_p + 2.0);
       return 1.0 + 3.0 * f * beta / (1.0 - f * beta);
     }
