@@ -175,4 +175,16 @@ FieldMapGrid annulus_grid(const RollGeometry& geometry, double thickness_m, doub
   return g;
 }
 
+std::shared_ptr<const FieldMap> make_sector_field(const MagnetConfig& config,
+                                                  const RollGeometry& geometry,
+                                                  double sector_start_deg, double sector_end_deg,
+                                                  double thickness_m, bool include_counter) {
+  constexpr double kSpacing_m = 5e-5;
+  constexpr int kOrder = 4;
+  auto exact = std::make_shared<MagnetAssembly>(make_magnet_assembly(config, geometry, include_counter));
+  return std::make_shared<FieldMap>(
+      exact, annulus_grid(geometry, thickness_m, sector_start_deg - 2, sector_end_deg + 2, kSpacing_m),
+      FieldInterpolation::kTaylor, kOrder);
+}
+
 }  // namespace magbrush

@@ -77,6 +77,15 @@ class FieldMap final : public ExternalField {
   std::vector<unsigned char> exact_only_;  // 1: node near a magnet, use the closed form
 };
 
+// The field a simulation should use (chosen by `magbrush bench field`, docs/physics.md): the
+// closed form of `config`, tabulated with kTaylor order 4 at 50 um spacing over the annulus
+// r in [R_mag, R_mag + thickness_m] and polar angles [sector_start_deg - 2, sector_end_deg + 2]
+// (carriers beyond it are evaluated exactly). About 1 s to build and 8 MB for +-90 deg, 1.2 mm.
+std::shared_ptr<const FieldMap> make_sector_field(const MagnetConfig& config,
+                                                  const RollGeometry& geometry,
+                                                  double sector_start_deg, double sector_end_deg,
+                                                  double thickness_m, bool include_counter = true);
+
 // A grid covering the annulus between the magnet sleeve (r = R_mag) and r = R_mag + thickness_m
 // around the magnet roll, over polar angles [angle_min_deg, angle_max_deg] (bounding box,
 // padded by one spacing).

@@ -136,6 +136,19 @@ TEST(FieldMap, OutsideGridAndNearMagnetsUsesClosedForm) {
   EXPECT_EQ(out[5].B_T, map.sample(s.carriers[5]).B_T);
 }
 
+TEST(FieldMap, SectorFieldIsTheMeasuredChoice) {
+  // Taylor order 4 at 50 um over the sector: same error bound as TaylorTableMatches... above.
+  const NipScene s;
+  MagnetConfig c = default_magnet_config();
+  c.counter_magnet.angle_deg = 5.0;
+  const auto field = make_sector_field(c, s.g, -30, 30, 1.2e-3);
+  EXPECT_EQ(field->interpolation(), FieldInterpolation::kTaylor);
+  EXPECT_EQ(field->taylor_order(), 4);
+  const Errors e = max_relative_errors(*s.src, *field, s.carriers);
+  EXPECT_LT(e.B, 2e-6);
+  EXPECT_LT(e.grad, 2e-4);
+}
+
 TEST(FieldMap, EmptyBoxOrBadSpacingIsRejected) {
   const NipScene s;
   FieldMapGrid g = s.grid(5e-5);
