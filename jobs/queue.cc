@@ -128,7 +128,15 @@ void bind_value(Stmt& s, int index, const json& v) {
     case json::value_t::null: s.bind_null(index); break;
     case json::value_t::boolean: s.bind(index, std::int64_t(v.get<bool>() ? 1 : 0)); break;
     case json::value_t::number_integer: s.bind(index, v.get<std::int64_t>()); break;
-    case json::value_t::number_unsigned: s.bind(index, v.get<double>()); break;
+    case json::value_t::number_unsigned: {
+      const auto u = v.get<std::uint64_t>();
+      if (u <= std::uint64_t(INT64_MAX)) {
+        s.bind(index, std::int64_t(u));
+      } else {
+        s.bind(index, double(u));
+      }
+      break;
+    }
     case json::value_t::number_float: s.bind(index, v.get<double>()); break;
     case json::value_t::string: s.bind(index, v.get<std::string>()); break;
     default: s.bind(index, v.dump()); break;
