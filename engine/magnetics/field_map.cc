@@ -42,9 +42,12 @@ FieldMap::FieldMap(std::shared_ptr<const MagnetAssembly> source, const FieldMapG
   else
     bilinear_.assign(n * 4, 0.0);
 
-  std::complex<double> d[8];
+  // Nodes are independent (each writes only its own slots): rows in parallel, same result for
+  // any thread count.
   const std::vector<MagnetBlock>& blocks = source_->blocks();
+#pragma omp parallel for schedule(static)
   for (long j = 0; j < ny_; ++j) {
+    std::complex<double> d[8];
     for (long i = 0; i < nx_; ++i) {
       const std::size_t node = static_cast<std::size_t>(j) * nx_ + i;
       const double x = grid.x_min_m + i * h, y = grid.y_min_m + j * h;

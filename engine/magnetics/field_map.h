@@ -61,7 +61,6 @@ class FieldMap final : public ExternalField {
   const MagnetAssembly& source() const { return *source_; }
 
  private:
-  bool cell_index(double x, double y, long& i, long& j) const;  // nearest node (Taylor)
   FieldSample sample_taylor(const Vec3& x_m) const;
   FieldSample sample_bilinear(const Vec3& x_m) const;
 
