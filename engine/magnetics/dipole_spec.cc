@@ -18,7 +18,7 @@ namespace {
 const char* const kKeys[] = {"method",        "relative_permeability", "cutoff_diameters",
                              "skin_diameters", "solver",               "tolerance",
                              "max_iterations", "damping",              "on_divergence",
-                             "update_interval_steps", "predictor"};
+                             "update_interval_steps", "predictor", "inner_tolerance_ratio"};
 
 // Range [lo, hi], or (lo, hi] when open_lo.
 double number(const nlohmann::json& j, const char* key, const std::string& pointer,
@@ -118,6 +118,8 @@ InducedDipoleOptions parse_dipoles(const nlohmann::json& j, const std::string& p
   o.on_divergence = choice(j, "on_divergence", pointer, o.on_divergence, kPolicies);
   o.update_interval_steps =
       integer(j, "update_interval_steps", pointer, o.update_interval_steps, 1, 1000000000);
+  o.inner_tolerance_ratio =
+      number(j, "inner_tolerance_ratio", pointer, o.inner_tolerance_ratio, 0.0, 1.0, true);
   o.predictor = choice(j, "predictor", pointer, o.predictor, kPredictors);
   validate(o);
   return o;
@@ -134,7 +136,8 @@ nlohmann::json to_json(const InducedDipoleOptions& o) {
                         {"damping", o.damping},
                         {"on_divergence", name_of(o.on_divergence, kPolicies)},
                         {"update_interval_steps", o.update_interval_steps},
-                        {"predictor", name_of(o.predictor, kPredictors)}};
+                        {"predictor", name_of(o.predictor, kPredictors)},
+                        {"inner_tolerance_ratio", o.inner_tolerance_ratio}};
 }
 
 }  // namespace magbrush

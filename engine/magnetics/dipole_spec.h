@@ -6,7 +6,8 @@
 //     "cutoff_diameters": 3.0,         // mutual pairs within cutoff (r_i + r_j), >= 1
 //     "skin_diameters": 0.1,           // neighbour-list skin, [0, 10]
 //     "solver": "krylov",              // "krylov" (conjugate gradients) | "fixed_point"
-//     "tolerance": 1e-6,               // relative residual, (0, 0.5]
+//     "tolerance": 1e-4,               // relative residual every solve ends below, (0, 0.5]
+//     "inner_tolerance_ratio": 1.0,    // iterating solves go to tolerance x this, (0, 1]
 //     "max_iterations": 500,           // per solve, >= 1
 //     "damping": 1.0,                  // fixed-point relaxation factor, (0, 1]
 //     "on_divergence": "krylov",       // fixed point diverged: "krylov" | "under_relax" | "error"

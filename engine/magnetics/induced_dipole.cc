@@ -47,6 +47,8 @@ void validate(const InducedDipoleOptions& o) {
   require_range("dipoles max_iterations", o.max_iterations, 1, 1.0e6);
   require_positive("dipoles damping", o.damping);
   require_range("dipoles damping", o.damping, 0.0, 1.0);
+  require_positive("dipoles inner_tolerance_ratio", o.inner_tolerance_ratio);
+  require_range("dipoles inner_tolerance_ratio", o.inner_tolerance_ratio, 0.0, 1.0);
   require_range("dipoles update_interval_steps", o.update_interval_steps, 1, 1.0e9);
 }
 
@@ -258,6 +260,7 @@ InducedDipoleModel::Attempt InducedDipoleModel::fixed_point(double omega, Eigen:
   double previous = kInf;
   double minimum = kInf;
   int rises = 0;
+  double target = options_.tolerance;
   for (;;) {
     coupling_.apply(y.data(), sy_.data());
     ++applies_;
@@ -265,10 +268,12 @@ InducedDipoleModel::Attempt InducedDipoleModel::fixed_point(double omega, Eigen:
     r_ = b_ - sy_;
     const double res = r_.norm() / b_norm;
     a.residual = res;
-    if (res <= options_.tolerance) {
+    if (res <= target) {
       a.converged = true;
       return a;
     }
+    // The guess fails the tolerance: iterate to the tighter inner tolerance.
+    target = options_.tolerance * options_.inner_tolerance_ratio;
     rises = res > previous ? rises + 1 : 0;
     minimum = std::min(minimum, res);
     if (rises >= kGrowthWindow || res > kBlowUp * minimum || !std::isfinite(res)) {
@@ -284,20 +289,35 @@ InducedDipoleModel::Attempt InducedDipoleModel::fixed_point(double omega, Eigen:
 
 InducedDipoleModel::Attempt InducedDipoleModel::krylov(Eigen::VectorXd& y, bool bicgstab) {
   Attempt a;
+  stats_.last_solver = bicgstab ? "bicgstab" : "cg";
+  if (options_.inner_tolerance_ratio < 1.0) {
+    // Does the guess already meet the tolerance? One product. (With a ratio of 1 the Krylov
+    // solver's own initial residual makes this check.)
+    sy_.resize(y.size());
+    coupling_.apply(y.data(), sy_.data());
+    ++applies_;
+    const double res = (b_ - sy_).norm() / b_.norm();
+    if (res <= options_.tolerance) {
+      a.converged = true;
+      a.iterations = 1;
+      a.residual = res;
+      return a;
+    }
+  }
+  const double target = options_.tolerance * options_.inner_tolerance_ratio;
   auto run = [&](auto& solver, const auto& matrix, bool counted) {
-    solver.setTolerance(options_.tolerance);
+    solver.setTolerance(target);
     solver.setMaxIterations(options_.max_iterations);
     solver.compute(matrix);
     y = solver.solveWithGuess(b_, y).eval();
     a.iterations = static_cast<int>(solver.iterations());
     a.residual = solver.error();
-    a.converged = solver.info() == Eigen::Success && a.residual <= options_.tolerance;
+    a.converged = solver.info() == Eigen::Success && a.residual <= target;
     if (counted) return;
     // Assembled matrix: Eigen's iterations() leaves out the final (converging) iteration and
     // the initial residual; BiCGSTAB uses two products per iteration.
     applies_ += (bicgstab ? 2 : 1) * (solver.iterations() + 1) + 1;
   };
-  stats_.last_solver = bicgstab ? "bicgstab" : "cg";
   using Sparse = Eigen::SparseMatrix<double, Eigen::RowMajor>;
   if (options_.assemble_matrix) {
     const Sparse s = coupling_.assemble();

@@ -75,8 +75,14 @@ struct InducedDipoleOptions {
   // Larger: fewer rebuilds, more listed pairs outside the cutoff.
   double skin_diameters = 0.1;
   DipoleSolver solver = DipoleSolver::kKrylov;
-  // Relative residual |b - S y| / |b| at which a solve stops; in (0, 1).
-  double tolerance = 1.0e-6;
+  // Every solve ends with a relative residual |b - S y| / |b| <= tolerance; in (0, 0.5]. The
+  // default 1e-4 keeps the solve error far below the cutoff error (~10% at 3 diameters in a
+  // dense bed, docs/physics.md).
+  double tolerance = 1.0e-4;
+  // When the initial guess fails the tolerance, the solve iterates on to tolerance times this
+  // ratio, in (0, 1], so that the next solves of a slowly moving bed start within tolerance and
+  // cost one operator product (the residual check). 1 = stop at the tolerance itself.
+  double inner_tolerance_ratio = 1.0;
   // Iterations per solve (and per fallback attempt) before Error(kDiverged); >= 1.
   int max_iterations = 500;
   // Fixed-point relaxation factor omega in (0, 1]: y <- y + omega (b - S y); 1 = plain Jacobi.
@@ -100,7 +106,8 @@ void validate(const InducedDipoleOptions& options);
 
 struct DipoleSolveStats {
   std::int64_t solves = 0;           // moment solves so far (kMutual)
-  std::int64_t iterations = 0;       // operator applications over all solves
+  std::int64_t iterations = 0;       // operator products S y over all solves (the residual
+                                     // check of the guess included)
   std::int64_t divergences = 0;      // fixed-point divergences detected (and recovered)
   int last_iterations = 0;
   double last_residual = 0.0;        // |b - S y| / |b| at the end of the last solve
@@ -137,6 +144,8 @@ class InducedDipoleModel final : public ForceModel {
   const DipoleSolveStats& stats() const { return stats_; }
   const InducedDipoleOptions& options() const { return options_; }
   double beta() const { return beta_; }
+  // Builds of the dipole neighbour list so far (0 with kExternal).
+  std::int64_t neighbor_builds() const { return list_ ? list_->builds() : 0; }
   // Solves the moments now for the given positions (regardless of the update interval) and
   // stores them; compute() calls it when due. `step` is used in error messages.
   void solve_moments(const ParticleStore& p, const Box& box, std::int64_t step);

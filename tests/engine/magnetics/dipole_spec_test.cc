@@ -35,7 +35,7 @@ TEST(DipoleSpec, RoundTripsEveryKey) {
                   {"solver", "fixed_point"},  {"tolerance", 1e-8},
                   {"max_iterations", 77},     {"damping", 0.7},
                   {"on_divergence", "error"}, {"update_interval_steps", 10},
-                  {"predictor", "linear"}};
+                  {"predictor", "linear"},    {"inner_tolerance_ratio", 0.5}};
   const InducedDipoleOptions o = parse_dipoles(j, "/dipoles");
   EXPECT_EQ(o.solver, DipoleSolver::kFixedPoint);
   EXPECT_EQ(o.on_divergence, DivergencePolicy::kError);
