@@ -324,6 +324,31 @@ std::string H5Dataset::read_string() const {
   return out;
 }
 
+std::vector<double> H5Dataset::read_row_doubles(hsize_t row) const {
+  quiet_hdf5();
+  const std::vector<hsize_t> dims = shape();
+  if (dims.empty() || row >= dims[0]) {
+    fail("row " + std::to_string(row) + " is beyond the " +
+             std::to_string(dims.empty() ? 0 : dims[0]) + " rows of",
+         "");
+  }
+  std::vector<hsize_t> start(dims.size(), 0), count(dims);
+  start[0] = row;
+  count[0] = 1;
+  H5Id file_space(H5Dget_space(id()), H5Sclose);
+  H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(),
+                      nullptr);
+  H5Id mem_space(H5Screate_simple(static_cast<int>(count.size()), count.data(), nullptr),
+                 H5Sclose);
+  std::vector<double> v(product(count));
+  if (!v.empty() &&
+      H5Dread(id(), H5T_NATIVE_DOUBLE, mem_space.get(), file_space.get(), H5P_DEFAULT,
+              v.data()) < 0) {
+    fail("cannot read row " + std::to_string(row) + " of", "");
+  }
+  return v;
+}
+
 void H5Dataset::append(std::span<const double> data, hsize_t rows) {
   append_raw(data.data(), H5T_NATIVE_DOUBLE, data.size(), rows);
 }

@@ -110,6 +110,8 @@ class H5Dataset : public H5Object {
   std::vector<double> read_doubles() const;       // converts integer data too
   std::vector<std::int64_t> read_int64s() const;  // REQUIRES: integer data
   std::string read_string() const;                // REQUIRES: scalar string dataset
+  // Row `row` along the first dimension (all of the other dimensions), as doubles.
+  std::vector<double> read_row_doubles(hsize_t row) const;
 
   // Extendable datasets (created by H5Group::create_extendable): appends `rows` rows along the
   // first dimension; `data` holds rows x (product of the other dimensions) values.
