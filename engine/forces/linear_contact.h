@@ -32,11 +32,10 @@ class LinearContact {
     require_range("friction coefficient", p.friction, 0.0, 10.0);
   }
 
-  ContactForce evaluate(const ContactKinematics& c, double dt_s, Vec3& spring) const {
-    const double f_n = p_.k_n_N_per_m * c.overlap - c.m_eff * p_.gamma_n_per_s * c.v_n;
-    return {f_n, tangential_spring_force(c, p_.k_t_N_per_m, c.m_eff * p_.gamma_t_per_s,
-                                         p_.friction, f_n, dt_s, spring)};
+  ContactCoefficients coefficients(double /*overlap*/, double /*r_eff*/, double m_eff) const {
+    return {p_.k_n_N_per_m, m_eff * p_.gamma_n_per_s, p_.k_t_N_per_m, m_eff * p_.gamma_t_per_s};
   }
+  double friction() const { return p_.friction; }
 
   double normal_tangent_stiffness(double, double) const { return p_.k_n_N_per_m; }
   double tangential_stiffness(double, double) const { return p_.k_t_N_per_m; }

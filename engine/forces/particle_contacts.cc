@@ -41,7 +41,6 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   const auto& offsets = list_.offsets();
   const auto& neighbors = list_.neighbors();
   const Box& box = ctx.box;
-  const bool any_periodic = box.periodic[0] || box.periodic[1] || box.periodic[2];
   const double dt = ctx.dt_s;
   const double vdw_reach = vdw_.reach_m();
   const bool vdw_on = vdw_reach > 0.0;
@@ -49,10 +48,8 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   double worst_ratio = 0.0;
   std::int64_t worst_particle = -1;
 
-  // Box lengths and periodic flags as locals: the compiler cannot keep members of `box` in
-  // registers across the force stores (they might alias), and this is the innermost loop.
-  const Vec3 box_len = box.length();
-  const bool per_x = box.periodic[0], per_y = box.periodic[1], per_z = box.periodic[2];
+  // Array pointers as locals: the compiler cannot keep vector members in registers across
+  // the force stores (they might alias), and this is the innermost loop.
   const Vec3* __restrict pos = p.position.data();
   const Vec3* __restrict vel = p.velocity.data();
   const Vec3* __restrict omg = p.angular_velocity.data();
@@ -61,6 +58,7 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   Vec3* __restrict spr = springs_.data();
   const std::uint32_t* __restrict off = offsets.data();
   const std::uint32_t* __restrict nbr = neighbors.data();
+  const std::uint8_t* __restrict img = list_.needs_image().data();
 
 #pragma omp parallel num_threads(threads) reduction(+ : contacts)
   {
@@ -90,11 +88,7 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
       for (std::uint32_t s = off[i]; s < s_end; ++s) {
         const std::uint32_t j = nbr[s];
         Vec3 d = xi - pos[j];
-        if (any_periodic) {
-          if (per_x) d.x() -= box_len.x() * (d.x() > 0.5 * box_len.x() ? 1.0 : (d.x() < -0.5 * box_len.x() ? -1.0 : 0.0));
-          if (per_y) d.y() -= box_len.y() * (d.y() > 0.5 * box_len.y() ? 1.0 : (d.y() < -0.5 * box_len.y() ? -1.0 : 0.0));
-          if (per_z) d.z() -= box_len.z() * (d.z() > 0.5 * box_len.z() ? 1.0 : (d.z() < -0.5 * box_len.z() ? -1.0 : 0.0));
-        }
+        if (img[s]) box.minimum_image(d);  // few pairs: those near a periodic face
         const double rj = rad[j];
         const double rsum = ri + rj;
         const double reach = rsum + vdw_reach;
@@ -121,20 +115,43 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
           my_ratio = overlap / std::min(ri, rj);
           my_particle = static_cast<std::int64_t>(i);
         }
-        // Relative velocity of the contact points: i's at x_i - r_i n, j's at x_j + r_j n.
-        const Vec3 v_rel = (vi - vel[j]) - (ri * wi + rj * omg[j]).cross(nrm);
-        const double v_n = v_rel.dot(nrm);
-        ContactKinematics c{nrm, overlap, v_n, v_rel - v_n * nrm, r_eff,
-                            1.0 / (inv_mi + inv_m[j])};
-        const ContactForce cf = law_.evaluate(c, dt, spring);
-        const Vec3 f = (cf.f_n - f_vdw) * nrm + cf.f_t;
-        fi += f;
-        force[j] -= f;
+        // Relative velocity of the contact points: i's at x_i - r_i n, j's at x_j + r_j n:
+        // v_rel = v_i - v_j - (r_i w_i + r_j w_j) x n.
+        const Vec3& vj = vel[j];
+        const Vec3& wj = omg[j];
+        const double wsx = ri * wi.x() + rj * wj.x();
+        const double wsy = ri * wi.y() + rj * wj.y();
+        const double wsz = ri * wi.z() + rj * wj.z();
+        const Vec3 v_rel(vi.x() - vj.x() - (wsy * nrm.z() - wsz * nrm.y()),
+                         vi.y() - vj.y() - (wsz * nrm.x() - wsx * nrm.z()),
+                         vi.z() - vj.z() - (wsx * nrm.y() - wsy * nrm.x()));
+        const ContactForce cf =
+            voigt_force(nrm, overlap, v_rel,
+                        law_.coefficients(overlap, r_eff, 1.0 / (inv_mi + inv_m[j])),
+                        law_.friction(), dt, spring);
+        const double fn = cf.f_n - f_vdw;
+        const double fx = fn * nrm.x() + cf.f_t.x();
+        const double fy = fn * nrm.y() + cf.f_t.y();
+        const double fz = fn * nrm.z() + cf.f_t.z();
+        fi.x() += fx;
+        fi.y() += fy;
+        fi.z() += fz;
+        Vec3& fj = force[j];
+        fj.x() -= fx;
+        fj.y() -= fy;
+        fj.z() -= fz;
         // Torques of the tangential force about each centre: (-r_i n) x F_t on i and
         // (r_j n) x (-F_t) on j.
-        const Vec3 n_x_ft = nrm.cross(cf.f_t);
-        ti -= ri * n_x_ft;
-        torque[j] -= rj * n_x_ft;
+        const double tx = nrm.y() * cf.f_t.z() - nrm.z() * cf.f_t.y();
+        const double ty = nrm.z() * cf.f_t.x() - nrm.x() * cf.f_t.z();
+        const double tz = nrm.x() * cf.f_t.y() - nrm.y() * cf.f_t.x();
+        ti.x() -= ri * tx;
+        ti.y() -= ri * ty;
+        ti.z() -= ri * tz;
+        Vec3& tj = torque[j];
+        tj.x() -= rj * tx;
+        tj.y() -= rj * ty;
+        tj.z() -= rj * tz;
       }
       force[i] += fi;
       torque[i] += ti;

@@ -41,15 +41,14 @@ class VoigtContact {
     eta_ratio_ = std::sqrt(kt_per_b_ / kn_per_b_);                 // eq. (8)
   }
 
-  ContactForce evaluate(const ContactKinematics& c, double dt_s, Vec3& spring) const {
-    const double b = std::sqrt(c.r_eff * c.overlap);  // Hertz contact radius
-    const double k_n = kn_per_b_ * b;
-    const double k_t = kt_per_b_ * b;
-    const double eta_n = 2.0 * std::sqrt(c.m_eff * k_n);  // eq. (7)
-    const double eta_t = eta_n * eta_ratio_;              // eq. (8)
-    const double f_n = k_n * c.overlap - eta_n * c.v_n;   // eq. (3)
-    return {f_n, tangential_spring_force(c, k_t, eta_t, material_.friction, f_n, dt_s, spring)};
+  // eqs. (5)-(8) at overlap delta: b = sqrt(R* delta).
+  ContactCoefficients coefficients(double overlap, double r_eff, double m_eff) const {
+    const double b = std::sqrt(r_eff * overlap);  // Hertz contact radius
+    const double k_n = kn_per_b_ * b;             // eq. (5)
+    const double eta_n = 2.0 * std::sqrt(m_eff * k_n);  // eq. (7)
+    return {k_n, eta_n, kt_per_b_ * b, eta_n * eta_ratio_};  // eqs. (6), (8)
   }
+  double friction() const { return material_.friction; }
 
   // Normal and tangential stiffness (tangent, N/m) and dashpots at a given overlap, for the
   // critical time step.

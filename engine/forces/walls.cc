@@ -133,46 +133,50 @@ void WallContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
     const int t = omp_get_thread_num();
     WallLoad* my = partial.data() + static_cast<std::size_t>(t) * nw;
     StabilityReport& my_worst = worst[t];
-#pragma omp for schedule(static)
-    for (std::size_t i = 0; i < n; ++i) {
-      const double r = p.radius[i];
-      for (std::size_t w = 0; w < nw; ++w) {
-        Vec3& spring = springs_[w][i];
-        if (gap_of(prepared[w], p.position[i], r) >= vdw_reach) {
+    const Vec3* __restrict pos = p.position.data();
+    const double* __restrict rad = p.radius.data();
+    Vec3* __restrict force = ctx.force.data();
+    Vec3* __restrict torque = ctx.torque.data();
+    for (std::size_t w = 0; w < nw; ++w) {
+      const PreparedWall pw = prepared[w];
+      Vec3* __restrict spr = springs_[w].data();
+      WallLoad load;
+#pragma omp for schedule(static) nowait
+      for (std::size_t i = 0; i < n; ++i) {
+        const double r = rad[i];
+        Vec3& spring = spr[i];
+        if (gap_of(pw, pos[i], r) >= vdw_reach) {  // out of reach: most particles
           spring.setZero();
           continue;
         }
-        const WallGeometry g = geometry(prepared[w], p.position[i], r);
+        const WallGeometry g = geometry(pw, pos[i], r);
         const double f_vdw = vdw_.attraction(g.gap, 2.0 * r);
         Vec3 f = -f_vdw * g.n;
-        Vec3 f_t = Vec3::Zero();
-        double f_n = 0.0;
         if (g.gap < 0.0) {
           const double overlap = -g.gap;
           const Vec3 v_rel = p.velocity[i] - r * p.angular_velocity[i].cross(g.n) - g.wall_velocity;
-          const double v_n = v_rel.dot(g.n);
-          ContactKinematics c{g.n, overlap, v_n, v_rel - v_n * g.n, g.r_eff, p.mass[i]};
-          const ContactForce cf = law_.evaluate(c, dt, spring);
+          const ContactForce cf =
+              voigt_force(g.n, overlap, v_rel, law_.coefficients(overlap, g.r_eff, p.mass[i]),
+                          law_.friction(), dt, spring);
           f += cf.f_n * g.n + cf.f_t;
-          f_t = cf.f_t;
-          f_n = cf.f_n;
-          ctx.torque[i] -= r * g.n.cross(cf.f_t);
+          torque[i] -= r * g.n.cross(cf.f_t);
           const double ratio = overlap / r;
           if (ratio > my_worst.max_overlap_ratio) {
             my_worst = {ratio, static_cast<std::int64_t>(i)};
           }
-          ++my[w].contacts;
-          my[w].shear_sum_N += f_t.norm();
-          my[w].normal_sum_N += f_n;
+          ++load.contacts;
+          load.shear_sum_N += cf.f_t.norm();
+          load.normal_sum_N += cf.f_n;
           // The particle pushes the wall with -f_t.
-          my[w].shear_along_motion_sum_N -= f_t.dot(g.motion_direction);
+          load.shear_along_motion_sum_N -= cf.f_t.dot(g.motion_direction);
         } else {
           spring.setZero();
         }
-        ctx.force[i] += f;
-        my[w].force_N -= f;
-        my[w].torque_z_N_m -= g.lever.x() * f.y() - g.lever.y() * f.x();
+        force[i] += f;
+        load.force_N -= f;
+        load.torque_z_N_m -= g.lever.x() * f.y() - g.lever.y() * f.x();
       }
+      my[w] = load;
     }
   }
   // Sum per-thread partials in thread order: deterministic for a given thread count.

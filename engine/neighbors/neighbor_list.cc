@@ -174,6 +174,30 @@ void NeighborList::build(const ParticleStore& p, const Box& box) {
     std::sort(row, row + k);
   }
 
+  // Pairs that may need the minimum image until the next rebuild (see needs_image()).
+  std::vector<std::uint8_t> near_face(n, 0);
+  const double margin = settings_.skin_m + 1e-12 * box.length().norm();
+  for (std::size_t i = 0; i < n; ++i) {
+    for (int k = 0; k < 3; ++k) {
+      if (!box.periodic[k]) continue;
+      const double x = p.position[i][k];
+      if (x - box.lo[k] < margin || box.hi[k] - x < margin) near_face[i] = 1;
+    }
+  }
+  needs_image_.assign(new_neighbors.size(), 0);
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::uint32_t s = new_offsets[i]; s < new_offsets[i + 1]; ++s) {
+      const std::uint32_t j = new_neighbors[s];
+      std::uint8_t flag = near_face[i] | near_face[j];
+      const Vec3 raw = p.position[i] - p.position[j];
+      for (int k = 0; k < 3; ++k) {
+        if (box.periodic[k] && std::abs(raw[k]) > 0.5 * (box.hi[k] - box.lo[k])) flag = 1;
+      }
+      needs_image_[s] = flag;
+    }
+  }
+
   // Map each new slot to the same pair's slot in the previous list (both rows are sorted).
   previous_slot_.assign(new_neighbors.size(), kNoSlot);
   if (offsets_.size() == n + 1) {

@@ -50,6 +50,11 @@ class NeighborList {
   const std::vector<std::uint32_t>& offsets() const { return offsets_; }
   const std::vector<std::uint32_t>& neighbors() const { return neighbors_; }
   const std::vector<std::uint32_t>& previous_slot() const { return previous_slot_; }
+  // Per slot: 1 when the pair may need the minimum image before the next rebuild (it was
+  // imaged at the build, or one of its particles lies within the skin of a periodic face and
+  // may wrap), else 0. Pairs with 0 can use x_i - x_j as it is: most pairs, so the pair loop
+  // skips the image arithmetic for them.
+  const std::vector<std::uint8_t>& needs_image() const { return needs_image_; }
   std::size_t num_pairs() const { return neighbors_.size(); }
   std::int64_t builds() const { return builds_; }
   const NeighborSettings& settings() const { return settings_; }
@@ -64,6 +69,7 @@ class NeighborList {
   std::vector<std::uint32_t> offsets_;
   std::vector<std::uint32_t> neighbors_;
   std::vector<std::uint32_t> previous_slot_;
+  std::vector<std::uint8_t> needs_image_;
   std::vector<Vec3> position_at_build_;
   std::int64_t builds_ = 0;
 
