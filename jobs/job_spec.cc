@@ -659,8 +659,12 @@ const std::vector<ForeignField>& dipole_fields() {
        "Moment solver for `mutual`: Krylov (conjugate gradients) on (I - beta T) m = m0, or "
        "(damped) fixed-point iteration, both warm-started.",
        {{"enum", {"krylov", "fixed_point"}}}},
-      {"tolerance", "number", "", "(0, 0.5]", "Relative residual at which a solve stops.",
+      {"tolerance", "number", "", "(0, 0.5]", "Relative residual every solve ends below.",
        {{"exclusiveMinimum", 0}, {"maximum", 0.5}}},
+      {"inner_tolerance_ratio", "number", "", "(0, 1]",
+       "A solve whose initial guess misses the tolerance iterates on to tolerance x this, so "
+       "that the next solves start within tolerance (1 = stop at the tolerance).",
+       {{"exclusiveMinimum", 0}, {"maximum", 1}}},
       {"max_iterations", "integer", "", "[1, 1000000]",
        "Iterations per solve (and per fallback attempt) before the run fails.",
        {{"minimum", 1}, {"maximum", 1000000}}},
