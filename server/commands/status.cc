@@ -27,7 +27,8 @@ void status(const StatusFlags& f) {
   ApiClient c(default_server_url(f.server), default_token(f.token));
   if (f.id.empty()) {
     std::vector<std::vector<json>> rows;
-    for (const auto& s : fetch(c, "/sweeps")["sweeps"]) {
+    const json list = fetch(c, "/sweeps");
+    for (const auto& s : list["sweeps"]) {
       const json& n = s["counts"];
       rows.push_back({s["id"], s["name"], s["job_count"], n["queued"], n["running"], n["succeeded"], n["failed"],
                       n["cancelled"], progress_bar(s["progress"].get<double>(), 20)});
@@ -47,7 +48,8 @@ void status(const StatusFlags& f) {
   if (!s["eta_s"].is_null()) std::printf(", ETA %.0f s", s["eta_s"].get<double>());
   std::printf("\n\n");
   std::vector<std::vector<json>> rows;
-  for (const auto& j : fetch(c, "/jobs?sweep=" + f.id + "&limit=10000")["jobs"]) {
+  const json jobs = fetch(c, "/jobs?sweep=" + f.id + "&limit=10000");
+  for (const auto& j : jobs["jobs"]) {
     rows.push_back({j["id"], j["state"], j["progress"], j["attempts"], j["cache"]["hit"],
                     j["error"].is_null() ? json() : json(j["error"]["code"].get<std::string>() + ": " +
                                                          j["error"]["message"].get<std::string>().substr(0, 60))});
