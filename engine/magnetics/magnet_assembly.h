@@ -5,7 +5,7 @@
 // The field is two-dimensional: B_z = 0 and nothing depends on z. Exact outside the magnets for
 // magnets of relative permeability 1 (no mutual demagnetisation, no soft iron, no carriers:
 // the carriers' own fields are the induced-dipole solver's business, eqs (10)-(11)).
-// Cost: about 30 ns per charged face (docs/physics.md "Magnetic field"); for many evaluations a
+// Cost: about 50 ns per charged face (docs/physics.md "Magnetic field"); for many evaluations a
 // FieldMap (field_map.h) tabulated from this is faster.
 #pragma once
 
