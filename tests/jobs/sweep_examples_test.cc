@@ -32,6 +32,13 @@ TEST(SweepExamples, EverySweepExampleExpandsIntoValidJobs) {
   EXPECT_GE(n, 3u);
 }
 
+TEST(SweepExamples, SweepBasesAreTheExampleJobSpecsTheyVary) {
+  // Kept identical so that an edit of the job examples reaches the sweeps (demo, paper series).
+  EXPECT_EQ(load("small-sweep.json")["base"], load("small.json"));
+  EXPECT_EQ(load("angle-sweep.json")["base"], load("table1-with.json"));
+  EXPECT_EQ(load("coercivity-sweep.json")["base"], load("table1-with.json"));
+}
+
 TEST(SweepExamples, AngleSweepMatchesThePerPointExampleSpecs) {
   // The range -10..10 by 5 gives the same canonical specs (and hashes) as angle-*.json.
   const auto jobs = expand_sweep(parse_sweep_spec(load("angle-sweep.json")), canonical_job_spec);
