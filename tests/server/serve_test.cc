@@ -38,6 +38,23 @@ std::pair<int, std::string> run_cli(std::vector<std::string> args, std::vector<s
 }
 
 // True when this build has `magbrush worker` (it needs the engine's run_job).
+// The small scene cut to a fraction of a millisecond of simulated time: a real run of the
+// engine that takes seconds, for the end-to-end tests.
+json tiny_spec() {
+  json spec = load_example("small.json");
+  spec["run"]["warmup_s"] = 1e-4;
+  spec["run"]["duration_s"] = 3e-4;
+  spec["outputs"]["snapshot_interval_s"] = 1e-4;
+  spec["outputs"]["checkpoint_interval_s"] = 1e-4;
+  return spec;
+}
+
+json tiny_sweep() {
+  json sweep = load_example("small-sweep.json");
+  sweep["base"] = tiny_spec();
+  return sweep;
+}
+
 bool have_worker_command() {
   const std::string help = run_cli({"--help"}).second;
   return help.find("\n  worker ") != std::string::npos;
@@ -132,7 +149,9 @@ TEST(ServeProcess, SweepEndToEndWithRealWorkersGivesASummaryTable) {
   if (!have_worker_command()) GTEST_SKIP() << "this build has no engine runner (magbrush worker) yet";
   TempDir dir;
   ServeProcess serve(dir.path().string(), {"--workers", "2", "--heartbeat-s", "0.5"});
-  auto [code, out] = run_cli({"submit", kExamples + "small-sweep.json", "--wait", "--poll-s", "0.5", "--server", serve.url()});
+  const std::string sweep_file = dir.file("tiny-sweep.json");
+  std::ofstream(sweep_file) << tiny_sweep().dump();
+  auto [code, out] = run_cli({"submit", sweep_file, "--wait", "--poll-s", "0.5", "--server", serve.url()});
   ASSERT_EQ(code, 0) << out;
   ApiClient c(serve.url(), "");
   const json t = c.get("/summary?sweep=1").json();
@@ -148,7 +167,7 @@ TEST(ServeProcess, WorkerKilledMidJobIsRequeuedAndCompletesWithTheSameResult) {
   TempDir dir;
   ServeProcess serve(dir.path().string(), {"--workers", "1", "--heartbeat-s", "0.2", "--lease-s", "5"});
   ApiClient c(serve.url(), "");
-  ASSERT_EQ(c.post("/jobs", load_example("small.json")).status, 201);
+  ASSERT_EQ(c.post("/jobs", tiny_spec()).status, 201);
   ASSERT_TRUE(eventually([&] { return c.get("/jobs/1").json()["state"] == "running"; }, 30.0));
   const auto workers = testing::children_of(serve.process().pid());
   ASSERT_EQ(workers.size(), 1u);
@@ -159,7 +178,7 @@ TEST(ServeProcess, WorkerKilledMidJobIsRequeuedAndCompletesWithTheSameResult) {
   const json first = c.get("/jobs/1").json();
   EXPECT_EQ(first["attempts"], 2);
   // A rerun of the same spec gives the same summary (determinism: same spec, seed, threads).
-  auto r = c.post("/jobs?rerun=true", load_example("small.json"));
+  auto r = c.post("/jobs?rerun=true", tiny_spec());
   ASSERT_EQ(r.status, 201);
   ASSERT_TRUE(eventually([&] { return c.get("/jobs/2").json()["state"] == "succeeded"; }, 300.0));
   EXPECT_EQ(c.get("/jobs/2").json()["summary"], first["summary"]);
