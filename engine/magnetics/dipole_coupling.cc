@@ -31,28 +31,31 @@ void DipoleCoupling::build(const ParticleStore& p, const Box& box, const Neighbo
   scale_.resize(n);
   for (std::size_t i = 0; i < n; ++i) scale_[i] = p.radius[i] * std::sqrt(p.radius[i]);
   offsets_ = list.offsets().data();
-  neighbors_ = list.neighbors().data();
   pair_.resize(list.num_pairs());
+  col_.resize(list.num_pairs());
+  row_end_.resize(n);
+  const std::uint32_t* listed = list.neighbors().data();
   std::size_t coupled = 0;
 #pragma omp parallel for schedule(dynamic, 256) reduction(+ : coupled)
   for (std::size_t i = 0; i < n; ++i) {
     const Vec3& xi = p.position[i];
     const double ri = p.radius[i];
+    // The pairs within the cutoff are packed at the front of the row's slots.
+    std::uint32_t k = offsets_[i];
     for (std::uint32_t s = offsets_[i]; s < offsets_[i + 1]; ++s) {
-      const std::uint32_t j = neighbors_[s];
+      const std::uint32_t j = listed[s];
       Vec3 d = xi - p.position[j];
       box.minimum_image(d);
       const double r2 = d.squaredNorm();
       const double cut = cutoff_scale * (ri + p.radius[j]);
-      PairGeometry& g = pair_[s];
-      if (r2 >= cut * cut) {
-        g = PairGeometry{0.0, 0.0, 0.0, 0.0};
-        continue;
-      }
+      if (r2 >= cut * cut) continue;  // in the skin
       const double inv_r = 1.0 / std::sqrt(r2);
-      g = PairGeometry{d.x() * inv_r, d.y() * inv_r, d.z() * inv_r, inv_r};
-      ++coupled;
+      pair_[k] = PairGeometry{d.x() * inv_r, d.y() * inv_r, d.z() * inv_r, inv_r};
+      col_[k] = j;
+      ++k;
     }
+    row_end_[i] = k;
+    coupled += k - offsets_[i];
   }
   coupled_pairs_ = coupled;
   applications_ = 0;
@@ -68,8 +71,8 @@ void DipoleCoupling::apply(const double* x, double* y) const {
     const double xi0 = x[3 * i], xi1 = x[3 * i + 1], xi2 = x[3 * i + 2];
     const double bsi = beta_ * s[i];
     double a0 = 0.0, a1 = 0.0, a2 = 0.0;
-    for (std::uint32_t k = offsets_[i]; k < offsets_[i + 1]; ++k) {
-      const std::uint32_t j = neighbors_[k];
+    for (std::uint32_t k = offsets_[i]; k < row_end_[i]; ++k) {
+      const std::uint32_t j = col_[k];
       const PairGeometry& g = pair_[k];
       // K_ij v = c (3 n (n . v) - v), c = beta s_i s_j / r^3
       const double c = bsi * s[j] * (g.inv_r * g.inv_r * g.inv_r);
@@ -99,9 +102,9 @@ void DipoleCoupling::pair_forces(const std::vector<Vec3>& m, std::vector<Vec3>& 
   auto row = [&](std::uint32_t i, std::vector<Vec3>& acc) {
     const Vec3& mi = m[i];
     Vec3 fi = Vec3::Zero();
-    for (std::uint32_t k = offsets_[i]; k < offsets_[i + 1]; ++k) {
+    for (std::uint32_t k = offsets_[i]; k < row_end_[i]; ++k) {
       const PairGeometry& g = pair_[k];
-      const std::uint32_t j = neighbors_[k];
+      const std::uint32_t j = col_[k];
       const Vec3& mj = m[j];
       // dipole_pair.h: F_ij = (3 k / r^4) [(m_i.n) m_j + (m_j.n) m_i + (m_i.m_j - 5 (m_i.n)(m_j.n)) n]
       const Vec3 nv(g.nx, g.ny, g.nz);
@@ -128,10 +131,9 @@ std::size_t DipoleCoupling::largest_cluster() const {
     return a;
   };
   for (std::size_t i = 0; i < n; ++i) {
-    for (std::uint32_t s = offsets_[i]; s < offsets_[i + 1]; ++s) {
-      if (pair_[s].inv_r == 0.0) continue;  // beyond the cutoff
+    for (std::uint32_t s = offsets_[i]; s < row_end_[i]; ++s) {
       const std::uint32_t a = find(static_cast<std::uint32_t>(i));
-      const std::uint32_t b = find(neighbors_[s]);
+      const std::uint32_t b = find(col_[s]);
       if (a != b) parent[std::max(a, b)] = std::min(a, b);
     }
   }
@@ -147,10 +149,9 @@ Eigen::SparseMatrix<double, Eigen::RowMajor> DipoleCoupling::assemble() const {
   entries.reserve(3 * n + 18 * coupled_pairs_);
   for (std::size_t k = 0; k < 3 * n; ++k) entries.emplace_back(k, k, 1.0);
   for (std::size_t i = 0; i < n; ++i) {
-    for (std::uint32_t s = offsets_[i]; s < offsets_[i + 1]; ++s) {
+    for (std::uint32_t s = offsets_[i]; s < row_end_[i]; ++s) {
       const PairGeometry& g = pair_[s];
-      if (g.inv_r == 0.0) continue;
-      const std::size_t j = neighbors_[s];
+      const std::size_t j = col_[s];
       const double c = beta_ * scale_[i] * scale_[j] * g.inv_r * g.inv_r * g.inv_r;
       const Vec3 nv(g.nx, g.ny, g.nz);
       const Mat3 k = c * (3.0 * nv * nv.transpose() - Mat3::Identity());

@@ -16,9 +16,9 @@
 // Pairs enter when |x_i - x_j| < cutoff_scale (r_i + r_j) (minimum image on periodic axes),
 // taken from a NeighborList whose listing radius covers that cutoff.
 //
-// Storage: per listed pair (parallel to the list's slots) the unit vector n = r_ij / r and
-// 1 / r (zero for listed pairs beyond the cutoff, i.e. in the skin, so the loops need no
-// branch); K_ij x = c (3 n (n . x) - x) with c = beta s_i s_j / r^3. The same geometry gives
+// Storage: per pair within the cutoff the unit vector n = r_ij / r, 1 / r and j, packed at the
+// front of row i's slots of the list (listed pairs beyond the cutoff, in the skin, are left
+// out, so a larger skin costs only in the build); K_ij x = c (3 n (n . x) - x) with c = beta s_i s_j / r^3. The same geometry gives
 // the pair forces at the positions of the solve without another square root. apply() runs the
 // half list once: each pair adds K_ij x_j to row i and K_ij x_i to row j, rows split into fixed
 // partitions of about equal pair counts, one scatter buffer per partition, summed in partition
@@ -114,9 +114,10 @@ class DipoleCoupling {
     double nx, ny, nz;  // unit vector from j to i
     double inv_r;       // 1/m; 0 beyond the cutoff
   };
-  const std::uint32_t* offsets_ = nullptr;    // the list's CSR, valid until it rebuilds
-  const std::uint32_t* neighbors_ = nullptr;
-  std::vector<PairGeometry> pair_;            // parallel to the list's slots
+  const std::uint32_t* offsets_ = nullptr;    // the list's row starts, valid until it rebuilds
+  std::vector<std::uint32_t> row_end_;        // row i's coupled pairs: [offsets_[i], row_end_[i])
+  std::vector<std::uint32_t> col_;            // j of each coupled pair
+  std::vector<PairGeometry> pair_;            // geometry of each coupled pair
   double beta_ = 0.0;
   std::vector<double> scale_;
   std::size_t coupled_pairs_ = 0;

@@ -39,6 +39,7 @@ struct DipoleBenchOptions {
   int repeat = 1;
   double field_T = 0.1;
   double skin_m = 5e-6;
+  double dipole_skin_diameters = InducedDipoleOptions{}.skin_diameters;
   std::uint64_t seed = 1;
 };
 
@@ -67,6 +68,7 @@ void run_dipole_bench(const DipoleBenchOptions& o) {
   dip.tolerance = o.tolerance;
   dip.inner_tolerance_ratio = o.inner_ratio;
   dip.assemble_matrix = o.assemble;
+  dip.skin_diameters = o.dipole_skin_diameters;
   dip.predictor = o.predictor == "linear" ? InducedDipoleOptions::Predictor::kLinear
                                           : InducedDipoleOptions::Predictor::kPrevious;
   const auto field = std::make_shared<UniformField>(Vec3(0.0, o.field_T, 0.0));
@@ -149,6 +151,7 @@ void run_dipole_bench(const DipoleBenchOptions& o) {
     result["solver_used"] = st.last_solver;
     result["predictor"] = o.predictor;
     result["tolerance"] = o.tolerance;
+    result["dipole_skin_diameters"] = o.dipole_skin_diameters;
     result["inner_tolerance_ratio"] = o.inner_ratio;
     result["assembled_matrix"] = o.assemble;
     result["solves"] = solves;
@@ -196,6 +199,9 @@ const BenchRegistrar kDipoleBench("dipole", [](CLI::App& bench) {
       ->check(CLI::Range(1, 100));
   c->add_option("--field", o->field_T, "uniform field along +y (T)")->check(CLI::Range(0.0, 2.0));
   c->add_option("--seed", o->seed, "seed of the built packing");
+  c->add_option("--dipole-skin", o->dipole_skin_diameters,
+                "skin of the dipole neighbour list (diameters)")
+      ->check(CLI::Range(0.0, 10.0));
   c->callback([o] { run_dipole_bench(*o); });
 });
 

@@ -246,6 +246,7 @@ TEST(InducedDipole, HexMonolayerAcrossFieldDivergesUnderPlainIteration) {
     EXPECT_EQ(e.code(), Code::kDiverged);
     EXPECT_EQ(e.where().step, 42);
     const std::string what = e.what();
+    std::printf("%s\n", what.c_str());
     EXPECT_NE(what.find("largest coupled cluster 64 particles"), std::string::npos) << what;
     EXPECT_NE(what.find("diverged"), std::string::npos) << what;
     EXPECT_NE(what.find("relative residual"), std::string::npos) << what;
