@@ -181,7 +181,14 @@ TEST(ServeProcess, WorkerKilledMidJobIsRequeuedAndCompletesWithTheSameResult) {
   auto r = c.post("/jobs?rerun=true", tiny_spec());
   ASSERT_EQ(r.status, 201);
   ASSERT_TRUE(eventually([&] { return c.get("/jobs/2").json()["state"] == "succeeded"; }, 300.0));
-  EXPECT_EQ(c.get("/jobs/2").json()["summary"], first["summary"]);
+  // Wall-clock measures (wall_time_s, steps_per_s) differ between runs; every result equals.
+  json a = first["summary"], b = c.get("/jobs/2").json()["summary"];
+  for (const char* timing : {"wall_time_s", "steps_per_s"}) {
+    a.erase(timing);
+    b.erase(timing);
+  }
+  EXPECT_GT(a.size(), 5u);
+  EXPECT_EQ(a, b);
 }
 
 }  // namespace
