@@ -11,7 +11,6 @@
 #include <limits>
 
 #include "core/error.h"
-#include "core/units.h"
 #include "jobs/job_runner.h"
 
 namespace magbrush {
@@ -318,7 +317,7 @@ const Table<GeometrySpec>& geometry_table() {
              "enter here."),
       number("sector_end_deg", &S::sector_end_deg, closed(-180, 180), "deg",
              "Downstream edge of the sector; carriers leave here. The sector must hold the nip "
-             "window (outputs.nip_half_angle_deg) and the electric region."),
+             "window (outputs.nip_half_angle_deg)."),
   };
   return t;
 }
@@ -410,8 +409,8 @@ const Table<ElectricSpec>& electric_table() {
              "Finite-difference grid spacing; at most a quarter of the gap."),
       number("region_half_height_m", &S::region_half_height_m, above(0, 0.1), "m",
              "The potential is solved in the rectangle |y| <= this between the sleeves (3 mm "
-             "spans +-17 deg at the magnet-roll centre); it must lie inside the sector and be "
-             "below the development-roll radius."),
+             "spans +-17 deg at the magnet-roll centre); below both roll radii. Beyond the "
+             "sector the region holds no carriers."),
       number("region_margin_m", &S::region_margin_m, closed(0, 0.01), "m",
              "The rectangle reaches this far beyond the sleeve surfaces in x."),
       choice("mixing_rule", &S::mixing_rule,
@@ -794,14 +793,6 @@ void check_consistency(const JobSpec& s) {
             "region_half_height_m = " + num(e.region_half_height_m) +
                 " m must be below the smaller roll radius " + num(std::min(r_mag, r_dev)) + " m");
   }
-  // The region |y| <= h meets the magnet sleeve at +-asin(h / R_mag) about its centre.
-  const double el = std::asin(e.region_half_height_m / r_mag) * 180.0 / kPi;
-  if (g.sector_start_deg > -el || g.sector_end_deg < el) {
-    invalid("/electric/region_half_height_m",
-            "region_half_height_m = " + num(e.region_half_height_m) + " m spans +-" + num(el) +
-                " deg at the magnet sleeve, beyond the sector [" + num(g.sector_start_deg) +
-                ", " + num(g.sector_end_deg) + "] deg");
-  }
   if (!(g.gap_m > d_max)) {
     invalid("/geometry/gap_m", "gap_m = " + num(g.gap_m) +
                                    " m must exceed the largest carrier diameter " + num(d_max) +
@@ -900,6 +891,36 @@ double CarrierSpec::max_diameter_m() const {
 
 std::int64_t RunSpec::total_steps() const {
   return static_cast<std::int64_t>(std::llround(duration_s / dt_s));
+}
+
+NipElectricOptions nip_electric_options(const JobSpec& spec) {
+  const RollGeometry roll = spec.geometry.roll_geometry();
+  const ElectricSpec& e = spec.electric;
+  NipElectricOptions o;
+  o.geometry.magnet_radius_m = roll.magnet_roll_radius_m;
+  o.geometry.development_radius_m = roll.development_roll_radius_m;
+  o.geometry.gap_m = roll.gap_m;
+  o.geometry.spacing_m = e.grid_spacing_m;
+  o.geometry.half_height_m = e.region_half_height_m;
+  o.geometry.x_margin_m = e.region_margin_m;
+  o.bias.offset_V = e.offset_V;
+  o.bias.amplitude_V = e.amplitude_V;
+  o.bias.frequency_Hz = e.frequency_Hz;
+  o.carrier_eps_r = spec.carriers.relative_permittivity;
+  o.mixing_rule = e.mixing_rule;
+  o.solver.relative_tolerance = e.tolerance;
+  o.solver.max_iterations = static_cast<int>(e.max_iterations);
+  return o;
+}
+
+FieldMapGrid field_map_grid(const FieldMapSpec& f) {
+  FieldMapGrid g;
+  g.x_min_m = f.x_min_m;
+  g.x_max_m = f.x_max_m;
+  g.y_min_m = f.y_min_m;
+  g.y_max_m = f.y_max_m;
+  g.spacing_m = f.spacing_m;
+  return g;
 }
 
 JobSpec parse_job_spec(const json& spec) {

@@ -21,8 +21,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include "electric/nip_potential.h"
 #include "electric/permittivity.h"
 #include "magnetics/dipole_spec.h"
+#include "magnetics/field_map.h"
 #include "magnetics/magnet_config.h"
 #include "magnetics/roll_geometry.h"
 
@@ -161,6 +163,13 @@ JobSpec parse_job_spec(const nlohmann::json& spec);
 
 // The canonical JSON of a spec: every key present; parse_job_spec(to_json(s)) == s.
 nlohmann::json to_json(const JobSpec& spec);
+
+// The options of the nip potential solver (electric/nip_potential.h) that `spec` asks for:
+// roll geometry, grid, region, bias, carrier permittivity, mixing rule and solver settings.
+NipElectricOptions nip_electric_options(const JobSpec& spec);
+
+// The field-map rectangle of /outputs/field_map (magnetics/field_map.h).
+FieldMapGrid field_map_grid(const FieldMapSpec& field_map);
 
 // The JSON Schema (2020-12) of a job spec, generated from the field tables.
 nlohmann::json job_spec_schema();
