@@ -8,8 +8,8 @@
 
 namespace magbrush {
 
-// Columns padded to their widest cell, a rule under the header. Numbers print in their
-// shortest exact form, null as "-".
+// Columns padded to their widest cell, a rule under the header. Integers print exactly,
+// reals to 6 significant digits, null as "-".
 std::string text_table(const std::vector<std::string>& header,
                        const std::vector<std::vector<nlohmann::json>>& rows);
 
