@@ -191,5 +191,38 @@ TEST(ServeProcess, WorkerKilledMidJobIsRequeuedAndCompletesWithTheSameResult) {
   EXPECT_EQ(a, b);
 }
 
+TEST(ServeProcess, ServerKilledMidSweepWithRealWorkersFinishesEveryJobOnce) {
+  if (!have_worker_command()) GTEST_SKIP() << "this build has no engine runner (magbrush worker) yet";
+  TempDir dir;
+  const std::vector<std::string> flags = {"--workers", "1", "--heartbeat-s", "0.3", "--lease-s", "3"};
+  {
+    ServeProcess serve(dir.path().string(), flags);
+    ApiClient c(serve.url(), "");
+    ASSERT_EQ(c.post("/sweeps", tiny_sweep()).status, 201);
+    // Kill the server while the sweep is part done: one job finished, the next one running.
+    ASSERT_TRUE(eventually([&] {
+      const json n = c.get("/sweeps/1").json()["counts"];
+      return n["succeeded"] == 1 && n["running"] == 1;
+    }, 120.0));
+    serve.process().kill_now(SIGKILL);  // its worker gets SIGTERM and drops its run
+  }
+  ServeProcess serve(dir.path().string(), flags);
+  ApiClient c(serve.url(), "");
+  ASSERT_TRUE(eventually([&] { return c.get("/sweeps/1").json()["finished"] == true; }, 240.0))
+      << c.get("/sweeps/1").body;
+  const json s = c.get("/sweeps/1").json();
+  EXPECT_EQ(s["counts"]["succeeded"], 3) << s.dump();
+  const json jobs = c.get("/jobs?sweep=1").json()["jobs"];
+  ASSERT_EQ(jobs.size(), 3u);
+  EXPECT_EQ(jobs[0]["attempts"], 1);  // finished before the kill: not run again
+  // Interrupted: run once more (or, if it finished in the moment before its worker stopped,
+  // completed by that worker against the restarted server).
+  EXPECT_GE(jobs[1]["attempts"].get<int>(), 1);
+  EXPECT_LE(jobs[1]["attempts"].get<int>(), 2);
+  EXPECT_EQ(jobs[2]["attempts"], 1);
+  EXPECT_EQ(c.get("/summary?sweep=1").json()["rows"].size(), 3u);  // one row per job
+  for (int id = 1; id <= 3; ++id) EXPECT_EQ(c.get("/jobs/" + std::to_string(id) + "/result").status, 200);
+}
+
 }  // namespace
 }  // namespace magbrush
