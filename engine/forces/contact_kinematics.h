@@ -39,33 +39,46 @@ struct ContactForce {
 // contact; the peers' results carry the same approximation. When the Coulomb cap applies, xi is
 // reset to the displacement the capped force implies (xi = -(F_t + c_t v_t) / k_t), so sliding
 // stores no energy.
+//
+// Written on components, branch-free (the Coulomb cap is a select), so that the batched pair
+// kernel can evaluate it for several contacts at once in SIMD lanes; voigt_force() below is the
+// same arithmetic on 3-vectors. Inputs: n, overlap, v_rel, k, mu, dt; in/out: spring s;
+// outputs: f_n and F_t.
+inline void voigt_force_xyz(double nx, double ny, double nz, double overlap, double vx,
+                            double vy, double vz, const ContactCoefficients& k, double mu,
+                            double dt_s, double& sx, double& sy, double& sz, double& f_n,
+                            double& ftx, double& fty, double& ftz) {
+  const double v_n = vx * nx + vy * ny + vz * nz;
+  const double vtx = vx - v_n * nx, vty = vy - v_n * ny, vtz = vz - v_n * nz;
+  f_n = k.k_n * overlap - k.c_n * v_n;                          // eq. (3)
+  const double sn = sx * nx + sy * ny + sz * nz;
+  const double rx = sx + (vtx * dt_s - sn * nx);                // rotated and incremented xi
+  const double ry = sy + (vty * dt_s - sn * ny);
+  const double rz = sz + (vtz * dt_s - sn * nz);
+  const double tx = -(k.k_t * rx + k.c_t * vtx);                // eq. (4), before the cap
+  const double ty = -(k.k_t * ry + k.c_t * vty);
+  const double tz = -(k.k_t * rz + k.c_t * vtz);
+  const double cap = mu * std::abs(f_n);
+  const double f2 = tx * tx + ty * ty + tz * tz;
+  const bool slides = f2 > cap * cap;
+  // sqrt(f2) > 0 whenever slides; the select keeps the unused lanes harmless.
+  const double scale = slides ? cap / std::sqrt(slides ? f2 : 1.0) : 1.0;
+  ftx = tx * scale;
+  fty = ty * scale;
+  ftz = tz * scale;
+  const double inv_kt = 1.0 / k.k_t;
+  sx = slides ? -(ftx + k.c_t * vtx) * inv_kt : rx;
+  sy = slides ? -(fty + k.c_t * vty) * inv_kt : ry;
+  sz = slides ? -(ftz + k.c_t * vtz) * inv_kt : rz;
+}
+
 inline ContactForce voigt_force(const Vec3& n, double overlap, const Vec3& v_rel,
                                 const ContactCoefficients& k, double mu, double dt_s,
                                 Vec3& spring) {
-  const double nx = n.x(), ny = n.y(), nz = n.z();
-  const double v_n = v_rel.x() * nx + v_rel.y() * ny + v_rel.z() * nz;
-  const double vtx = v_rel.x() - v_n * nx, vty = v_rel.y() - v_n * ny, vtz = v_rel.z() - v_n * nz;
-  const double f_n = k.k_n * overlap - k.c_n * v_n;
   double sx = spring.x(), sy = spring.y(), sz = spring.z();
-  const double sn = sx * nx + sy * ny + sz * nz;
-  sx += vtx * dt_s - sn * nx;
-  sy += vty * dt_s - sn * ny;
-  sz += vtz * dt_s - sn * nz;
-  double ftx = -(k.k_t * sx + k.c_t * vtx);
-  double fty = -(k.k_t * sy + k.c_t * vty);
-  double ftz = -(k.k_t * sz + k.c_t * vtz);
-  const double cap = mu * std::abs(f_n);
-  const double f2 = ftx * ftx + fty * fty + ftz * ftz;
-  if (f2 > cap * cap) {
-    const double scale = cap / std::sqrt(f2);
-    ftx *= scale;
-    fty *= scale;
-    ftz *= scale;
-    const double inv_kt = 1.0 / k.k_t;
-    sx = -(ftx + k.c_t * vtx) * inv_kt;
-    sy = -(fty + k.c_t * vty) * inv_kt;
-    sz = -(ftz + k.c_t * vtz) * inv_kt;
-  }
+  double f_n, ftx, fty, ftz;
+  voigt_force_xyz(n.x(), n.y(), n.z(), overlap, v_rel.x(), v_rel.y(), v_rel.z(), k, mu, dt_s,
+                  sx, sy, sz, f_n, ftx, fty, ftz);
   spring = Vec3(sx, sy, sz);
   return {f_n, Vec3(ftx, fty, ftz)};
 }

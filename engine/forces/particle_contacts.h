@@ -7,6 +7,15 @@
 // separates. Forces on both particles of a pair are accumulated in per-thread buffers that are
 // summed in thread order, so a run is bit-identical for a given thread count (the order of
 // floating-point sums, and so the last bits, differs between thread counts).
+//
+// Without van der Waals (the contact-only case, e.g. the benchmark) the pair loop runs in
+// blocks of particles, in three passes per block: (1) the list's pairs are tested for
+// overlap and the inputs of the overlapping ones gathered into small structure-of-arrays
+// buffers; (2) the contact law is evaluated over those buffers in one SIMD loop (no gathers,
+// no branches: AVX2/AVX-512 lanes when built for such a CPU, two SSE2 lanes otherwise);
+// (3) forces, torques and springs are scattered back in the original pair order, so the sums
+// are the same as those of the one-pass loop, which is kept for the van der Waals case and for
+// builds with errno-setting sqrt (GCC does not vectorise pass 2 there; see compute()).
 #pragma once
 
 #include <memory>
@@ -49,6 +58,19 @@ class ParticleContacts final : public ForceModel {
   NeighborList list_;
   std::vector<Vec3> springs_;
   std::vector<std::vector<Vec3>> thread_force_, thread_torque_;
+
+  // Per-thread scratch of the blocked contact-only kernel (see the file comment).
+  struct ContactBatch {
+    std::vector<double> dx, dy, dz, dist2, ri, rj, inv_m_sum;  // geometry and masses
+    std::vector<double> dvx, dvy, dvz, wsx, wsy, wsz;          // v_i - v_j, r_i w_i + r_j w_j
+    std::vector<double> sx, sy, sz;                             // springs (in and out)
+    std::vector<double> fx, fy, fz, tx, ty, tz, overlap;        // results
+    std::vector<std::uint32_t> slot, partner;
+    std::vector<std::uint32_t> row_end;  // per particle of the block: end of its contacts
+    void reserve(std::size_t pairs, std::size_t rows);
+  };
+  std::vector<ContactBatch> batch_;
+  void compute_blocked(const ParticleStore& p, ForceContext& ctx, int threads);
   ContactStatistics stats_;
   StabilityReport stability_;
   double reference_overlap_ratio_ = 0.05;
