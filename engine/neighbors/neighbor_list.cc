@@ -21,9 +21,13 @@ bool NeighborList::needs_rebuild(const ParticleStore& p, const Box& box) const {
   bool moved = false;
 #pragma omp parallel for schedule(static) reduction(|| : moved)
   for (std::size_t i = 0; i < n; ++i) {
+    // The minimum image never lengthens d, so it is needed only when the raw displacement
+    // exceeds the limit (rare: a particle that moved, or wrapped across a periodic face).
     Vec3 d = p.position[i] - position_at_build_[i];
-    box.minimum_image(d);
-    if (d.squaredNorm() > limit2) moved = true;
+    if (d.squaredNorm() > limit2) {
+      box.minimum_image(d);
+      if (d.squaredNorm() > limit2) moved = true;
+    }
   }
   return moved;
 }
