@@ -1,0 +1,298 @@
+#include "jobs/nip_scene.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "core/error.h"
+#include "core/units.h"
+#include "forces/gravity.h"
+#include "magnetics/magnet_assembly.h"
+
+namespace magbrush {
+namespace {
+
+constexpr double kDeg = kPi / 180.0;
+
+Vec3 polar(double r, double theta_deg, double z) {
+  return Vec3(r * std::cos(theta_deg * kDeg), r * std::sin(theta_deg * kDeg), z);
+}
+
+// Carrier diameters: all diameter_m, or log-normal with geometric std sigma_g truncated at
+// d50 sigma_g^(+-k) (inverse-CDF sampling of a truncated normal in log d by rejection).
+std::vector<double> draw_diameters(const CarrierSpec& c, std::mt19937_64& rng) {
+  std::vector<double> d(static_cast<std::size_t>(c.count), c.diameter_m);
+  if (c.diameter_geometric_std <= 1.0) return d;
+  const double s = std::log(c.diameter_geometric_std);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  for (auto& x : d) {
+    double u;
+    do u = normal(rng);
+    while (std::abs(u) > c.diameter_truncation_sigmas);
+    x = c.diameter_m * std::exp(s * u);
+  }
+  return d;
+}
+
+}  // namespace
+
+double NipScene::angle_deg(const Vec3& x) { return std::atan2(x.y(), x.x()) / kDeg; }
+
+NipScene::NipScene(const JobSpec& spec)
+    : spec_(spec),
+      rolls_(spec.geometry.roll_geometry()),
+      v_sleeve_(spec.motion.magnet_sleeve_speed_m_per_s),
+      rng_(static_cast<std::uint64_t>(spec.run.seed)) {
+  const auto& g = spec_.geometry;
+  const auto& c = spec_.carriers;
+  const double d_max = c.max_diameter_m();
+  // Carriers farther than this from the sleeve have left the brush: they re-enter upstream.
+  outer_radius_m_ = rolls_.magnet_roll_radius_m +
+                    std::max({2.0e-3, 4.0 * spec_.supply.layer_thickness_m, 20.0 * d_max});
+
+  // The box: the sector's bounding rectangle (5 deg and 0.5 mm of slack), periodic in z.
+  Box box;
+  double x_lo = 1e9, x_hi = -1e9, y_lo = 1e9, y_hi = -1e9;
+  for (double r : {rolls_.magnet_roll_radius_m - d_max, outer_radius_m_}) {
+    for (double a = g.sector_start_deg - 5.0; a <= g.sector_end_deg + 5.0 + 1e-9; a += 0.5) {
+      const Vec3 x = polar(r, a, 0.0);
+      x_lo = std::min(x_lo, x.x());
+      x_hi = std::max(x_hi, x.x());
+      y_lo = std::min(y_lo, x.y());
+      y_hi = std::max(y_hi, x.y());
+    }
+  }
+  box.lo = Vec3(x_lo - 5e-4, y_lo - 5e-4, 0.0);
+  box.hi = Vec3(x_hi + 5e-4, y_hi + 5e-4, g.axial_length_m);
+  box.periodic = {false, false, true};
+
+  SimulationSettings s;
+  s.dt_s = spec_.run.dt_s;
+  s.threads = static_cast<int>(spec_.run.threads);
+  s.stability.check_every = spec_.run.monitor_every;
+  s.stability.max_overlap_ratio = spec_.run.max_overlap_ratio;
+  sim_ = std::make_unique<Simulation>(ParticleStore{}, box, s);
+  fill();
+
+  if (c.damping_ratio != 1.0) {
+    // The contact law implements eq. (7) as written (critical damping); a scaled dashpot is
+    // not wired into it yet, and a spec must not be silently run with another value.
+    throw Error(Code::kInvalidInput,
+                "damping_ratio = " + std::to_string(c.damping_ratio) +
+                    " is not supported yet: the scene runs eq. (7) as written (allowed: 1)",
+                Where{.pointer = "/carriers/damping_ratio"});
+  }
+  VoigtMaterial material;
+  material.young_modulus_Pa = c.young_modulus_Pa;
+  material.poisson_ratio = c.poisson_ratio;
+  material.friction = c.friction_coefficient;
+  VanDerWaalsParams vdw;
+  vdw.hamaker_J = c.hamaker_J;
+  vdw.min_gap_m = c.vdw_min_separation_m;
+  vdw.cutoff_gap_m = c.vdw_cutoff_separation_m;
+  vdw.enabled = c.hamaker_J > 0.0;
+  const VoigtContact law(material);
+  contacts_ = &sim_->add(std::make_unique<ParticleContacts<VoigtContact>>(law, vdw, 0.04 * d_max));
+  const double v_dev = spec_.motion.development_roll_speed_m_per_s;
+  std::vector<Wall> walls{
+      {"magnet_sleeve", CylinderWall{0.0, 0.0, rolls_.magnet_roll_radius_m, v_sleeve_}},
+      // Counter-rotating rolls: the development-roll surface at the nip (its -x side) moves
+      // along +y like the sleeve, which for a roll centred at +x is a clockwise turn.
+      {"development_roll",
+       CylinderWall{rolls_.development_roll_centre_m().x(), 0.0,
+                    rolls_.development_roll_radius_m,
+                    spec_.motion.counter_rotating ? -v_dev : v_dev}}};
+  walls_ = &sim_->add(std::make_unique<WallContacts<VoigtContact>>(law, vdw, walls));
+  walls_->check_initial_overlaps(sim_->particles());
+  if (spec_.dipoles.relative_permeability > 1.0) {
+    auto field = make_sector_field(spec_.magnets, rolls_, g.sector_start_deg, g.sector_end_deg,
+                                   outer_radius_m_ - rolls_.magnet_roll_radius_m,
+                                   spec_.magnets.counter_magnet.installed);
+    dipoles_ = &sim_->add(std::make_unique<InducedDipoleModel>(field, spec_.dipoles));
+  }
+  sim_->add(std::make_unique<Gravity>(Vec3(0.0, -9.81, 0.0)));
+  sim_->setup();
+}
+
+void NipScene::fill() {
+  const auto& g = spec_.geometry;
+  const auto& c = spec_.carriers;
+  const double phi = spec_.supply.solid_fraction;
+  std::vector<double> diam = draw_diameters(c, rng_);
+  const double d_max = c.max_diameter_m();
+  // A simple cubic arrangement of spacing a fills the fraction (pi/6) (d/a)^3 = phi.
+  const double a = std::max(d_max * 1.02, c.diameter_m * std::cbrt(kPi / (6.0 * phi)));
+  const double sector_deg = g.sector_end_deg - g.sector_start_deg;
+  const int nz = std::max(1, static_cast<int>(std::floor(g.axial_length_m / a)));
+  ParticleStore& p = sim_->particles();
+  p.reserve(diam.size());
+  std::uniform_real_distribution<double> jitter(-0.01 * a, 0.01 * a);
+  std::size_t placed = 0;
+  for (int layer = 0; placed < diam.size(); ++layer) {
+    const double r = rolls_.magnet_roll_radius_m + 0.5 * d_max * 1.01 + layer * a;
+    if (r > outer_radius_m_ - a) {
+      throw Error(Code::kInvalidInput,
+                  std::to_string(c.count) + " carriers do not fit in the sector: " +
+                      std::to_string(placed) + " placed in layers up to " +
+                      std::to_string(r - rolls_.magnet_roll_radius_m) +
+                      " m above the sleeve; reduce /carriers/count or widen the sector",
+                  Where{.pointer = "/carriers/count"});
+    }
+    const int n_theta = static_cast<int>(std::floor(sector_deg * kDeg * r / a));
+    std::vector<int> sites(static_cast<std::size_t>(n_theta) * nz);
+    std::iota(sites.begin(), sites.end(), 0);
+    std::shuffle(sites.begin(), sites.end(), rng_);  // a partial last layer spreads evenly
+    for (int site : sites) {
+      if (placed == diam.size()) break;
+      const double theta = g.sector_start_deg + (site / nz + 0.5) * sector_deg / n_theta;
+      const double z = (site % nz + 0.5) * g.axial_length_m / nz;
+      Vec3 x = polar(r + std::abs(jitter(rng_)), theta, z + jitter(rng_));
+      sim_->box().wrap(x);
+      const std::size_t i = p.add(x, 0.5 * diam[placed], c.density_kg_m3);
+      p.velocity[i] = v_sleeve_ * Vec3(-std::sin(theta * kDeg), std::cos(theta * kDeg), 0.0);
+      ++placed;
+    }
+  }
+}
+
+bool NipScene::place_in_supply(std::size_t i) {
+  ParticleStore& p = sim_->particles();
+  const auto& g = spec_.geometry;
+  const double r_i = p.radius[i];
+  const double r0 = rolls_.magnet_roll_radius_m;
+  const double h = std::max(spec_.supply.layer_thickness_m, 4.0 * r_i);
+  const double width_deg = std::max(1.0, 6.0 * r_i / r0 / kDeg);
+  // The carriers already in the entering zone (plus a margin), to test candidate spots.
+  std::vector<std::size_t> zone;
+  for (std::size_t k = 0; k < p.size(); ++k) {
+    if (k == i) continue;
+    const double a = angle_deg(p.position[k]);
+    if (a < g.sector_start_deg + width_deg + 2.0 * r_i / r0 / kDeg) zone.push_back(k);
+  }
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const Box& box = sim_->box();
+  auto free_at = [&](const Vec3& x) {
+    for (std::size_t k : zone) {
+      Vec3 d = x - p.position[k];
+      box.minimum_image(d);
+      const double reach = r_i + p.radius[k];
+      if (d.squaredNorm() < reach * reach) return false;
+    }
+    return true;
+  };
+  Vec3 x;
+  bool found = false;
+  for (int attempt = 0; attempt < 200 && !found; ++attempt) {
+    const double r = r0 + r_i * 1.01 + u(rng_) * (h - 2.0 * r_i);
+    x = polar(r, g.sector_start_deg + u(rng_) * width_deg, u(rng_) * g.axial_length_m);
+    found = free_at(x);
+  }
+  if (!found) {
+    // The entering layer is full: drop the carrier onto it from above.
+    double top = r0;
+    for (std::size_t k : zone) top = std::max(top, std::hypot(p.position[k].x(), p.position[k].y()));
+    x = polar(top + 2.1 * r_i, g.sector_start_deg + 0.5 * width_deg, u(rng_) * g.axial_length_m);
+  }
+  box.wrap(x);
+  const double theta = angle_deg(x) * kDeg;
+  p.position[i] = x;
+  p.velocity[i] = v_sleeve_ * Vec3(-std::sin(theta), std::cos(theta), 0.0);
+  p.angular_velocity[i].setZero();
+  for (auto& s : walls_->springs()) {
+    if (i < s.size()) s[i].setZero();
+  }
+  return found;
+}
+
+void NipScene::recycle() {
+  ParticleStore& p = sim_->particles();
+  const auto& g = spec_.geometry;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const Vec3& x = p.position[i];
+    const double a = angle_deg(x);
+    const double r = std::hypot(x.x(), x.y());
+    if (a > g.sector_end_deg || a < g.sector_start_deg - 1.0 || r > outer_radius_m_) {
+      place_in_supply(i);
+      ++recycled_;
+    }
+  }
+}
+
+void NipScene::step() {
+  sim_->step();
+  if (spec_.supply.recycle && sim_->step_index() % recycle_every_ == 0) recycle();
+}
+
+NipObservation NipScene::observe() const {
+  NipObservation o;
+  const ParticleStore& p = sim_->particles();
+  const double half = spec_.outputs.nip_half_angle_deg;
+  for (const Vec3& x : p.position) {
+    if (std::abs(angle_deg(x)) <= half) o.carriers_in_nip += 1.0;
+  }
+  const WallLoad& dev = walls_->loads()[1];
+  o.dev_contacts = static_cast<double>(dev.contacts);
+  if (dev.contacts > 0) {
+    o.shear_per_contact_uN = 1e6 * dev.shear_sum_N / static_cast<double>(dev.contacts);
+    o.dev_drag_per_contact_uN =
+        1e6 * dev.shear_along_motion_sum_N / static_cast<double>(dev.contacts);
+  }
+  o.dev_torque_N_m = dev.torque_z_N_m;
+  return o;
+}
+
+std::vector<double> NipScene::bin_centres_deg() const {
+  const auto& g = spec_.geometry;
+  const auto n = static_cast<std::size_t>(spec_.outputs.angle_bins);
+  std::vector<double> c(n);
+  const double w = (g.sector_end_deg - g.sector_start_deg) / static_cast<double>(n);
+  for (std::size_t k = 0; k < n; ++k) c[k] = g.sector_start_deg + (k + 0.5) * w;
+  return c;
+}
+
+namespace {
+template <class F>
+void for_each_bin(const JobSpec& spec, const ParticleStore& p, F&& f) {
+  const auto& g = spec.geometry;
+  const auto n = spec.outputs.angle_bins;
+  const double w = (g.sector_end_deg - g.sector_start_deg) / static_cast<double>(n);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const auto bin = static_cast<std::int64_t>(
+        std::floor((NipScene::angle_deg(p.position[i]) - g.sector_start_deg) / w));
+    if (bin >= 0 && bin < n) f(static_cast<std::size_t>(bin), i);
+  }
+}
+}  // namespace
+
+std::vector<double> NipScene::speed_profile() const {
+  const auto n = static_cast<std::size_t>(spec_.outputs.angle_bins);
+  std::vector<double> sum(n, 0.0), count(n, 0.0);
+  const ParticleStore& p = sim_->particles();
+  for_each_bin(spec_, p, [&](std::size_t b, std::size_t i) {
+    sum[b] += p.velocity[i].norm() / v_sleeve_;
+    count[b] += 1.0;
+  });
+  for (std::size_t b = 0; b < n; ++b) sum[b] = count[b] > 0 ? sum[b] / count[b] : std::nan("");
+  return sum;
+}
+
+std::vector<double> NipScene::height_profile_m() const {
+  const auto n = static_cast<std::size_t>(spec_.outputs.angle_bins);
+  std::vector<double> h(n, 0.0);
+  const ParticleStore& p = sim_->particles();
+  const double r0 = rolls_.magnet_roll_radius_m;
+  for_each_bin(spec_, p, [&](std::size_t b, std::size_t i) {
+    const double top = std::hypot(p.position[i].x(), p.position[i].y()) + p.radius[i] - r0;
+    h[b] = std::max(h[b], top);
+  });
+  return h;
+}
+
+void NipScene::store_moments() {
+  ParticleStore& p = sim_->particles();
+  if (dipoles_ && dipoles_->moments().size() == p.size()) {
+    p.magnetic_moment = dipoles_->moments();
+  }
+}
+
+}  // namespace magbrush

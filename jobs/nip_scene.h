@@ -1,0 +1,91 @@
+// NipScene: the paper's simulation (Mio et al. 2008) built from a job spec: carriers on the
+// rotating magnet-roll sleeve, in the nip against the development roll.
+//
+// What it models, and what it leaves out (docs/physics.md "Nip scene"):
+//   - a sector [sector_start_deg, sector_end_deg] of the magnet roll around the nip, periodic
+//     along the axes (z, length axial_length_m); the magnets are static, the sleeves turn;
+//   - walls: the magnet sleeve (cylinder r = R_mag, surface speed v_s) and the development roll
+//     (cylinder of radius R_dev at (R_mag + gap + R_dev, 0), surface speed v_d), both with the
+//     carriers' contact law (eqs 3-8); van der Waals eq. (13); gravity 9.81 m/s^2 along -y (it
+//     is 1e-4 of the magnetic forces and the paper does not give the orientation);
+//   - induced dipoles in the magnets' field (eqs 9-12), options from /dipoles;
+//   - supply: the carriers start as a layer on the sleeve over the whole sector (thickness from
+//     the count, the sector and /supply/solid_fraction); a carrier leaving the sector (past the
+//     downstream edge, back past the upstream edge, or beyond the outer radius) re-enters at the
+//     upstream edge, at a free spot of the entering layer, moving with the sleeve. The count
+//     stays constant and the entering layer is what a doctor blade would deliver.
+// Deterministic in the spec's seed and thread count.
+#pragma once
+
+#include <memory>
+#include <random>
+#include <vector>
+
+#include "forces/particle_contacts.h"
+#include "forces/voigt_contact.h"
+#include "forces/walls.h"
+#include "jobs/job_spec.h"
+#include "magnetics/field_map.h"
+#include "magnetics/induced_dipole.h"
+#include "sim/simulation.h"
+
+namespace magbrush {
+
+// One row of the nip diagnostics.
+struct NipObservation {
+  double carriers_in_nip = 0.0;         // carriers with |theta| <= nip half angle
+  double dev_contacts = 0.0;            // carriers touching the development roll
+  double shear_per_contact_uN = 0.0;    // sum |F_t| / contacts on the development roll (uN)
+  double dev_torque_N_m = 0.0;          // torque of the carriers on the development roll
+  double dev_drag_per_contact_uN = 0.0; // mean tangential force along the roll's motion (uN)
+};
+
+class NipScene {
+ public:
+  // Builds the scene: geometry, field (tabulated), models, initial fill. Throws
+  // Error(kInvalidInput) when the carriers do not fit the sector.
+  explicit NipScene(const JobSpec& spec);
+
+  // One time step, with the supply (recycling) applied every few steps.
+  void step();
+
+  NipObservation observe() const;
+  // Mean carrier speed / v_s per angle bin over the sector (NaN in empty bins), and brush
+  // height (largest r - R_mag of a carrier centre plus its radius) per bin, in m.
+  std::vector<double> speed_profile() const;
+  std::vector<double> height_profile_m() const;
+  // Centre angle (deg) of each profile bin.
+  std::vector<double> bin_centres_deg() const;
+
+  Simulation& simulation() { return *sim_; }
+  const Simulation& simulation() const { return *sim_; }
+  const InducedDipoleModel* dipoles() const { return dipoles_; }
+  const ParticleContacts<VoigtContact>& contacts() const { return *contacts_; }
+  const JobSpec& spec() const { return spec_; }
+  const RollGeometry& rolls() const { return rolls_; }
+  std::int64_t recycled() const { return recycled_; }
+  // Polar angle (deg) of a point about the magnet-roll centre.
+  static double angle_deg(const Vec3& x) ;
+  double outer_radius_m() const { return outer_radius_m_; }
+  // Copies the current moments into the particle store (for snapshots).
+  void store_moments();
+
+ private:
+  void fill();
+  void recycle();
+  bool place_in_supply(std::size_t i);
+
+  JobSpec spec_;
+  RollGeometry rolls_;
+  double v_sleeve_;
+  double outer_radius_m_;
+  std::unique_ptr<Simulation> sim_;
+  ParticleContacts<VoigtContact>* contacts_ = nullptr;
+  WallContacts<VoigtContact>* walls_ = nullptr;
+  InducedDipoleModel* dipoles_ = nullptr;
+  std::mt19937_64 rng_;
+  std::int64_t recycled_ = 0;
+  int recycle_every_ = 20;
+};
+
+}  // namespace magbrush

@@ -1,0 +1,105 @@
+#include "jobs/nip_scene.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "core/units.h"
+
+namespace magbrush {
+namespace {
+
+// A small, fast scene: 400 carriers on a +-12 deg sector, no electric solve.
+JobSpec small_spec(bool counter_magnet = true) {
+  nlohmann::json j = {
+      {"geometry", {{"axial_length_m", 3e-4}, {"sector_start_deg", -12.0}, {"sector_end_deg", 12.0}}},
+      {"magnets", {{"counter_magnet", {{"installed", counter_magnet}}}}},
+      {"carriers", {{"count", 400}}},
+      {"supply", {{"layer_thickness_m", 1.5e-4}}},
+      {"dipoles", {{"cutoff_diameters", 2.5}}},
+      {"electric", {{"enabled", false}}},
+      {"run", {{"duration_s", 1e-4}, {"warmup_s", 0.0}, {"dt_s", 5e-8}}},
+      {"outputs", {{"snapshot_interval_s", 1e-4}, {"checkpoint_interval_s", 1e-4},
+                   {"field_map", {{"enabled", false}}}}}};
+  return parse_job_spec(j);
+}
+
+constexpr double kDeg = kPi / 180.0;
+
+TEST(NipScene, FillsTheSectorWithTheRequestedCarriersOnTheSleeve) {
+  NipScene scene(small_spec());
+  const ParticleStore& p = scene.simulation().particles();
+  ASSERT_EQ(p.size(), 400u);
+  const double r0 = scene.rolls().magnet_roll_radius_m;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const double a = NipScene::angle_deg(p.position[i]);
+    EXPECT_GE(a, -12.0);
+    EXPECT_LE(a, 12.0);
+    EXPECT_GE(std::hypot(p.position[i].x(), p.position[i].y()) - p.radius[i], r0 - 1e-12);
+  }
+}
+
+// Carriers in the nip are those within +-10 deg of the line of centres (the paper's
+// definition): put 37 carriers at +-9.5 deg and the rest at -11.5 deg and count.
+TEST(NipScene, CountsCarriersWithinTenDegreesOfTheLineOfCentres) {
+  NipScene scene(small_spec());
+  ParticleStore& p = scene.simulation().particles();
+  const double r = scene.rolls().magnet_roll_radius_m + 1e-4;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const double a = (i < 37 ? (i % 2 ? 9.5 : -9.5) : -11.5) * kDeg;
+    p.position[i] = Vec3(r * std::cos(a), r * std::sin(a), p.position[i].z());
+  }
+  EXPECT_EQ(scene.observe().carriers_in_nip, 37.0);
+}
+
+// Moving with the sleeve, every carrier has speed ratio 1 in its bin.
+TEST(NipScene, SpeedProfileIsOneForCarriersMovingWithTheSleeve) {
+  NipScene scene(small_spec());
+  const std::vector<double> speed = scene.speed_profile();
+  int occupied = 0;
+  for (double v : speed) {
+    if (std::isnan(v)) continue;
+    EXPECT_NEAR(v, 1.0, 1e-12);
+    ++occupied;
+  }
+  EXPECT_GT(occupied, 10);
+}
+
+// A carrier past the downstream edge re-enters at the upstream edge; the count is constant.
+TEST(NipScene, CarriersLeavingDownstreamReEnterUpstream) {
+  NipScene scene(small_spec());
+  ParticleStore& p = scene.simulation().particles();
+  const double r = scene.rolls().magnet_roll_radius_m + 1e-4;
+  p.position[5] = Vec3(r * std::cos(12.5 * kDeg), r * std::sin(12.5 * kDeg), 1e-4);
+  for (int k = 0; k < 20; ++k) scene.step();  // the supply runs every 20 steps
+  EXPECT_EQ(scene.recycled(), 1);
+  EXPECT_EQ(p.size(), 400u);
+  const double a = NipScene::angle_deg(p.position[5]);
+  EXPECT_GE(a, -12.0);
+  EXPECT_LT(a, -9.0);
+}
+
+// Brush height: the highest carrier top above the sleeve in each bin.
+TEST(NipScene, HeightProfileIsTheHighestCarrierTop) {
+  NipScene scene(small_spec());
+  ParticleStore& p = scene.simulation().particles();
+  const double r0 = scene.rolls().magnet_roll_radius_m;
+  const double top = 9e-4;
+  p.position[0] = Vec3((r0 + top) * std::cos(0.1 * kDeg), (r0 + top) * std::sin(0.1 * kDeg), 1e-4);
+  const std::vector<double> h = scene.height_profile_m();
+  const std::vector<double> c = scene.bin_centres_deg();
+  for (std::size_t b = 0; b < c.size(); ++b) {
+    if (std::abs(c[b] - 0.1) < 0.5 * 24.0 / c.size()) {
+      EXPECT_NEAR(h[b], top + p.radius[0], 1e-12);
+    }
+  }
+}
+
+TEST(NipScene, RefusesMoreCarriersThanTheSectorHolds) {
+  JobSpec spec = small_spec();
+  spec.carriers.count = 200000;
+  EXPECT_THROW(NipScene{spec}, Error);
+}
+
+}  // namespace
+}  // namespace magbrush
