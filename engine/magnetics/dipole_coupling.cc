@@ -49,8 +49,13 @@ void DipoleCoupling::build(const ParticleStore& p, const Box& box, const Neighbo
       const double r2 = d.squaredNorm();
       const double cut = cutoff_scale * (ri + p.radius[j]);
       if (r2 >= cut * cut) continue;  // in the skin
-      const double inv_r = 1.0 / std::sqrt(r2);
-      pair_[k] = PairGeometry{d.x() * inv_r, d.y() * inv_r, d.z() * inv_r, inv_r};
+      const double r = std::sqrt(r2);
+      const double inv_r = 1.0 / r;
+      // Overlapping beads couple as if touching: point dipoles closer than r_i + r_j would
+      // amplify each other and attract (1/r^4) without bound, faster than the contact repels,
+      // and crush the pair (seen in the nip scene). Touching and separated pairs are unchanged.
+      const double inv_r_coupling = 1.0 / std::max(r, ri + p.radius[j]);
+      pair_[k] = PairGeometry{d.x() * inv_r, d.y() * inv_r, d.z() * inv_r, inv_r_coupling};
       col_[k] = j;
       ++k;
     }
