@@ -111,7 +111,8 @@ void DipoleCoupling::pair_forces(const std::vector<Vec3>& m, std::vector<Vec3>& 
       const PairGeometry& g = pair_[k];
       const std::uint32_t j = col_[k];
       const Vec3& mj = m[j];
-      // dipole_pair.h: F_ij = (3 k / r^4) [(m_i.n) m_j + (m_j.n) m_i + (m_i.m_j - 5 (m_i.n)(m_j.n)) n]
+      // dipole_pair.h: F_ij = (3 k / r^4)
+      //   [(m_i.n) m_j + (m_j.n) m_i + (m_i.m_j - 5 (m_i.n)(m_j.n)) n]
       const Vec3 nv(g.nx, g.ny, g.nz);
       const double mi_n = mi.dot(nv);
       const double mj_n = mj.dot(nv);
