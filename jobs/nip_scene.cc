@@ -155,23 +155,33 @@ void NipScene::fill() {
   }
 }
 
-bool NipScene::place_in_supply(std::size_t i) {
+// Places carrier i at a free spot of the entering layer: within /supply/layer_thickness_m of
+// the sleeve, clear of every other carrier and of the development roll. The spot is searched
+// in the first `width` degrees of the sector, then in windows twice, four times... as wide (up
+// to a quarter of the sector), then above the layer up to the development roll. A carrier that
+// finds no spot waits (see recycle()).
+NipScene::Placement NipScene::place_in_supply(std::size_t i) {
   ParticleStore& p = sim_->particles();
   const auto& g = spec_.geometry;
   const double r_i = p.radius[i];
   const double r0 = rolls_.magnet_roll_radius_m;
   const double h = std::max(spec_.supply.layer_thickness_m, 4.0 * r_i);
   const double width_deg = std::max(1.0, 6.0 * r_i / r0 / kDeg);
-  // The carriers already in the entering zone (plus a margin), to test candidate spots.
+  const double sector_deg = g.sector_end_deg - g.sector_start_deg;
+  const double widest_deg = std::max(width_deg, 0.25 * sector_deg);
+  const Vec3 dev_centre = rolls_.development_roll_centre_m();
+  const double dev_clear = rolls_.development_roll_radius_m + 1.01 * r_i;
+  // The carriers in the widest window (plus a margin), to test candidate spots against.
   std::vector<std::size_t> zone;
   for (std::size_t k = 0; k < p.size(); ++k) {
     if (k == i) continue;
     const double a = angle_deg(p.position[k]);
-    if (a < g.sector_start_deg + width_deg + 2.0 * r_i / r0 / kDeg) zone.push_back(k);
+    if (a < g.sector_start_deg + widest_deg + 4.0 * r_i / r0 / kDeg) zone.push_back(k);
   }
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const Box& box = sim_->box();
   auto free_at = [&](const Vec3& x) {
+    if (std::hypot(x.x() - dev_centre.x(), x.y() - dev_centre.y()) < dev_clear) return false;
     for (std::size_t k : zone) {
       Vec3 d = x - p.position[k];
       box.minimum_image(d);
@@ -180,20 +190,28 @@ bool NipScene::place_in_supply(std::size_t i) {
     }
     return true;
   };
+  auto search = [&](double w_deg, double r_lo, double r_hi, Vec3& x) {
+    for (int attempt = 0; attempt < 100; ++attempt) {
+      const double r = r_lo + u(rng_) * (r_hi - r_lo);
+      x = polar(r, g.sector_start_deg + u(rng_) * w_deg, u(rng_) * g.axial_length_m);
+      box.wrap(x);
+      if (free_at(x)) return true;
+    }
+    return false;
+  };
   Vec3 x;
-  bool found = false;
-  for (int attempt = 0; attempt < 200 && !found; ++attempt) {
-    const double r = r0 + r_i * 1.01 + u(rng_) * (h - 2.0 * r_i);
-    x = polar(r, g.sector_start_deg + u(rng_) * width_deg, u(rng_) * g.axial_length_m);
-    found = free_at(x);
+  Placement where = Placement::kWaiting;
+  const double r_lo = r0 + 1.01 * r_i;
+  for (double w = width_deg; where == Placement::kWaiting; w *= 2.0) {
+    if (search(std::min(w, widest_deg), r_lo, r0 + h - r_i, x)) where = Placement::kLayer;
+    if (w >= widest_deg) break;
   }
-  if (!found) {
-    // The entering layer is full: drop the carrier onto it from above.
-    double top = r0;
-    for (std::size_t k : zone) top = std::max(top, std::hypot(p.position[k].x(), p.position[k].y()));
-    x = polar(top + 2.1 * r_i, g.sector_start_deg + 0.5 * width_deg, u(rng_) * g.axial_length_m);
+  if (where == Placement::kWaiting) {
+    // The layer is full: above it, up to the outer radius (free_at keeps the spot clear of the
+    // development roll).
+    if (search(width_deg, r0 + h - r_i, outer_radius_m_ - 2.0 * r_i, x)) where = Placement::kAboveLayer;
   }
-  box.wrap(x);
+  if (where == Placement::kWaiting) return where;
   const double theta = angle_deg(x) * kDeg;
   p.position[i] = x;
   p.velocity[i] = v_sleeve_ * Vec3(-std::sin(theta), std::cos(theta), 0.0);
@@ -201,21 +219,35 @@ bool NipScene::place_in_supply(std::size_t i) {
   for (auto& s : walls_->springs()) {
     if (i < s.size()) s[i].setZero();
   }
-  return found;
+  return where;
+}
+
+bool NipScene::outside_sector(std::size_t i) const {
+  const Vec3& x = sim_->particles().position[i];
+  const auto& g = spec_.geometry;
+  const double a = angle_deg(x);
+  return a > g.sector_end_deg || a < g.sector_start_deg - 1.0 ||
+         std::hypot(x.x(), x.y()) > outer_radius_m_;
 }
 
 void NipScene::recycle() {
   ParticleStore& p = sim_->particles();
-  const auto& g = spec_.geometry;
+  std::size_t waiting = 0;
   for (std::size_t i = 0; i < p.size(); ++i) {
-    const Vec3& x = p.position[i];
-    const double a = angle_deg(x);
-    const double r = std::hypot(x.x(), x.y());
-    if (a > g.sector_end_deg || a < g.sector_start_deg - 1.0 || r > outer_radius_m_) {
-      place_in_supply(i);
-      ++recycled_;
+    if (!outside_sector(i)) continue;
+    const Placement where = place_in_supply(i);
+    if (where == Placement::kWaiting) {
+      // No free spot upstream: the carrier waits in the supply (the developer sump behind the
+      // doctor blade). It stays where it left, at rest, and is placed at a later recycle.
+      p.velocity[i].setZero();
+      p.angular_velocity[i].setZero();
+      ++waiting;
+      continue;
     }
+    ++recycled_;
+    if (where == Placement::kAboveLayer) ++placed_above_layer_;
   }
+  max_waiting_ = std::max(max_waiting_, static_cast<std::int64_t>(waiting));
 }
 
 void NipScene::step() {

@@ -13,7 +13,10 @@
 //     the count, the sector and /supply/solid_fraction); a carrier leaving the sector (past the
 //     downstream edge, back past the upstream edge, or beyond the outer radius) re-enters at the
 //     upstream edge, at a free spot of the entering layer, moving with the sleeve. The count
-//     stays constant and the entering layer is what a doctor blade would deliver.
+//     stays constant and the entering layer is what a doctor blade would deliver. A full
+//     layer widens the search downstream (to a quarter of the sector), then above the layer;
+//     no spot anywhere: the carrier waits at rest (counted) and is placed at a later recycle.
+//     No spot is within a carrier's radius of the development roll.
 // Deterministic in the spec's seed and thread count.
 #pragma once
 
@@ -63,7 +66,11 @@ class NipScene {
   const ParticleContacts<VoigtContact>& contacts() const { return *contacts_; }
   const JobSpec& spec() const { return spec_; }
   const RollGeometry& rolls() const { return rolls_; }
+  // Carriers placed into the entering layer since the start; of those, placed above the layer
+  // because it was full; and the most carriers that waited for a free spot at one time.
   std::int64_t recycled() const { return recycled_; }
+  std::int64_t placed_above_layer() const { return placed_above_layer_; }
+  std::int64_t max_waiting() const { return max_waiting_; }
   // Polar angle (deg) of a point about the magnet-roll centre.
   static double angle_deg(const Vec3& x) ;
   double outer_radius_m() const { return outer_radius_m_; }
@@ -72,8 +79,10 @@ class NipScene {
 
  private:
   void fill();
+  enum class Placement { kLayer, kAboveLayer, kWaiting };
   void recycle();
-  bool place_in_supply(std::size_t i);
+  Placement place_in_supply(std::size_t i);
+  bool outside_sector(std::size_t i) const;
 
   JobSpec spec_;
   RollGeometry rolls_;
@@ -85,6 +94,8 @@ class NipScene {
   InducedDipoleModel* dipoles_ = nullptr;
   std::mt19937_64 rng_;
   std::int64_t recycled_ = 0;
+  std::int64_t placed_above_layer_ = 0;
+  std::int64_t max_waiting_ = 0;
   int recycle_every_ = 20;
 };
 

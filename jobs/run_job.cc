@@ -210,6 +210,8 @@ nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& 
         static_cast<double>(block_average(nip_series).block_samples) * every_obs * dt;
     summary["carriers"] = static_cast<std::int64_t>(sim.particles().size());
     summary["recycled_carriers"] = scene.recycled();
+    summary["recycled_above_layer"] = scene.placed_above_layer();
+    summary["supply_max_waiting"] = scene.max_waiting();
     summary["steps"] = sim.step_index();
     summary["simulated_time_s"] = sim.time_s();
     summary["critical_time_step_s"] = sim.critical_time_step();

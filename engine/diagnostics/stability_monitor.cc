@@ -72,10 +72,18 @@ void StabilityMonitor::check(const ParticleStore& p, const Box& box,
   for (const ForceModel* m : models) {
     const StabilityReport r = m->stability();
     if (r.max_overlap_ratio > s_.max_overlap_ratio) {
+      const auto i = static_cast<std::size_t>(std::max<std::int64_t>(r.particle, 0));
+      std::string where;
+      if (i < n) {
+        const Vec3& x = p.position[i];
+        where = "; the particle is at (" + num(x.x()) + ", " + num(x.y()) + ", " + num(x.z()) +
+                ") m, moving at " + num(p.velocity[i].norm()) + " m/s under a force of " +
+                num(p.force[i].norm()) + " N";
+      }
       fail(Code::kExcessiveOverlap,
            "overlap / radius = " + num(r.max_overlap_ratio) + " exceeds the limit " +
-               num(s_.max_overlap_ratio),
-           static_cast<std::size_t>(std::max<std::int64_t>(r.particle, 0)), m->name());
+               num(s_.max_overlap_ratio) + where,
+           i, m->name());
     }
   }
   const double floor = 0.5 * mass * s_.energy_floor_speed_m_per_s * s_.energy_floor_speed_m_per_s;

@@ -79,6 +79,50 @@ TEST(NipScene, CarriersLeavingDownstreamReEnterUpstream) {
   EXPECT_LT(a, -9.0);
 }
 
+// Many carriers leaving at once (more than the first degree of the entering layer holds) all
+// re-enter upstream at free spots: no two carriers overlap, none is within its radius of the
+// development roll (the entering layer is set thicker than the sleeve-roll distance at the
+// sector's start, so that spots under the roll exist and must be refused), none is left
+// waiting, and the count is constant.
+TEST(NipScene, RecycledCarriersLandAtFreeSpotsClearOfTheDevelopmentRoll) {
+  JobSpec spec = small_spec();
+  spec.geometry.sector_start_deg = -4.0;
+  spec.geometry.sector_end_deg = 4.0;
+  spec.carriers.count = 150;
+  spec.supply.layer_thickness_m = 4e-4;  // the rolls are ~0.31 mm apart at -4 deg
+  NipScene scene(spec);
+  ParticleStore& p = scene.simulation().particles();
+  // Past the downstream edge on a grid of 4 angles x 6 axial x 5 radial sites, 55 um apart.
+  const double r0 = scene.rolls().magnet_roll_radius_m;
+  const std::size_t moved = 100;
+  for (std::size_t i = 0; i < moved; ++i) {
+    const double a = (4.5 + 0.35 * static_cast<double>(i % 4)) * kDeg;
+    const double z = (static_cast<double>((i / 4) % 6) + 0.5) * 5e-5;
+    const double r = r0 + 3e-5 + 5.5e-5 * static_cast<double>(i / 24);
+    p.position[i] = Vec3(r * std::cos(a), r * std::sin(a), z);
+  }
+  for (int k = 0; k < 20; ++k) scene.step();  // the supply runs every 20 steps
+  EXPECT_EQ(scene.recycled(), static_cast<std::int64_t>(moved));
+  EXPECT_EQ(scene.max_waiting(), 0);
+  EXPECT_EQ(p.size(), 150u);
+  const Vec3 dev = scene.rolls().development_roll_centre_m();
+  const double r_dev = scene.rolls().development_roll_radius_m;
+  for (std::size_t i = 0; i < moved; ++i) {
+    const double a = NipScene::angle_deg(p.position[i]);
+    EXPECT_GE(a, -4.0) << i;
+    EXPECT_LT(a, -1.0) << i;
+    // 20 steps of motion at ~0.24 m/s move a carrier 0.24 um: allow that much.
+    EXPECT_GT(std::hypot(p.position[i].x() - dev.x(), p.position[i].y() - dev.y()),
+              r_dev + p.radius[i] - 1e-6) << i;
+    for (std::size_t k = 0; k < p.size(); ++k) {
+      if (k == i) continue;
+      Vec3 d = p.position[i] - p.position[k];
+      scene.simulation().box().minimum_image(d);
+      EXPECT_GT(d.norm(), 0.9 * (p.radius[i] + p.radius[k])) << i << " " << k;
+    }
+  }
+}
+
 // Brush height: the highest carrier top above the sleeve in each bin.
 TEST(NipScene, HeightProfileIsTheHighestCarrierTop) {
   NipScene scene(small_spec());
