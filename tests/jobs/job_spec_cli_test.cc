@@ -34,7 +34,7 @@ std::string slurp(const fs::path& p) {
 class ValidateCommand : public ::testing::Test {
  protected:
   void SetUp() override {
-    if (!fs::exists(MAGBRUSH_BINARY)) GTEST_SKIP() << "build the magbrush target first";
+    ASSERT_TRUE(fs::exists(MAGBRUSH_BINARY)) << "the magbrush executable is built with the tests";
     dir_ = fs::temp_directory_path() / ("magbrush-validate-" + std::to_string(::getpid()));
     fs::create_directories(dir_);
   }

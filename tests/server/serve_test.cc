@@ -146,7 +146,7 @@ TEST(ServeProcess, CliSubmitStatusSummaryCancelAgainstALiveServer) {
 }
 
 TEST(ServeProcess, SweepEndToEndWithRealWorkersGivesASummaryTable) {
-  if (!have_worker_command()) GTEST_SKIP() << "this build has no engine runner (magbrush worker) yet";
+  ASSERT_TRUE(have_worker_command()) << "magbrush --help lists no worker command";
   TempDir dir;
   ServeProcess serve(dir.path().string(), {"--workers", "2", "--heartbeat-s", "0.5"});
   const std::string sweep_file = dir.file("tiny-sweep.json");
@@ -163,7 +163,7 @@ TEST(ServeProcess, SweepEndToEndWithRealWorkersGivesASummaryTable) {
 }
 
 TEST(ServeProcess, WorkerKilledMidJobIsRequeuedAndCompletesWithTheSameResult) {
-  if (!have_worker_command()) GTEST_SKIP() << "this build has no engine runner (magbrush worker) yet";
+  ASSERT_TRUE(have_worker_command()) << "magbrush --help lists no worker command";
   TempDir dir;
   ServeProcess serve(dir.path().string(), {"--workers", "1", "--heartbeat-s", "0.2", "--lease-s", "5"});
   ApiClient c(serve.url(), "");
@@ -192,7 +192,7 @@ TEST(ServeProcess, WorkerKilledMidJobIsRequeuedAndCompletesWithTheSameResult) {
 }
 
 TEST(ServeProcess, ServerKilledMidSweepWithRealWorkersFinishesEveryJobOnce) {
-  if (!have_worker_command()) GTEST_SKIP() << "this build has no engine runner (magbrush worker) yet";
+  ASSERT_TRUE(have_worker_command()) << "magbrush --help lists no worker command";
   TempDir dir;
   const std::vector<std::string> flags = {"--workers", "1", "--heartbeat-s", "0.3", "--lease-s", "3"};
   {

@@ -111,7 +111,7 @@ TEST_F(ResultReaderTest, RefusesHdf5FilesThatAreNotResults) {
 }
 
 TEST_F(ResultReaderTest, RenderCommandDrawsVelocityPngAndPotentialSvg) {
-  if (!fs::exists(MAGBRUSH_BINARY)) GTEST_SKIP() << "build the magbrush target first";
+  ASSERT_TRUE(fs::exists(MAGBRUSH_BINARY)) << "the magbrush executable is built with the tests";
   write_result(true);
   const std::string png = (dir_ / "brush.png").string(), svg = (dir_ / "phi.svg").string();
   Run run = render("--snapshot 1 -o '" + png + "'");
@@ -130,7 +130,7 @@ TEST_F(ResultReaderTest, RenderCommandDrawsVelocityPngAndPotentialSvg) {
 }
 
 TEST_F(ResultReaderTest, RenderCommandRefusesMissingSnapshotsAndPotentials) {
-  if (!fs::exists(MAGBRUSH_BINARY)) GTEST_SKIP() << "build the magbrush target first";
+  ASSERT_TRUE(fs::exists(MAGBRUSH_BINARY)) << "the magbrush executable is built with the tests";
   write_result(false);
   Run run = render("--snapshot 5 -o '" + (dir_ / "x.png").string() + "'");
   EXPECT_EQ(run.status, 2);

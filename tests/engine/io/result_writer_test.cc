@@ -211,9 +211,8 @@ TEST_F(ResultWriterTest, XdmfSidecarDescribesEverySnapshot) {
 }
 
 TEST_F(ResultWriterTest, H5dumpReadsTheResult) {
-  if (std::system("command -v h5dump > /dev/null 2>&1") != 0) {
-    GTEST_SKIP() << "h5dump (hdf5-tools, scripts/setup) not installed";
-  }
+  ASSERT_EQ(std::system("command -v h5dump > /dev/null 2>&1"), 0)
+      << "h5dump (hdf5-tools) is installed by scripts/setup";
   {
     ResultWriter w(path_, header());
     w.append_snapshot(0, 0.0, particles(0));
