@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <sstream>
 
 #include "core/error.h"
 #include "core/units.h"
@@ -74,18 +75,11 @@ NipScene::NipScene(const JobSpec& spec)
   sim_ = std::make_unique<Simulation>(ParticleStore{}, box, s);
   fill();
 
-  if (c.damping_ratio != 1.0) {
-    // The contact law implements eq. (7) as written (critical damping); a scaled dashpot is
-    // not wired into it yet, and a spec must not be silently run with another value.
-    throw Error(Code::kInvalidInput,
-                "damping_ratio = " + std::to_string(c.damping_ratio) +
-                    " is not supported yet: the scene runs eq. (7) as written (allowed: 1)",
-                Where{.pointer = "/carriers/damping_ratio"});
-  }
   VoigtMaterial material;
   material.young_modulus_Pa = c.young_modulus_Pa;
   material.poisson_ratio = c.poisson_ratio;
   material.friction = c.friction_coefficient;
+  material.damping_ratio = c.damping_ratio;
   VanDerWaalsParams vdw;
   vdw.hamaker_J = c.hamaker_J;
   vdw.min_gap_m = c.vdw_min_separation_m;
@@ -318,6 +312,134 @@ std::vector<double> NipScene::height_profile_m() const {
     h[b] = std::max(h[b], top);
   });
   return h;
+}
+
+namespace {
+std::vector<double> flatten(const std::vector<Vec3>& v) {
+  std::vector<double> out(3 * v.size());
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    for (int k = 0; k < 3; ++k) out[3 * i + k] = v[i][k];
+  }
+  return out;
+}
+std::vector<Vec3> unflatten(const std::vector<double>& v) {
+  std::vector<Vec3> out(v.size() / 3);
+  for (std::size_t i = 0; i < out.size(); ++i) out[i] = Vec3(v[3 * i], v[3 * i + 1], v[3 * i + 2]);
+  return out;
+}
+const std::vector<double>& extra_at(const Checkpoint& c, const std::string& key) {
+  const auto it = c.extra.find(key);
+  if (it == c.extra.end()) {
+    throw Error(Code::kIo, "checkpoint has no extra/" + key, Where{.model = "checkpoint"});
+  }
+  return it->second;
+}
+}  // namespace
+
+Checkpoint NipScene::checkpoint() {
+  const ParticleStore& p = sim_->particles();
+  Checkpoint c;
+  c.step = sim_->step_index() + 1;
+  c.time_s = sim_->time_s();
+  c.id = p.id;
+  c.position_m = p.position;
+  c.velocity_m_per_s = p.velocity;
+  c.angular_velocity_rad_per_s = p.angular_velocity;
+  c.radius_m = p.radius;
+  // Particle pairs (i < j) and wall contacts (i, -1 - wall) with tangential history.
+  const NeighborList& list = contacts_->neighbor_list();
+  const std::vector<Vec3>& springs = contacts_->springs();
+  for (std::size_t i = 0; i + 1 < list.offsets().size(); ++i) {
+    for (std::uint32_t s = list.offsets()[i]; s < list.offsets()[i + 1]; ++s) {
+      if (s < springs.size() && springs[s] != Vec3::Zero()) {
+        c.contact_pairs.push_back(static_cast<std::int64_t>(i));
+        c.contact_pairs.push_back(static_cast<std::int64_t>(list.neighbors()[s]));
+        c.contact_tangential_m.push_back(springs[s]);
+      }
+    }
+  }
+  const auto& wall_springs = walls_->springs();
+  for (std::size_t w = 0; w < wall_springs.size(); ++w) {
+    for (std::size_t i = 0; i < wall_springs[w].size(); ++i) {
+      if (wall_springs[w][i] == Vec3::Zero()) continue;
+      c.contact_pairs.push_back(static_cast<std::int64_t>(i));
+      c.contact_pairs.push_back(-1 - static_cast<std::int64_t>(w));
+      c.contact_tangential_m.push_back(wall_springs[w][i]);
+    }
+  }
+  std::ostringstream rng;
+  rng << rng_;
+  c.rng_state = rng.str();
+  c.extra["force"] = flatten(p.force);
+  c.extra["torque"] = flatten(p.torque);
+  c.extra["scene_counters"] = {static_cast<double>(recycled_),
+                               static_cast<double>(placed_above_layer_),
+                               static_cast<double>(max_waiting_)};
+  if (dipoles_) {
+    dipoles_->save_state(c.extra);
+    dipoles_->invalidate_neighbors();
+  }
+  contacts_->mutable_neighbor_list().invalidate();
+  return c;
+}
+
+void NipScene::restore(const Checkpoint& c) {
+  ParticleStore& p = sim_->particles();
+  const std::size_t n = p.size();
+  if (c.position_m.size() != n || c.radius_m != p.radius) {
+    throw Error(Code::kIo,
+                "the checkpoint holds " + std::to_string(c.position_m.size()) +
+                    " carriers with other radii than this scene's " + std::to_string(n) +
+                    ": it was written for another spec",
+                Where{.model = "checkpoint"});
+  }
+  p.id = c.id;
+  p.position = c.position_m;
+  p.velocity = c.velocity_m_per_s;
+  p.angular_velocity = c.angular_velocity_rad_per_s;
+  p.force = unflatten(extra_at(c, "force"));
+  p.torque = unflatten(extra_at(c, "torque"));
+  if (p.force.size() != n || p.torque.size() != n) {
+    throw Error(Code::kIo, "checkpoint force/torque arrays have the wrong size",
+                Where{.model = "checkpoint"});
+  }
+  sim_->set_clock(c.step - 1, c.time_s);
+  // Tangential springs: a list at the restored positions holds every pair in contact.
+  NeighborList& list = contacts_->mutable_neighbor_list();
+  list.build(p, sim_->box());
+  std::vector<Vec3>& springs = contacts_->mutable_springs();
+  springs.assign(list.num_pairs(), Vec3::Zero());
+  auto& wall_springs = walls_->springs();
+  for (auto& w : wall_springs) w.assign(n, Vec3::Zero());
+  for (std::size_t k = 0; k < c.contact_tangential_m.size(); ++k) {
+    const std::int64_t i = c.contact_pairs[2 * k], j = c.contact_pairs[2 * k + 1];
+    if (i < 0 || static_cast<std::size_t>(i) >= n) continue;
+    if (j < 0) {
+      const auto w = static_cast<std::size_t>(-1 - j);
+      if (w < wall_springs.size()) wall_springs[w][i] = c.contact_tangential_m[k];
+      continue;
+    }
+    const auto* row = list.neighbors().data();
+    const std::uint32_t lo = list.offsets()[i], hi = list.offsets()[i + 1];
+    const auto* it = std::lower_bound(row + lo, row + hi, static_cast<std::uint32_t>(j));
+    if (it == row + hi || *it != static_cast<std::uint32_t>(j)) {
+      throw Error(Code::kIo,
+                  "checkpoint contact " + std::to_string(i) + "-" + std::to_string(j) +
+                      " is not a neighbour pair at the stored positions",
+                  Where{.model = "checkpoint"});
+    }
+    springs[static_cast<std::size_t>(it - row)] = c.contact_tangential_m[k];
+  }
+  list.invalidate();
+  std::istringstream rng(c.rng_state);
+  rng >> rng_;
+  const std::vector<double>& counters = extra_at(c, "scene_counters");
+  if (counters.size() == 3) {
+    recycled_ = static_cast<std::int64_t>(counters[0]);
+    placed_above_layer_ = static_cast<std::int64_t>(counters[1]);
+    max_waiting_ = static_cast<std::int64_t>(counters[2]);
+  }
+  if (dipoles_) dipoles_->load_state(c.extra);
 }
 
 void NipScene::store_moments() {

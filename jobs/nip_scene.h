@@ -27,6 +27,7 @@
 #include "forces/particle_contacts.h"
 #include "forces/voigt_contact.h"
 #include "forces/walls.h"
+#include "io/checkpoint.h"
 #include "jobs/job_spec.h"
 #include "magnetics/field_map.h"
 #include "magnetics/induced_dipole.h"
@@ -76,6 +77,14 @@ class NipScene {
   double outer_radius_m() const { return outer_radius_m_; }
   // Copies the current moments into the particle store (for snapshots).
   void store_moments();
+
+  // Checkpoints (docs/results.md): the scene's whole state after the current step, with
+  // step = the next step to run. Taking one also makes every neighbour list rebuild at the
+  // next step, as restore() does, so that a resumed run repeats the original bit for bit.
+  Checkpoint checkpoint();
+  // Continues from a checkpoint of a scene built from the same spec. Throws Error(kIo) when
+  // the checkpoint does not belong to this scene (carrier count or radii differ).
+  void restore(const Checkpoint& c);
 
  private:
   void fill();

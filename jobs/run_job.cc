@@ -72,11 +72,24 @@ nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& 
   header.deflate_level = static_cast<int>(spec.outputs.deflate_level);
   header.canonical_spec = canonical_spec;
   header.write_xdmf = spec.outputs.xdmf;
-  ResultWriter writer(result_path, header);
+  // An interrupted run of the same spec left a partial file with a checkpoint: continue it.
+  std::unique_ptr<ResultWriter> writer_ptr = ResultWriter::resume(result_path);
+  if (writer_ptr) {
+    bool same_spec = false;
+    try {
+      same_spec = nlohmann::json::parse(writer_ptr->file().read_string("parameters/job_spec")) ==
+                  canonical_spec;
+    } catch (const std::exception&) {
+    }
+    if (!same_spec) writer_ptr.reset();  // another job's partial file: start afresh
+  }
+  const bool resuming = writer_ptr != nullptr;
+  if (!writer_ptr) writer_ptr = std::make_unique<ResultWriter>(result_path, header);
+  ResultWriter& writer = *writer_ptr;
 
   try {
     const RollGeometry rolls = spec.geometry.roll_geometry();
-    if (spec.outputs.field_map.enabled) {
+    if (spec.outputs.field_map.enabled && !resuming) {
       const auto& m = spec.outputs.field_map;
       const MagnetAssembly magnets = make_magnet_assembly(spec.magnets, rolls);
       const SampledField f = sample_field_on_grid(
@@ -99,6 +112,7 @@ nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& 
     const std::int64_t every_obs = steps_of(spec.outputs.observables_interval_s, dt);
     const std::int64_t every_snap = steps_of(spec.outputs.snapshot_interval_s, dt);
     const std::int64_t every_solve = spec.electric.solve_every;
+    const std::int64_t every_checkpoint = steps_of(spec.outputs.checkpoint_interval_s, dt);
     std::vector<double> nip_series, shear_series, contact_series, torque_series, drag_series;
     std::vector<SurfaceFieldSample> surface_series;
     std::vector<double> speed_sum(static_cast<std::size_t>(spec.outputs.angle_bins), 0.0);
@@ -130,8 +144,69 @@ nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& 
       if (sim.step_index() >= warmup_steps) surface_series.push_back(electric->surface_sample(sim.time_s()));
     };
 
-    if (electric) solve_electric();
-    snapshot();
+    // The run's own state beside the scene's, for checkpoints: the statistics so far and the
+    // electric solver's warm start.
+    auto save_run_state = [&](Checkpoint& c) {
+      c.extra["run.nip"] = nip_series;
+      c.extra["run.shear"] = shear_series;
+      c.extra["run.contacts"] = contact_series;
+      c.extra["run.torque"] = torque_series;
+      c.extra["run.drag"] = drag_series;
+      c.extra["run.speed_sum"] = speed_sum;
+      c.extra["run.speed_count"] = speed_count;
+      if (electric) {
+        c.extra["run.electric_warm_start"] = electric->warm_start();
+        c.extra["run.electric_potential_V"] = {electric->development_potential_V()};
+        std::vector<double>& flat = c.extra["run.surface_series"];
+        for (const SurfaceFieldSample& f : surface_series) {
+          flat.push_back(f.time_s);
+          flat.push_back(f.electrode_potential_V);
+          flat.push_back(static_cast<double>(f.normal_field_V_per_m.size()));
+          flat.insert(flat.end(), f.normal_field_V_per_m.begin(), f.normal_field_V_per_m.end());
+        }
+      }
+    };
+    auto restore_run_state = [&](const Checkpoint& c) {
+      auto at = [&](const std::string& key) -> const std::vector<double>& {
+        const auto it = c.extra.find(key);
+        if (it == c.extra.end()) {
+          throw Error(Code::kIo, "checkpoint has no extra/" + key, Where{.model = "checkpoint"});
+        }
+        return it->second;
+      };
+      nip_series = at("run.nip");
+      shear_series = at("run.shear");
+      contact_series = at("run.contacts");
+      torque_series = at("run.torque");
+      drag_series = at("run.drag");
+      speed_sum = at("run.speed_sum");
+      speed_count = at("run.speed_count");
+      if (electric) {
+        electric->restore_warm_start(at("run.electric_warm_start"),
+                                     at("run.electric_potential_V").at(0));
+        const std::vector<double>& flat = at("run.surface_series");
+        for (std::size_t k = 0; k + 3 <= flat.size();) {
+          SurfaceFieldSample f;
+          f.time_s = flat[k];
+          f.electrode_potential_V = flat[k + 1];
+          const auto len = static_cast<std::size_t>(flat[k + 2]);
+          f.normal_field_V_per_m.assign(flat.begin() + static_cast<std::ptrdiff_t>(k + 3),
+                                        flat.begin() + static_cast<std::ptrdiff_t>(k + 3 + len));
+          surface_series.push_back(std::move(f));
+          k += 3 + len;
+        }
+      }
+    };
+
+    if (resuming) {
+      const Checkpoint& c = *writer.resumed_from();
+      scene.restore(c);
+      restore_run_state(c);
+    } else {
+      if (electric) solve_electric();
+      snapshot();
+    }
+    const std::int64_t first_step = sim.step_index();
     while (sim.step_index() < total) {
       scene.step();
       const std::int64_t s = sim.step_index();
@@ -161,12 +236,17 @@ nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& 
         }
       }
       if (s % every_snap == 0) snapshot();
+      if (s % every_checkpoint == 0 && s < total) {
+        Checkpoint c = scene.checkpoint();
+        save_run_state(c);
+        writer.write_checkpoint(c);
+      }
       const double now = wall_seconds();
       if (progress && now - last_report >= spec.run.progress_interval_s) {
         JobProgress jp;
         jp.fraction = static_cast<double>(s) / static_cast<double>(total);
         jp.simulated_time_s = sim.time_s();
-        jp.steps_per_s = static_cast<double>(s) / (now - loop0);
+        jp.steps_per_s = static_cast<double>(s - first_step) / (now - loop0);
         jp.phase = s < warmup_steps ? "warmup" : "statistics";
         last_report = now;
         if (!progress(jp)) {
@@ -213,10 +293,11 @@ nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& 
     summary["recycled_above_layer"] = scene.placed_above_layer();
     summary["supply_max_waiting"] = scene.max_waiting();
     summary["steps"] = sim.step_index();
+    summary["resumed_from_step"] = first_step;  // 0: not resumed
     summary["simulated_time_s"] = sim.time_s();
     summary["critical_time_step_s"] = sim.critical_time_step();
     summary["wall_time_s"] = wall_seconds() - wall0;
-    summary["steps_per_s"] = static_cast<double>(total) / loop_s;
+    summary["steps_per_s"] = static_cast<double>(total - first_step) / loop_s;
     if (scene.dipoles()) {
       summary["dipole_iterations_per_solve"] = scene.dipoles()->stats().iterations_per_solve();
     }
@@ -229,7 +310,7 @@ nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& 
                          {"contact_skin_m", 0.04 * spec.carriers.max_diameter_m()}},
                         timings);
     if (progress) {
-      JobProgress jp{1.0, sim.time_s(), static_cast<double>(total) / loop_s, "writing"};
+      JobProgress jp{1.0, sim.time_s(), static_cast<double>(total - first_step) / loop_s, "writing"};
       progress(jp);
     }
     writer.finish(summary);

@@ -111,6 +111,16 @@ SolveStats NipPotential::solve(const std::vector<Vec3>& centres_m,
   return solver_.solve(eps_r_, rho_C_per_m3);
 }
 
+double NipPotential::development_potential_V() const {
+  return solver_.geometry().electrodes[kDevelopmentRollElectrode].potential_V;
+}
+
+void NipPotential::restore_warm_start(const std::vector<double>& unknowns,
+                                      double development_potential_V) {
+  solver_.set_warm_start(unknowns);
+  solver_.set_electrode_potential(kDevelopmentRollElectrode, development_potential_V);
+}
+
 std::vector<double> NipPotential::surface_normal_field_V_per_m() const {
   return normal_field_on_circle(solver_, kDevelopmentRollElectrode, polar_angles_rad_);
 }

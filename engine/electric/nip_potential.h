@@ -86,6 +86,12 @@ class NipPotential {
     return solve(centres_m, radii_m, slab_length_m, options_.bias.at(t_s));
   }
 
+  // Checkpoints: the solver's warm start and the development-roll potential of the last
+  // solve (the next solve rescales the warm start by the ratio of the potentials).
+  std::vector<double> warm_start() const { return solver_.warm_start(); }
+  double development_potential_V() const;
+  void restore_warm_start(const std::vector<double>& unknowns, double development_potential_V);
+
   const NipElectricOptions& options() const { return options_; }
   const PoissonSolver& solver() const { return solver_; }
   const GridLayout& grid() const { return solver_.grid(); }

@@ -327,6 +327,19 @@ void PoissonSolver::scale_warm_start(double factor) {
   impl_->x *= factor;
 }
 
+std::vector<double> PoissonSolver::warm_start() const {
+  return std::vector<double>(impl_->x.data(), impl_->x.data() + impl_->x.size());
+}
+
+void PoissonSolver::set_warm_start(const std::vector<double>& unknowns) {
+  if (static_cast<Eigen::Index>(unknowns.size()) != impl_->x.size()) {
+    throw Error(Code::kInvalidInput,
+                "warm start has " + std::to_string(unknowns.size()) + " values, the grid has " +
+                    std::to_string(impl_->x.size()) + " free cells");
+  }
+  impl_->x = Eigen::Map<const Eigen::VectorXd>(unknowns.data(), impl_->x.size());
+}
+
 void PoissonSolver::assemble(const Grid2D& eps_r) {
   Impl& m = *impl_;
   const int n = static_cast<int>(m.cell_of.size());

@@ -94,6 +94,11 @@ class PoissonSolver {
   // Multiplies the warm start (the last solution) by factor: with rho = 0 the potential is
   // linear in the boundary values, so scaling them all by s makes s phi the right guess.
   void scale_warm_start(double factor);
+  // The warm start (the unknowns of the last solve, one per free cell), for checkpoints: a
+  // run restored with set_warm_start() continues exactly as the run that saved it.
+  std::vector<double> warm_start() const;
+  // Throws Error(kInvalidInput) when the size differs from the number of free cells.
+  void set_warm_start(const std::vector<double>& unknowns);
 
   // Solves with relative permittivity eps_r (>= 1 in every free cell; same layout as the grid)
   // and charge density rho_C_per_m3 (empty grid = no charge), starting from the previous

@@ -46,6 +46,7 @@ class ParticleContacts final : public ForceModel {
 
   const ContactStatistics& statistics() const { return stats_; }
   const NeighborList& neighbor_list() const { return list_; }
+  NeighborList& mutable_neighbor_list() { return list_; }
   // Tangential springs, parallel to neighbor_list().neighbors() (for checkpoints and tests).
   const std::vector<Vec3>& springs() const { return springs_; }
   std::vector<Vec3>& mutable_springs() { return springs_; }

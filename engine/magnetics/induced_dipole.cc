@@ -439,4 +439,68 @@ double InducedDipoleModel::critical_time_step(const ParticleStore& p) const {
   return 2.0 * std::sqrt(0.5 * mass_min / k);
 }
 
+namespace {
+std::vector<double> flatten(const std::vector<Vec3>& v) {
+  std::vector<double> out(3 * v.size());
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    for (int k = 0; k < 3; ++k) out[3 * i + k] = v[i][k];
+  }
+  return out;
+}
+const std::vector<double>& state_at(const std::map<std::string, std::vector<double>>& in,
+                                    const std::string& key) {
+  const auto it = in.find("induced_dipole." + key);
+  if (it == in.end()) {
+    throw Error(Code::kIo, "checkpoint has no induced_dipole." + key,
+                Where{.model = "induced_dipole"});
+  }
+  return it->second;
+}
+}  // namespace
+
+void InducedDipoleModel::save_state(std::map<std::string, std::vector<double>>& out) const {
+  const std::string k = "induced_dipole.";
+  out[k + "moments"] = flatten(moments_);
+  out[k + "moment_ids"].assign(moment_ids_.begin(), moment_ids_.end());
+  out[k + "y"].assign(y_.data(), y_.data() + y_.size());
+  out[k + "y_previous"].assign(y_previous_.data(), y_previous_.data() + y_previous_.size());
+  out[k + "flags"] = {static_cast<double>(have_previous_), static_cast<double>(solved_),
+                      static_cast<double>(use_krylov_fallback_), damping_now_,
+                      static_cast<double>(last_solve_step_)};
+  out[k + "stats"] = {static_cast<double>(stats_.solves), static_cast<double>(stats_.iterations),
+                      static_cast<double>(stats_.divergences),
+                      static_cast<double>(stats_.last_iterations), stats_.last_residual,
+                      stats_.last_damping};
+}
+
+void InducedDipoleModel::load_state(const std::map<std::string, std::vector<double>>& in) {
+  const std::vector<double>& m = state_at(in, "moments");
+  moments_.resize(m.size() / 3);
+  for (std::size_t i = 0; i < moments_.size(); ++i) moments_[i] = Vec3(m[3 * i], m[3 * i + 1], m[3 * i + 2]);
+  const std::vector<double>& ids = state_at(in, "moment_ids");
+  moment_ids_.assign(ids.begin(), ids.end());
+  const std::vector<double>& y = state_at(in, "y");
+  y_ = Eigen::Map<const Eigen::VectorXd>(y.data(), static_cast<Eigen::Index>(y.size()));
+  const std::vector<double>& yp = state_at(in, "y_previous");
+  y_previous_ = Eigen::Map<const Eigen::VectorXd>(yp.data(), static_cast<Eigen::Index>(yp.size()));
+  const std::vector<double>& f = state_at(in, "flags");
+  const std::vector<double>& st = state_at(in, "stats");
+  if (f.size() != 5 || st.size() != 6) {
+    throw Error(Code::kIo, "checkpoint induced_dipole state has the wrong size",
+                Where{.model = "induced_dipole"});
+  }
+  have_previous_ = f[0] != 0.0;
+  solved_ = f[1] != 0.0;
+  use_krylov_fallback_ = f[2] != 0.0;
+  damping_now_ = f[3];
+  last_solve_step_ = static_cast<std::int64_t>(f[4]);
+  stats_.solves = static_cast<std::int64_t>(st[0]);
+  stats_.iterations = static_cast<std::int64_t>(st[1]);
+  stats_.divergences = static_cast<std::int64_t>(st[2]);
+  stats_.last_iterations = static_cast<int>(st[3]);
+  stats_.last_residual = st[4];
+  stats_.last_damping = st[5];
+  invalidate_neighbors();
+}
+
 }  // namespace magbrush

@@ -48,6 +48,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -149,6 +150,17 @@ class InducedDipoleModel final : public ForceModel {
   // Solves the moments now for the given positions (regardless of the update interval) and
   // stores them; compute() calls it when due. `step` is used in error messages.
   void solve_moments(const ParticleStore& p, const Box& box, std::int64_t step);
+
+  // Checkpoints: save_state() adds everything a later compute() depends on (moments and warm
+  // start, solve schedule, fallback state, statistics) to `out` under keys "induced_dipole.*";
+  // load_state() restores it and makes the next compute() rebuild the neighbour list (the run
+  // that wrote the checkpoint calls invalidate_neighbors() at the same step).
+  void save_state(std::map<std::string, std::vector<double>>& out) const;
+  void load_state(const std::map<std::string, std::vector<double>>& in);
+  void invalidate_neighbors() {
+    if (list_) list_->invalidate();
+  }
+
  private:
   struct Attempt {
     bool converged = false;

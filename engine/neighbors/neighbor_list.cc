@@ -15,7 +15,7 @@ NeighborList::NeighborList(NeighborSettings settings) : settings_(settings) {
 }
 
 bool NeighborList::needs_rebuild(const ParticleStore& p, const Box& box) const {
-  if (builds_ == 0 || position_at_build_.size() != p.size()) return true;
+  if (stale_ || builds_ == 0 || position_at_build_.size() != p.size()) return true;
   const double limit2 = 0.25 * settings_.skin_m * settings_.skin_m;
   const std::size_t n = p.size();
   bool moved = false;
@@ -219,6 +219,7 @@ void NeighborList::build(const ParticleStore& p, const Box& box) {
   neighbors_ = std::move(new_neighbors);
   position_at_build_ = p.position;
   ++builds_;
+  stale_ = false;
 }
 
 }  // namespace magbrush

@@ -46,6 +46,9 @@ class NeighborList {
 
   // Rebuilds when needs_rebuild(); returns whether it did.
   bool update(const ParticleStore& p, const Box& box);
+  // Makes the next update() rebuild whatever the displacements (checkpoints use it so that a
+  // resumed run and the run it continues build their lists at the same steps).
+  void invalidate() { stale_ = true; }
 
   const std::vector<std::uint32_t>& offsets() const { return offsets_; }
   const std::vector<std::uint32_t>& neighbors() const { return neighbors_; }
@@ -72,6 +75,7 @@ class NeighborList {
   std::vector<std::uint8_t> needs_image_;
   std::vector<Vec3> position_at_build_;
   std::int64_t builds_ = 0;
+  bool stale_ = false;
 
   // Scratch of the cell list, kept to avoid reallocating at every build.
   std::vector<std::uint32_t> cell_start_;
