@@ -4,7 +4,7 @@
 //   F_t = min{mu_f |F_n|, K_t xi + eta_t d(xi)/dt}                         eq. (4)
 //   K_n = (2/3) E / (1 - nu^2) b                                          eq. (5)
 //   K_t = 8 b G / (2 (2 - nu)),  G = E / (2 (1 + nu))                     eq. (6)
-//   eta_n = 2 sqrt(m K_n)                                                 eq. (7)
+//   eta_n = 2 zeta sqrt(m K_n)   (zeta = damping_ratio, 1 in the paper)    eq. (7)
 //   eta_t = eta_n sqrt(K_t / K_n)                                         eq. (8)
 //
 // b, the radius of the contact area, is Hertz's b = sqrt(R* delta) (Johnson 1985, eq. 4.22), so
@@ -14,6 +14,9 @@
 // effective mass m* of the pair (m for a wall), which makes the normal dashpot exactly critical
 // (damping ratio 1 against the secant stiffness) for every pair; the paper writes "mass of a
 // particle", which for two equal particles would be 2 m* and give a ratio of sqrt(2).
+// damping_ratio zeta scales both dashpots (eq. (8) keeps eta_t / eta_n). With K_n ~ delta^(1/2)
+// and eta_n ~ delta^(1/4) (Tsuji et al. 1992) the restitution coefficient depends on zeta only,
+// not on the impact speed; zeta = 0 is elastic.
 #pragma once
 
 #include <cmath>
@@ -27,6 +30,7 @@ struct VoigtMaterial {
   double young_modulus_Pa = 1.0e8;  // E, paper: 0.1 GPa
   double poisson_ratio = 0.3;       // nu
   double friction = 0.58;           // mu_f
+  double damping_ratio = 1.0;       // zeta in eq. (7); paper: 1 (critical)
 };
 
 class VoigtContact {
@@ -35,6 +39,7 @@ class VoigtContact {
     require_positive("young_modulus_Pa", m.young_modulus_Pa);
     require_range("poisson_ratio", m.poisson_ratio, 0.0, 0.5);
     require_range("friction coefficient", m.friction, 0.0, 10.0);
+    require_range("damping_ratio", m.damping_ratio, 0.0, 10.0);
     const double e = m.young_modulus_Pa, nu = m.poisson_ratio;
     kn_per_b_ = 2.0 / 3.0 * e / (1.0 - nu * nu);                  // eq. (5)
     kt_per_b_ = 8.0 / (2.0 * (1.0 + nu)) * e / (2.0 * (2.0 - nu));  // eq. (6)
@@ -45,7 +50,7 @@ class VoigtContact {
   ContactCoefficients coefficients(double overlap, double r_eff, double m_eff) const {
     const double b = std::sqrt(r_eff * overlap);  // Hertz contact radius
     const double k_n = kn_per_b_ * b;             // eq. (5)
-    const double eta_n = 2.0 * std::sqrt(m_eff * k_n);  // eq. (7)
+    const double eta_n = 2.0 * material_.damping_ratio * std::sqrt(m_eff * k_n);  // eq. (7)
     return {k_n, eta_n, kt_per_b_ * b, eta_n * eta_ratio_};  // eqs. (6), (8)
   }
   double friction() const { return material_.friction; }
@@ -59,7 +64,7 @@ class VoigtContact {
     return kt_per_b_ * std::sqrt(r_eff * overlap);
   }
   double normal_damping(double r_eff, double m_eff, double overlap) const {
-    return 2.0 * std::sqrt(m_eff * kn_per_b_ * std::sqrt(r_eff * overlap));
+    return 2.0 * material_.damping_ratio * std::sqrt(m_eff * kn_per_b_ * std::sqrt(r_eff * overlap));
   }
   double tangential_damping(double r_eff, double m_eff, double overlap) const {
     return normal_damping(r_eff, m_eff, overlap) * eta_ratio_;

@@ -180,5 +180,75 @@ TEST(Collision, SlidingOnMovingWallFrictionThenRolling) {
   EXPECT_NEAR(v_contact, U, 5e-3 * U);
 }
 
+
+// Head-on collision of two equal spheres under the paper's law, eqs (3)-(8), with the dashpot
+// scaled by damping_ratio zeta.
+// zeta = 0: Hertz, F = K delta^(3/2) with K = (4/3) E* sqrt(R*) (voigt_contact.h). Energy gives
+// the peak overlap delta_m = (5 m* v0^2 / (4 K))^(2/5) and the contact lasts
+// t_c = 2 (delta_m / v0) int_0^1 dx / sqrt(1 - x^(5/2)) = 2.9432 delta_m / v0 (Johnson 1985,
+// sec. 11.4); the pair separates at v0.
+// zeta > 0: eta_n = 2 zeta sqrt(m* K_n) ~ delta^(1/4); scaling delta by delta_m and t by
+// delta_m / v0 removes v0 from the equation of motion, so the restitution coefficient is the
+// same at every impact speed (Tsuji et al. 1992) and below 1.
+struct HertzCollision {
+  double rebound_ratio;  // separation speed / approach speed
+  double contact_time_s;
+  double peak_overlap_m;
+};
+
+HertzCollision hertz_collision(double zeta, double v0, double dt_s) {
+  VoigtMaterial m;
+  m.friction = 0.0;
+  m.damping_ratio = zeta;
+  ParticleStore p;
+  p.add(Vec3(-kR, 0, 0), kR, kRho);
+  p.add(Vec3(kR, 0, 0), kR, kRho);
+  p.velocity[0] = Vec3(0.5 * v0, 0, 0);
+  p.velocity[1] = Vec3(-0.5 * v0, 0, 0);
+  SimulationSettings s;
+  s.dt_s = dt_s;
+  Simulation sim(std::move(p), open_box(), s);
+  sim.add(std::make_unique<ParticleContacts<VoigtContact>>(VoigtContact(m), kNoVdw, 1e-6));
+  sim.setup();
+  HertzCollision c{0.0, -1.0, 0.0};
+  for (int k = 0; k < 1000000 && c.contact_time_s < 0.0; ++k) {
+    sim.step();
+    const auto& q = sim.particles();
+    const double overlap = 2.0 * kR - (q.position[1] - q.position[0]).norm();
+    c.peak_overlap_m = std::max(c.peak_overlap_m, overlap);
+    if (overlap < 0.0) c.contact_time_s = sim.time_s();
+  }
+  const auto& q = sim.particles();
+  c.rebound_ratio = (q.velocity[1].x() - q.velocity[0].x()) / v0;
+  return c;
+}
+
+TEST(Collision, HertzElasticMatchesContactTimeAndPeakOverlap) {
+  const double v0 = 0.1;
+  const double nu = 0.3, e_mod = 1e8;
+  const double e_star = e_mod / (2.0 * (1.0 - nu * nu));
+  const double r_star = 0.5 * kR;
+  const double m_star = 0.5 * kRho * 4.0 / 3.0 * kPi * kR * kR * kR;
+  const double k = 4.0 / 3.0 * e_star * std::sqrt(r_star);
+  const double delta_m = std::pow(5.0 * m_star * v0 * v0 / (4.0 * k), 0.4);
+  const double t_c = 2.9432 * delta_m / v0;
+  const HertzCollision c = hertz_collision(0.0, v0, t_c / 4000.0);
+  // Velocity Verlet at t_c / 4000: errors of order (dt / t_c)^2, far below these tolerances.
+  EXPECT_NEAR(c.peak_overlap_m, delta_m, 1e-3 * delta_m);
+  EXPECT_NEAR(c.contact_time_s, t_c, 2e-3 * t_c);
+  EXPECT_NEAR(c.rebound_ratio, 1.0, 1e-3);
+}
+
+TEST(Collision, HertzDampingRatioGivesSpeedIndependentRestitution) {
+  const double dt = 5e-10;  // t_c is ~3.2 us at 0.4 m/s (the fastest here): > 6,000 steps
+  const HertzCollision slow = hertz_collision(0.3, 0.05, dt);
+  const HertzCollision fast = hertz_collision(0.3, 0.4, dt);
+  EXPECT_LT(slow.rebound_ratio, 0.9);
+  EXPECT_GT(slow.rebound_ratio, 0.3);
+  EXPECT_NEAR(fast.rebound_ratio, slow.rebound_ratio, 5e-3);
+  // More damping, less rebound.
+  EXPECT_LT(hertz_collision(0.6, 0.05, dt).rebound_ratio, slow.rebound_ratio - 0.05);
+}
+
 }  // namespace
 }  // namespace magbrush
