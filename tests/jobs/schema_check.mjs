@@ -1,9 +1,9 @@
-// Checks schemas/sweep.schema.json (and job.schema.json when present) with ajv, a real JSON
+// Checks schemas/sweep.schema.json (with job.schema.json, which it refers to) with ajv, a real JSON
 // Schema 2020-12 validator, against the same corpus the C++ parser test reads
 // (sweep_corpus_test.cc): valid/ and parser_only/ must pass the schema, invalid/ must fail
 // it; the sweep examples must pass, and their bases the job schema. Run by scripts/test:
 //   node tests/jobs/schema_check.mjs
-import { readFileSync, readdirSync, existsSync } from "node:fs";
+import { readFileSync, readdirSync } from "node:fs";
 import { join, dirname } from "node:path";
 import { fileURLToPath } from "node:url";
 import { createRequire } from "node:module";
@@ -14,10 +14,12 @@ const Ajv2020 = require("ajv/dist/2020").default;
 
 const load = (p) => JSON.parse(readFileSync(p, "utf8"));
 // strictRequired off: oneOf branches name properties declared one level up, as intended.
+// The sweep schema refers to the job schema by its $id (the base is a job spec).
 const ajv = new Ajv2020({ allErrors: true, strict: true, strictRequired: false });
-const sweep = ajv.compile(load(join(root, "schemas/sweep.schema.json")));
 const jobPath = join(root, "schemas/job.schema.json");
-const job = existsSync(jobPath) ? new Ajv2020({ allErrors: true, strict: false }).compile(load(jobPath)) : null;
+const job = new Ajv2020({ allErrors: true, strict: false }).compile(load(jobPath));
+ajv.addSchema(load(jobPath));
+const sweep = ajv.compile(load(join(root, "schemas/sweep.schema.json")));
 
 let failures = 0, checks = 0;
 const expect = (ok, what) => {
@@ -41,11 +43,14 @@ for (const f of readdirSync(examples).sort()) {
   const spec = load(join(examples, f));
   if (f.endsWith("-sweep.json")) {
     expect(sweep(spec), `examples/${f}: ${ajv.errorsText(sweep.errors)}`);
-    if (job) expect(job(spec.base), `examples/${f} base: job schema: ${JSON.stringify(job.errors)}`);
-  } else if (job) {
+    expect(job(spec.base), `examples/${f} base: job schema: ${JSON.stringify(job.errors)}`);
+  } else {
     expect(job(spec), `examples/${f}: job schema: ${JSON.stringify(job.errors)}`);
   }
 }
 JSON.parse(readFileSync(join(root, "schemas/openapi.json"), "utf8"));
-console.log(`schema checks: ${checks - failures} of ${checks} passed` + (job ? "" : " (no job.schema.json yet)"));
+// A sweep whose base is not a valid job spec is refused by the sweep schema itself.
+const badBase = { base: { carriers: { count: -5 } }, axes: [{ pointer: "/run/seed", values: [1, 2] }] };
+expect(!sweep(badBase), "a sweep with an invalid base passed the sweep schema");
+console.log(`schema checks: ${checks - failures} of ${checks} passed`);
 process.exit(failures ? 1 : 0);
