@@ -7,6 +7,7 @@
 
 #include "core/error.h"
 #include "core/units.h"
+#include "core/vec_array.h"
 #include "forces/gravity.h"
 #include "magnetics/magnet_assembly.h"
 
@@ -315,18 +316,6 @@ std::vector<double> NipScene::height_profile_m() const {
 }
 
 namespace {
-std::vector<double> flatten(const std::vector<Vec3>& v) {
-  std::vector<double> out(3 * v.size());
-  for (std::size_t i = 0; i < v.size(); ++i) {
-    for (int k = 0; k < 3; ++k) out[3 * i + k] = v[i][k];
-  }
-  return out;
-}
-std::vector<Vec3> unflatten(const std::vector<double>& v) {
-  std::vector<Vec3> out(v.size() / 3);
-  for (std::size_t i = 0; i < out.size(); ++i) out[i] = Vec3(v[3 * i], v[3 * i + 1], v[3 * i + 2]);
-  return out;
-}
 const std::vector<double>& extra_at(const Checkpoint& c, const std::string& key) {
   const auto it = c.extra.find(key);
   if (it == c.extra.end()) {

@@ -9,6 +9,7 @@
 
 #include "core/error.h"
 #include "core/units.h"
+#include "core/vec_array.h"
 #include "magnetics/dipole_operator.h"
 #include "magnetics/dipole_pair.h"
 
@@ -440,13 +441,6 @@ double InducedDipoleModel::critical_time_step(const ParticleStore& p) const {
 }
 
 namespace {
-std::vector<double> flatten(const std::vector<Vec3>& v) {
-  std::vector<double> out(3 * v.size());
-  for (std::size_t i = 0; i < v.size(); ++i) {
-    for (int k = 0; k < 3; ++k) out[3 * i + k] = v[i][k];
-  }
-  return out;
-}
 const std::vector<double>& state_at(const std::map<std::string, std::vector<double>>& in,
                                     const std::string& key) {
   const auto it = in.find("induced_dipole." + key);
@@ -474,9 +468,7 @@ void InducedDipoleModel::save_state(std::map<std::string, std::vector<double>>& 
 }
 
 void InducedDipoleModel::load_state(const std::map<std::string, std::vector<double>>& in) {
-  const std::vector<double>& m = state_at(in, "moments");
-  moments_.resize(m.size() / 3);
-  for (std::size_t i = 0; i < moments_.size(); ++i) moments_[i] = Vec3(m[3 * i], m[3 * i + 1], m[3 * i + 2]);
+  moments_ = unflatten(state_at(in, "moments"));
   const std::vector<double>& ids = state_at(in, "moment_ids");
   moment_ids_.assign(ids.begin(), ids.end());
   const std::vector<double>& y = state_at(in, "y");
