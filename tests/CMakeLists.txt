@@ -23,8 +23,11 @@ function(magbrush_test_exe name)
   target_compile_definitions(${name} PRIVATE
     MAGBRUSH_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     MAGBRUSH_BINARY="${CMAKE_BINARY_DIR}/magbrush")
-  # Some tests run the real executable, so building a test binary builds `magbrush` too.
-  add_dependencies(${name} magbrush)
+  # Some tests run the real executable, so building a test binary builds `magbrush` too (not
+  # in the sanitizer build: scripts/test runs those tests in the Release pass only).
+  if(NOT MAGBRUSH_SANITIZE)
+    add_dependencies(${name} magbrush)
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
