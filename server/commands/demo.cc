@@ -9,6 +9,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -104,10 +105,28 @@ void demo(const DemoFlags& f) {
   }
   std::fprintf(stderr, "\n");
   const json t = client.get("/summary?sweep=" + id).json();
+  // The swept parameters and the paper's Table I metrics; the full table has every metric.
+  const std::vector<std::string> all = t["columns"].get<std::vector<std::string>>();
+  const std::vector<std::string> key = {"carriers_in_nip_mean", "carriers_in_nip_stderr",
+                                        "shear_per_contact_uN_mean", "shear_per_contact_uN_stderr",
+                                        "development_roll_contacts_mean", "wall_time_s"};
+  std::vector<std::size_t> shown;
+  for (std::size_t c = 0; c < all.size(); ++c) {
+    if (all[c] == "job_id" || all[c].rfind("/", 0) == 0 ||
+        std::find(key.begin(), key.end(), all[c]) != key.end()) {
+      shown.push_back(c);
+    }
+  }
+  std::vector<std::string> columns;
+  for (std::size_t c : shown) columns.push_back(all[c]);
   std::vector<std::vector<json>> rows;
-  for (const auto& row : t["rows"]) rows.push_back(std::vector<json>(row.begin(), row.end()));
-  std::printf("\nsummary of sweep %s (also: magbrush summary %s --server %s, or SQL on the summaries table):\n\n%s\n",
-              id.c_str(), id.c_str(), url.c_str(), text_table(t["columns"].get<std::vector<std::string>>(), rows).c_str());
+  for (const auto& row : t["rows"]) {
+    rows.emplace_back();
+    for (std::size_t c : shown) rows.back().push_back(row[c]);
+  }
+  std::printf("\nsummary of sweep %s, main columns (all %zu: magbrush summary %s --csv --server %s, or SQL on "
+              "the summaries table):\n\n%s\n",
+              id.c_str(), all.size(), id.c_str(), url.c_str(), text_table(columns, rows).c_str());
   for (const auto& j : client.get("/jobs?sweep=" + id + "&state=failed").json()["jobs"]) {
     std::printf("job %lld failed: %s\n", (long long)j["id"].get<std::int64_t>(), j["error"].dump().c_str());
   }
