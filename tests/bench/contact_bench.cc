@@ -5,12 +5,7 @@
 #include <omp.h>
 
 #include "bench_registry.h"
-#include "contact_scene.h"
-#include "forces/gravity.h"
-#include "forces/particle_contacts.h"
-#include "forces/walls.h"
-#include "particles/spatial_sort.h"
-#include "sim/simulation.h"
+#include "bench_scene.h"
 
 namespace magbrush {
 namespace {
@@ -33,28 +28,16 @@ struct ContactBenchOptions {
 
 void run_contact_bench(const ContactBenchOptions& o) {
   const double t_build0 = omp_get_wtime();
-  ContactScene scene = o.packing.empty() ? build_contact_packing(10000, o.seed, o.threads)
-                                         : read_lammps_packing(o.packing);
-  // Particles in spatial order (as any engine keeps them): cells of one diameter.
-  sort_spatially(scene.particles, scene.box, kBenchDiameter_m);
+  ContactScene scene = load_bench_scene(o.packing, o.seed, o.threads);
   const double build_s = omp_get_wtime() - t_build0;
-  const LinearContact law(benchmark_contact_law());
-  const VanDerWaalsParams no_vdw{.enabled = false};
   std::vector<double> ns_samples, cpu_samples;
   double contacts_per_particle = 0.0, builds_per_1000 = 0.0;
   nlohmann::json breakdown;
   for (int r = 0; r < o.repeat; ++r) {
-    SimulationSettings s;
-    s.dt_s = kBenchDt_s;
-    s.threads = o.threads;
-    s.stability.check_every = 1000;
-    Simulation sim(ParticleStore(scene.particles), scene.box, s);
-    auto& pairs = sim.add(std::make_unique<ParticleContacts<LinearContact>>(law, no_vdw, o.skin_m));
-    std::vector<Wall> walls{{"floor", PlaneWall{}},
-                            {"ceiling", PlaneWall{.point_m = Vec3(0, scene.box.hi.y(), 0),
-                                                  .normal = -Vec3::UnitY()}}};
-    auto& wall_model = sim.add(std::make_unique<WallContacts<LinearContact>>(law, no_vdw, walls));
-    sim.add(std::make_unique<Gravity>(Vec3(0, -9.81, 0)));
+    Simulation sim(ParticleStore(scene.particles), scene.box, bench_settings(o.threads));
+    const BenchContactModels models = add_bench_contact_models(sim, scene.box, o.skin_m);
+    auto& pairs = models.pairs;
+    auto& wall_model = models.walls;
     sim.setup();
     sim.run(o.warmup);
     const std::int64_t builds0 = pairs.statistics().list_builds;

@@ -7,13 +7,8 @@
 #include <omp.h>
 
 #include "bench_registry.h"
-#include "contact_scene.h"
-#include "forces/gravity.h"
-#include "forces/particle_contacts.h"
-#include "forces/walls.h"
+#include "bench_scene.h"
 #include "magnetics/induced_dipole.h"
-#include "particles/spatial_sort.h"
-#include "sim/simulation.h"
 
 namespace magbrush {
 namespace {
@@ -30,7 +25,7 @@ struct DipoleBenchOptions {
   int update_every = 1;
   std::string solver = "krylov";
   std::string predictor = "previous";
-  double tolerance = 1e-4;
+  double tolerance = InducedDipoleOptions{}.tolerance;
   double inner_ratio = 1.0;
   bool assemble = false;
   int threads = 1;
@@ -54,11 +49,7 @@ double relative_difference(const std::vector<Vec3>& a, const std::vector<Vec3>& 
 }
 
 void run_dipole_bench(const DipoleBenchOptions& o) {
-  ContactScene scene = o.packing.empty() ? build_contact_packing(10000, o.seed, o.threads)
-                                         : read_lammps_packing(o.packing);
-  sort_spatially(scene.particles, scene.box, kBenchDiameter_m);
-  const LinearContact law(benchmark_contact_law());
-  const VanDerWaalsParams no_vdw{.enabled = false};
+  const ContactScene scene = load_bench_scene(o.packing, o.seed, o.threads);
   InducedDipoleOptions dip;
   dip.method = DipoleMethod::kMutual;
   dip.cutoff_diameters = o.cutoff_diameters;
@@ -76,18 +67,10 @@ void run_dipole_bench(const DipoleBenchOptions& o) {
   std::vector<double> ns_samples, cpu_samples;
   nlohmann::json result;
   for (int r = 0; r < o.repeat; ++r) {
-    SimulationSettings s;
-    s.dt_s = kBenchDt_s;
-    s.threads = o.threads;
-    s.stability.check_every = 1000;
-    Simulation sim(ParticleStore(scene.particles), scene.box, s);
-    auto& pairs =
-        sim.add(std::make_unique<ParticleContacts<LinearContact>>(law, no_vdw, o.skin_m));
-    std::vector<Wall> walls{{"floor", PlaneWall{}},
-                            {"ceiling", PlaneWall{.point_m = Vec3(0, scene.box.hi.y(), 0),
-                                                  .normal = -Vec3::UnitY()}}};
-    auto& wall_model = sim.add(std::make_unique<WallContacts<LinearContact>>(law, no_vdw, walls));
-    sim.add(std::make_unique<Gravity>(Vec3(0, -9.81, 0)));
+    Simulation sim(ParticleStore(scene.particles), scene.box, bench_settings(o.threads));
+    const BenchContactModels models = add_bench_contact_models(sim, scene.box, o.skin_m);
+    auto& pairs = models.pairs;
+    auto& wall_model = models.walls;
     auto& dipoles = sim.add(std::make_unique<InducedDipoleModel>(field, dip));
     sim.setup();
     sim.run(o.warmup);
