@@ -658,7 +658,9 @@ const std::vector<ForeignField>& dipole_fields() {
        "Moment solver for `mutual`: Krylov (conjugate gradients) on (I - beta T) m = m0, or "
        "(damped) fixed-point iteration, both warm-started.",
        {{"enum", {"krylov", "fixed_point"}}}},
-      {"tolerance", "number", "", "(0, 0.5]", "Relative residual every solve ends below.",
+      {"tolerance", "number", "", "(0, 0.5]",
+       "Relative residual every solve ends below (the default keeps the solve error of the "
+       "forces ~70 times below the cutoff error at 3 diameters, docs/physics.md).",
        {{"exclusiveMinimum", 0}, {"maximum", 0.5}}},
       {"inner_tolerance_ratio", "number", "", "(0, 1]",
        "A solve whose initial guess misses the tolerance iterates on to tolerance x this, so "

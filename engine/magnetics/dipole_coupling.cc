@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 #include "magnetics/dipole_pair.h"
@@ -24,105 +25,189 @@ void RowPartition::reset(const std::vector<std::uint32_t>& offsets, int parts) {
   for (auto& b : buffers_) b.resize(n);
 }
 
+namespace {
+
+// Pairs per block of the pair loops: their per-pair results sit in buffers on the stack.
+constexpr std::uint32_t kBlock = 64;
+
+}  // namespace
+
 void DipoleCoupling::build(const ParticleStore& p, const Box& box, const NeighborList& list,
                            double beta, double cutoff_scale) {
-  const std::size_t n = p.size();
   beta_ = beta;
+  build_impl<false>(p, box, list, cutoff_scale, nullptr, nullptr);
+}
+
+void DipoleCoupling::build_and_apply(const ParticleStore& p, const Box& box,
+                                     const NeighborList& list, double beta, double cutoff_scale,
+                                     const double* x, double* y) {
+  beta_ = beta;
+  build_impl<true>(p, box, list, cutoff_scale, x, y);
+  applications_ = 1;
+}
+
+template <bool kApply>
+void DipoleCoupling::build_impl(const ParticleStore& p, const Box& box, const NeighborList& list,
+                                double cutoff_scale, const double* x, double* y) {
+  const std::size_t n = p.size();
   scale_.resize(n);
   for (std::size_t i = 0; i < n; ++i) scale_[i] = p.radius[i] * std::sqrt(p.radius[i]);
   offsets_ = list.offsets().data();
-  pair_.resize(list.num_pairs());
-  col_.resize(list.num_pairs());
+  const std::size_t slots = list.num_pairs();
+  for (auto* v : {&nx_, &ny_, &nz_, &inv_r_}) v->resize(slots);
+  col_.resize(slots);
   row_end_.resize(n);
+  partition_.reset(list.offsets(), omp_get_max_threads());
+  sum_.resize(n);
+  // Minimum image without branches: subtract the period when d > half of it, add it when
+  // d < -half (as Box::minimum_image; an infinite half period on open axes).
+  double period[3], half[3];
+  for (int a = 0; a < 3; ++a) {
+    period[a] = box.periodic[a] ? box.hi[a] - box.lo[a] : 0.0;
+    half[a] = box.periodic[a] ? 0.5 * period[a] : std::numeric_limits<double>::infinity();
+  }
   const std::uint32_t* listed = list.neighbors().data();
-  std::size_t coupled = 0;
-#pragma omp parallel for schedule(dynamic, 256) reduction(+ : coupled)
-  for (std::size_t i = 0; i < n; ++i) {
-    const Vec3& xi = p.position[i];
-    const double ri = p.radius[i];
-    // The pairs within the cutoff are packed at the front of the row's slots.
+  const Vec3* pos = p.position.data();
+  const double* rad = p.radius.data();
+  auto row = [&](std::uint32_t i, std::vector<Vec3>& acc) {
+    const double xi[3] = {pos[i].x(), pos[i].y(), pos[i].z()};
+    const double ri = rad[i];
+    // The pairs within the cutoff are packed at the front of the row's slots, a block of
+    // listed slots at a time: distances and the cutoff test (no branches), then the square
+    // roots and divisions of the block's coupled pairs in one vectorised loop.
     std::uint32_t k = offsets_[i];
-    for (std::uint32_t s = offsets_[i]; s < offsets_[i + 1]; ++s) {
-      const std::uint32_t j = listed[s];
-      Vec3 d = xi - p.position[j];
-      box.minimum_image(d);
-      const double r2 = d.squaredNorm();
-      const double cut = cutoff_scale * (ri + p.radius[j]);
-      if (r2 >= cut * cut) continue;  // in the skin
-      const double r = std::sqrt(r2);
-      const double inv_r = 1.0 / r;
+    for (std::uint32_t b0 = offsets_[i]; b0 < offsets_[i + 1]; b0 += kBlock) {
+      const std::uint32_t b1 = std::min(b0 + kBlock, offsets_[i + 1]);
+      double dx[kBlock], dy[kBlock], dz[kBlock], r2[kBlock], touch[kBlock];
+      std::uint32_t m = 0;
+      bool overlap = false;
+      for (std::uint32_t slot = b0; slot < b1; ++slot) {
+        const std::uint32_t j = listed[slot];
+        double d[3];
+        for (int a = 0; a < 3; ++a) {
+          double da = xi[a] - pos[j][a];
+          da -= da > half[a] ? period[a] : 0.0;
+          da += da < -half[a] ? period[a] : 0.0;
+          d[a] = da;
+        }
+        const double dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        const double t = ri + rad[j];
+        const double cut = cutoff_scale * t;
+        dx[m] = d[0];
+        dy[m] = d[1];
+        dz[m] = d[2];
+        r2[m] = dd;
+        touch[m] = t;
+        col_[k + m] = j;
+        overlap |= dd < t * t;
+        m += dd < cut * cut ? 1 : 0;  // else in the skin: overwritten by the next slot
+      }
+      double* nx = nx_.data() + k;
+      double* ny = ny_.data() + k;
+      double* nz = nz_.data() + k;
+      double* ir = inv_r_.data() + k;
+      for (std::uint32_t q = 0; q < m; ++q) {
+        const double inv_r = 1.0 / std::sqrt(r2[q]);
+        nx[q] = dx[q] * inv_r;
+        ny[q] = dy[q] * inv_r;
+        nz[q] = dz[q] * inv_r;
+        ir[q] = inv_r;
+      }
       // Overlapping beads couple as if touching: point dipoles closer than r_i + r_j would
       // amplify each other and attract (1/r^4) without bound, faster than the contact repels,
       // and crush the pair (seen in the nip scene). Touching and separated pairs are unchanged.
-      const double inv_r_coupling = 1.0 / std::max(r, ri + p.radius[j]);
-      pair_[k] = PairGeometry{d.x() * inv_r, d.y() * inv_r, d.z() * inv_r, inv_r_coupling};
-      col_[k] = j;
-      ++k;
+      if (overlap) {
+        for (std::uint32_t q = 0; q < m; ++q) {
+          if (r2[q] < touch[q] * touch[q]) ir[q] = 1.0 / touch[q];
+        }
+      }
+      k += m;
     }
     row_end_[i] = k;
-    coupled += k - offsets_[i];
-  }
+    if constexpr (kApply) row_product(i, offsets_[i], k, x, acc);
+  };
+  for_each_pair_scatter(partition_, n, row, sum_.data());  // sums zeros without kApply
+  if constexpr (kApply) finish_product(x, y);
+  std::size_t coupled = 0;
+  for (std::size_t i = 0; i < n; ++i) coupled += row_end_[i] - offsets_[i];
   coupled_pairs_ = coupled;
   applications_ = 0;
-  partition_.reset(list.offsets(), omp_get_max_threads());
-  sum_.resize(n);
 }
 
-void DipoleCoupling::apply(const double* x, double* y) const {
-  const std::size_t n = size();
-  ++applications_;
+void DipoleCoupling::row_product(std::uint32_t i, std::uint32_t k0, std::uint32_t k1,
+                                 const double* x, std::vector<Vec3>& acc) const {
+  const double xi0 = x[3 * i], xi1 = x[3 * i + 1], xi2 = x[3 * i + 2];
   const double* s = scale_.data();
-  auto row = [&](std::uint32_t i, std::vector<Vec3>& acc) {
-    const double xi0 = x[3 * i], xi1 = x[3 * i + 1], xi2 = x[3 * i + 2];
-    const double bsi = beta_ * s[i];
-    double a0 = 0.0, a1 = 0.0, a2 = 0.0;
-    for (std::uint32_t k = offsets_[i]; k < row_end_[i]; ++k) {
-      const std::uint32_t j = col_[k];
-      const PairGeometry& g = pair_[k];
-      // K_ij v = c (3 n (n . v) - v), c = beta s_i s_j / r^3
-      const double c = bsi * s[j] * (g.inv_r * g.inv_r * g.inv_r);
-      const double xj0 = x[3 * j], xj1 = x[3 * j + 1], xj2 = x[3 * j + 2];
-      const double pj = 3.0 * c * (g.nx * xj0 + g.ny * xj1 + g.nz * xj2);
-      a0 += pj * g.nx - c * xj0;
-      a1 += pj * g.ny - c * xj1;
-      a2 += pj * g.nz - c * xj2;
-      const double pi = 3.0 * c * (g.nx * xi0 + g.ny * xi1 + g.nz * xi2);
-      Vec3& aj = acc[j];
-      aj.x() += pi * g.nx - c * xi0;
-      aj.y() += pi * g.ny - c * xi1;
-      aj.z() += pi * g.nz - c * xi2;
-    }
-    acc[i] += Vec3(a0, a1, a2);
-  };
-  for_each_pair_scatter(partition_, n, row, sum_.data());
+  const double bsi = beta_ * s[i];
+  double a0 = 0.0, a1 = 0.0, a2 = 0.0;
+  for (std::uint32_t q = k0; q < k1; ++q) {
+    // K_ij v = c (3 n (n . v) - v): K_ij x_j to row i, K_ij x_i to row j.
+    const std::uint32_t j = col_[q];
+    const double nx = nx_[q], ny = ny_[q], nz = nz_[q], ir = inv_r_[q];
+    const double c = bsi * s[j] * (ir * ir * ir);  // beta s_i s_j / r^3
+    const double xj0 = x[3 * j], xj1 = x[3 * j + 1], xj2 = x[3 * j + 2];
+    const double pj = 3.0 * c * (nx * xj0 + ny * xj1 + nz * xj2);
+    a0 += pj * nx - c * xj0;
+    a1 += pj * ny - c * xj1;
+    a2 += pj * nz - c * xj2;
+    const double pi = 3.0 * c * (nx * xi0 + ny * xi1 + nz * xi2);
+    Vec3& aj = acc[j];
+    aj.x() += pi * nx - c * xi0;
+    aj.y() += pi * ny - c * xi1;
+    aj.z() += pi * nz - c * xi2;
+  }
+  acc[i] += Vec3(a0, a1, a2);
+}
+
+void DipoleCoupling::finish_product(const double* x, double* y) const {
+  const std::size_t n = size();
 #pragma omp parallel for schedule(static)
   for (std::size_t k = 0; k < n; ++k) {
     for (int c = 0; c < 3; ++c) y[3 * k + c] = x[3 * k + c] - sum_[k][c];
   }
 }
 
+void DipoleCoupling::apply(const double* x, double* y) const {
+  const std::size_t n = size();
+  ++applications_;
+  auto row = [&](std::uint32_t i, std::vector<Vec3>& acc) {
+    row_product(i, offsets_[i], row_end_[i], x, acc);
+  };
+  for_each_pair_scatter(partition_, n, row, sum_.data());
+  finish_product(x, y);
+}
+
 void DipoleCoupling::pair_forces(const std::vector<Vec3>& m, std::vector<Vec3>& out) const {
   const std::size_t n = size();
   out.resize(n);
+  const double* mm = m.data()->data();  // Vec3 is 3 packed doubles
   auto row = [&](std::uint32_t i, std::vector<Vec3>& acc) {
-    const Vec3& mi = m[i];
-    Vec3 fi = Vec3::Zero();
-    for (std::uint32_t k = offsets_[i]; k < row_end_[i]; ++k) {
-      const PairGeometry& g = pair_[k];
-      const std::uint32_t j = col_[k];
-      const Vec3& mj = m[j];
+    const double mi0 = mm[3 * i], mi1 = mm[3 * i + 1], mi2 = mm[3 * i + 2];
+    double f0 = 0.0, f1 = 0.0, f2 = 0.0;
+    for (std::uint32_t q = offsets_[i]; q < row_end_[i]; ++q) {
+      const std::uint32_t j = col_[q];
+      const double nx = nx_[q], ny = ny_[q], nz = nz_[q], ir = inv_r_[q];
+      const double mj0 = mm[3 * j], mj1 = mm[3 * j + 1], mj2 = mm[3 * j + 2];
       // dipole_pair.h: F_ij = (3 k / r^4)
       //   [(m_i.n) m_j + (m_j.n) m_i + (m_i.m_j - 5 (m_i.n)(m_j.n)) n]
-      const Vec3 nv(g.nx, g.ny, g.nz);
-      const double mi_n = mi.dot(nv);
-      const double mj_n = mj.dot(nv);
-      const double ir2 = g.inv_r * g.inv_r;
+      const double mi_n = mi0 * nx + mi1 * ny + mi2 * nz;
+      const double mj_n = mj0 * nx + mj1 * ny + mj2 * nz;
+      const double mi_mj = mi0 * mj0 + mi1 * mj1 + mi2 * mj2;
+      const double ir2 = ir * ir;
       const double pre = 3.0 * kMu0Over4Pi * ir2 * ir2;
-      const Vec3 f = pre * (mi_n * mj + mj_n * mi + (mi.dot(mj) - 5.0 * (mi_n * mj_n)) * nv);
-      fi += f;
-      acc[j] -= f;
+      const double along = mi_mj - 5.0 * (mi_n * mj_n);
+      const double g0 = pre * (mi_n * mj0 + mj_n * mi0 + along * nx);
+      const double g1 = pre * (mi_n * mj1 + mj_n * mi1 + along * ny);
+      const double g2 = pre * (mi_n * mj2 + mj_n * mi2 + along * nz);
+      f0 += g0;
+      f1 += g1;
+      f2 += g2;
+      Vec3& aj = acc[j];
+      aj.x() -= g0;
+      aj.y() -= g1;
+      aj.z() -= g2;
     }
-    acc[i] += fi;
+    acc[i] += Vec3(f0, f1, f2);
   };
   for_each_pair_scatter(partition_, n, row, out.data());
 }
@@ -156,10 +241,10 @@ Eigen::SparseMatrix<double, Eigen::RowMajor> DipoleCoupling::assemble() const {
   for (std::size_t k = 0; k < 3 * n; ++k) entries.emplace_back(k, k, 1.0);
   for (std::size_t i = 0; i < n; ++i) {
     for (std::uint32_t s = offsets_[i]; s < row_end_[i]; ++s) {
-      const PairGeometry& g = pair_[s];
       const std::size_t j = col_[s];
-      const double c = beta_ * scale_[i] * scale_[j] * g.inv_r * g.inv_r * g.inv_r;
-      const Vec3 nv(g.nx, g.ny, g.nz);
+      const Vec3 nv(nx_[s], ny_[s], nz_[s]);
+      const double ir = inv_r_[s];
+      const double c = beta_ * scale_[i] * scale_[j] * (ir * ir * ir);
       const Mat3 k = c * (3.0 * nv * nv.transpose() - Mat3::Identity());
       for (int a = 0; a < 3; ++a) {
         for (int b = 0; b < 3; ++b) {

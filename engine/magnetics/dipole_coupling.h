@@ -16,13 +16,16 @@
 // Pairs enter when |x_i - x_j| < cutoff_scale (r_i + r_j) (minimum image on periodic axes),
 // taken from a NeighborList whose listing radius covers that cutoff.
 //
-// Storage: per pair within the cutoff the unit vector n = r_ij / r, 1 / r and j, packed at the
-// front of row i's slots of the list (listed pairs beyond the cutoff, in the skin, are left
-// out, so a larger skin costs only in the build); K_ij x = c (3 n (n . x) - x) with c = beta s_i s_j / r^3. The same geometry gives
-// the pair forces at the positions of the solve without another square root. apply() runs the
-// half list once: each pair adds K_ij x_j to row i and K_ij x_i to row j, rows split into fixed
-// partitions of about equal pair counts, one scatter buffer per partition, summed in partition
-// order: the result is bit-identical for a fixed thread count.
+// Storage: per pair within the cutoff j, the unit vector n = r_ij / r and 1 / r, in separate
+// arrays, packed at the front of row i's slots of the list (listed pairs beyond the cutoff, in
+// the skin, are left out by a cutoff test without branches, so a larger skin costs little);
+// K_ij x = c (3 n (n . x) - x), c = beta s_i s_j / r^3. The same geometry gives the pair forces
+// at the positions of the solve without another square root. apply() runs the half list once:
+// each pair adds K_ij x_j to row i and K_ij x_i to row j, rows split into fixed partitions of
+// about equal pair counts, one scatter buffer per partition, summed in partition order: the
+// result is bit-identical for a fixed thread count. build() works on blocks of a row's slots:
+// distances and the cutoff test in one loop, then the square roots and divisions of the
+// block's coupled pairs in another that vectorises (two pairs per SSE2 instruction).
 //
 // Thread safety: apply() is const but uses internal scratch buffers: one call at a time.
 #pragma once
@@ -87,6 +90,11 @@ class DipoleCoupling {
   // of the pairs within cutoff_scale (r_i + r_j). beta in [0, 1).
   void build(const ParticleStore& p, const Box& box, const NeighborList& list, double beta,
              double cutoff_scale);
+  // The same, and y = S x (as apply(x, y), bit for bit) in the same sweep over the pairs, so the
+  // first product of a solve costs no extra pass over the pair storage. x and y hold 3 p.size()
+  // doubles and must not alias. Counts as one application.
+  void build_and_apply(const ParticleStore& p, const Box& box, const NeighborList& list,
+                       double beta, double cutoff_scale, const double* x, double* y);
 
   std::size_t size() const { return scale_.size(); }  // particles; the system has 3 size()
   // s_i = r_i^{3/2}, m^{3/2}: m_i = s_i y_i.
@@ -110,14 +118,22 @@ class DipoleCoupling {
   Eigen::SparseMatrix<double, Eigen::RowMajor> assemble() const;
 
  private:
-  struct PairGeometry {
-    double nx, ny, nz;  // unit vector from j to i
-    double inv_r;       // 1/m; 0 beyond the cutoff
-  };
-  const std::uint32_t* offsets_ = nullptr;    // the list's row starts, valid until it rebuilds
-  std::vector<std::uint32_t> row_end_;        // row i's coupled pairs: [offsets_[i], row_end_[i])
-  std::vector<std::uint32_t> col_;            // j of each coupled pair
-  std::vector<PairGeometry> pair_;            // geometry of each coupled pair
+  template <bool kApply>
+  void build_impl(const ParticleStore& p, const Box& box, const NeighborList& list,
+                  double cutoff_scale, const double* x, double* y);
+  // Adds the part of K x from row i's coupled pairs k in [k0, k1): K_ij x_j to acc[i] and
+  // K_ij x_i to acc[j].
+  void row_product(std::uint32_t i, std::uint32_t k0, std::uint32_t k1, const double* x,
+                   std::vector<Vec3>& acc) const;
+  // y = x - sum_, the last step of a product.
+  void finish_product(const double* x, double* y) const;
+
+  const std::uint32_t* offsets_ = nullptr;  // the list's row starts, valid until it rebuilds
+  std::vector<std::uint32_t> row_end_;      // row i's coupled pairs: [offsets_[i], row_end_[i])
+  // Per coupled pair, as separate arrays (structure of arrays: the pair loops vectorise):
+  std::vector<std::uint32_t> col_;    // j
+  std::vector<double> nx_, ny_, nz_;  // n, the unit vector from j to i
+  std::vector<double> inv_r_;         // 1 / max(r, r_i + r_j), 1/m
   double beta_ = 0.0;
   std::vector<double> scale_;
   std::size_t coupled_pairs_ = 0;

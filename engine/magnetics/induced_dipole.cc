@@ -147,15 +147,14 @@ void InducedDipoleModel::solve_moments(const ParticleStore& p, const Box& box,
 void InducedDipoleModel::solve_sampled(const ParticleStore& p, const Box& box,
                                        std::int64_t step) {
   const std::size_t n = p.size();
-  coupling_.build(p, box, *list_, beta_, options_.cutoff_diameters);
-  const std::vector<double>& s = coupling_.scale();
   const double c = moment_factor(beta_);
   const bool warm = moment_ids_ == p.id && moments_.size() == n && solved_;
   if (!warm) have_previous_ = false;
   b_.resize(3 * n);
   for (std::size_t i = 0; i < n; ++i) {
-    // b_i = m0_i / s_i = c r_i^3 B_ext / r_i^{3/2} = c s_i B_ext(x_i)
-    const Vec3 bi = c * s[i] * sample_[i].B_T;
+    // b_i = m0_i / s_i = c r_i^3 B_ext / r_i^{3/2} = c s_i B_ext(x_i), s_i = r_i^{3/2} as in
+    // DipoleCoupling::scale()
+    const Vec3 bi = c * (p.radius[i] * std::sqrt(p.radius[i])) * sample_[i].B_T;
     for (int k = 0; k < 3; ++k) b_[3 * i + k] = bi[k];
   }
   // y_ still holds the last solution when warm.
@@ -170,6 +169,17 @@ void InducedDipoleModel::solve_sampled(const ParticleStore& p, const Box& box,
   }
   const double b_norm = b_.norm();
   applies_ = 0;
+  // Every solver starts with S y0 (the residual of the guess): it comes with the pair
+  // geometry from the same sweep over the pairs. The assembled-matrix path forms its own.
+  sy0_current_ = b_norm != 0.0 && !options_.assemble_matrix;
+  if (sy0_current_) {
+    sy_.resize(3 * n);
+    coupling_.build_and_apply(p, box, *list_, beta_, options_.cutoff_diameters, y_.data(),
+                              sy_.data());
+  } else {
+    coupling_.build(p, box, *list_, beta_, options_.cutoff_diameters);
+  }
+  const std::vector<double>& s = coupling_.scale();
   Attempt a;
   if (b_norm == 0.0) {
     y_.setZero();
@@ -262,7 +272,11 @@ InducedDipoleModel::Attempt InducedDipoleModel::fixed_point(double omega, Eigen:
   int rises = 0;
   double target = options_.tolerance;
   for (;;) {
-    coupling_.apply(y.data(), sy_.data());
+    if (sy0_current_) {
+      sy0_current_ = false;  // sy_ = S y0, from build_and_apply()
+    } else {
+      coupling_.apply(y.data(), sy_.data());
+    }
     ++applies_;
     ++a.iterations;
     r_ = b_ - sy_;
@@ -287,9 +301,64 @@ InducedDipoleModel::Attempt InducedDipoleModel::fixed_point(double omega, Eigen:
   }
 }
 
+InducedDipoleModel::Attempt InducedDipoleModel::conjugate_gradient(Eigen::VectorXd& y) {
+  // Conjugate gradients on S y = b with the identity preconditioner (= Jacobi, diag S = 1), the
+  // iteration of Eigen's ConjugateGradient, but starting from the product S y0 that came with
+  // the pair geometry, so that a solve of k iterations costs k + 1 products and k + 1 sweeps
+  // over the pairs (the first one shared with the geometry). Stops when |r|^2 < tol^2 |b|^2 on
+  // the updated residual r, like Eigen's; a breakdown (p . S p <= 0: S not positive definite,
+  // or non-finite) ends the attempt unconverged.
+  Attempt a;
+  const Eigen::Index size = y.size();
+  sy_.resize(size);
+  if (sy0_current_) {
+    sy0_current_ = false;
+  } else {
+    coupling_.apply(y.data(), sy_.data());
+  }
+  ++applies_;
+  r_ = b_ - sy_;
+  const double b2 = b_.squaredNorm();
+  const double target = options_.tolerance * options_.inner_tolerance_ratio;
+  const double threshold = std::max(target * target * b2, std::numeric_limits<double>::min());
+  double r2 = r_.squaredNorm();
+  // A guess within the (outer) tolerance needs no iteration.
+  const double accept = options_.tolerance * options_.tolerance * b2;
+  if (r2 <= accept || r2 < threshold) {
+    a.converged = true;
+    a.residual = std::sqrt(r2 / b2);
+    return a;
+  }
+  p_ = r_;
+  Eigen::VectorXd& q = sy_;
+  for (int it = 0; it < options_.max_iterations; ++it) {
+    coupling_.apply(p_.data(), q.data());
+    ++applies_;
+    ++a.iterations;
+    const double pq = p_.dot(q);
+    if (!(pq > 0.0) || !std::isfinite(pq)) break;  // breakdown
+    const double alpha = r2 / pq;
+    y += alpha * p_;
+    r_ -= alpha * q;
+    const double r2_new = r_.squaredNorm();
+    a.residual = std::sqrt(r2_new / b2);
+    if (r2_new < threshold) {
+      a.converged = true;
+      return a;
+    }
+    const double beta_cg = r2_new / r2;
+    r2 = r2_new;
+    p_ = r_ + beta_cg * p_;
+  }
+  a.residual = std::sqrt(r2 / b2);
+  return a;
+}
+
 InducedDipoleModel::Attempt InducedDipoleModel::krylov(Eigen::VectorXd& y, bool bicgstab) {
   Attempt a;
   stats_.last_solver = bicgstab ? "bicgstab" : "cg";
+  if (!bicgstab && !options_.assemble_matrix) return conjugate_gradient(y);
+  sy0_current_ = false;
   if (options_.inner_tolerance_ratio < 1.0) {
     // Does the guess already meet the tolerance? One product. (With a ratio of 1 the Krylov
     // solver's own initial residual makes this check.)

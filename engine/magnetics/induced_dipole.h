@@ -72,13 +72,16 @@ struct InducedDipoleOptions {
   // accurate and costs ~cutoff^3 (see docs/physics.md for the measured error).
   double cutoff_diameters = 3.0;
   // Verlet skin of the dipole neighbour list, in diameters of the largest particle; >= 0.
-  // Larger: fewer rebuilds, more listed pairs outside the cutoff.
-  double skin_diameters = 0.1;
+  // Larger: fewer rebuilds, more listed pairs outside the cutoff (each costs a distance test
+  // per solve). 0.2 rebuilds the benchmark bed's list every 40 steps instead of every 11 at
+  // 0.1, the fastest there (docs/performance.md).
+  double skin_diameters = 0.2;
   DipoleSolver solver = DipoleSolver::kKrylov;
   // Every solve ends with a relative residual |b - S y| / |b| <= tolerance; in (0, 0.5]. The
-  // default 1e-4 keeps the solve error far below the cutoff error (~10% at 3 diameters in a
-  // dense bed, docs/physics.md).
-  double tolerance = 1.0e-4;
+  // default 1e-3 gives dipole forces within ~2e-3 of an exact solve in a dense bed, 70 times
+  // below the cutoff error at 3 diameters (~14%, docs/physics.md), at half the products of S
+  // that 1e-4 needs.
+  double tolerance = 1.0e-3;
   // When the initial guess fails the tolerance, the solve iterates on to tolerance times this
   // ratio, in (0, 1], so that the next solves of a slowly moving bed start within tolerance and
   // cost one operator product (the residual check). 1 = stop at the tolerance itself.
@@ -163,6 +166,7 @@ class InducedDipoleModel final : public ForceModel {
   void add_forces(const ParticleStore& p, const Box& box, std::vector<Vec3>& force);
   Attempt fixed_point(double omega, Eigen::VectorXd& y, double b_norm);
   Attempt krylov(Eigen::VectorXd& y, bool bicgstab);
+  Attempt conjugate_gradient(Eigen::VectorXd& y);  // matrix-free CG of krylov()
   [[noreturn]] void fail(const std::string& what, const Attempt& a, std::int64_t step) const;
 
   std::shared_ptr<const ExternalField> field_;
@@ -173,7 +177,8 @@ class InducedDipoleModel final : public ForceModel {
   std::vector<FieldSample> sample_;
   std::vector<Vec3> moments_;
   std::vector<std::int64_t> moment_ids_;  // ids the moments belong to (warm start check)
-  Eigen::VectorXd b_, y_, r_, sy_;        // scaled right-hand side, unknowns, scratch
+  Eigen::VectorXd b_, y_, r_, sy_, p_;    // scaled right-hand side, unknowns, scratch
+  bool sy0_current_ = false;              // sy_ holds S y0 from the geometry sweep, unused yet
   Eigen::VectorXd y_previous_;            // the solution before the last (kLinear predictor)
   Eigen::VectorXd y_last_, y0_;           // scratch: last solution, initial guess
   bool have_previous_ = false;

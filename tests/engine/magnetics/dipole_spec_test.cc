@@ -31,7 +31,7 @@ TEST(DipoleSpec, EmptySectionGivesPaperDefaults) {
 
 TEST(DipoleSpec, RoundTripsEveryKey) {
   const json j = {{"method", "mutual"},       {"relative_permeability", 500.0},
-                  {"cutoff_diameters", 4.5},  {"skin_diameters", 0.2},
+                  {"cutoff_diameters", 4.5},  {"skin_diameters", 0.35},
                   {"solver", "fixed_point"},  {"tolerance", 1e-8},
                   {"max_iterations", 77},     {"damping", 0.7},
                   {"on_divergence", "error"}, {"update_interval_steps", 10},
