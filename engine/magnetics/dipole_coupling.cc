@@ -180,14 +180,13 @@ void DipoleCoupling::apply(const double* x, double* y) const {
 void DipoleCoupling::pair_forces(const std::vector<Vec3>& m, std::vector<Vec3>& out) const {
   const std::size_t n = size();
   out.resize(n);
-  const double* mm = m.data()->data();  // Vec3 is 3 packed doubles
   auto row = [&](std::uint32_t i, std::vector<Vec3>& acc) {
-    const double mi0 = mm[3 * i], mi1 = mm[3 * i + 1], mi2 = mm[3 * i + 2];
+    const double mi0 = m[i].x(), mi1 = m[i].y(), mi2 = m[i].z();
     double f0 = 0.0, f1 = 0.0, f2 = 0.0;
     for (std::uint32_t q = offsets_[i]; q < row_end_[i]; ++q) {
       const std::uint32_t j = col_[q];
       const double nx = nx_[q], ny = ny_[q], nz = nz_[q], ir = inv_r_[q];
-      const double mj0 = mm[3 * j], mj1 = mm[3 * j + 1], mj2 = mm[3 * j + 2];
+      const double mj0 = m[j].x(), mj1 = m[j].y(), mj2 = m[j].z();
       // dipole_pair.h: F_ij = (3 k / r^4)
       //   [(m_i.n) m_j + (m_j.n) m_i + (m_i.m_j - 5 (m_i.n)(m_j.n)) n]
       const double mi_n = mi0 * nx + mi1 * ny + mi2 * nz;
