@@ -32,3 +32,8 @@ magbrush_engine_module(magbrush_io io hdf5::hdf5)
 magbrush_engine_module(magbrush_render render PkgConfig::CAIRO)
 magbrush_engine_module(magbrush_magnetics magnetics magbrush_io magbrush_render)
 magbrush_engine_module(magbrush_electric electric)
+
+# The batched contact law (pass 3 of the pair loop) vectorises on the SSE2 baseline only when
+# GCC may evaluate both sides of its selects, i.e. when it may assume that floating-point
+# operations do not trap. No floating-point trap is ever enabled, so no result changes.
+set_source_files_properties(forces/particle_contacts.cc PROPERTIES COMPILE_OPTIONS -fno-trapping-math)

@@ -7,6 +7,7 @@
 // scalars (no temporaries of 3-vectors), for particle pairs and walls alike.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/vec.h"
@@ -61,15 +62,20 @@ inline void voigt_force_xyz(double nx, double ny, double nz, double overlap, dou
   const double cap = mu * std::abs(f_n);
   const double f2 = tx * tx + ty * ty + tz * tz;
   const bool slides = f2 > cap * cap;
-  // sqrt(f2) > 0 whenever slides; the select keeps the unused lanes harmless.
-  const double scale = slides ? cap / std::sqrt(slides ? f2 : 1.0) : 1.0;
+  // The cap as arithmetic rather than a branch: a batched loop of this then vectorises even
+  // without masked instructions (SSE2), as no operation that might trap stays conditional.
+  // scale = cap / |F_t| < 1 when sliding, else 1 (min(1, NaN) = 1 covers F_t = cap = 0).
+  const double scale = std::min(1.0, cap / std::sqrt(f2));
   ftx = tx * scale;
   fty = ty * scale;
   ftz = tz * scale;
   const double inv_kt = 1.0 / k.k_t;
-  sx = slides ? -(ftx + k.c_t * vtx) * inv_kt : rx;
-  sy = slides ? -(fty + k.c_t * vty) * inv_kt : ry;
-  sz = slides ? -(ftz + k.c_t * vtz) * inv_kt : rz;
+  const double slid_x = -(ftx + k.c_t * vtx) * inv_kt;
+  const double slid_y = -(fty + k.c_t * vty) * inv_kt;
+  const double slid_z = -(ftz + k.c_t * vtz) * inv_kt;
+  sx = slides ? slid_x : rx;
+  sy = slides ? slid_y : ry;
+  sz = slides ? slid_z : rz;
 }
 
 inline ContactForce voigt_force(const Vec3& n, double overlap, const Vec3& v_rel,

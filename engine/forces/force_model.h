@@ -49,6 +49,10 @@ class ForceModel {
     return std::numeric_limits<double>::infinity();
   }
   virtual StabilityReport stability() const { return {}; }
+  // A model whose force is m a, the same acceleration a for every particle (gravity), may say
+  // so by returning true and setting `a`: Simulation then folds it into the integrator's pass
+  // over the particles (forces start at m a) and does not call compute().
+  virtual bool uniform_acceleration(Vec3& /*a_m_per_s2*/) const { return false; }
 };
 
 }  // namespace magbrush

@@ -22,188 +22,30 @@ ParticleContacts<Law>::ParticleContacts(const Law& law, const VanDerWaalsParams&
       list_(NeighborSettings{.radius_scale = 1.0, .extra_m = vdw_.reach_m(), .skin_m = skin_m}) {}
 
 template <class Law>
-void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
-  if (list_.update(p, ctx.box)) {
-    // Carry each pair's spring over to its new slot; new pairs start unloaded.
-    std::vector<Vec3> moved(list_.num_pairs(), Vec3::Zero());
-    const auto& prev = list_.previous_slot();
-    for (std::size_t s = 0; s < moved.size(); ++s) {
-      if (prev[s] != NeighborList::kNoSlot && prev[s] < springs_.size()) moved[s] = springs_[prev[s]];
-    }
-    springs_ = std::move(moved);
-  }
-  const std::size_t n = p.size();
-  const int threads = omp_get_max_threads();
-  if (threads > 1 && static_cast<int>(thread_force_.size()) != threads) {
-    thread_force_.assign(threads, {});
-    thread_torque_.assign(threads, {});
-  }
-  const double vdw_reach = vdw_.reach_m();
-  const bool vdw_on = vdw_reach > 0.0;
-#if defined(__NO_MATH_ERRNO__)
-  // The blocked kernel pays only when its pass 2 vectorises, which GCC does only without errno
-  // for sqrt (-fno-math-errno, set by scripts/build); otherwise the one-pass loop is faster.
-  if (!vdw_on) {
-    compute_blocked(p, ctx, threads);
-    return;
-  }
-#endif
-  const auto& offsets = list_.offsets();
-  const auto& neighbors = list_.neighbors();
-  const Box& box = ctx.box;
-  const double dt = ctx.dt_s;
-  std::int64_t contacts = 0;
-  double worst_ratio = 0.0;
-  std::int64_t worst_particle = -1;
-
-  // Array pointers as locals: the compiler cannot keep vector members in registers across
-  // the force stores (they might alias), and this is the innermost loop.
-  const Vec3* __restrict pos = p.position.data();
-  const Vec3* __restrict vel = p.velocity.data();
-  const Vec3* __restrict omg = p.angular_velocity.data();
-  const double* __restrict rad = p.radius.data();
-  const double* __restrict inv_m = p.inv_mass.data();
-  Vec3* __restrict spr = springs_.data();
-  const std::uint32_t* __restrict off = offsets.data();
-  const std::uint32_t* __restrict nbr = neighbors.data();
-  const std::uint8_t* __restrict img = list_.needs_image().data();
-
-#pragma omp parallel num_threads(threads) reduction(+ : contacts)
-  {
-    const int t = omp_get_thread_num();
-    Vec3* __restrict force = ctx.force.data();
-    Vec3* __restrict torque = ctx.torque.data();
-    if (threads > 1) {
-      auto& tf = thread_force_[t];
-      auto& tt = thread_torque_[t];
-      tf.assign(n, Vec3::Zero());
-      tt.assign(n, Vec3::Zero());
-      force = tf.data();
-      torque = tt.data();
-    }
-    double my_ratio = 0.0;
-    std::int64_t my_particle = -1;
-#pragma omp for schedule(static)
-    for (std::size_t i = 0; i < n; ++i) {
-      const Vec3 xi = pos[i];
-      const Vec3 vi = vel[i];
-      const Vec3 wi = omg[i];
-      const double ri = rad[i];
-      const double inv_mi = inv_m[i];
-      Vec3 fi = Vec3::Zero();
-      Vec3 ti = Vec3::Zero();
-      const std::uint32_t s_end = off[i + 1];
-      for (std::uint32_t s = off[i]; s < s_end; ++s) {
-        const std::uint32_t j = nbr[s];
-        Vec3 d = xi - pos[j];
-        if (img[s]) box.minimum_image(d);  // few pairs: those near a periodic face
-        const double rj = rad[j];
-        const double rsum = ri + rj;
-        const double reach = rsum + vdw_reach;
-        const double dist2 = d.squaredNorm();
-        Vec3& spring = spr[s];
-        if (dist2 >= reach * reach) {
-          spring.setZero();
-          continue;
-        }
-        const double dist = std::sqrt(dist2);
-        const Vec3 nrm = d * (1.0 / dist);
-        const double overlap = rsum - dist;
-        const double r_eff = ri * rj / rsum;  // dead (and dropped) for laws that do not use it
-        const double f_vdw = vdw_on ? vdw_.attraction(-overlap, 2.0 * r_eff) : 0.0;  // d_i d_j / (d_i + d_j)
-        if (overlap <= 0.0) {
-          spring.setZero();
-          const Vec3 f = -f_vdw * nrm;
-          fi += f;
-          force[j] -= f;
-          continue;
-        }
-        ++contacts;
-        if (overlap > my_ratio * std::min(ri, rj)) {  // rarely true: divide only then
-          my_ratio = overlap / std::min(ri, rj);
-          my_particle = static_cast<std::int64_t>(i);
-        }
-        // Relative velocity of the contact points: i's at x_i - r_i n, j's at x_j + r_j n:
-        // v_rel = v_i - v_j - (r_i w_i + r_j w_j) x n.
-        const Vec3& vj = vel[j];
-        const Vec3& wj = omg[j];
-        const double wsx = ri * wi.x() + rj * wj.x();
-        const double wsy = ri * wi.y() + rj * wj.y();
-        const double wsz = ri * wi.z() + rj * wj.z();
-        const Vec3 v_rel(vi.x() - vj.x() - (wsy * nrm.z() - wsz * nrm.y()),
-                         vi.y() - vj.y() - (wsz * nrm.x() - wsx * nrm.z()),
-                         vi.z() - vj.z() - (wsx * nrm.y() - wsy * nrm.x()));
-        const ContactForce cf =
-            voigt_force(nrm, overlap, v_rel,
-                        law_.coefficients(overlap, r_eff, 1.0 / (inv_mi + inv_m[j])),
-                        law_.friction(), dt, spring);
-        const double fn = cf.f_n - f_vdw;
-        const double fx = fn * nrm.x() + cf.f_t.x();
-        const double fy = fn * nrm.y() + cf.f_t.y();
-        const double fz = fn * nrm.z() + cf.f_t.z();
-        fi.x() += fx;
-        fi.y() += fy;
-        fi.z() += fz;
-        Vec3& fj = force[j];
-        fj.x() -= fx;
-        fj.y() -= fy;
-        fj.z() -= fz;
-        // Torques of the tangential force about each centre: (-r_i n) x F_t on i and
-        // (r_j n) x (-F_t) on j.
-        const double tx = nrm.y() * cf.f_t.z() - nrm.z() * cf.f_t.y();
-        const double ty = nrm.z() * cf.f_t.x() - nrm.x() * cf.f_t.z();
-        const double tz = nrm.x() * cf.f_t.y() - nrm.y() * cf.f_t.x();
-        ti.x() -= ri * tx;
-        ti.y() -= ri * ty;
-        ti.z() -= ri * tz;
-        Vec3& tj = torque[j];
-        tj.x() -= rj * tx;
-        tj.y() -= rj * ty;
-        tj.z() -= rj * tz;
-      }
-      force[i] += fi;
-      torque[i] += ti;
-    }
-#pragma omp critical(magbrush_contact_worst)
-    {
-      // Ties resolved by particle index so the report does not depend on thread timing.
-      if (my_ratio > worst_ratio ||
-          (my_ratio == worst_ratio && my_particle >= 0 &&
-           (worst_particle < 0 || my_particle < worst_particle))) {
-        worst_ratio = my_ratio;
-        worst_particle = my_particle;
-      }
-    }
-    if (threads > 1) {
-#pragma omp barrier
-#pragma omp for schedule(static)
-      for (std::size_t i = 0; i < n; ++i) {
-        Vec3 fsum = Vec3::Zero(), tsum = Vec3::Zero();
-        for (int k = 0; k < threads; ++k) {
-          fsum += thread_force_[k][i];
-          tsum += thread_torque_[k][i];
-        }
-        ctx.force[i] += fsum;
-        ctx.torque[i] += tsum;
-      }
+void ParticleContacts<Law>::Scratch::reserve(std::size_t pairs, std::size_t rows) {
+  // One spare entry: pass 1 writes a pair's entry before knowing whether it is kept.
+  if (slot.size() < pairs + 1) {
+    for (auto* v : {&slot, &partner}) v->resize(pairs + 1);
+    for (auto* v : {&dx, &dy, &dz, &dist2, &ri, &rj, &inv_m_sum, &dvx, &dvy, &dvz, &wsx, &wsy,
+                    &wsz, &sx, &sy, &sz, &fx, &fy, &fz, &tx, &ty, &tz, &overlap}) {
+      v->resize(pairs + 1);
     }
   }
-  stats_.contacts = contacts;
-  stats_.listed_pairs = static_cast<std::int64_t>(list_.num_pairs());
-  stats_.list_builds = list_.builds();
-  stability_ = {worst_ratio, worst_particle};
+  if (row_end.size() < rows) row_end.resize(rows);
 }
 
-// Pass 2 of the blocked kernel: the contact law over m gathered contacts, one SIMD lane per
-// contact. Compiled without errno for sqrt (errno is never read; with it, GCC cannot vectorise
-// a loop calling sqrt) and kept out of line so that this holds (OpenMP-outlined bodies do not
-// inherit a function's optimisation attributes).
-template <class Law, class Batch>
-inline void evaluate_batch(
-    const Law& law, double mu, double dt, std::uint32_t m, Batch& b) {
-  double* __restrict dx = b.dx.data();
-  double* __restrict dy = b.dy.data();
-  double* __restrict dz = b.dz.data();
+// Pass 3 of the pair loop: the contact law and the attraction over m candidates, one SIMD
+// lane per candidate (no gathers and no conditional arithmetic, so it vectorises on the
+// baseline x86-64 SSE2 as well as with AVX). A candidate not touching (overlap <= 0: within
+// the attraction's reach only, or a rounding-level touch) gets the attraction alone and a
+// reset spring.
+template <bool kVdw, class Law, class Scratch>
+void evaluate_candidates(const Law& law, const VanDerWaals& vdw, double dt, std::uint32_t m,
+                         Scratch& b) {
+  const double mu = law.friction();
+  const double* __restrict dx = b.dx.data();
+  const double* __restrict dy = b.dy.data();
+  const double* __restrict dz = b.dz.data();
   const double* __restrict dist2 = b.dist2.data();
   const double* __restrict ri = b.ri.data();
   const double* __restrict rj = b.rj.data();
@@ -227,7 +69,10 @@ inline void evaluate_batch(
 #pragma omp simd
   for (std::uint32_t k = 0; k < m; ++k) {
     const double dist = std::sqrt(dist2[k]);
-    const double inv_dist = 1.0 / dist;
+    // One division for both 1/dist and m* = 1 / (1/m_i + 1/m_j).
+    const double q = 1.0 / (dist * ims[k]);
+    const double inv_dist = q * ims[k];
+    const double m_eff = q * dist;
     const double nx = dx[k] * inv_dist, ny = dy[k] * inv_dist, nz = dz[k] * inv_dist;
     const double rsum = ri[k] + rj[k];
     const double overlap = rsum - dist;
@@ -237,215 +82,284 @@ inline void evaluate_batch(
     const double vx = dvx[k] - (wsy[k] * nz - wsz[k] * ny);
     const double vy = dvy[k] - (wsz[k] * nx - wsx[k] * nz);
     const double vz = dvz[k] - (wsx[k] * ny - wsy[k] * nx);
-    // A rounding-level "overlap" <= 0 is no contact: evaluated harmlessly, flagged by ov.
-    const double safe_overlap = overlap > 0.0 ? overlap : 0.0;
+    const bool touching = overlap > 0.0;
+    const double safe_overlap = touching ? overlap : 0.0;
+    double s_x = sx[k], s_y = sy[k], s_z = sz[k];
     double f_n, ftx, fty, ftz;
-    voigt_force_xyz(nx, ny, nz, overlap, vx, vy, vz,
-                    law.coefficients(safe_overlap, r_eff, 1.0 / ims[k]), mu, dt, sx[k],
-                    sy[k], sz[k], f_n, ftx, fty, ftz);
-    fx[k] = f_n * nx + ftx;
-    fy[k] = f_n * ny + fty;
-    fz[k] = f_n * nz + ftz;
+    voigt_force_xyz(nx, ny, nz, safe_overlap, vx, vy, vz,
+                    law.coefficients(safe_overlap, r_eff, m_eff), mu, dt, s_x, s_y, s_z, f_n,
+                    ftx, fty, ftz);
+    f_n = touching ? f_n : 0.0;
+    ftx = touching ? ftx : 0.0;
+    fty = touching ? fty : 0.0;
+    ftz = touching ? ftz : 0.0;
+    sx[k] = touching ? s_x : 0.0;
+    sy[k] = touching ? s_y : 0.0;
+    sz[k] = touching ? s_z : 0.0;
+    // d_i d_j / (d_i + d_j) = 2 R*
+    const double fn = kVdw ? f_n - vdw.attraction_select(-overlap, 2.0 * r_eff) : f_n;
+    fx[k] = fn * nx + ftx;
+    fy[k] = fn * ny + fty;
+    fz[k] = fn * nz + ftz;
     // n x F_t; the torques are -r_i (n x F_t) on i and -r_j (n x F_t) on j.
     tx[k] = ny * ftz - nz * fty;
     ty[k] = nz * ftx - nx * ftz;
     tz[k] = nx * fty - ny * ftx;
     ov[k] = overlap;
   }
-
 }
 
+// Row ranges of the threads: contiguous, block-aligned, with about equal numbers of listed pairs.
 template <class Law>
-void ParticleContacts<Law>::ContactBatch::reserve(std::size_t pairs, std::size_t rows) {
-  if (dx.size() < pairs) {
-    for (auto* v : {&dx, &dy, &dz, &dist2, &ri, &rj, &inv_m_sum, &dvx, &dvy, &dvz, &wsx, &wsy,
-                    &wsz, &sx, &sy, &sz, &fx, &fy, &fz, &tx, &ty, &tz, &overlap}) {
-      v->resize(pairs);
-    }
-    slot.resize(pairs);
-    partner.resize(pairs);
-  }
-  if (row_end.size() < rows) row_end.resize(rows);
-}
-
-// The contact-only pair loop in blocks of particles (see particle_contacts.h). The arithmetic
-// is that of the one-pass loop in compute(), rearranged: the pair test and the gathers of pass
-// 1, the contact law of pass 2 (lane-parallel), the scatter of pass 3 in the pair order.
-template <class Law>
-void ParticleContacts<Law>::compute_blocked(const ParticleStore& p, ForceContext& ctx,
-                                            int threads) {
+void ParticleContacts<Law>::partition(int threads) {
   constexpr std::size_t kBlockRows = 64;
+  const auto& off = list_.offsets();
+  const std::size_t n = off.empty() ? 0 : off.size() - 1;
+  row_begin_.assign(static_cast<std::size_t>(threads) + 1, n);
+  row_begin_[0] = 0;
+  const double total = n > 0 ? static_cast<double>(off[n]) + static_cast<double>(n) : 0.0;
+  std::size_t t = 1;
+  for (std::size_t i = 0; i < n && t < static_cast<std::size_t>(threads); i += kBlockRows) {
+    // Cost of rows [0, i): their pairs plus one per row.
+    const double done = static_cast<double>(off[i]) + static_cast<double>(i);
+    while (t < static_cast<std::size_t>(threads) && done >= total * t / threads) row_begin_[t++] = i;
+  }
+  partition_build_ = list_.builds();
+  partition_threads_ = threads;
+}
+
+template <class Law>
+void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   const std::size_t n = p.size();
-  const std::size_t blocks = (n + kBlockRows - 1) / kBlockRows;
-  if (static_cast<int>(batch_.size()) != threads) batch_.assign(threads, {});
+  const int threads = omp_get_max_threads();
   const Box& box = ctx.box;
+
+  // The padded position+radius records and, in the same pass, the largest raw displacement
+  // since the list's build (raw >= minimum image, so below the limit no rebuild is needed).
+  spheres_.resize(n);
+  {
+    Sphere* __restrict sph = spheres_.data();
+    const Vec3* __restrict pos = p.position.data();
+    const double* __restrict rad = p.radius.data();
+    const auto& ref = list_.positions_at_build();
+    const bool have_ref = ref.size() == n && list_.builds() > 0;
+    const Vec3* __restrict x0 = have_ref ? ref.data() : pos;
+    double max_d2 = have_ref ? 0.0 : std::numeric_limits<double>::infinity();
+#pragma omp parallel for schedule(static) reduction(max : max_d2) if (threads > 1)
+    for (std::size_t i = 0; i < n; ++i) {
+      const double x = pos[i].x(), y = pos[i].y(), z = pos[i].z();
+      sph[i] = Sphere{x, y, z, rad[i]};
+      const double dx = x - x0[i].x(), dy = y - x0[i].y(), dz = z - x0[i].z();
+      max_d2 = std::max(max_d2, dx * dx + dy * dy + dz * dz);
+    }
+    const double limit = list_.rebuild_distance_m();
+    if (max_d2 > limit * limit && list_.update(p, box)) {
+      // Carry each pair's spring over to its new slot; new pairs start unloaded.
+      std::vector<Vec3> moved(list_.num_pairs(), Vec3::Zero());
+      const auto& prev = list_.previous_slot();
+      for (std::size_t s = 0; s < moved.size(); ++s) {
+        if (prev[s] != NeighborList::kNoSlot && prev[s] < springs_.size()) moved[s] = springs_[prev[s]];
+      }
+      springs_ = std::move(moved);
+    }
+  }
+  if (partition_build_ != list_.builds() || partition_threads_ != threads) partition(threads);
+  if (static_cast<int>(scratch_.size()) != threads) scratch_.assign(threads, {});
+
+  constexpr std::size_t kBlockRows = 64;
   const double dt = ctx.dt_s;
   const Law law = law_;
-  const double mu = law.friction();
+  const VanDerWaals vdw = vdw_;
+  const double vdw_reach = vdw.reach_m();
+  const bool vdw_on = vdw_reach > 0.0;
   std::int64_t contacts = 0;
-  double worst_ratio = 0.0;
-  std::int64_t worst_particle = -1;
 
-  const Vec3* __restrict pos = p.position.data();
+  const Sphere* __restrict sph = spheres_.data();
   const Vec3* __restrict vel = p.velocity.data();
   const Vec3* __restrict omg = p.angular_velocity.data();
-  const double* __restrict rad = p.radius.data();
   const double* __restrict inv_m = p.inv_mass.data();
   Vec3* __restrict spr = springs_.data();
+  Vec3* __restrict force = ctx.force.data();
+  Vec3* __restrict torque = ctx.torque.data();
   const std::uint32_t* __restrict off = list_.offsets().data();
   const std::uint32_t* __restrict nbr = list_.neighbors().data();
   const std::uint8_t* __restrict img = list_.needs_image().data();
+  worst_.assign(threads, StabilityReport{});
+  StabilityReport* __restrict worst = worst_.data();
 
-#pragma omp parallel num_threads(threads) reduction(+ : contacts)
+#pragma omp parallel num_threads(threads) reduction(+ : contacts) if (threads > 1)
   {
     const int t = omp_get_thread_num();
-    Vec3* __restrict force = ctx.force.data();
-    Vec3* __restrict torque = ctx.torque.data();
-    if (threads > 1) {
-      auto& tf = thread_force_[t];
-      auto& tt = thread_torque_[t];
-      tf.assign(n, Vec3::Zero());
-      tt.assign(n, Vec3::Zero());
-      force = tf.data();
-      torque = tt.data();
-    }
-    ContactBatch& b = batch_[t];
+    Scratch& b = scratch_[t];
+    b.deferred.clear();
+    const std::size_t row_stop = row_begin_[t + 1];
     double my_ratio = 0.0;
     std::int64_t my_particle = -1;
-#pragma omp for schedule(static)
-    for (std::size_t blk = 0; blk < blocks; ++blk) {
-      const std::size_t i0 = blk * kBlockRows;
-      const std::size_t i1 = std::min(n, i0 + kBlockRows);
+    for (std::size_t i0 = row_begin_[t]; i0 < row_stop; i0 += kBlockRows) {
+      const std::size_t i1 = std::min(row_stop, i0 + kBlockRows);
       b.reserve(off[i1] - off[i0], kBlockRows);
+      std::uint32_t* __restrict c_slot = b.slot.data();
+      std::uint32_t* __restrict c_partner = b.partner.data();
+      std::uint32_t* __restrict c_row_end = b.row_end.data();
+      double* __restrict c_dx = b.dx.data();
+      double* __restrict c_dy = b.dy.data();
+      double* __restrict c_dz = b.dz.data();
+      double* __restrict c_d2 = b.dist2.data();
+      double* __restrict c_ri = b.ri.data();
+      double* __restrict c_rj = b.rj.data();
+      double* __restrict c_ims = b.inv_m_sum.data();
+      double* __restrict c_dvx = b.dvx.data();
+      double* __restrict c_dvy = b.dvy.data();
+      double* __restrict c_dvz = b.dvz.data();
+      double* __restrict c_wsx = b.wsx.data();
+      double* __restrict c_wsy = b.wsy.data();
+      double* __restrict c_wsz = b.wsz.data();
+      double* __restrict c_sx = b.sx.data();
+      double* __restrict c_sy = b.sy.data();
+      double* __restrict c_sz = b.sz.data();
+      const double* __restrict c_fx = b.fx.data();
+      const double* __restrict c_fy = b.fy.data();
+      const double* __restrict c_fz = b.fz.data();
+      const double* __restrict c_tx = b.tx.data();
+      const double* __restrict c_ty = b.ty.data();
+      const double* __restrict c_tz = b.tz.data();
+      const double* __restrict c_ov = b.overlap.data();
 
-      // Pass 1: overlap test of every listed pair (overlap > 0 iff dist^2 < (r_i + r_j)^2,
-      // up to the rounding that pass 2 checks); springs of separated pairs reset; the inputs
-      // of overlapping pairs gathered.
+      // Pass 1: reach test of every listed pair; the candidates appended without a branch
+      // (their entry is written at m and kept by advancing m), the others' springs reset.
       std::uint32_t m = 0;
       for (std::size_t i = i0; i < i1; ++i) {
-        const Vec3 xi = pos[i];
-        const Vec3 vi = vel[i];
-        const Vec3 wi = omg[i];
-        const double r_i = rad[i];
-        const double inv_mi = inv_m[i];
+        const Sphere a = sph[i];
+        const double reach_i = a.r + vdw_reach;
         const std::uint32_t s_end = off[i + 1];
         for (std::uint32_t s = off[i]; s < s_end; ++s) {
           const std::uint32_t j = nbr[s];
-          Vec3 d = xi - pos[j];
-          if (img[s]) box.minimum_image(d);  // few pairs: those near a periodic face
-          const double r_j = rad[j];
-          const double rsum = r_i + r_j;
-          const double dist2 = d.squaredNorm();
-          if (dist2 >= rsum * rsum) {
-            spr[s].setZero();
-            continue;
+          const Sphere& o = sph[j];
+          double dx = a.x - o.x, dy = a.y - o.y, dz = a.z - o.z;
+          if (img[s]) {  // few pairs: those near a periodic face
+            Vec3 d(dx, dy, dz);
+            box.minimum_image(d);
+            dx = d.x();
+            dy = d.y();
+            dz = d.z();
           }
-          const Vec3& vj = vel[j];
-          const Vec3& wj = omg[j];
-          b.dx[m] = d.x();
-          b.dy[m] = d.y();
-          b.dz[m] = d.z();
-          b.dist2[m] = dist2;
-          b.ri[m] = r_i;
-          b.rj[m] = r_j;
-          b.inv_m_sum[m] = inv_mi + inv_m[j];
-          b.dvx[m] = vi.x() - vj.x();
-          b.dvy[m] = vi.y() - vj.y();
-          b.dvz[m] = vi.z() - vj.z();
-          b.wsx[m] = r_i * wi.x() + r_j * wj.x();
-          b.wsy[m] = r_i * wi.y() + r_j * wj.y();
-          b.wsz[m] = r_i * wi.z() + r_j * wj.z();
-          b.sx[m] = spr[s].x();
-          b.sy[m] = spr[s].y();
-          b.sz[m] = spr[s].z();
-          b.slot[m] = s;
-          b.partner[m] = j;
-          ++m;
+          const double reach = reach_i + o.r;
+          const double dist2 = dx * dx + dy * dy + dz * dz;
+          c_slot[m] = s;
+          c_partner[m] = j;
+          c_dx[m] = dx;
+          c_dy[m] = dy;
+          c_dz[m] = dz;
+          c_d2[m] = dist2;
+          const bool candidate = dist2 < reach * reach;
+          m += candidate ? 1u : 0u;
+          if (!candidate) spr[s].setZero();
         }
-        b.row_end[i - i0] = m;
+        c_row_end[i - i0] = m;
       }
 
-      // Pass 2: the contact law on the gathered contacts, lane-parallel.
-      evaluate_batch(law, mu, dt, m, b);
+      // Pass 2: the inputs of the law gathered for the candidates (structure of arrays).
+      {
+        std::uint32_t k = 0;
+        for (std::size_t i = i0; i < i1; ++i) {
+          const double r_i = sph[i].r;
+          const double inv_mi = inv_m[i];
+          const Vec3 vi = vel[i];
+          const Vec3 wi = omg[i];
+          const std::uint32_t k_end = c_row_end[i - i0];
+          for (; k < k_end; ++k) {
+            const std::uint32_t j = c_partner[k];
+            const std::uint32_t s = c_slot[k];
+            const double r_j = sph[j].r;
+            const Vec3& vj = vel[j];
+            const Vec3& wj = omg[j];
+            c_ri[k] = r_i;
+            c_rj[k] = r_j;
+            c_ims[k] = inv_mi + inv_m[j];
+            c_dvx[k] = vi.x() - vj.x();
+            c_dvy[k] = vi.y() - vj.y();
+            c_dvz[k] = vi.z() - vj.z();
+            c_wsx[k] = r_i * wi.x() + r_j * wj.x();
+            c_wsy[k] = r_i * wi.y() + r_j * wj.y();
+            c_wsz[k] = r_i * wi.z() + r_j * wj.z();
+            c_sx[k] = spr[s].x();
+            c_sy[k] = spr[s].y();
+            c_sz[k] = spr[s].z();
+          }
+        }
+      }
 
-      // Pass 3: scatter in pair order (the sums of the one-pass loop).
-      const double* __restrict rj = b.rj.data();
-      const double* __restrict ov = b.overlap.data();
-      const double* __restrict sx = b.sx.data();
-      const double* __restrict sy = b.sy.data();
-      const double* __restrict sz = b.sz.data();
-      const double* __restrict fx = b.fx.data();
-      const double* __restrict fy = b.fy.data();
-      const double* __restrict fz = b.fz.data();
-      const double* __restrict tx = b.tx.data();
-      const double* __restrict ty = b.ty.data();
-      const double* __restrict tz = b.tz.data();
+      // Pass 3: the law, lane-parallel.
+      if (vdw_on) {
+        evaluate_candidates<true>(law, vdw, dt, m, b);
+      } else {
+        evaluate_candidates<false>(law, vdw, dt, m, b);
+      }
+
+      // Pass 4: springs and forces scattered in pair order.
       std::uint32_t k = 0;
       for (std::size_t i = i0; i < i1; ++i) {
-        const double r_i = rad[i];
-        Vec3 fi = Vec3::Zero();
-        Vec3 ti = Vec3::Zero();
-        const std::uint32_t k_end = b.row_end[i - i0];
+        const double r_i = sph[i].r;
+        double fix = 0.0, fiy = 0.0, fiz = 0.0, tix = 0.0, tiy = 0.0, tiz = 0.0;
+        const std::uint32_t k_end = c_row_end[i - i0];
         for (; k < k_end; ++k) {
-          const std::uint32_t s = b.slot[k];
-          if (!(ov[k] > 0.0)) {
-            spr[s].setZero();
-            continue;
-          }
-          ++contacts;
-          const std::uint32_t j = b.partner[k];
-          const double r_j = rj[k];
-          if (ov[k] > my_ratio * std::min(r_i, r_j)) {  // rarely true: divide only then
-            my_ratio = ov[k] / std::min(r_i, r_j);
+          const std::uint32_t s = c_slot[k];
+          const std::uint32_t j = c_partner[k];
+          const double r_j = c_rj[k];
+          spr[s] = Vec3(c_sx[k], c_sy[k], c_sz[k]);
+          const double overlap = c_ov[k];
+          contacts += overlap > 0.0 ? 1 : 0;
+          if (overlap > my_ratio * std::min(r_i, r_j)) {  // rarely true: divide only then
+            my_ratio = overlap / std::min(r_i, r_j);
             my_particle = static_cast<std::int64_t>(i);
           }
-          spr[s] = Vec3(sx[k], sy[k], sz[k]);
-          fi.x() += fx[k];
-          fi.y() += fy[k];
-          fi.z() += fz[k];
-          Vec3& fj = force[j];
-          fj.x() -= fx[k];
-          fj.y() -= fy[k];
-          fj.z() -= fz[k];
-          ti.x() -= r_i * tx[k];
-          ti.y() -= r_i * ty[k];
-          ti.z() -= r_i * tz[k];
-          Vec3& tj = torque[j];
-          tj.x() -= r_j * tx[k];
-          tj.y() -= r_j * ty[k];
-          tj.z() -= r_j * tz[k];
+          const double fx = c_fx[k], fy = c_fy[k], fz = c_fz[k];
+          const double cx = c_tx[k], cy = c_ty[k], cz = c_tz[k];
+          fix += fx;
+          fiy += fy;
+          fiz += fz;
+          tix -= r_i * cx;
+          tiy -= r_i * cy;
+          tiz -= r_i * cz;
+          if (j < row_stop) {
+            Vec3& fj = force[j];
+            fj.x() -= fx;
+            fj.y() -= fy;
+            fj.z() -= fz;
+            Vec3& tj = torque[j];
+            tj.x() -= r_j * cx;
+            tj.y() -= r_j * cy;
+            tj.z() -= r_j * cz;
+          } else {
+            b.deferred.push_back({j, -fx, -fy, -fz, -r_j * cx, -r_j * cy, -r_j * cz});
+          }
         }
-        force[i] += fi;
-        torque[i] += ti;
+        force[i].x() += fix;
+        force[i].y() += fiy;
+        force[i].z() += fiz;
+        torque[i].x() += tix;
+        torque[i].y() += tiy;
+        torque[i].z() += tiz;
       }
     }
-#pragma omp critical(magbrush_contact_worst_blocked)
-    {
-      if (my_ratio > worst_ratio ||
-          (my_ratio == worst_ratio && my_particle >= 0 &&
-           (worst_particle < 0 || my_particle < worst_particle))) {
-        worst_ratio = my_ratio;
-        worst_particle = my_particle;
-      }
+    worst[t] = {my_ratio, my_particle};
+  }
+  // Contributions across range boundaries, in thread order (deterministic for a thread count).
+  for (int t = 0; t < threads; ++t) {
+    for (const Deferred& d : scratch_[t].deferred) {
+      force[d.j] += Vec3(d.fx, d.fy, d.fz);
+      torque[d.j] += Vec3(d.tx, d.ty, d.tz);
     }
-    if (threads > 1) {
-#pragma omp barrier
-#pragma omp for schedule(static)
-      for (std::size_t i = 0; i < n; ++i) {
-        Vec3 fsum = Vec3::Zero(), tsum = Vec3::Zero();
-        for (int q = 0; q < threads; ++q) {
-          fsum += thread_force_[q][i];
-          tsum += thread_torque_[q][i];
-        }
-        ctx.force[i] += fsum;
-        ctx.torque[i] += tsum;
-      }
-    }
+  }
+  // The worst overlap; ties resolved by the lower thread (and so the lower particle index).
+  StabilityReport w;
+  for (const StabilityReport& r : worst_) {
+    if (r.max_overlap_ratio > w.max_overlap_ratio) w = r;
   }
   stats_.contacts = contacts;
   stats_.listed_pairs = static_cast<std::int64_t>(list_.num_pairs());
   stats_.list_builds = list_.builds();
-  stability_ = {worst_ratio, worst_particle};
+  stability_ = w;
 }
 
 template <class Law>

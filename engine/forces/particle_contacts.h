@@ -4,18 +4,22 @@
 // The model owns a half neighbour list (cutoff r_i + r_j + vdW cutoff gap, plus a skin) and one
 // tangential spring per listed pair, in an array parallel to the list; springs follow their
 // pairs across rebuilds through NeighborList::previous_slot(). A pair's spring is reset when it
-// separates. Forces on both particles of a pair are accumulated in per-thread buffers that are
-// summed in thread order, so a run is bit-identical for a given thread count (the order of
-// floating-point sums, and so the last bits, differs between thread counts).
+// separates.
 //
-// Without van der Waals (the contact-only case, e.g. the benchmark) the pair loop runs in
-// blocks of particles, in three passes per block: (1) the list's pairs are tested for
-// overlap and the inputs of the overlapping ones gathered into small structure-of-arrays
-// buffers; (2) the contact law is evaluated over those buffers in one SIMD loop (no gathers,
-// no branches: AVX2/AVX-512 lanes when built for such a CPU, two SSE2 lanes otherwise);
-// (3) forces, torques and springs are scattered back in the original pair order, so the sums
-// are the same as those of the one-pass loop, which is kept for the van der Waals case and for
-// builds with errno-setting sqrt (GCC does not vectorise pass 2 there; see compute()).
+// The pair loop (one code path, with or without van der Waals) works on blocks of particles in
+// two passes per block: (1) every listed pair is tested against its reach (r_i + r_j plus the
+// van der Waals cutoff gap) on a position+radius array padded to 4 doubles, built once per
+// compute() together with the neighbour list's displacement check; pairs out of reach get
+// their spring reset, the others are appended (branch-free) to a short candidate list with
+// their separation; (2) the contact law and the attraction are evaluated for the candidates
+// and scattered straight into the forces, in pair order.
+//
+// Threads own contiguous row ranges, balanced by listed pairs at each list build. A thread
+// writes the forces of its own rows directly; a contribution to a partner owned by a later
+// thread (pairs straddling a range boundary: a thin layer, since particles are kept in spatial
+// order) is deferred and added after the parallel region in thread order. So no per-thread
+// force arrays and no reduction pass are needed, and a run is bit-identical for a given thread
+// count (the order of the floating-point sums, and so the last bits, differs between counts).
 #pragma once
 
 #include <memory>
@@ -57,20 +61,33 @@ class ParticleContacts final : public ForceModel {
   VanDerWaals vdw_;
   NeighborList list_;
   std::vector<Vec3> springs_;
-  std::vector<std::vector<Vec3>> thread_force_, thread_torque_;
-
-  // Per-thread scratch of the blocked contact-only kernel (see the file comment).
-  struct ContactBatch {
+  // Position and radius of each particle, one 32-byte record (built once per compute()).
+  struct alignas(32) Sphere {
+    double x, y, z, r;
+  };
+  std::vector<Sphere> spheres_;
+  // Rows [row_begin_[t], row_begin_[t + 1]) belong to thread t (recomputed at list builds).
+  std::vector<std::size_t> row_begin_;
+  std::int64_t partition_build_ = -1;
+  int partition_threads_ = 0;
+  // A force and torque on a partner owned by a later thread, added after the loop.
+  struct Deferred {
+    std::uint32_t j;
+    double fx, fy, fz, tx, ty, tz;
+  };
+  // Per-thread scratch: the candidate pairs of one block and the deferred contributions.
+  struct Scratch {
+    std::vector<std::uint32_t> slot, partner, row_end;
     std::vector<double> dx, dy, dz, dist2, ri, rj, inv_m_sum;  // geometry and masses
     std::vector<double> dvx, dvy, dvz, wsx, wsy, wsz;          // v_i - v_j, r_i w_i + r_j w_j
     std::vector<double> sx, sy, sz;                             // springs (in and out)
     std::vector<double> fx, fy, fz, tx, ty, tz, overlap;        // results
-    std::vector<std::uint32_t> slot, partner;
-    std::vector<std::uint32_t> row_end;  // per particle of the block: end of its contacts
+    std::vector<Deferred> deferred;
     void reserve(std::size_t pairs, std::size_t rows);
   };
-  std::vector<ContactBatch> batch_;
-  void compute_blocked(const ParticleStore& p, ForceContext& ctx, int threads);
+  std::vector<Scratch> scratch_;
+  std::vector<StabilityReport> worst_;  // per thread
+  void partition(int threads);
   ContactStatistics stats_;
   StabilityReport stability_;
   double reference_overlap_ratio_ = 0.05;

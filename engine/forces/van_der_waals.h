@@ -37,6 +37,13 @@ class VanDerWaals {
     const double h = std::max(gap_m, p_.min_gap_m);
     return p_.hamaker_J * d_harmonic_m / (12.0 * h * h);  // eq. (13)
   }
+  // attraction() without branches, for SIMD lanes (the caller checks `enabled`): the division
+  // is evaluated in every lane and the result selected.
+  double attraction_select(double gap_m, double d_harmonic_m) const {
+    const double h = std::max(gap_m, p_.min_gap_m);
+    const double f = p_.hamaker_J * d_harmonic_m / (12.0 * h * h);  // eq. (13)
+    return gap_m < p_.cutoff_gap_m ? f : 0.0;
+  }
   // The gap within which pairs must be listed.
   double reach_m() const { return p_.enabled ? p_.cutoff_gap_m : 0.0; }
   const VanDerWaalsParams& params() const { return p_; }

@@ -1,5 +1,6 @@
 #include "forces/walls.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <omp.h>
@@ -78,6 +79,17 @@ WallGeometry geometry(const PreparedWall& w, const Vec3& x, double r) {
           w.motion_sign * e_theta};
 }
 
+// Whether two walls have the same surface (their velocities may differ).
+bool same_surface(const Wall& a, const Wall& b) {
+  const auto* pa = std::get_if<PlaneWall>(&a.shape);
+  const auto* pb = std::get_if<PlaneWall>(&b.shape);
+  if (pa && pb) return pa->point_m == pb->point_m && pa->normal == pb->normal;
+  const auto* ca = std::get_if<CylinderWall>(&a.shape);
+  const auto* cb = std::get_if<CylinderWall>(&b.shape);
+  return ca && cb && ca->center_x_m == cb->center_x_m && ca->center_y_m == cb->center_y_m &&
+         ca->radius_m == cb->radius_m;
+}
+
 }  // namespace
 
 template <class Law>
@@ -116,23 +128,71 @@ void WallContacts<Law>::check_initial_overlaps(const ParticleStore& p) const {
 }
 
 template <class Law>
+bool WallContacts<Law>::near_lists_valid(const ParticleStore& p) const {
+  const std::size_t n = p.size();
+  if (near_position_.size() != n || walls_at_build_.size() != walls_.size()) return false;
+  for (std::size_t w = 0; w < walls_.size(); ++w) {
+    if (!same_surface(walls_[w], walls_at_build_[w])) return false;
+  }
+  // Raw displacements (never shorter than the minimum image, so this only errs towards a
+  // rebuild, e.g. after a periodic wrap).
+  const Vec3* __restrict pos = p.position.data();
+  const Vec3* __restrict x0 = near_position_.data();
+  double max_d2 = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double dx = pos[i].x() - x0[i].x(), dy = pos[i].y() - x0[i].y(),
+                 dz = pos[i].z() - x0[i].z();
+    max_d2 = std::max(max_d2, dx * dx + dy * dy + dz * dz);
+  }
+  const double limit = 0.5 * near_skin_m_;
+  return max_d2 <= limit * limit;
+}
+
+template <class Law>
+void WallContacts<Law>::build_near_lists(const ParticleStore& p) {
+  const std::size_t n = p.size();
+  double r_max = 0.0;
+  for (double r : p.radius) r_max = std::max(r_max, r);
+  near_skin_m_ = 0.5 * r_max;
+  const double reach = vdw_.reach_m() + near_skin_m_;
+  near_.assign(walls_.size(), {});
+  for (std::size_t w = 0; w < walls_.size(); ++w) {
+    const PreparedWall pw = prepare(walls_[w]);
+    Vec3* spr = springs_[w].data();
+    for (std::size_t i = 0; i < n; ++i) {
+      if (gap_of(pw, p.position[i], p.radius[i]) < reach) {
+        near_[w].push_back(static_cast<std::uint32_t>(i));
+      } else {
+        spr[i].setZero();  // out of reach until the next build
+      }
+    }
+  }
+  near_position_ = p.position;
+  walls_at_build_ = walls_;
+}
+
+template <class Law>
 void WallContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   const std::size_t n = p.size();
   const std::size_t nw = walls_.size();
   for (auto& s : springs_) s.resize(n, Vec3::Zero());
-  const int threads = omp_get_max_threads();
-  std::vector<WallLoad> partial(static_cast<std::size_t>(threads) * nw);
-  std::vector<StabilityReport> worst(threads);
+  if (!near_lists_valid(p)) build_near_lists(p);
+  std::size_t near_count = 0;
+  for (const auto& l : near_) near_count += l.size();
+  // Threads only pay for long lists (rolls covered with carriers), not for a floor layer.
+  const int threads = near_count >= 4096 ? omp_get_max_threads() : 1;
+  partial_.assign(static_cast<std::size_t>(threads) * nw, WallLoad{});
+  worst_.assign(threads, StabilityReport{});
   const double dt = ctx.dt_s;
   const double vdw_reach = vdw_.reach_m();
   std::vector<PreparedWall> prepared;
   for (const Wall& w : walls_) prepared.push_back(prepare(w));
 
-#pragma omp parallel num_threads(threads)
+#pragma omp parallel num_threads(threads) if (threads > 1)
   {
     const int t = omp_get_thread_num();
-    WallLoad* my = partial.data() + static_cast<std::size_t>(t) * nw;
-    StabilityReport& my_worst = worst[t];
+    WallLoad* my = partial_.data() + static_cast<std::size_t>(t) * nw;
+    StabilityReport& my_worst = worst_[t];
     const Vec3* __restrict pos = p.position.data();
     const double* __restrict rad = p.radius.data();
     Vec3* __restrict force = ctx.force.data();
@@ -140,12 +200,15 @@ void WallContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
     for (std::size_t w = 0; w < nw; ++w) {
       const PreparedWall pw = prepared[w];
       Vec3* __restrict spr = springs_[w].data();
+      const std::uint32_t* __restrict near = near_[w].data();
+      const std::size_t count = near_[w].size();
       WallLoad load;
 #pragma omp for schedule(static) nowait
-      for (std::size_t i = 0; i < n; ++i) {
+      for (std::size_t q = 0; q < count; ++q) {
+        const std::size_t i = near[q];
         const double r = rad[i];
         Vec3& spring = spr[i];
-        if (gap_of(pw, pos[i], r) >= vdw_reach) {  // out of reach: most particles
+        if (gap_of(pw, pos[i], r) >= vdw_reach) {  // out of reach
           spring.setZero();
           continue;
         }
@@ -183,7 +246,7 @@ void WallContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   for (std::size_t w = 0; w < nw; ++w) {
     WallLoad total;
     for (int t = 0; t < threads; ++t) {
-      const WallLoad& q = partial[static_cast<std::size_t>(t) * nw + w];
+      const WallLoad& q = partial_[static_cast<std::size_t>(t) * nw + w];
       total.force_N += q.force_N;
       total.torque_z_N_m += q.torque_z_N_m;
       total.contacts += q.contacts;
@@ -194,7 +257,7 @@ void WallContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
     loads_[w] = total;
   }
   stability_ = {};
-  for (const auto& s : worst) {
+  for (const auto& s : worst_) {
     if (s.max_overlap_ratio > stability_.max_overlap_ratio) stability_ = s;
   }
 }

@@ -8,6 +8,8 @@
 // R* = sqrt(R' R'') (Johnson 1985, sec. 4.2), exact for R -> infinity.
 // Van der Waals attraction to a wall uses eq. (13) with d_wall -> infinity: A d_i / (12 h^2).
 //
+// Only the particles near a wall are tested at each step (see near_ below).
+//
 // Each wall accumulates the force, the torque about its axis, the number of contacts and the
 // tangential (shear) forces the particles exert on it, for the nip diagnostics.
 #pragma once
@@ -80,6 +82,19 @@ class WallContacts final : public ForceModel {
   std::vector<std::vector<Vec3>> springs_;
   std::vector<WallLoad> loads_;
   StabilityReport stability_;
+
+  // Per wall, the particles within reach plus near_skin_m_ of it at the last build: only they
+  // are tested. Rebuilt when a particle has moved near_skin_m_ / 2 since then, when the
+  // particle count changes or when a wall's surface moved (mutable_walls()).
+  std::vector<std::vector<std::uint32_t>> near_;
+  std::vector<Vec3> near_position_;
+  std::vector<Wall> walls_at_build_;
+  double near_skin_m_ = 0.0;
+  bool near_lists_valid(const ParticleStore& p) const;
+  void build_near_lists(const ParticleStore& p);
+  // Scratch of compute(), kept to avoid allocating at every step.
+  std::vector<WallLoad> partial_;
+  std::vector<StabilityReport> worst_;
 };
 
 }  // namespace magbrush

@@ -2,26 +2,44 @@
 
 namespace magbrush {
 
-void kick_drift(ParticleStore& p, const Box& box, double dt_s) {
+void kick_drift(ParticleStore& p, const Box& box, double dt_s, const Vec3& body_accel_m_per_s2) {
   const std::size_t n = p.size();
   const double half = 0.5 * dt_s;
-  const bool any_periodic = box.periodic[0] || box.periodic[1] || box.periodic[2];
+  const Box b = box;  // a local copy: the stores below cannot alias it
+  const bool any_periodic = b.periodic[0] || b.periodic[1] || b.periodic[2];
+  const Vec3 g = body_accel_m_per_s2;
+  Vec3* __restrict x = p.position.data();
+  Vec3* __restrict v = p.velocity.data();
+  Vec3* __restrict w = p.angular_velocity.data();
+  Vec3* __restrict f = p.force.data();
+  Vec3* __restrict t = p.torque.data();
+  const double* __restrict m = p.mass.data();
+  const double* __restrict inv_m = p.inv_mass.data();
+  const double* __restrict inv_i = p.inv_inertia.data();
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
-    p.velocity[i] += (half * p.inv_mass[i]) * p.force[i];                   // eq. (1)
-    p.angular_velocity[i] += (half * p.inv_inertia[i]) * p.torque[i];       // eq. (2)
-    p.position[i] += dt_s * p.velocity[i];
-    if (any_periodic) box.wrap(p.position[i]);
+    v[i] += (half * inv_m[i]) * f[i];  // eq. (1)
+    w[i] += (half * inv_i[i]) * t[i];  // eq. (2)
+    x[i] += dt_s * v[i];
+    if (any_periodic) b.wrap(x[i]);
+    f[i] = m[i] * g;  // the next step's forces start from the body force
+    t[i].setZero();
   }
 }
 
 void kick(ParticleStore& p, double dt_s) {
   const std::size_t n = p.size();
   const double half = 0.5 * dt_s;
+  Vec3* __restrict v = p.velocity.data();
+  Vec3* __restrict w = p.angular_velocity.data();
+  const Vec3* __restrict f = p.force.data();
+  const Vec3* __restrict t = p.torque.data();
+  const double* __restrict inv_m = p.inv_mass.data();
+  const double* __restrict inv_i = p.inv_inertia.data();
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
-    p.velocity[i] += (half * p.inv_mass[i]) * p.force[i];
-    p.angular_velocity[i] += (half * p.inv_inertia[i]) * p.torque[i];
+    v[i] += (half * inv_m[i]) * f[i];
+    w[i] += (half * inv_i[i]) * t[i];
   }
 }
 

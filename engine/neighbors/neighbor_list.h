@@ -56,6 +56,12 @@ class NeighborList {
   // skips the image arithmetic for them.
   const std::vector<std::uint8_t>& needs_image() const { return needs_image_; }
   std::size_t num_pairs() const { return neighbors_.size(); }
+  // Positions at the last build (empty before the first), against which needs_rebuild()
+  // measures displacements; a caller that already passes over the positions can test the raw
+  // displacements itself and call update() only when one exceeds rebuild_distance_m().
+  const std::vector<Vec3>& positions_at_build() const { return position_at_build_; }
+  // How far (skin / 2) a particle may move before the list needs a rebuild.
+  double rebuild_distance_m() const { return 0.5 * settings_.skin_m; }
   std::int64_t builds() const { return builds_; }
   const NeighborSettings& settings() const { return settings_; }
 

@@ -36,14 +36,28 @@ void Simulation::setup() {
       << suggested_time_step(settings_.dt_s, critical_dt_s_) << " s";
     throw Error(Code::kInvalidInput, s.str(), Where{.model = "integrator"});
   }
+  // Uniform body accelerations (gravity) are applied by the integrator's pass.
+  body_accel_m_per_s2_.setZero();
+  folded_.assign(models_.size(), 0);
+  for (std::size_t k = 0; k < models_.size(); ++k) {
+    Vec3 a;
+    if (models_[k]->uniform_acceleration(a)) {
+      body_accel_m_per_s2_ += a;
+      folded_[k] = 1;
+    }
+  }
+  for (std::size_t i = 0; i < particles_.size(); ++i) {
+    particles_.force[i] = particles_.mass[i] * body_accel_m_per_s2_;
+    particles_.torque[i].setZero();
+  }
   compute_forces();
   set_up_ = true;
 }
 
 void Simulation::compute_forces() {
-  particles_.clear_forces();
   ForceContext ctx{box_, settings_.dt_s, step_, time_s_, particles_.force, particles_.torque};
   for (std::size_t k = 0; k < models_.size(); ++k) {
+    if (folded_[k]) continue;
     const double t0 = omp_get_wtime();
     models_[k]->compute(particles_, ctx);
     timings_[k].seconds += omp_get_wtime() - t0;
@@ -54,7 +68,7 @@ void Simulation::step() {
   if (!set_up_) throw Error(Code::kInternal, "Simulation::step() before setup()");
   const double dt = settings_.dt_s;
   double t0 = omp_get_wtime();
-  kick_drift(particles_, box_, dt);
+  kick_drift(particles_, box_, dt, body_accel_m_per_s2_);
   integrate_seconds_ += omp_get_wtime() - t0;
   ++step_;
   time_s_ = static_cast<double>(step_) * dt;

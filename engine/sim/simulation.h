@@ -7,7 +7,8 @@
 //   sim.run(steps);  // throws Error when the run goes unstable: no silent garbage
 //
 // One step: half kick + drift, forces from every model in the order added, half kick, then
-// the monitor's checks every `check_every` steps. The OpenMP thread count is set by
+// the monitor's checks every `check_every` steps. Models with a uniform acceleration (gravity)
+// are not called: the drift pass starts the forces at m a (ForceModel::uniform_acceleration). The OpenMP thread count is set by
 // `threads`; results are bit-identical for the same input and thread count.
 #pragma once
 
@@ -88,6 +89,9 @@ class Simulation {
   std::int64_t step_ = 0;
   double time_s_ = 0.0;
   bool set_up_ = false;
+  // Sum of the models' uniform accelerations, and which models it replaces (see setup()).
+  Vec3 body_accel_m_per_s2_ = Vec3::Zero();
+  std::vector<std::uint8_t> folded_;
 };
 
 }  // namespace magbrush
