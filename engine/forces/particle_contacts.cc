@@ -23,7 +23,6 @@ ParticleContacts<Law>::ParticleContacts(const Law& law, const VanDerWaalsParams&
 
 template <class Law>
 void ParticleContacts<Law>::Scratch::reserve(std::size_t pairs, std::size_t rows) {
-  // One spare entry: pass 1 writes a pair's entry before knowing whether it is kept.
   if (slot.size() < pairs + 1) {
     for (auto* v : {&slot, &partner}) v->resize(pairs + 1);
     for (auto* v : {&dx, &dy, &dz, &dist2, &ri, &rj, &inv_m_sum, &dvx, &dvy, &dvz, &wsx, &wsy,
@@ -34,14 +33,16 @@ void ParticleContacts<Law>::Scratch::reserve(std::size_t pairs, std::size_t rows
   if (row_end.size() < rows) row_end.resize(rows);
 }
 
-// Pass 3 of the pair loop: the contact law and the attraction over m candidates, one SIMD
+// Pass 2 of the pair loop: the contact law and the attraction over m candidates, one SIMD
 // lane per candidate (no gathers and no conditional arithmetic, so it vectorises on the
-// baseline x86-64 SSE2 as well as with AVX). A candidate not touching (overlap <= 0: within
-// the attraction's reach only, or a rounding-level touch) gets the attraction alone and a
-// reset spring.
+// baseline x86-64 SSE2 as well as with AVX). With the attraction, a candidate not touching
+// (overlap <= 0: within the attraction's reach only) gets the attraction alone and a reset
+// spring; without it, such a candidate (a rounding-level touch) is skipped by the scatter.
 template <bool kVdw, class Law, class Scratch>
-void evaluate_candidates(const Law& law, const VanDerWaals& vdw, double dt, std::uint32_t m,
-                         Scratch& b) {
+void evaluate_candidates(const Law& law_in, const VanDerWaals& vdw_in, double dt,
+                         std::uint32_t m, Scratch& b) {
+  const Law law = law_in;  // local copies: the stores below cannot alias them, so the
+  const VanDerWaals vdw = vdw_in;  // law's constants (1 / k_t, ...) stay out of the loop
   const double mu = law.friction();
   const double* __restrict dx = b.dx.data();
   const double* __restrict dy = b.dy.data();
@@ -89,15 +90,21 @@ void evaluate_candidates(const Law& law, const VanDerWaals& vdw, double dt, std:
     voigt_force_xyz(nx, ny, nz, safe_overlap, vx, vy, vz,
                     law.coefficients(safe_overlap, r_eff, m_eff), mu, dt, s_x, s_y, s_z, f_n,
                     ftx, fty, ftz);
-    f_n = touching ? f_n : 0.0;
-    ftx = touching ? ftx : 0.0;
-    fty = touching ? fty : 0.0;
-    ftz = touching ? ftz : 0.0;
-    sx[k] = touching ? s_x : 0.0;
-    sy[k] = touching ? s_y : 0.0;
-    sz[k] = touching ? s_z : 0.0;
-    // d_i d_j / (d_i + d_j) = 2 R*
-    const double fn = kVdw ? f_n - vdw.attraction_select(-overlap, 2.0 * r_eff) : f_n;
+    if constexpr (kVdw) {
+      f_n = touching ? f_n : 0.0;
+      ftx = touching ? ftx : 0.0;
+      fty = touching ? fty : 0.0;
+      ftz = touching ? ftz : 0.0;
+      s_x = touching ? s_x : 0.0;
+      s_y = touching ? s_y : 0.0;
+      s_z = touching ? s_z : 0.0;
+      // d_i d_j / (d_i + d_j) = 2 R*
+      f_n -= vdw.attraction_select(-overlap, 2.0 * r_eff);
+    }  // else the scatter skips the (rare, rounding-level) candidates that do not touch
+    sx[k] = s_x;
+    sy[k] = s_y;
+    sz[k] = s_z;
+    const double fn = f_n;
     fx[k] = fn * nx + ftx;
     fy[k] = fn * ny + fty;
     fz[k] = fn * nz + ftz;
@@ -225,12 +232,15 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
       const double* __restrict c_tz = b.tz.data();
       const double* __restrict c_ov = b.overlap.data();
 
-      // Pass 1: reach test of every listed pair; the candidates appended without a branch
-      // (their entry is written at m and kept by advancing m), the others' springs reset.
+      // Pass 1: reach test of every listed pair; the inputs of the law gathered for the
+      // candidates (structure of arrays), the others' springs reset.
       std::uint32_t m = 0;
       for (std::size_t i = i0; i < i1; ++i) {
         const Sphere a = sph[i];
         const double reach_i = a.r + vdw_reach;
+        const double inv_mi = inv_m[i];
+        const Vec3 vi = vel[i];
+        const Vec3 wi = omg[i];
         const std::uint32_t s_end = off[i + 1];
         for (std::uint32_t s = off[i]; s < s_end; ++s) {
           const std::uint32_t j = nbr[s];
@@ -245,58 +255,43 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
           }
           const double reach = reach_i + o.r;
           const double dist2 = dx * dx + dy * dy + dz * dz;
+          if (!(dist2 < reach * reach)) {
+            spr[s].setZero();
+            continue;
+          }
+          const Vec3& vj = vel[j];
+          const Vec3& wj = omg[j];
           c_slot[m] = s;
           c_partner[m] = j;
           c_dx[m] = dx;
           c_dy[m] = dy;
           c_dz[m] = dz;
           c_d2[m] = dist2;
-          const bool candidate = dist2 < reach * reach;
-          m += candidate ? 1u : 0u;
-          if (!candidate) spr[s].setZero();
+          c_ri[m] = a.r;
+          c_rj[m] = o.r;
+          c_ims[m] = inv_mi + inv_m[j];
+          c_dvx[m] = vi.x() - vj.x();
+          c_dvy[m] = vi.y() - vj.y();
+          c_dvz[m] = vi.z() - vj.z();
+          c_wsx[m] = a.r * wi.x() + o.r * wj.x();
+          c_wsy[m] = a.r * wi.y() + o.r * wj.y();
+          c_wsz[m] = a.r * wi.z() + o.r * wj.z();
+          c_sx[m] = spr[s].x();
+          c_sy[m] = spr[s].y();
+          c_sz[m] = spr[s].z();
+          ++m;
         }
         c_row_end[i - i0] = m;
       }
 
-      // Pass 2: the inputs of the law gathered for the candidates (structure of arrays).
-      {
-        std::uint32_t k = 0;
-        for (std::size_t i = i0; i < i1; ++i) {
-          const double r_i = sph[i].r;
-          const double inv_mi = inv_m[i];
-          const Vec3 vi = vel[i];
-          const Vec3 wi = omg[i];
-          const std::uint32_t k_end = c_row_end[i - i0];
-          for (; k < k_end; ++k) {
-            const std::uint32_t j = c_partner[k];
-            const std::uint32_t s = c_slot[k];
-            const double r_j = sph[j].r;
-            const Vec3& vj = vel[j];
-            const Vec3& wj = omg[j];
-            c_ri[k] = r_i;
-            c_rj[k] = r_j;
-            c_ims[k] = inv_mi + inv_m[j];
-            c_dvx[k] = vi.x() - vj.x();
-            c_dvy[k] = vi.y() - vj.y();
-            c_dvz[k] = vi.z() - vj.z();
-            c_wsx[k] = r_i * wi.x() + r_j * wj.x();
-            c_wsy[k] = r_i * wi.y() + r_j * wj.y();
-            c_wsz[k] = r_i * wi.z() + r_j * wj.z();
-            c_sx[k] = spr[s].x();
-            c_sy[k] = spr[s].y();
-            c_sz[k] = spr[s].z();
-          }
-        }
-      }
-
-      // Pass 3: the law, lane-parallel.
+      // Pass 2: the law, lane-parallel.
       if (vdw_on) {
         evaluate_candidates<true>(law, vdw, dt, m, b);
       } else {
         evaluate_candidates<false>(law, vdw, dt, m, b);
       }
 
-      // Pass 4: springs and forces scattered in pair order.
+      // Pass 3: springs and forces scattered in pair order.
       std::uint32_t k = 0;
       for (std::size_t i = i0; i < i1; ++i) {
         const double r_i = sph[i].r;
@@ -306,8 +301,12 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
           const std::uint32_t s = c_slot[k];
           const std::uint32_t j = c_partner[k];
           const double r_j = c_rj[k];
-          spr[s] = Vec3(c_sx[k], c_sy[k], c_sz[k]);
           const double overlap = c_ov[k];
+          if (!vdw_on && !(overlap > 0.0)) {  // not touching after all: no force
+            spr[s].setZero();
+            continue;
+          }
+          spr[s] = Vec3(c_sx[k], c_sy[k], c_sz[k]);
           contacts += overlap > 0.0 ? 1 : 0;
           if (overlap > my_ratio * std::min(r_i, r_j)) {  // rarely true: divide only then
             my_ratio = overlap / std::min(r_i, r_j);
