@@ -1,4 +1,5 @@
 // `magbrush bench contact`: the contact-only benchmark scene (contact-scene.md), timed.
+#include <cstdlib>
 #include <ctime>
 #include <iostream>
 
@@ -27,7 +28,7 @@ struct ContactBenchOptions {
   int steps = 5000;
   int threads = 1;
   int repeat = 3;
-  double skin_m = 5e-6;
+  double skin_m = 1e-6;  // the fastest on the reference scene (docs/performance.md)
   std::uint64_t seed = 1;
 };
 
@@ -98,6 +99,9 @@ void run_contact_bench(const ContactBenchOptions& o) {
   out["contacts_per_particle"] = contacts_per_particle;
   out["neighbor_builds_per_1000_steps"] = builds_per_1000;
   out["skin_m"] = o.skin_m;
+  // Two threads on a shared machine depend on how idle threads wait at barriers.
+  const char* wait_policy = std::getenv("OMP_WAIT_POLICY");
+  out["omp_wait_policy"] = wait_policy ? wait_policy : "default";
   out["ns_per_particle_step_by_part"] = breakdown;
   out["setup_s"] = build_s;
   std::cout << out.dump() << std::endl;

@@ -306,5 +306,42 @@ TEST(Simulation, BitIdenticalRerunsForFixedThreadCount) {
   }
 }
 
+// The contact-only pair loop (linear law, no van der Waals) with walls and gravity, as in the
+// benchmark: reruns are bit-identical at a fixed thread count, and two threads (rows split
+// between them, forces across the split deferred) agree with one thread to rounding. The
+// gas is dense (spacing 1.02 d, fast particles), so pairs straddle the split at every step;
+// over 400 steps (each collision lasting ~40) rounding differences stay below 1e-9 of a
+// diameter, while dropping the deferred forces moves particles by 0.2 d (tried).
+TEST(Simulation, ContactOnlyTwoThreadsBitIdenticalAndAgreeWithOneThread) {
+  auto run = [](int threads) {
+    ParticleStore p = random_gas(6, 51e-6, 0.3, 5);
+    SimulationSettings s;
+    s.dt_s = 1e-7;
+    s.threads = threads;
+    Box box = periodic_cube(6 * 51e-6);
+    box.periodic = {true, false, true};
+    box.lo.y() = -1e-4;
+    box.hi.y() = 6 * 51e-6 + 1e-4;
+    Simulation sim(std::move(p), box, s);
+    sim.add(std::make_unique<ParticleContacts<LinearContact>>(LinearContact({}), kNoVdw, 1e-6));
+    std::vector<Wall> walls{{"floor", PlaneWall{.point_m = Vec3(0, 0, 0)}},
+                            {"ceiling", PlaneWall{.point_m = Vec3(0, 6 * 51e-6, 0),
+                                                  .normal = -Vec3::UnitY()}}};
+    sim.add(std::make_unique<WallContacts<LinearContact>>(LinearContact({}), kNoVdw, walls));
+    sim.add(std::make_unique<Gravity>(Vec3(0, -9.81, 0)));
+    sim.setup();
+    sim.run(400);
+    return sim.particles();
+  };
+  const ParticleStore one = run(1), two = run(2), two_again = run(2);
+  double worst = 0.0;
+  for (std::size_t i = 0; i < one.size(); ++i) {
+    ASSERT_EQ(two.position[i], two_again.position[i]) << "particle " << i;
+    ASSERT_EQ(two.angular_velocity[i], two_again.angular_velocity[i]) << "particle " << i;
+    worst = std::max(worst, (two.position[i] - one.position[i]).norm());
+  }
+  EXPECT_LT(worst, 1e-9 * 2 * kR);
+}
+
 }  // namespace
 }  // namespace magbrush
