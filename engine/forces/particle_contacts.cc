@@ -292,6 +292,7 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
       }
 
       // Pass 3: springs and forces scattered in pair order.
+      contacts += m;
       std::uint32_t k = 0;
       for (std::size_t i = i0; i < i1; ++i) {
         const double r_i = sph[i].r;
@@ -302,12 +303,14 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
           const std::uint32_t j = c_partner[k];
           const double r_j = c_rj[k];
           const double overlap = c_ov[k];
-          if (!vdw_on && !(overlap > 0.0)) {  // not touching after all: no force
-            spr[s].setZero();
-            continue;
+          if (!(overlap > 0.0)) {
+            --contacts;  // counted above with all candidates
+            if (!vdw_on) {  // not touching after all: no force
+              spr[s].setZero();
+              continue;
+            }
           }
           spr[s] = Vec3(c_sx[k], c_sy[k], c_sz[k]);
-          contacts += overlap > 0.0 ? 1 : 0;
           if (overlap > my_ratio * std::min(r_i, r_j)) {  // rarely true: divide only then
             my_ratio = overlap / std::min(r_i, r_j);
             my_particle = static_cast<std::int64_t>(i);

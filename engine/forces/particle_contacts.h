@@ -6,13 +6,14 @@
 // pairs across rebuilds through NeighborList::previous_slot(). A pair's spring is reset when it
 // separates.
 //
-// The pair loop (one code path, with or without van der Waals) works on blocks of particles in
-// two passes per block: (1) every listed pair is tested against its reach (r_i + r_j plus the
-// van der Waals cutoff gap) on a position+radius array padded to 4 doubles, built once per
-// compute() together with the neighbour list's displacement check; pairs out of reach get
-// their spring reset, the others are appended (branch-free) to a short candidate list with
-// their separation; (2) the contact law and the attraction are evaluated for the candidates
-// and scattered straight into the forces, in pair order.
+// The pair loop (one code path, with or without van der Waals) works on blocks of 64
+// particles in three passes per block: (1) every listed pair is tested against its reach
+// (r_i + r_j plus the van der Waals cutoff gap) on a position+radius array padded to 4 doubles,
+// built once per compute() together with the neighbour list's displacement check; pairs out of
+// reach get their spring reset, the inputs of the others are gathered into small structure-of-
+// arrays buffers; (2) the contact law and the attraction are evaluated over those buffers in
+// one SIMD loop (no gathers, no conditional arithmetic: two SSE2 lanes on the x86-64 baseline,
+// more with AVX); (3) springs, forces and torques are scattered back in pair order.
 //
 // Threads own contiguous row ranges, balanced by listed pairs at each list build. A thread
 // writes the forces of its own rows directly; a contribution to a partner owned by a later
