@@ -39,8 +39,9 @@ void ParticleContacts<Law>::Scratch::reserve(std::size_t pairs, std::size_t rows
 // (overlap <= 0: within the attraction's reach only) gets the attraction alone and a reset
 // spring; without it, such a candidate (a rounding-level touch) is skipped by the scatter.
 template <bool kVdw, class Law, class Scratch>
-void evaluate_candidates(const Law& law_in, const VanDerWaals& vdw_in, double dt,
-                         std::uint32_t m, Scratch& b) {
+[[gnu::always_inline]] inline void evaluate_candidates(const Law& law_in,
+                                                       const VanDerWaals& vdw_in, double dt,
+                                                       std::uint32_t m, Scratch& b) {
   const Law law = law_in;  // local copies: the stores below cannot alias them, so the
   const VanDerWaals vdw = vdw_in;  // law's constants (1 / k_t, ...) stay out of the loop
   const double mu = law.friction();
@@ -114,6 +115,31 @@ void evaluate_candidates(const Law& law_in, const VanDerWaals& vdw_in, double dt
     tz[k] = nx * fty - ny * ftx;
     ov[k] = overlap;
   }
+}
+
+// The same pass compiled for the baseline and, on x86-64 builds without AVX2, once more for
+// AVX2 (four lanes instead of two), chosen at run time by the CPU. AVX2 without FMA gives
+// the same correctly rounded operations as SSE2, so the results do not depend on the CPU.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__AVX2__)
+#define MAGBRUSH_CONTACT_AVX2 1
+template <bool kVdw, class Law, class Scratch>
+__attribute__((target("avx2"), noinline)) void evaluate_candidates_avx2(
+    const Law& law, const VanDerWaals& vdw, double dt, std::uint32_t m, Scratch& b) {
+  evaluate_candidates<kVdw>(law, vdw, dt, m, b);
+}
+#endif
+
+template <bool kVdw, class Law, class Scratch>
+void evaluate_candidates_dispatch(const Law& law, const VanDerWaals& vdw, double dt,
+                                  std::uint32_t m, Scratch& b) {
+#if defined(MAGBRUSH_CONTACT_AVX2)
+  static const bool avx2 = __builtin_cpu_supports("avx2");
+  if (avx2) {
+    evaluate_candidates_avx2<kVdw>(law, vdw, dt, m, b);
+    return;
+  }
+#endif
+  evaluate_candidates<kVdw>(law, vdw, dt, m, b);
 }
 
 // Row ranges of the threads: contiguous, block-aligned, with about equal numbers of listed pairs.
@@ -286,9 +312,9 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
 
       // Pass 2: the law, lane-parallel.
       if (vdw_on) {
-        evaluate_candidates<true>(law, vdw, dt, m, b);
+        evaluate_candidates_dispatch<true>(law, vdw, dt, m, b);
       } else {
-        evaluate_candidates<false>(law, vdw, dt, m, b);
+        evaluate_candidates_dispatch<false>(law, vdw, dt, m, b);
       }
 
       // Pass 3: springs and forces scattered in pair order.

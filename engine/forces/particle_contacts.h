@@ -12,8 +12,9 @@
 // built once per compute() together with the neighbour list's displacement check; pairs out of
 // reach get their spring reset, the inputs of the others are gathered into small structure-of-
 // arrays buffers; (2) the contact law and the attraction are evaluated over those buffers in
-// one SIMD loop (no gathers, no conditional arithmetic: two SSE2 lanes on the x86-64 baseline,
-// more with AVX); (3) springs, forces and torques are scattered back in pair order.
+// one SIMD loop (no gathers, no conditional arithmetic: on an x86-64 baseline build it is
+// compiled twice, for SSE2 and for AVX2, and the CPU picks at run time; the results are the
+// same); (3) springs, forces and torques are scattered back in pair order.
 //
 // Threads own contiguous row ranges, balanced by listed pairs at each list build. A thread
 // writes the forces of its own rows directly; a contribution to a partner owned by a later
