@@ -186,7 +186,7 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
       max_d2 = std::max(max_d2, dx * dx + dy * dy + dz * dz);
     }
     const double limit = list_.rebuild_distance_m();
-    if (max_d2 > limit * limit && list_.update(p, box)) {
+    if ((max_d2 > limit * limit || list_.stale()) && list_.update(p, box)) {
       // Carry each pair's spring over to its new slot; new pairs start unloaded.
       std::vector<Vec3> moved(list_.num_pairs(), Vec3::Zero());
       const auto& prev = list_.previous_slot();

@@ -49,6 +49,7 @@ class NeighborList {
   // Makes the next update() rebuild whatever the displacements (checkpoints use it so that a
   // resumed run and the run it continues build their lists at the same steps).
   void invalidate() { stale_ = true; }
+  bool stale() const { return stale_; }
 
   const std::vector<std::uint32_t>& offsets() const { return offsets_; }
   const std::vector<std::uint32_t>& neighbors() const { return neighbors_; }
