@@ -31,6 +31,16 @@ std::string slurp(const fs::path& p) {
   return s.str();
 }
 
+// 'text' for the shell (built by append: GCC 12 warns falsely with -Wrestrict on "'" + s + "'").
+std::string quoted(const std::string& text) {
+  std::string q;
+  q.reserve(text.size() + 2);
+  q.push_back('\'');
+  q.append(text);
+  q.push_back('\'');
+  return q;
+}
+
 class ValidateCommand : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -58,13 +68,13 @@ class ValidateCommand : public ::testing::Test {
 
 TEST_F(ValidateCommand, ValidSpecPrintsTheCanonicalSpec) {
   const std::string spec = R"({"carriers": {"count": 1e3}, "run": {"dt_s": 2e-8}})";
-  const Outcome o = run("'" + write("ok.json", spec) + "'");
+  const Outcome o = run(quoted(write("ok.json", spec)));
   EXPECT_EQ(o.status, 0) << o.err;
   EXPECT_EQ(nlohmann::json::parse(o.out), canonical_job_spec(nlohmann::json::parse(spec)));
 }
 
 TEST_F(ValidateCommand, InvalidSpecExitsWithTwoAndNamesThePointer) {
-  const Outcome o = run("'" + write("bad.json", R"({"geometry": {"gap_m": 4e-5}})") + "'");
+  const Outcome o = run(quoted(write("bad.json", R"({"geometry": {"gap_m": 4e-5}})")));
   EXPECT_EQ(o.status, 2);
   EXPECT_TRUE(o.out.empty());
   EXPECT_NE(o.err.find("/geometry/gap_m"), std::string::npos) << o.err;
@@ -72,7 +82,7 @@ TEST_F(ValidateCommand, InvalidSpecExitsWithTwoAndNamesThePointer) {
 }
 
 TEST_F(ValidateCommand, MalformedJsonExitsWithTwo) {
-  const Outcome o = run("'" + write("broken.json", R"({"run": {)") + "'");
+  const Outcome o = run(quoted(write("broken.json", R"({"run": {)")));
   EXPECT_EQ(o.status, 2);
   EXPECT_NE(o.err.find("not valid JSON"), std::string::npos) << o.err;
 }
