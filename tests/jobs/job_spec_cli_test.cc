@@ -1,15 +1,14 @@
 // `magbrush validate`: the real executable on real files.
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
-
-#include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 
 #include "jobs/job_runner.h"
 #include "jobs/job_spec.h"
