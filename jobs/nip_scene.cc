@@ -315,16 +315,6 @@ std::vector<double> NipScene::height_profile_m() const {
   return h;
 }
 
-namespace {
-const std::vector<double>& extra_at(const Checkpoint& c, const std::string& key) {
-  const auto it = c.extra.find(key);
-  if (it == c.extra.end()) {
-    throw Error(Code::kIo, "checkpoint has no extra/" + key, Where{.model = "checkpoint"});
-  }
-  return it->second;
-}
-}  // namespace
-
 Checkpoint NipScene::checkpoint() {
   const ParticleStore& p = sim_->particles();
   Checkpoint c;
@@ -386,8 +376,8 @@ void NipScene::restore(const Checkpoint& c) {
   p.position = c.position_m;
   p.velocity = c.velocity_m_per_s;
   p.angular_velocity = c.angular_velocity_rad_per_s;
-  p.force = unflatten(extra_at(c, "force"));
-  p.torque = unflatten(extra_at(c, "torque"));
+  p.force = unflatten(state_at(c.extra, "force"));
+  p.torque = unflatten(state_at(c.extra, "torque"));
   if (p.force.size() != n || p.torque.size() != n) {
     throw Error(Code::kIo, "checkpoint force/torque arrays have the wrong size",
                 Where{.model = "checkpoint"});
@@ -422,7 +412,7 @@ void NipScene::restore(const Checkpoint& c) {
   list.invalidate();
   std::istringstream rng(c.rng_state);
   rng >> rng_;
-  const std::vector<double>& counters = extra_at(c, "scene_counters");
+  const std::vector<double>& counters = state_at(c.extra, "scene_counters");
   if (counters.size() == 3) {
     recycled_ = static_cast<std::int64_t>(counters[0]);
     placed_above_layer_ = static_cast<std::int64_t>(counters[1]);

@@ -167,24 +167,17 @@ nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& 
       }
     };
     auto restore_run_state = [&](const Checkpoint& c) {
-      auto at = [&](const std::string& key) -> const std::vector<double>& {
-        const auto it = c.extra.find(key);
-        if (it == c.extra.end()) {
-          throw Error(Code::kIo, "checkpoint has no extra/" + key, Where{.model = "checkpoint"});
-        }
-        return it->second;
-      };
-      nip_series = at("run.nip");
-      shear_series = at("run.shear");
-      contact_series = at("run.contacts");
-      torque_series = at("run.torque");
-      drag_series = at("run.drag");
-      speed_sum = at("run.speed_sum");
-      speed_count = at("run.speed_count");
+      nip_series = state_at(c.extra, "run.nip");
+      shear_series = state_at(c.extra, "run.shear");
+      contact_series = state_at(c.extra, "run.contacts");
+      torque_series = state_at(c.extra, "run.torque");
+      drag_series = state_at(c.extra, "run.drag");
+      speed_sum = state_at(c.extra, "run.speed_sum");
+      speed_count = state_at(c.extra, "run.speed_count");
       if (electric) {
-        electric->restore_warm_start(at("run.electric_warm_start"),
-                                     at("run.electric_potential_V").at(0));
-        const std::vector<double>& flat = at("run.surface_series");
+        electric->restore_warm_start(state_at(c.extra, "run.electric_warm_start"),
+                                     state_at(c.extra, "run.electric_potential_V").at(0));
+        const std::vector<double>& flat = state_at(c.extra, "run.surface_series");
         for (std::size_t k = 0; k + 3 <= flat.size();) {
           SurfaceFieldSample f;
           f.time_s = flat[k];

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "core/state_map.h"
 #include "core/vec.h"
 #include "io/hdf5_file.h"
 
@@ -31,7 +32,7 @@ struct Checkpoint {
   std::vector<std::int64_t> contact_pairs;
   std::vector<Vec3> contact_tangential_m;
   std::string rng_state;  // textual state of the random engine (operator<< of std engines)
-  std::map<std::string, std::vector<double>> extra;  // any further state, by name
+  StateMap extra;  // any further state, by name (core/state_map.h)
 
   bool operator==(const Checkpoint&) const = default;
 };

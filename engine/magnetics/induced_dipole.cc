@@ -509,19 +509,7 @@ double InducedDipoleModel::critical_time_step(const ParticleStore& p) const {
   return 2.0 * std::sqrt(0.5 * mass_min / k);
 }
 
-namespace {
-const std::vector<double>& state_at(const std::map<std::string, std::vector<double>>& in,
-                                    const std::string& key) {
-  const auto it = in.find("induced_dipole." + key);
-  if (it == in.end()) {
-    throw Error(Code::kIo, "checkpoint has no induced_dipole." + key,
-                Where{.model = "induced_dipole"});
-  }
-  return it->second;
-}
-}  // namespace
-
-void InducedDipoleModel::save_state(std::map<std::string, std::vector<double>>& out) const {
+void InducedDipoleModel::save_state(StateMap& out) const {
   const std::string k = "induced_dipole.";
   out[k + "moments"] = flatten(moments_);
   out[k + "moment_ids"].assign(moment_ids_.begin(), moment_ids_.end());
@@ -536,16 +524,16 @@ void InducedDipoleModel::save_state(std::map<std::string, std::vector<double>>& 
                       stats_.last_damping};
 }
 
-void InducedDipoleModel::load_state(const std::map<std::string, std::vector<double>>& in) {
-  moments_ = unflatten(state_at(in, "moments"));
-  const std::vector<double>& ids = state_at(in, "moment_ids");
+void InducedDipoleModel::load_state(const StateMap& in) {
+  moments_ = unflatten(state_at(in, "induced_dipole.moments"));
+  const std::vector<double>& ids = state_at(in, "induced_dipole.moment_ids");
   moment_ids_.assign(ids.begin(), ids.end());
-  const std::vector<double>& y = state_at(in, "y");
+  const std::vector<double>& y = state_at(in, "induced_dipole.y");
   y_ = Eigen::Map<const Eigen::VectorXd>(y.data(), static_cast<Eigen::Index>(y.size()));
-  const std::vector<double>& yp = state_at(in, "y_previous");
+  const std::vector<double>& yp = state_at(in, "induced_dipole.y_previous");
   y_previous_ = Eigen::Map<const Eigen::VectorXd>(yp.data(), static_cast<Eigen::Index>(yp.size()));
-  const std::vector<double>& f = state_at(in, "flags");
-  const std::vector<double>& st = state_at(in, "stats");
+  const std::vector<double>& f = state_at(in, "induced_dipole.flags");
+  const std::vector<double>& st = state_at(in, "induced_dipole.stats");
   if (f.size() != 5 || st.size() != 6) {
     throw Error(Code::kIo, "checkpoint induced_dipole state has the wrong size",
                 Where{.model = "induced_dipole"});

@@ -48,12 +48,12 @@
 #pragma once
 
 #include <cstdint>
-#include <map>
 #include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "core/state_map.h"
 #include "forces/force_model.h"
 #include "magnetics/dipole_coupling.h"
 #include "magnetics/external_field.h"
@@ -158,8 +158,8 @@ class InducedDipoleModel final : public ForceModel {
   // start, solve schedule, fallback state, statistics) to `out` under keys "induced_dipole.*";
   // load_state() restores it and makes the next compute() rebuild the neighbour list (the run
   // that wrote the checkpoint calls invalidate_neighbors() at the same step).
-  void save_state(std::map<std::string, std::vector<double>>& out) const;
-  void load_state(const std::map<std::string, std::vector<double>>& in);
+  void save_state(StateMap& out) const;
+  void load_state(const StateMap& in);
   void invalidate_neighbors() {
     if (list_) list_->invalidate();
   }
