@@ -386,8 +386,7 @@ void NipScene::restore(const Checkpoint& c) {
   // Tangential springs: a list at the restored positions holds every pair in contact.
   NeighborList& list = contacts_->mutable_neighbor_list();
   list.build(p, sim_->box());
-  std::vector<Vec3>& springs = contacts_->mutable_springs();
-  springs.assign(list.num_pairs(), Vec3::Zero());
+  std::vector<Vec3> springs(list.num_pairs(), Vec3::Zero());
   auto& wall_springs = walls_->springs();
   for (auto& w : wall_springs) w.assign(n, Vec3::Zero());
   for (std::size_t k = 0; k < c.contact_tangential_m.size(); ++k) {
@@ -409,6 +408,7 @@ void NipScene::restore(const Checkpoint& c) {
     }
     springs[static_cast<std::size_t>(it - row)] = c.contact_tangential_m[k];
   }
+  contacts_->set_springs(springs);
   list.invalidate();
   std::istringstream rng(c.rng_state);
   rng >> rng_;

@@ -1,10 +1,12 @@
 #include "forces/particle_contacts.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 
 #include <omp.h>
 
+#include "core/error.h"
 #include "forces/linear_contact.h"
 #include "forces/voigt_contact.h"
 
@@ -21,69 +23,92 @@ ParticleContacts<Law>::ParticleContacts(const Law& law, const VanDerWaalsParams&
       vdw_(vdw),
       list_(NeighborSettings{.radius_scale = 1.0, .extra_m = vdw_.reach_m(), .skin_m = skin_m}) {}
 
-template <class Law>
-void ParticleContacts<Law>::Scratch::reserve(std::size_t pairs, std::size_t rows) {
-  if (slot.size() < pairs + 1) {
-    for (auto* v : {&slot, &partner}) v->resize(pairs + 1);
-    for (auto* v : {&dx, &dy, &dz, &dist2, &ri, &rj, &inv_m_sum, &dvx, &dvy, &dvz, &wsx, &wsy,
-                    &wsz, &sx, &sy, &sz, &fx, &fy, &fz, &tx, &ty, &tz, &overlap}) {
-      v->resize(pairs + 1);
-    }
+void PairResults::reserve(std::size_t pairs) {
+  if (fx.size() < pairs) {
+    for (auto* v : {&fx, &fy, &fz, &tx, &ty, &tz, &overlap}) v->resize(pairs);
   }
-  if (row_end.size() < rows) row_end.resize(rows);
 }
 
-// Pass 2 of the pair loop: the contact law and the attraction over m candidates, one SIMD
-// lane per candidate (no gathers and no conditional arithmetic, so it vectorises on the
-// baseline x86-64 SSE2 as well as with AVX). With the attraction, a candidate not touching
-// (overlap <= 0: within the attraction's reach only) gets the attraction alone and a reset
-// spring; without it, such a candidate (a rounding-level touch) is skipped by the scatter.
-template <bool kVdw, class Law, class Scratch>
-[[gnu::always_inline]] inline void evaluate_candidates(const Law& law_in,
-                                                       const VanDerWaals& vdw_in, double dt,
-                                                       std::uint32_t m, Scratch& b) {
+// What the pair pass reads: particle arrays, the list, and the periodic lengths.
+struct PairInputs {
+  const PaddedSphere* sph;
+  const double* vel;    // 3 per particle
+  const double* omg;    // 3 per particle
+  const double* inv_m;
+  const std::uint32_t* row;  // per slot
+  const std::uint32_t* nbr;  // per slot
+  double* sx;                // springs, per slot (in and out)
+  double* sy;
+  double* sz;
+  // Per axis: the box length and half of it on periodic axes; 0 and +inf on the others, so
+  // that the same selects leave those components alone.
+  double len[3];
+  double half[3];
+};
+
+// Pass 1 of the pair loop: the contact law and the attraction over the slots [s0, s1), one
+// SIMD lane per listed pair. No branches and no conditional arithmetic, so it vectorises on
+// the baseline x86-64 SSE2 as well as with AVX2 (gathers). A pair not touching (overlap <= 0)
+// gets a reset spring and zero force, plus the attraction when van der Waals is on (it is zero
+// beyond its cutoff gap). Returns the number of pairs touching.
+template <bool kVdw, class Law>
+[[gnu::always_inline]] inline std::uint32_t pair_pass(const Law& law_in, const VanDerWaals& vdw_in,
+                                                      double dt, const PairInputs& in,
+                                                      std::uint32_t s0, std::uint32_t s1,
+                                                      PairResults& out) {
   const Law law = law_in;  // local copies: the stores below cannot alias them, so the
   const VanDerWaals vdw = vdw_in;  // law's constants (1 / k_t, ...) stay out of the loop
   const double mu = law.friction();
-  const double* __restrict dx = b.dx.data();
-  const double* __restrict dy = b.dy.data();
-  const double* __restrict dz = b.dz.data();
-  const double* __restrict dist2 = b.dist2.data();
-  const double* __restrict ri = b.ri.data();
-  const double* __restrict rj = b.rj.data();
-  const double* __restrict ims = b.inv_m_sum.data();
-  const double* __restrict dvx = b.dvx.data();
-  const double* __restrict dvy = b.dvy.data();
-  const double* __restrict dvz = b.dvz.data();
-  const double* __restrict wsx = b.wsx.data();
-  const double* __restrict wsy = b.wsy.data();
-  const double* __restrict wsz = b.wsz.data();
-  double* __restrict sx = b.sx.data();
-  double* __restrict sy = b.sy.data();
-  double* __restrict sz = b.sz.data();
-  double* __restrict fx = b.fx.data();
-  double* __restrict fy = b.fy.data();
-  double* __restrict fz = b.fz.data();
-  double* __restrict tx = b.tx.data();
-  double* __restrict ty = b.ty.data();
-  double* __restrict tz = b.tz.data();
-  double* __restrict ov = b.overlap.data();
-#pragma omp simd
+  const PaddedSphere* __restrict sph = in.sph;
+  const double* __restrict vel = in.vel;
+  const double* __restrict omg = in.omg;
+  const double* __restrict inv_m = in.inv_m;
+  const std::uint32_t* __restrict row = in.row + s0;
+  const std::uint32_t* __restrict nbr = in.nbr + s0;
+  double* __restrict sx = in.sx + s0;
+  double* __restrict sy = in.sy + s0;
+  double* __restrict sz = in.sz + s0;
+  const double lx = in.len[0], ly = in.len[1], lz = in.len[2];
+  const double hx = in.half[0], hy = in.half[1], hz = in.half[2];
+  double* __restrict fx = out.fx.data();
+  double* __restrict fy = out.fy.data();
+  double* __restrict fz = out.fz.data();
+  double* __restrict tx = out.tx.data();
+  double* __restrict ty = out.ty.data();
+  double* __restrict tz = out.tz.data();
+  double* __restrict ov = out.overlap.data();
+  const std::uint32_t m = s1 - s0;
+  std::uint32_t touching_pairs = 0;
+#pragma omp simd reduction(+ : touching_pairs)
   for (std::uint32_t k = 0; k < m; ++k) {
-    const double dist = std::sqrt(dist2[k]);
+    const std::uint32_t i = row[k], j = nbr[k];
+    const double ri = sph[i].r, rj = sph[j].r;
+    double dx = sph[i].x - sph[j].x, dy = sph[i].y - sph[j].y, dz = sph[i].z - sph[j].z;
+    // Minimum image, as Box::minimum_image (|d| < 1.5 L), as selects.
+    dx -= dx > hx ? lx : 0.0;
+    dx += dx < -hx ? lx : 0.0;
+    dy -= dy > hy ? ly : 0.0;
+    dy += dy < -hy ? ly : 0.0;
+    dz -= dz > hz ? lz : 0.0;
+    dz += dz < -hz ? lz : 0.0;
+    const double dist = std::sqrt(dx * dx + dy * dy + dz * dz);
     // One division for both 1/dist and m* = 1 / (1/m_i + 1/m_j).
-    const double q = 1.0 / (dist * ims[k]);
-    const double inv_dist = q * ims[k];
+    const double ims = inv_m[i] + inv_m[j];
+    const double q = 1.0 / (dist * ims);
+    const double inv_dist = q * ims;
     const double m_eff = q * dist;
-    const double nx = dx[k] * inv_dist, ny = dy[k] * inv_dist, nz = dz[k] * inv_dist;
-    const double rsum = ri[k] + rj[k];
+    const double nx = dx * inv_dist, ny = dy * inv_dist, nz = dz * inv_dist;
+    const double rsum = ri + rj;
     const double overlap = rsum - dist;
-    const double r_eff = ri[k] * rj[k] / rsum;  // dead (and dropped) for laws without it
+    const double r_eff = ri * rj / rsum;  // dead (and dropped) for laws without it
     // Relative velocity of the contact points: i's at x_i - r_i n, j's at x_j + r_j n:
     // v_rel = v_i - v_j - (r_i w_i + r_j w_j) x n.
-    const double vx = dvx[k] - (wsy[k] * nz - wsz[k] * ny);
-    const double vy = dvy[k] - (wsz[k] * nx - wsx[k] * nz);
-    const double vz = dvz[k] - (wsx[k] * ny - wsy[k] * nx);
+    const double wsx = ri * omg[3 * i] + rj * omg[3 * j];
+    const double wsy = ri * omg[3 * i + 1] + rj * omg[3 * j + 1];
+    const double wsz = ri * omg[3 * i + 2] + rj * omg[3 * j + 2];
+    const double vx = (vel[3 * i] - vel[3 * j]) - (wsy * nz - wsz * ny);
+    const double vy = (vel[3 * i + 1] - vel[3 * j + 1]) - (wsz * nx - wsx * nz);
+    const double vz = (vel[3 * i + 2] - vel[3 * j + 2]) - (wsx * ny - wsy * nx);
     const bool touching = overlap > 0.0;
     const double safe_overlap = touching ? overlap : 0.0;
     double s_x = sx[k], s_y = sy[k], s_z = sz[k];
@@ -91,55 +116,93 @@ template <bool kVdw, class Law, class Scratch>
     voigt_force_xyz(nx, ny, nz, safe_overlap, vx, vy, vz,
                     law.coefficients(safe_overlap, r_eff, m_eff), mu, dt, s_x, s_y, s_z, f_n,
                     ftx, fty, ftz);
-    if constexpr (kVdw) {
-      f_n = touching ? f_n : 0.0;
-      ftx = touching ? ftx : 0.0;
-      fty = touching ? fty : 0.0;
-      ftz = touching ? ftz : 0.0;
-      s_x = touching ? s_x : 0.0;
-      s_y = touching ? s_y : 0.0;
-      s_z = touching ? s_z : 0.0;
-      // d_i d_j / (d_i + d_j) = 2 R*
-      f_n -= vdw.attraction_select(-overlap, 2.0 * r_eff);
-    }  // else the scatter skips the (rare, rounding-level) candidates that do not touch
-    sx[k] = s_x;
-    sy[k] = s_y;
-    sz[k] = s_z;
-    const double fn = f_n;
-    fx[k] = fn * nx + ftx;
-    fy[k] = fn * ny + fty;
-    fz[k] = fn * nz + ftz;
+    f_n = touching ? f_n : 0.0;
+    ftx = touching ? ftx : 0.0;
+    fty = touching ? fty : 0.0;
+    ftz = touching ? ftz : 0.0;
+    sx[k] = touching ? s_x : 0.0;
+    sy[k] = touching ? s_y : 0.0;
+    sz[k] = touching ? s_z : 0.0;
+    if constexpr (kVdw) f_n -= vdw.attraction_select(-overlap, 2.0 * r_eff);  // d_i d_j / (d_i + d_j) = 2 R*
+    fx[k] = f_n * nx + ftx;
+    fy[k] = f_n * ny + fty;
+    fz[k] = f_n * nz + ftz;
     // n x F_t; the torques are -r_i (n x F_t) on i and -r_j (n x F_t) on j.
     tx[k] = ny * ftz - nz * fty;
     ty[k] = nz * ftx - nx * ftz;
     tz[k] = nx * fty - ny * ftx;
     ov[k] = overlap;
+    touching_pairs += touching ? 1u : 0u;
   }
+  return touching_pairs;
 }
 
 // The same pass compiled for the baseline and, on x86-64 builds without AVX2, once more for
-// AVX2 (four lanes instead of two), chosen at run time by the CPU. AVX2 without FMA gives
-// the same correctly rounded operations as SSE2, so the results do not depend on the CPU.
+// AVX2 (four lanes instead of two, hardware gathers), chosen at run time by the CPU. AVX2
+// without FMA gives the same correctly rounded operations as SSE2, so the results do not
+// depend on the CPU.
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__AVX2__)
 #define MAGBRUSH_CONTACT_AVX2 1
-template <bool kVdw, class Law, class Scratch>
-__attribute__((target("avx2"), noinline)) void evaluate_candidates_avx2(
-    const Law& law, const VanDerWaals& vdw, double dt, std::uint32_t m, Scratch& b) {
-  evaluate_candidates<kVdw>(law, vdw, dt, m, b);
+template <bool kVdw, class Law>
+__attribute__((target("avx2"), noinline)) std::uint32_t pair_pass_avx2(
+    const Law& law, const VanDerWaals& vdw, double dt, const PairInputs& in, std::uint32_t s0,
+    std::uint32_t s1, PairResults& out) {
+  return pair_pass<kVdw>(law, vdw, dt, in, s0, s1, out);
 }
 #endif
 
-template <bool kVdw, class Law, class Scratch>
-void evaluate_candidates_dispatch(const Law& law, const VanDerWaals& vdw, double dt,
-                                  std::uint32_t m, Scratch& b) {
+namespace {
+
+std::atomic<bool> g_baseline_only{false};
+
+bool use_avx2() {
 #if defined(MAGBRUSH_CONTACT_AVX2)
   static const bool avx2 = __builtin_cpu_supports("avx2");
-  if (avx2) {
-    evaluate_candidates_avx2<kVdw>(law, vdw, dt, m, b);
-    return;
-  }
+  return avx2 && !g_baseline_only.load(std::memory_order_relaxed);
+#else
+  return false;
 #endif
-  evaluate_candidates<kVdw>(law, vdw, dt, m, b);
+}
+
+}  // namespace
+
+void set_pair_kernel(PairKernel kernel) { g_baseline_only = kernel == PairKernel::kBaseline; }
+
+const char* pair_kernel_name() { return use_avx2() ? "avx2" : "baseline"; }
+
+template <bool kVdw, class Law>
+std::uint32_t pair_pass_dispatch(bool avx2, const Law& law, const VanDerWaals& vdw, double dt,
+                                 const PairInputs& in, std::uint32_t s0, std::uint32_t s1,
+                                 PairResults& out) {
+#if defined(MAGBRUSH_CONTACT_AVX2)
+  if (avx2) return pair_pass_avx2<kVdw>(law, vdw, dt, in, s0, s1, out);
+#endif
+  (void)avx2;
+  return pair_pass<kVdw>(law, vdw, dt, in, s0, s1, out);
+}
+
+template <class Law>
+std::vector<Vec3> ParticleContacts<Law>::springs() const {
+  std::vector<Vec3> s(spring_x_.size());
+  for (std::size_t k = 0; k < s.size(); ++k) s[k] = Vec3(spring_x_[k], spring_y_[k], spring_z_[k]);
+  return s;
+}
+
+template <class Law>
+void ParticleContacts<Law>::set_springs(const std::vector<Vec3>& springs) {
+  if (springs.size() != list_.num_pairs()) {
+    throw Error(Code::kInternal, "set_springs: " + std::to_string(springs.size()) +
+                                     " springs for " + std::to_string(list_.num_pairs()) +
+                                     " listed pairs");
+  }
+  spring_x_.resize(springs.size());
+  spring_y_.resize(springs.size());
+  spring_z_.resize(springs.size());
+  for (std::size_t k = 0; k < springs.size(); ++k) {
+    spring_x_[k] = springs[k].x();
+    spring_y_[k] = springs[k].y();
+    spring_z_[k] = springs[k].z();
+  }
 }
 
 // Row ranges of the threads: contiguous, block-aligned, with about equal numbers of listed pairs.
@@ -157,6 +220,11 @@ void ParticleContacts<Law>::partition(int threads) {
     const double done = static_cast<double>(off[i]) + static_cast<double>(i);
     while (t < static_cast<std::size_t>(threads) && done >= total * t / threads) row_begin_[t++] = i;
   }
+  row_of_slot_.resize(list_.num_pairs());
+  for (std::size_t i = 0; i < n; ++i) {
+    std::fill(row_of_slot_.begin() + off[i], row_of_slot_.begin() + off[i + 1],
+              static_cast<std::uint32_t>(i));
+  }
   partition_build_ = list_.builds();
   partition_threads_ = threads;
 }
@@ -171,7 +239,7 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   // since the list's build (raw >= minimum image, so below the limit no rebuild is needed).
   spheres_.resize(n);
   {
-    Sphere* __restrict sph = spheres_.data();
+    PaddedSphere* __restrict sph = spheres_.data();
     const Vec3* __restrict pos = p.position.data();
     const double* __restrict rad = p.radius.data();
     const auto& ref = list_.positions_at_build();
@@ -181,20 +249,32 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
 #pragma omp parallel for schedule(static) reduction(max : max_d2) if (threads > 1)
     for (std::size_t i = 0; i < n; ++i) {
       const double x = pos[i].x(), y = pos[i].y(), z = pos[i].z();
-      sph[i] = Sphere{x, y, z, rad[i]};
+      sph[i] = PaddedSphere{x, y, z, rad[i]};
       const double dx = x - x0[i].x(), dy = y - x0[i].y(), dz = z - x0[i].z();
       max_d2 = std::max(max_d2, dx * dx + dy * dy + dz * dz);
     }
     const double limit = list_.rebuild_distance_m();
     if ((max_d2 > limit * limit || list_.stale()) && list_.update(p, box)) {
       // Carry each pair's spring over to its new slot; new pairs start unloaded.
-      std::vector<Vec3> moved(list_.num_pairs(), Vec3::Zero());
+      const std::size_t pairs = list_.num_pairs();
+      std::vector<double> mx(pairs, 0.0), my(pairs, 0.0), mz(pairs, 0.0);
       const auto& prev = list_.previous_slot();
-      for (std::size_t s = 0; s < moved.size(); ++s) {
-        if (prev[s] != NeighborList::kNoSlot && prev[s] < springs_.size()) moved[s] = springs_[prev[s]];
+      for (std::size_t s = 0; s < pairs; ++s) {
+        if (prev[s] != NeighborList::kNoSlot && prev[s] < spring_x_.size()) {
+          mx[s] = spring_x_[prev[s]];
+          my[s] = spring_y_[prev[s]];
+          mz[s] = spring_z_[prev[s]];
+        }
       }
-      springs_ = std::move(moved);
+      spring_x_ = std::move(mx);
+      spring_y_ = std::move(my);
+      spring_z_ = std::move(mz);
     }
+  }
+  if (spring_x_.size() != list_.num_pairs()) {  // a list built by its owner, not by update()
+    spring_x_.assign(list_.num_pairs(), 0.0);
+    spring_y_.assign(list_.num_pairs(), 0.0);
+    spring_z_.assign(list_.num_pairs(), 0.0);
   }
   if (partition_build_ != list_.builds() || partition_threads_ != threads) partition(threads);
   if (static_cast<int>(scratch_.size()) != threads) scratch_.assign(threads, {});
@@ -203,20 +283,29 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   const double dt = ctx.dt_s;
   const Law law = law_;
   const VanDerWaals vdw = vdw_;
-  const double vdw_reach = vdw.reach_m();
-  const bool vdw_on = vdw_reach > 0.0;
+  const bool vdw_on = vdw.reach_m() > 0.0;
+  const bool avx2 = use_avx2();
   std::int64_t contacts = 0;
 
-  const Sphere* __restrict sph = spheres_.data();
-  const Vec3* __restrict vel = p.velocity.data();
-  const Vec3* __restrict omg = p.angular_velocity.data();
-  const double* __restrict inv_m = p.inv_mass.data();
-  Vec3* __restrict spr = springs_.data();
+  PairInputs in{};
+  in.sph = spheres_.data();
+  in.vel = p.velocity.data()->data();
+  in.omg = p.angular_velocity.data()->data();
+  in.inv_m = p.inv_mass.data();
+  in.row = row_of_slot_.data();
+  in.nbr = list_.neighbors().data();
+  in.sx = spring_x_.data();
+  in.sy = spring_y_.data();
+  in.sz = spring_z_.data();
+  for (int a = 0; a < 3; ++a) {
+    in.len[a] = box.periodic[a] ? box.hi[a] - box.lo[a] : 0.0;
+    in.half[a] = box.periodic[a] ? 0.5 * in.len[a] : std::numeric_limits<double>::infinity();
+  }
+  const PaddedSphere* __restrict sph = spheres_.data();
   Vec3* __restrict force = ctx.force.data();
   Vec3* __restrict torque = ctx.torque.data();
   const std::uint32_t* __restrict off = list_.offsets().data();
   const std::uint32_t* __restrict nbr = list_.neighbors().data();
-  const std::uint8_t* __restrict img = list_.needs_image().data();
   worst_.assign(threads, StabilityReport{});
   StabilityReport* __restrict worst = worst_.data();
 
@@ -230,113 +319,30 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
     std::int64_t my_particle = -1;
     for (std::size_t i0 = row_begin_[t]; i0 < row_stop; i0 += kBlockRows) {
       const std::size_t i1 = std::min(row_stop, i0 + kBlockRows);
-      b.reserve(off[i1] - off[i0], kBlockRows);
-      std::uint32_t* __restrict c_slot = b.slot.data();
-      std::uint32_t* __restrict c_partner = b.partner.data();
-      std::uint32_t* __restrict c_row_end = b.row_end.data();
-      double* __restrict c_dx = b.dx.data();
-      double* __restrict c_dy = b.dy.data();
-      double* __restrict c_dz = b.dz.data();
-      double* __restrict c_d2 = b.dist2.data();
-      double* __restrict c_ri = b.ri.data();
-      double* __restrict c_rj = b.rj.data();
-      double* __restrict c_ims = b.inv_m_sum.data();
-      double* __restrict c_dvx = b.dvx.data();
-      double* __restrict c_dvy = b.dvy.data();
-      double* __restrict c_dvz = b.dvz.data();
-      double* __restrict c_wsx = b.wsx.data();
-      double* __restrict c_wsy = b.wsy.data();
-      double* __restrict c_wsz = b.wsz.data();
-      double* __restrict c_sx = b.sx.data();
-      double* __restrict c_sy = b.sy.data();
-      double* __restrict c_sz = b.sz.data();
-      const double* __restrict c_fx = b.fx.data();
-      const double* __restrict c_fy = b.fy.data();
-      const double* __restrict c_fz = b.fz.data();
-      const double* __restrict c_tx = b.tx.data();
-      const double* __restrict c_ty = b.ty.data();
-      const double* __restrict c_tz = b.tz.data();
-      const double* __restrict c_ov = b.overlap.data();
+      const std::uint32_t s0 = off[i0], s1 = off[i1];
+      b.out.reserve(s1 - s0);
 
-      // Pass 1: reach test of every listed pair; the inputs of the law gathered for the
-      // candidates (structure of arrays), the others' springs reset.
-      std::uint32_t m = 0;
-      for (std::size_t i = i0; i < i1; ++i) {
-        const Sphere a = sph[i];
-        const double reach_i = a.r + vdw_reach;
-        const double inv_mi = inv_m[i];
-        const Vec3 vi = vel[i];
-        const Vec3 wi = omg[i];
-        const std::uint32_t s_end = off[i + 1];
-        for (std::uint32_t s = off[i]; s < s_end; ++s) {
-          const std::uint32_t j = nbr[s];
-          const Sphere& o = sph[j];
-          double dx = a.x - o.x, dy = a.y - o.y, dz = a.z - o.z;
-          if (img[s]) {  // few pairs: those near a periodic face
-            Vec3 d(dx, dy, dz);
-            box.minimum_image(d);
-            dx = d.x();
-            dy = d.y();
-            dz = d.z();
-          }
-          const double reach = reach_i + o.r;
-          const double dist2 = dx * dx + dy * dy + dz * dz;
-          if (!(dist2 < reach * reach)) {
-            spr[s].setZero();
-            continue;
-          }
-          const Vec3& vj = vel[j];
-          const Vec3& wj = omg[j];
-          c_slot[m] = s;
-          c_partner[m] = j;
-          c_dx[m] = dx;
-          c_dy[m] = dy;
-          c_dz[m] = dz;
-          c_d2[m] = dist2;
-          c_ri[m] = a.r;
-          c_rj[m] = o.r;
-          c_ims[m] = inv_mi + inv_m[j];
-          c_dvx[m] = vi.x() - vj.x();
-          c_dvy[m] = vi.y() - vj.y();
-          c_dvz[m] = vi.z() - vj.z();
-          c_wsx[m] = a.r * wi.x() + o.r * wj.x();
-          c_wsy[m] = a.r * wi.y() + o.r * wj.y();
-          c_wsz[m] = a.r * wi.z() + o.r * wj.z();
-          c_sx[m] = spr[s].x();
-          c_sy[m] = spr[s].y();
-          c_sz[m] = spr[s].z();
-          ++m;
-        }
-        c_row_end[i - i0] = m;
-      }
+      // Pass 1: the law over every listed pair of the block, lane-parallel.
+      contacts += vdw_on ? pair_pass_dispatch<true>(avx2, law, vdw, dt, in, s0, s1, b.out)
+                         : pair_pass_dispatch<false>(avx2, law, vdw, dt, in, s0, s1, b.out);
 
-      // Pass 2: the law, lane-parallel.
-      if (vdw_on) {
-        evaluate_candidates_dispatch<true>(law, vdw, dt, m, b);
-      } else {
-        evaluate_candidates_dispatch<false>(law, vdw, dt, m, b);
-      }
-
-      // Pass 3: springs and forces scattered in pair order.
-      contacts += m;
-      std::uint32_t k = 0;
+      // Pass 2: forces and torques scattered in pair order.
+      const double* __restrict c_fx = b.out.fx.data();
+      const double* __restrict c_fy = b.out.fy.data();
+      const double* __restrict c_fz = b.out.fz.data();
+      const double* __restrict c_tx = b.out.tx.data();
+      const double* __restrict c_ty = b.out.ty.data();
+      const double* __restrict c_tz = b.out.tz.data();
+      const double* __restrict c_ov = b.out.overlap.data();
       for (std::size_t i = i0; i < i1; ++i) {
         const double r_i = sph[i].r;
         double fix = 0.0, fiy = 0.0, fiz = 0.0, tix = 0.0, tiy = 0.0, tiz = 0.0;
-        const std::uint32_t k_end = c_row_end[i - i0];
-        for (; k < k_end; ++k) {
-          const std::uint32_t s = c_slot[k];
-          const std::uint32_t j = c_partner[k];
-          const double r_j = c_rj[k];
+        const std::uint32_t s_end = off[i + 1];
+        for (std::uint32_t s = off[i]; s < s_end; ++s) {
+          const std::uint32_t k = s - s0;
+          const std::uint32_t j = nbr[s];
+          const double r_j = sph[j].r;
           const double overlap = c_ov[k];
-          if (!(overlap > 0.0)) {
-            --contacts;  // counted above with all candidates
-            if (!vdw_on) {  // not touching after all: no force
-              spr[s].setZero();
-              continue;
-            }
-          }
-          spr[s] = Vec3(c_sx[k], c_sy[k], c_sz[k]);
           if (overlap > my_ratio * std::min(r_i, r_j)) {  // rarely true: divide only then
             my_ratio = overlap / std::min(r_i, r_j);
             my_particle = static_cast<std::int64_t>(i);
@@ -371,12 +377,19 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
       }
     }
     worst[t] = {my_ratio, my_particle};
-  }
-  // Contributions across range boundaries, in thread order (deterministic for a thread count).
-  for (int t = 0; t < threads; ++t) {
-    for (const Deferred& d : scratch_[t].deferred) {
-      force[d.j] += Vec3(d.fx, d.fy, d.fz);
-      torque[d.j] += Vec3(d.tx, d.ty, d.tz);
+    // Contributions across range boundaries, each added by the thread owning its particle
+    // (so that the particle's cache lines stay with that thread), from the earlier threads in
+    // thread order (deterministic for a thread count).
+    if (threads > 1) {
+#pragma omp barrier
+      const std::size_t row_start = row_begin_[t];
+      for (int u = 0; u < t; ++u) {
+        for (const Deferred& d : scratch_[u].deferred) {
+          if (d.j < row_start || d.j >= row_stop) continue;
+          force[d.j] += Vec3(d.fx, d.fy, d.fz);
+          torque[d.j] += Vec3(d.tx, d.ty, d.tz);
+        }
+      }
     }
   }
   // The worst overlap; ties resolved by the lower thread (and so the lower particle index).

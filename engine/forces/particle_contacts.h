@@ -7,14 +7,15 @@
 // separates.
 //
 // The pair loop (one code path, with or without van der Waals) works on blocks of 64
-// particles in three passes per block: (1) every listed pair is tested against its reach
-// (r_i + r_j plus the van der Waals cutoff gap) on a position+radius array padded to 4 doubles,
-// built once per compute() together with the neighbour list's displacement check; pairs out of
-// reach get their spring reset, the inputs of the others are gathered into small structure-of-
-// arrays buffers; (2) the contact law and the attraction are evaluated over those buffers in
-// one SIMD loop (no gathers, no conditional arithmetic: on an x86-64 baseline build it is
-// compiled twice, for SSE2 and for AVX2, and the CPU picks at run time; the results are the
-// same); (3) springs, forces and torques are scattered back in pair order.
+// particles in two passes per block: (1) one SIMD loop over every listed pair of the block,
+// flat across rows: the pair's positions, radii, velocities and spins are read from the
+// particle arrays (gathers), the minimum image taken branch-free, and the contact law and the
+// attraction evaluated with the contact as a mask (a pair out of reach gets zero force and a
+// reset spring; no branch, so no misprediction on the 1 in 3 listed pairs not touching); the
+// springs are read and written in place, as arrays parallel to the list; on an x86-64
+// baseline build the loop is compiled twice, for SSE2 and for AVX2, and the CPU picks at run
+// time (the results are the same); (2) forces and torques are scattered in pair order, those
+// of a row's own particle summed in registers.
 //
 // Threads own contiguous row ranges, balanced by listed pairs at each list build. A thread
 // writes the forces of its own rows directly; a contribution to a partner owned by a later
@@ -39,6 +40,18 @@ struct ContactStatistics {
   std::int64_t list_builds = 0;     // neighbour list builds so far
 };
 
+// Position and radius of a particle in one 32-byte record (built once per compute()).
+struct alignas(32) PaddedSphere {
+  double x, y, z, r;
+};
+
+// The pair pass's results for one block of slots: force on the row's particle, n x F_t (the
+// torques are -r_i and -r_j times it) and the overlap (< 0 apart).
+struct PairResults {
+  std::vector<double> fx, fy, fz, tx, ty, tz, overlap;
+  void reserve(std::size_t pairs);
+};
+
 template <class Law>
 class ParticleContacts final : public ForceModel {
  public:
@@ -54,8 +67,9 @@ class ParticleContacts final : public ForceModel {
   const NeighborList& neighbor_list() const { return list_; }
   NeighborList& mutable_neighbor_list() { return list_; }
   // Tangential springs, parallel to neighbor_list().neighbors() (for checkpoints and tests).
-  const std::vector<Vec3>& springs() const { return springs_; }
-  std::vector<Vec3>& mutable_springs() { return springs_; }
+  std::vector<Vec3> springs() const;
+  // Sets the springs of the current list (one per listed pair; throws on a size mismatch).
+  void set_springs(const std::vector<Vec3>& springs);
   // The overlap / radius used to estimate the stiffest Hertz contact in critical_time_step().
   void set_reference_overlap_ratio(double ratio) { reference_overlap_ratio_ = ratio; }
 
@@ -63,12 +77,11 @@ class ParticleContacts final : public ForceModel {
   Law law_;
   VanDerWaals vdw_;
   NeighborList list_;
-  std::vector<Vec3> springs_;
-  // Position and radius of each particle, one 32-byte record (built once per compute()).
-  struct alignas(32) Sphere {
-    double x, y, z, r;
-  };
-  std::vector<Sphere> spheres_;
+  // Tangential springs, one component per array, parallel to the list's slots.
+  std::vector<double> spring_x_, spring_y_, spring_z_;
+  // The row (first particle) of each slot of the list (rebuilt with the partition).
+  std::vector<std::uint32_t> row_of_slot_;
+  std::vector<PaddedSphere> spheres_;
   // Rows [row_begin_[t], row_begin_[t + 1]) belong to thread t (recomputed at list builds).
   std::vector<std::size_t> row_begin_;
   std::int64_t partition_build_ = -1;
@@ -78,15 +91,10 @@ class ParticleContacts final : public ForceModel {
     std::uint32_t j;
     double fx, fy, fz, tx, ty, tz;
   };
-  // Per-thread scratch: the candidate pairs of one block and the deferred contributions.
+  // Per-thread scratch: the results of one block's pairs and the deferred contributions.
   struct Scratch {
-    std::vector<std::uint32_t> slot, partner, row_end;
-    std::vector<double> dx, dy, dz, dist2, ri, rj, inv_m_sum;  // geometry and masses
-    std::vector<double> dvx, dvy, dvz, wsx, wsy, wsz;          // v_i - v_j, r_i w_i + r_j w_j
-    std::vector<double> sx, sy, sz;                             // springs (in and out)
-    std::vector<double> fx, fy, fz, tx, ty, tz, overlap;        // results
+    PairResults out;
     std::vector<Deferred> deferred;
-    void reserve(std::size_t pairs, std::size_t rows);
   };
   std::vector<Scratch> scratch_;
   std::vector<StabilityReport> worst_;  // per thread
@@ -95,6 +103,14 @@ class ParticleContacts final : public ForceModel {
   StabilityReport stability_;
   double reference_overlap_ratio_ = 0.05;
 };
+
+// Which build of the pair pass runs: the CPU's best (AVX2 where the build is for the x86-64
+// baseline and the CPU has it) or the baseline build (SSE2 on x86-64). Both give the same
+// bits; the choice is process-wide and exists for tests and benchmarks.
+enum class PairKernel { kAuto, kBaseline };
+void set_pair_kernel(PairKernel kernel);
+// The build the pair pass uses now: "avx2" or "baseline".
+const char* pair_kernel_name();
 
 // Critical time step of explicit (central-difference / velocity-Verlet) integration for one
 // damped linear oscillator of frequency omega_0 and damping ratio zeta:

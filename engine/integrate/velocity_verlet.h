@@ -16,8 +16,12 @@ namespace magbrush {
 
 // Half kick with the current forces, then drift; wraps positions along periodic axes. Then
 // sets force = m a and torque = 0, the start of the next force evaluation (in the same pass
-// over the particles, instead of a clearing pass and a gravity pass).
-void kick_drift(ParticleStore& p, const Box& box, double dt_s, const Vec3& body_accel_m_per_s2);
+// over the particles, instead of a clearing pass and a gravity pass). With
+// previous_kick_pending, the previous step's closing half kick (which uses the same forces) is
+// done first in the same pass: the same operations in the same order as kick() followed by
+// kick_drift(), so the same bits, with one pass over the particles fewer.
+void kick_drift(ParticleStore& p, const Box& box, double dt_s, const Vec3& body_accel_m_per_s2,
+                bool previous_kick_pending = false);
 // Half kick with the current forces.
 void kick(ParticleStore& p, double dt_s);
 

@@ -64,20 +64,28 @@ void Simulation::compute_forces() {
   }
 }
 
+void Simulation::settle() const {
+  if (!kick_pending_) return;
+  const double t0 = omp_get_wtime();
+  kick(particles_, settings_.dt_s);
+  kick_pending_ = false;
+  integrate_seconds_ += omp_get_wtime() - t0;
+}
+
 void Simulation::step() {
   if (!set_up_) throw Error(Code::kInternal, "Simulation::step() before setup()");
   const double dt = settings_.dt_s;
-  double t0 = omp_get_wtime();
-  kick_drift(particles_, box_, dt, body_accel_m_per_s2_);
+  const double t0 = omp_get_wtime();
+  kick_drift(particles_, box_, dt, body_accel_m_per_s2_, kick_pending_);
+  kick_pending_ = false;
   integrate_seconds_ += omp_get_wtime() - t0;
   ++step_;
   time_s_ = static_cast<double>(step_) * dt;
   compute_forces();
-  t0 = omp_get_wtime();
-  kick(particles_, dt);
-  integrate_seconds_ += omp_get_wtime() - t0;
+  kick_pending_ = true;  // the closing half kick, done by the next step's pass or settle()
   std::vector<const ForceModel*> models;
   if (step_ % settings_.stability.check_every == 0) {
+    settle();
     for (const auto& m : models_) models.push_back(m.get());
     monitor_.check(particles_, box_, models, step_, dt, critical_dt_s_);
   }
@@ -88,6 +96,7 @@ void Simulation::run(std::int64_t steps) {
 }
 
 double Simulation::kinetic_energy_J() const {
+  settle();
   double ke = 0.0;
   for (std::size_t i = 0; i < particles_.size(); ++i) {
     ke += 0.5 * particles_.mass[i] * particles_.velocity[i].squaredNorm() +

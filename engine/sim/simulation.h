@@ -7,7 +7,11 @@
 //   sim.run(steps);  // throws Error when the run goes unstable: no silent garbage
 //
 // One step: half kick + drift, forces from every model in the order added, half kick, then
-// the monitor's checks every `check_every` steps. Models with a uniform acceleration (gravity)
+// the monitor's checks every `check_every` steps. The closing half kick is deferred: when the
+// next step follows directly, its pass does both half kicks (the same forces, the same
+// operations in the same order, so the same bits) and one pass over the particles is saved;
+// anything that looks at the particles from outside (particles(), kinetic_energy_J(), the
+// monitor) first completes it. Models with a uniform acceleration (gravity)
 // are not called: the drift pass starts the forces at m a (ForceModel::uniform_acceleration). The OpenMP thread count is set by
 // `threads`; results are bit-identical for the same input and thread count.
 #pragma once
@@ -61,8 +65,15 @@ class Simulation {
   void step();
   void run(std::int64_t steps);
 
-  ParticleStore& particles() { return particles_; }
-  const ParticleStore& particles() const { return particles_; }
+  // The particles at the end of the last step (completes a deferred half kick).
+  ParticleStore& particles() {
+    settle();
+    return particles_;
+  }
+  const ParticleStore& particles() const {
+    settle();
+    return particles_;
+  }
   Box& box() { return box_; }
   const Box& box() const { return box_; }
   std::int64_t step_index() const { return step_; }
@@ -77,15 +88,19 @@ class Simulation {
 
  private:
   void compute_forces();
+  // Completes the last step's deferred half kick, if any.
+  void settle() const;
 
-  ParticleStore particles_;
+  // Mutable for settle(): a pending half kick is part of the last step, done lazily.
+  mutable ParticleStore particles_;
+  mutable bool kick_pending_ = false;
+  mutable double integrate_seconds_ = 0.0;
   Box box_;
   SimulationSettings settings_;
   std::vector<std::unique_ptr<ForceModel>> models_;
   std::vector<ModelTiming> timings_;
   StabilityMonitor monitor_;
   double critical_dt_s_ = 0.0;
-  double integrate_seconds_ = 0.0;
   std::int64_t step_ = 0;
   double time_s_ = 0.0;
   bool set_up_ = false;

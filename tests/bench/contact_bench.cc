@@ -25,9 +25,11 @@ struct ContactBenchOptions {
   int repeat = 3;
   double skin_m = 1e-6;  // the fastest on the reference scene (docs/performance.md)
   std::uint64_t seed = 1;
+  std::string kernel = "auto";  // the pair pass's build: auto (the CPU's best) or baseline
 };
 
 void run_contact_bench(const ContactBenchOptions& o) {
+  set_pair_kernel(o.kernel == "baseline" ? PairKernel::kBaseline : PairKernel::kAuto);
   const double t_build0 = omp_get_wtime();
   ContactScene scene = load_bench_scene(o.packing, o.seed, o.threads);
   const double build_s = omp_get_wtime() - t_build0;
@@ -82,6 +84,7 @@ void run_contact_bench(const ContactBenchOptions& o) {
   out["contacts_per_particle"] = contacts_per_particle;
   out["neighbor_builds_per_1000_steps"] = builds_per_1000;
   out["skin_m"] = o.skin_m;
+  out["pair_kernel"] = pair_kernel_name();
   // Two threads on a shared machine depend on how idle threads wait at barriers.
   const char* wait_policy = std::getenv("OMP_WAIT_POLICY");
   out["omp_wait_policy"] = wait_policy ? wait_policy : "default";
@@ -101,6 +104,8 @@ const BenchRegistrar kContactBench("contact", [](CLI::App& bench) {
       ->check(CLI::Range(1, 100));
   c->add_option("--skin", opts->skin_m, "neighbour skin (m)")->check(CLI::PositiveNumber);
   c->add_option("--seed", opts->seed, "seed of the built packing");
+  c->add_option("--kernel", opts->kernel, "build of the pair pass (same results)")
+      ->check(CLI::IsMember({"auto", "baseline"}));
   c->callback([opts] { run_contact_bench(*opts); });
 });
 
