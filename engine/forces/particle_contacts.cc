@@ -18,10 +18,13 @@ double damped_critical_time_step(double omega0_per_s, double zeta) {
 
 template <class Law>
 ParticleContacts<Law>::ParticleContacts(const Law& law, const VanDerWaalsParams& vdw,
-                                        double skin_m)
+                                        double skin_m, double near_skin_m)
     : law_(law),
       vdw_(vdw),
-      list_(NeighborSettings{.radius_scale = 1.0, .extra_m = vdw_.reach_m(), .skin_m = skin_m}) {}
+      list_(NeighborSettings{.radius_scale = 1.0, .extra_m = vdw_.reach_m(), .skin_m = skin_m}),
+      near_skin_m_(near_skin_m) {
+  require_range("near_skin_m", near_skin_m, 0.0, std::numeric_limits<double>::infinity());
+}
 
 void PairResults::reserve(std::size_t pairs) {
   if (fx.size() < pairs) {
@@ -185,6 +188,11 @@ template <class Law>
 std::vector<Vec3> ParticleContacts<Law>::springs() const {
   std::vector<Vec3> s(spring_x_.size());
   for (std::size_t k = 0; k < s.size(); ++k) s[k] = Vec3(spring_x_[k], spring_y_[k], spring_z_[k]);
+  if (near_valid_) {  // the near list holds the current springs of its pairs
+    for (std::size_t e = 0; e < near_slot_.size(); ++e) {
+      s[near_slot_[e]] = Vec3(near_sx_[e], near_sy_[e], near_sz_[e]);
+    }
+  }
   return s;
 }
 
@@ -203,13 +211,109 @@ void ParticleContacts<Law>::set_springs(const std::vector<Vec3>& springs) {
     spring_y_[k] = springs[k].y();
     spring_z_[k] = springs[k].z();
   }
+  near_valid_ = false;  // filtered again, with these springs, at the next compute()
+}
+
+// The largest displacement of a particle from `ref` (minimum image), squared.
+inline double max_displacement2(const ParticleStore& p, const Box& box,
+                                const std::vector<Vec3>& ref) {
+  double worst = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    Vec3 d = p.position[i] - ref[i];
+    box.minimum_image(d);
+    worst = std::max(worst, d.squaredNorm());
+  }
+  return worst;
+}
+
+// Brings the neighbour list up to date if the near list could miss pairs, then filters the
+// near list from it. Runs when some particle moved more than near_skin / 2 since the last
+// filter (or, without a near list, skin / 2 since the list's build), or on a stale list.
+template <class Law>
+void ParticleContacts<Law>::filter_near_list(const ParticleStore& p, const Box& box) {
+  const std::size_t n = p.size();
+  const double skin = list_.settings().skin_m;
+  const bool near_on = near_skin_m_ < skin;
+  // The springs back into the list's slots.
+  if (near_valid_) {
+    for (std::size_t e = 0; e < near_slot_.size(); ++e) {
+      spring_x_[near_slot_[e]] = near_sx_[e];
+      spring_y_[near_slot_[e]] = near_sy_[e];
+      spring_z_[near_slot_[e]] = near_sz_[e];
+    }
+  }
+  bool rebuild = list_.stale() || list_.builds() == 0 || list_.positions_at_build().size() != n;
+  if (!rebuild) {
+    const double limit = near_on ? 0.5 * (skin - near_skin_m_) : list_.rebuild_distance_m();
+    rebuild = max_displacement2(p, box, list_.positions_at_build()) > limit * limit;
+  }
+  if (rebuild) {
+    list_.invalidate();
+    list_.update(p, box);
+    // Carry each pair's spring over to its new slot; new pairs start unloaded.
+    const std::size_t pairs = list_.num_pairs();
+    std::vector<double> mx(pairs, 0.0), my(pairs, 0.0), mz(pairs, 0.0);
+    const auto& prev = list_.previous_slot();
+    for (std::size_t s = 0; s < pairs; ++s) {
+      if (prev[s] != NeighborList::kNoSlot && prev[s] < spring_x_.size()) {
+        mx[s] = spring_x_[prev[s]];
+        my[s] = spring_y_[prev[s]];
+        mz[s] = spring_z_[prev[s]];
+      }
+    }
+    spring_x_ = std::move(mx);
+    spring_y_ = std::move(my);
+    spring_z_ = std::move(mz);
+  } else if (spring_x_.size() != list_.num_pairs()) {  // a list built by its owner
+    spring_x_.assign(list_.num_pairs(), 0.0);
+    spring_y_.assign(list_.num_pairs(), 0.0);
+    spring_z_.assign(list_.num_pairs(), 0.0);
+  }
+  // The filter: pairs within reach + near_skin (all pairs without a near list).
+  const auto& off = list_.offsets();
+  const auto& nbr = list_.neighbors();
+  const double reach_extra = vdw_.reach_m() + (near_on ? near_skin_m_ : 0.0);
+  near_offsets_.assign(n + 1, 0);
+  near_row_.clear();
+  near_partner_.clear();
+  near_slot_.clear();
+  near_sx_.clear();
+  near_sy_.clear();
+  near_sz_.clear();
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::uint32_t s = off[i]; s < off[i + 1]; ++s) {
+      const std::uint32_t j = nbr[s];
+      bool keep = true;
+      if (near_on) {
+        Vec3 d = p.position[i] - p.position[j];
+        box.minimum_image(d);
+        const double reach = p.radius[i] + p.radius[j] + reach_extra;
+        keep = d.squaredNorm() < reach * reach;
+      }
+      if (!keep) {  // apart by more than near_skin: not touching now, so no spring
+        spring_x_[s] = spring_y_[s] = spring_z_[s] = 0.0;
+        continue;
+      }
+      near_row_.push_back(static_cast<std::uint32_t>(i));
+      near_partner_.push_back(j);
+      near_slot_.push_back(s);
+      near_sx_.push_back(spring_x_[s]);
+      near_sy_.push_back(spring_y_[s]);
+      near_sz_.push_back(spring_z_[s]);
+    }
+    near_offsets_[i + 1] = static_cast<std::uint32_t>(near_row_.size());
+  }
+  // Displacements are then measured from here; without a near list, from the list's build.
+  near_reference_ = near_on ? p.position : list_.positions_at_build();
+  near_valid_ = true;
+  ++near_builds_;
 }
 
 // Row ranges of the threads: contiguous, block-aligned, with about equal numbers of listed pairs.
 template <class Law>
 void ParticleContacts<Law>::partition(int threads) {
   constexpr std::size_t kBlockRows = 64;
-  const auto& off = list_.offsets();
+  const auto& off = near_offsets_;
   const std::size_t n = off.empty() ? 0 : off.size() - 1;
   row_begin_.assign(static_cast<std::size_t>(threads) + 1, n);
   row_begin_[0] = 0;
@@ -220,12 +324,7 @@ void ParticleContacts<Law>::partition(int threads) {
     const double done = static_cast<double>(off[i]) + static_cast<double>(i);
     while (t < static_cast<std::size_t>(threads) && done >= total * t / threads) row_begin_[t++] = i;
   }
-  row_of_slot_.resize(list_.num_pairs());
-  for (std::size_t i = 0; i < n; ++i) {
-    std::fill(row_of_slot_.begin() + off[i], row_of_slot_.begin() + off[i + 1],
-              static_cast<std::uint32_t>(i));
-  }
-  partition_build_ = list_.builds();
+  partition_build_ = near_builds_;
   partition_threads_ = threads;
 }
 
@@ -235,48 +334,39 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   const int threads = omp_get_max_threads();
   const Box& box = ctx.box;
 
-  // The padded position+radius records and, in the same pass, the largest raw displacement
-  // since the list's build (raw >= minimum image, so below the limit no rebuild is needed).
+  // The padded position+radius records and, in the same pass, the largest displacement since
+  // the near list's filter (minimum image, branch-free).
   spheres_.resize(n);
   {
     PaddedSphere* __restrict sph = spheres_.data();
     const Vec3* __restrict pos = p.position.data();
     const double* __restrict rad = p.radius.data();
-    const auto& ref = list_.positions_at_build();
-    const bool have_ref = ref.size() == n && list_.builds() > 0;
-    const Vec3* __restrict x0 = have_ref ? ref.data() : pos;
+    const bool have_ref = near_valid_ && near_reference_.size() == n;
+    const Vec3* __restrict x0 = have_ref ? near_reference_.data() : pos;
+    double len[3], half[3];
+    for (int a = 0; a < 3; ++a) {
+      len[a] = box.periodic[a] ? box.hi[a] - box.lo[a] : 0.0;
+      half[a] = box.periodic[a] ? 0.5 * len[a] : std::numeric_limits<double>::infinity();
+    }
     double max_d2 = have_ref ? 0.0 : std::numeric_limits<double>::infinity();
 #pragma omp parallel for schedule(static) reduction(max : max_d2) if (threads > 1)
     for (std::size_t i = 0; i < n; ++i) {
       const double x = pos[i].x(), y = pos[i].y(), z = pos[i].z();
       sph[i] = PaddedSphere{x, y, z, rad[i]};
-      const double dx = x - x0[i].x(), dy = y - x0[i].y(), dz = z - x0[i].z();
+      double dx = x - x0[i].x(), dy = y - x0[i].y(), dz = z - x0[i].z();
+      dx -= dx > half[0] ? len[0] : 0.0;
+      dx += dx < -half[0] ? len[0] : 0.0;
+      dy -= dy > half[1] ? len[1] : 0.0;
+      dy += dy < -half[1] ? len[1] : 0.0;
+      dz -= dz > half[2] ? len[2] : 0.0;
+      dz += dz < -half[2] ? len[2] : 0.0;
       max_d2 = std::max(max_d2, dx * dx + dy * dy + dz * dz);
     }
-    const double limit = list_.rebuild_distance_m();
-    if ((max_d2 > limit * limit || list_.stale()) && list_.update(p, box)) {
-      // Carry each pair's spring over to its new slot; new pairs start unloaded.
-      const std::size_t pairs = list_.num_pairs();
-      std::vector<double> mx(pairs, 0.0), my(pairs, 0.0), mz(pairs, 0.0);
-      const auto& prev = list_.previous_slot();
-      for (std::size_t s = 0; s < pairs; ++s) {
-        if (prev[s] != NeighborList::kNoSlot && prev[s] < spring_x_.size()) {
-          mx[s] = spring_x_[prev[s]];
-          my[s] = spring_y_[prev[s]];
-          mz[s] = spring_z_[prev[s]];
-        }
-      }
-      spring_x_ = std::move(mx);
-      spring_y_ = std::move(my);
-      spring_z_ = std::move(mz);
-    }
+    const bool near_on = near_skin_m_ < list_.settings().skin_m;
+    const double limit = near_on ? 0.5 * near_skin_m_ : list_.rebuild_distance_m();
+    if (max_d2 > limit * limit || list_.stale()) filter_near_list(p, box);
   }
-  if (spring_x_.size() != list_.num_pairs()) {  // a list built by its owner, not by update()
-    spring_x_.assign(list_.num_pairs(), 0.0);
-    spring_y_.assign(list_.num_pairs(), 0.0);
-    spring_z_.assign(list_.num_pairs(), 0.0);
-  }
-  if (partition_build_ != list_.builds() || partition_threads_ != threads) partition(threads);
+  if (partition_build_ != near_builds_ || partition_threads_ != threads) partition(threads);
   if (static_cast<int>(scratch_.size()) != threads) scratch_.assign(threads, {});
 
   constexpr std::size_t kBlockRows = 64;
@@ -292,11 +382,11 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   in.vel = p.velocity.data()->data();
   in.omg = p.angular_velocity.data()->data();
   in.inv_m = p.inv_mass.data();
-  in.row = row_of_slot_.data();
-  in.nbr = list_.neighbors().data();
-  in.sx = spring_x_.data();
-  in.sy = spring_y_.data();
-  in.sz = spring_z_.data();
+  in.row = near_row_.data();
+  in.nbr = near_partner_.data();
+  in.sx = near_sx_.data();
+  in.sy = near_sy_.data();
+  in.sz = near_sz_.data();
   for (int a = 0; a < 3; ++a) {
     in.len[a] = box.periodic[a] ? box.hi[a] - box.lo[a] : 0.0;
     in.half[a] = box.periodic[a] ? 0.5 * in.len[a] : std::numeric_limits<double>::infinity();
@@ -304,8 +394,8 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   const PaddedSphere* __restrict sph = spheres_.data();
   Vec3* __restrict force = ctx.force.data();
   Vec3* __restrict torque = ctx.torque.data();
-  const std::uint32_t* __restrict off = list_.offsets().data();
-  const std::uint32_t* __restrict nbr = list_.neighbors().data();
+  const std::uint32_t* __restrict off = near_offsets_.data();
+  const std::uint32_t* __restrict nbr = near_partner_.data();
   worst_.assign(threads, StabilityReport{});
   StabilityReport* __restrict worst = worst_.data();
 
@@ -400,6 +490,8 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   stats_.contacts = contacts;
   stats_.listed_pairs = static_cast<std::int64_t>(list_.num_pairs());
   stats_.list_builds = list_.builds();
+  stats_.near_pairs = static_cast<std::int64_t>(near_slot_.size());
+  stats_.near_builds = near_builds_;
   stability_ = w;
 }
 

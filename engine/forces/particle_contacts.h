@@ -2,9 +2,17 @@
 // for any contact law (VoigtContact, LinearContact).
 //
 // The model owns a half neighbour list (cutoff r_i + r_j + vdW cutoff gap, plus a skin) and one
-// tangential spring per listed pair, in an array parallel to the list; springs follow their
-// pairs across rebuilds through NeighborList::previous_slot(). A pair's spring is reset when it
-// separates.
+// tangential spring per listed pair; springs follow their pairs across rebuilds through
+// NeighborList::previous_slot(). A pair's spring is reset when it separates.
+//
+// Optionally (near_skin_m < skin_m) the pair loop runs over a near list instead: the listed
+// pairs within a much smaller skin, filtered from the neighbour list (no cell search) whenever
+// some particle moved more than near_skin / 2 since the filter. In a slow, dense packing most
+// listed pairs outside contact are then left out at almost no cost (the filter runs every few
+// hundred steps). The near list is complete as long as the neighbour list, at each filter, has
+// moved less than (skin - near_skin) / 2 since its build: otherwise it is rebuilt first. A pair
+// left out has a gap of at least near_skin at the filter, so it cannot touch before the next
+// filter, and its spring is zero. With near_skin_m >= skin_m the near list is the whole list.
 //
 // The pair loop (one code path, with or without van der Waals) works on blocks of 64
 // particles in two passes per block: (1) one SIMD loop over every listed pair of the block,
@@ -25,6 +33,7 @@
 // count (the order of the floating-point sums, and so the last bits, differs between counts).
 #pragma once
 
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -38,6 +47,8 @@ struct ContactStatistics {
   std::int64_t contacts = 0;        // particle pairs in contact at the last compute
   std::int64_t listed_pairs = 0;    // pairs in the neighbour list
   std::int64_t list_builds = 0;     // neighbour list builds so far
+  std::int64_t near_pairs = 0;      // pairs in the near list (the pair loop's pairs)
+  std::int64_t near_builds = 0;     // near list filters so far
 };
 
 // Position and radius of a particle in one 32-byte record (built once per compute()).
@@ -55,8 +66,10 @@ struct PairResults {
 template <class Law>
 class ParticleContacts final : public ForceModel {
  public:
-  // skin_m: Verlet skin of the neighbour list.
-  ParticleContacts(const Law& law, const VanDerWaalsParams& vdw, double skin_m);
+  // skin_m: Verlet skin of the neighbour list; near_skin_m: skin of the near list (off, the
+  // whole list, when >= skin_m). Throws kInvalidInput for a negative near skin.
+  ParticleContacts(const Law& law, const VanDerWaalsParams& vdw, double skin_m,
+                   double near_skin_m = std::numeric_limits<double>::infinity());
 
   std::string name() const override { return std::string(Law::law_name()) + "+van_der_waals"; }
   void compute(const ParticleStore& p, ForceContext& ctx) override;
@@ -77,14 +90,22 @@ class ParticleContacts final : public ForceModel {
   Law law_;
   VanDerWaals vdw_;
   NeighborList list_;
-  // Tangential springs, one component per array, parallel to the list's slots.
+  // Tangential springs, one component per array, parallel to the list's slots (up to date at
+  // each near-list filter; in between the near list's copies are the current ones).
   std::vector<double> spring_x_, spring_y_, spring_z_;
-  // The row (first particle) of each slot of the list (rebuilt with the partition).
-  std::vector<std::uint32_t> row_of_slot_;
+  // The near list (CSR over rows, as the neighbour list): per entry the row, the partner, the
+  // neighbour-list slot and the spring; the positions at the filter.
+  double near_skin_m_;
+  bool near_valid_ = false;
+  std::int64_t near_builds_ = 0;
+  std::vector<std::uint32_t> near_offsets_, near_row_, near_partner_, near_slot_;
+  std::vector<double> near_sx_, near_sy_, near_sz_;
+  std::vector<Vec3> near_reference_;
+  void filter_near_list(const ParticleStore& p, const Box& box);
   std::vector<PaddedSphere> spheres_;
   // Rows [row_begin_[t], row_begin_[t + 1]) belong to thread t (recomputed at list builds).
   std::vector<std::size_t> row_begin_;
-  std::int64_t partition_build_ = -1;
+  std::int64_t partition_build_ = -1;  // near_builds_ at the last partition
   int partition_threads_ = 0;
   // A force and torque on a partner owned by a later thread, added after the loop.
   struct Deferred {

@@ -23,10 +23,12 @@ SimulationSettings bench_settings(int threads) {
   return s;
 }
 
-BenchContactModels add_bench_contact_models(Simulation& sim, const Box& box, double skin_m) {
+BenchContactModels add_bench_contact_models(Simulation& sim, const Box& box, double skin_m,
+                                            double near_skin_m) {
   const LinearContact law(benchmark_contact_law());
   const VanDerWaalsParams no_vdw{.enabled = false};
-  auto& pairs = sim.add(std::make_unique<ParticleContacts<LinearContact>>(law, no_vdw, skin_m));
+  auto& pairs = sim.add(std::make_unique<ParticleContacts<LinearContact>>(law, no_vdw, skin_m,
+                                                                              near_skin_m));
   std::vector<Wall> walls{
       {"floor", PlaneWall{}},
       {"ceiling", PlaneWall{.point_m = Vec3(0, box.hi.y(), 0), .normal = -Vec3::UnitY()}}};

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <string>
 
 #include "contact_scene.h"
@@ -34,6 +35,9 @@ struct BenchContactModels {
 // Adds, in this order, the benchmark contact law between particles (neighbour skin skin_m,
 // no van der Waals), the same law against the floor (y = 0) and the ceiling (y = box.hi.y),
 // and gravity (9.81 m/s^2 along -y). REQUIRES: sim not set up yet.
-BenchContactModels add_bench_contact_models(Simulation& sim, const Box& box, double skin_m);
+// near_skin_m: the pair loop's near list (off by default; see ParticleContacts).
+BenchContactModels add_bench_contact_models(
+    Simulation& sim, const Box& box, double skin_m,
+    double near_skin_m = std::numeric_limits<double>::infinity());
 
 }  // namespace magbrush

@@ -23,7 +23,8 @@ struct ContactBenchOptions {
   int steps = 5000;
   int threads = 1;
   int repeat = 3;
-  double skin_m = 1e-6;  // the fastest on the reference scene (docs/performance.md)
+  double skin_m = 1e-6;        // the fastest on the reference scene (docs/performance.md)
+  double near_skin_m = 1e-7;   // the pair loop's near list (>= skin: off)
   std::uint64_t seed = 1;
   std::string kernel = "auto";  // the pair pass's build: auto (the CPU's best) or baseline
 };
@@ -34,16 +35,18 @@ void run_contact_bench(const ContactBenchOptions& o) {
   ContactScene scene = load_bench_scene(o.packing, o.seed, o.threads);
   const double build_s = omp_get_wtime() - t_build0;
   std::vector<double> ns_samples, cpu_samples;
-  double contacts_per_particle = 0.0, builds_per_1000 = 0.0;
+  double contacts_per_particle = 0.0, builds_per_1000 = 0.0, listed_per_particle = 0.0;
+  double near_per_particle = 0.0, near_builds_per_1000 = 0.0;
   nlohmann::json breakdown;
   for (int r = 0; r < o.repeat; ++r) {
     Simulation sim(ParticleStore(scene.particles), scene.box, bench_settings(o.threads));
-    const BenchContactModels models = add_bench_contact_models(sim, scene.box, o.skin_m);
+    const BenchContactModels models = add_bench_contact_models(sim, scene.box, o.skin_m, o.near_skin_m);
     auto& pairs = models.pairs;
     auto& wall_model = models.walls;
     sim.setup();
     sim.run(o.warmup);
     const std::int64_t builds0 = pairs.statistics().list_builds;
+    const std::int64_t near_builds0 = pairs.statistics().near_builds;
     std::vector<double> model_s0;
     for (const auto& t : sim.timings()) model_s0.push_back(t.seconds);
     const double integ0 = sim.integrate_seconds();
@@ -62,6 +65,9 @@ void run_contact_bench(const ContactBenchOptions& o) {
     cpu_samples.push_back(cpu_s * 1e9 / (o.steps * n));
     contacts_per_particle = contact_sum / (o.steps * n);
     builds_per_1000 = 1000.0 * (pairs.statistics().list_builds - builds0) / o.steps;
+    listed_per_particle = static_cast<double>(pairs.statistics().listed_pairs) / n;
+    near_per_particle = static_cast<double>(pairs.statistics().near_pairs) / n;
+    near_builds_per_1000 = 1000.0 * (pairs.statistics().near_builds - near_builds0) / o.steps;
     breakdown = nlohmann::json::object();
     for (std::size_t k = 0; k < sim.timings().size(); ++k) {
       breakdown[sim.timings()[k].model] =
@@ -83,6 +89,10 @@ void run_contact_bench(const ContactBenchOptions& o) {
   out["cpu_ns_per_particle_step"] = median(cpu_samples);
   out["contacts_per_particle"] = contacts_per_particle;
   out["neighbor_builds_per_1000_steps"] = builds_per_1000;
+  out["listed_pairs_per_particle"] = listed_per_particle;  // half list, at the end
+  out["near_skin_m"] = o.near_skin_m;
+  out["near_pairs_per_particle"] = near_per_particle;
+  out["near_filters_per_1000_steps"] = near_builds_per_1000;
   out["skin_m"] = o.skin_m;
   out["pair_kernel"] = pair_kernel_name();
   // Two threads on a shared machine depend on how idle threads wait at barriers.
@@ -103,6 +113,8 @@ const BenchRegistrar kContactBench("contact", [](CLI::App& bench) {
   c->add_option("--repeat", opts->repeat, "timed repetitions (median reported)")
       ->check(CLI::Range(1, 100));
   c->add_option("--skin", opts->skin_m, "neighbour skin (m)")->check(CLI::PositiveNumber);
+  c->add_option("--near-skin", opts->near_skin_m, "skin of the pair loop's near list (m; >= skin: off)")
+      ->check(CLI::NonNegativeNumber);
   c->add_option("--seed", opts->seed, "seed of the built packing");
   c->add_option("--kernel", opts->kernel, "build of the pair pass (same results)")
       ->check(CLI::IsMember({"auto", "baseline"}));

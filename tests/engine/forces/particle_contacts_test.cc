@@ -1,12 +1,14 @@
 #include "forces/particle_contacts.h"
 
 #include <cmath>
+#include <limits>
 #include <map>
 #include <random>
 #include <utility>
 
 #include <gtest/gtest.h>
 
+#include "core/error.h"
 #include "forces/linear_contact.h"
 #include "forces/voigt_contact.h"
 #include "sim/simulation.h"
@@ -15,6 +17,7 @@ namespace magbrush {
 namespace {
 
 constexpr double kR = 25e-6;
+constexpr double kInf = std::numeric_limits<double>::infinity();
 using PairKey = std::pair<std::uint32_t, std::uint32_t>;
 
 // A dense periodic gas (spacing 1.02 d, fast, spinning, radii within +-10 %), so that after a
@@ -60,15 +63,17 @@ std::map<PairKey, Vec3> springs_by_pair(const ParticleContacts<VoigtContact>& m)
 // attraction of eq. (13), torques -r n x F_t. Both compute the same operations per pair, but
 // the per-particle sums run in another order, so forces agree to rounding: 1e-12 of the
 // largest force. The springs after the step must agree to 1e-12 of the largest spring.
+// Run with and without the near list (skin 0.1 um within the list's 1 um).
 TEST(ParticleContacts, ForcesMatchPairwiseReferenceWithPeriodicImagesAndAttraction) {
-  for (int threads : {1, 2}) {
+  for (const auto& [threads, near_skin_m] :
+       {std::pair{1, kInf}, std::pair{2, kInf}, std::pair{1, 1e-7}, std::pair{2, 1e-7}}) {
     SimulationSettings settings;
     settings.dt_s = 1e-8;
     settings.threads = threads;
     const VanDerWaalsParams vdw{};  // on: Hamaker 7.9e-20 J, with its cutoff gap
     Simulation sim(dense_gas(7), periodic_cube(), settings);
-    auto& model = sim.add(
-        std::make_unique<ParticleContacts<VoigtContact>>(VoigtContact({}), vdw, 1e-6));
+    auto& model = sim.add(std::make_unique<ParticleContacts<VoigtContact>>(VoigtContact({}), vdw,
+                                                                           1e-6, near_skin_m));
     sim.setup();
     sim.run(1500);  // 15 us: particles travel ~5 um, gaps start at ~1 um
     const ParticleStore p = sim.particles();
@@ -146,6 +151,49 @@ TEST(ParticleContacts, ForcesMatchPairwiseReferenceWithPeriodicImagesAndAttracti
       ASSERT_LT((s - expected).norm(), 1e-12 * s_max)
           << "pair " << key.first << "-" << key.second << " threads " << threads;
     }
+  }
+}
+
+// The near list leaves out only pairs that cannot touch before its next filter, whose force
+// is zero and spring reset: a run gives the same bits with it as without it. The gas is fast
+// (0.3 m/s, 3 nm per step), so the 0.1 um near list is filtered every ~13 steps, and the list
+// itself rebuilt both on its own displacement limit and on the near list's stricter one.
+TEST(ParticleContacts, NearListGivesTheSameBitsAsTheWholeList) {
+  for (int threads : {1, 2}) {
+    auto run = [threads](double near_skin_m) {
+      SimulationSettings settings;
+      settings.dt_s = 1e-8;
+      settings.threads = threads;
+      Simulation sim(dense_gas(11), periodic_cube(), settings);
+      auto& model = sim.add(std::make_unique<ParticleContacts<VoigtContact>>(
+          VoigtContact({}), VanDerWaalsParams{}, 1e-6, near_skin_m));
+      sim.setup();
+      sim.run(1500);
+      return std::make_pair(model.statistics(), sim.particles());
+    };
+    const auto [whole_stats, whole] = run(kInf);
+    const auto [near_stats, near] = run(1e-7);
+    EXPECT_EQ(whole_stats.near_pairs, whole_stats.listed_pairs);
+    EXPECT_LT(near_stats.near_pairs, near_stats.listed_pairs);
+    EXPECT_GT(near_stats.list_builds, 2);  // 119 filters and 14 list builds when written
+    EXPECT_GT(near_stats.near_builds, 4 * near_stats.list_builds);
+    EXPECT_GT(near_stats.contacts, 30);
+    for (std::size_t i = 0; i < whole.size(); ++i) {
+      ASSERT_EQ(whole.position[i], near.position[i]) << "particle " << i << " threads " << threads;
+      ASSERT_EQ(whole.velocity[i], near.velocity[i]) << "particle " << i;
+      ASSERT_EQ(whole.angular_velocity[i], near.angular_velocity[i]) << "particle " << i;
+    }
+  }
+}
+
+// A negative near skin is refused, naming the parameter.
+TEST(ParticleContacts, RejectsNegativeNearSkin) {
+  try {
+    ParticleContacts<LinearContact> m(LinearContact({}), VanDerWaalsParams{.enabled = false},
+                                      1e-6, -1e-7);
+    FAIL() << "accepted a negative near skin";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("near_skin_m"), std::string::npos) << e.what();
   }
 }
 
