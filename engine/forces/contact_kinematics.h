@@ -14,13 +14,31 @@
 
 namespace magbrush {
 
-// Stiffness (N/m) and dashpot (N s/m) of one contact, normal and tangential.
-struct ContactCoefficients {
-  double k_n;
-  double c_n;
-  double k_t;
-  double c_t;
+// Arithmetic on one lane type T: double here; the pair loop adds a 4-lane AVX2 type. A law's
+// coefficients and the Voigt force below are written once on T, so that every lane of a
+// SIMD evaluation does exactly the operations, in exactly the order, of the scalar code.
+template <class T>
+struct Lanes;
+
+template <>
+struct Lanes<double> {
+  static double splat(double x) { return x; }
+  static double sqrt(double x) { return std::sqrt(x); }
+  static double abs(double x) { return std::abs(x); }
+  static double min(double a, double b) { return std::min(a, b); }  // b < a ? b : a
+  static double max(double a, double b) { return std::max(a, b); }  // a < b ? b : a
+  static double select(bool m, double a, double b) { return m ? a : b; }
 };
+
+// Stiffness (N/m) and dashpot (N s/m) of one contact, normal and tangential.
+template <class T>
+struct BasicContactCoefficients {
+  T k_n;
+  T c_n;
+  T k_t;
+  T c_t;
+};
+using ContactCoefficients = BasicContactCoefficients<double>;
 
 // Force on particle i: normal magnitude (along n, > 0 repulsive) and tangential vector.
 struct ContactForce {
@@ -45,37 +63,39 @@ struct ContactForce {
 // kernel can evaluate it for several contacts at once in SIMD lanes; voigt_force() below is the
 // same arithmetic on 3-vectors. Inputs: n, overlap, v_rel, k, mu, dt; in/out: spring s;
 // outputs: f_n and F_t.
-inline void voigt_force_xyz(double nx, double ny, double nz, double overlap, double vx,
-                            double vy, double vz, const ContactCoefficients& k, double mu,
-                            double dt_s, double& sx, double& sy, double& sz, double& f_n,
-                            double& ftx, double& fty, double& ftz) {
-  const double v_n = vx * nx + vy * ny + vz * nz;
-  const double vtx = vx - v_n * nx, vty = vy - v_n * ny, vtz = vz - v_n * nz;
+template <class T>
+[[gnu::always_inline]] inline void voigt_force_xyz(T nx, T ny, T nz, T overlap, T vx, T vy, T vz,
+                            const BasicContactCoefficients<T>& k, double mu, double dt_s, T& sx,
+                            T& sy, T& sz, T& f_n, T& ftx, T& fty, T& ftz) {
+  using L = Lanes<T>;
+  const T dt = L::splat(dt_s);
+  const T v_n = vx * nx + vy * ny + vz * nz;
+  const T vtx = vx - v_n * nx, vty = vy - v_n * ny, vtz = vz - v_n * nz;
   f_n = k.k_n * overlap - k.c_n * v_n;                          // eq. (3)
-  const double sn = sx * nx + sy * ny + sz * nz;
-  const double rx = sx + (vtx * dt_s - sn * nx);                // rotated and incremented xi
-  const double ry = sy + (vty * dt_s - sn * ny);
-  const double rz = sz + (vtz * dt_s - sn * nz);
-  const double tx = -(k.k_t * rx + k.c_t * vtx);                // eq. (4), before the cap
-  const double ty = -(k.k_t * ry + k.c_t * vty);
-  const double tz = -(k.k_t * rz + k.c_t * vtz);
-  const double cap = mu * std::abs(f_n);
-  const double f2 = tx * tx + ty * ty + tz * tz;
-  const bool slides = f2 > cap * cap;
+  const T sn = sx * nx + sy * ny + sz * nz;
+  const T rx = sx + (vtx * dt - sn * nx);                       // rotated and incremented xi
+  const T ry = sy + (vty * dt - sn * ny);
+  const T rz = sz + (vtz * dt - sn * nz);
+  const T tx = -(k.k_t * rx + k.c_t * vtx);                     // eq. (4), before the cap
+  const T ty = -(k.k_t * ry + k.c_t * vty);
+  const T tz = -(k.k_t * rz + k.c_t * vtz);
+  const T cap = L::splat(mu) * L::abs(f_n);
+  const T f2 = tx * tx + ty * ty + tz * tz;
+  const auto slides = f2 > cap * cap;
   // The cap as arithmetic rather than a branch: a batched loop of this then vectorises even
   // without masked instructions (SSE2), as no operation that might trap stays conditional.
   // scale = cap / |F_t| < 1 when sliding, else 1 (min(1, NaN) = 1 covers F_t = cap = 0).
-  const double scale = std::min(1.0, cap / std::sqrt(f2));
+  const T scale = L::min(L::splat(1.0), cap / L::sqrt(f2));
   ftx = tx * scale;
   fty = ty * scale;
   ftz = tz * scale;
-  const double inv_kt = 1.0 / k.k_t;
-  const double slid_x = -(ftx + k.c_t * vtx) * inv_kt;
-  const double slid_y = -(fty + k.c_t * vty) * inv_kt;
-  const double slid_z = -(ftz + k.c_t * vtz) * inv_kt;
-  sx = slides ? slid_x : rx;
-  sy = slides ? slid_y : ry;
-  sz = slides ? slid_z : rz;
+  const T inv_kt = L::splat(1.0) / k.k_t;
+  const T slid_x = -(ftx + k.c_t * vtx) * inv_kt;
+  const T slid_y = -(fty + k.c_t * vty) * inv_kt;
+  const T slid_z = -(ftz + k.c_t * vtz) * inv_kt;
+  sx = L::select(slides, slid_x, rx);
+  sy = L::select(slides, slid_y, ry);
+  sz = L::select(slides, slid_z, rz);
 }
 
 inline ContactForce voigt_force(const Vec3& n, double overlap, const Vec3& v_rel,

@@ -32,8 +32,11 @@ class LinearContact {
     require_range("friction coefficient", p.friction, 0.0, 10.0);
   }
 
-  ContactCoefficients coefficients(double /*overlap*/, double /*r_eff*/, double m_eff) const {
-    return {p_.k_n_N_per_m, m_eff * p_.gamma_n_per_s, p_.k_t_N_per_m, m_eff * p_.gamma_t_per_s};
+  template <class T>
+  [[gnu::always_inline]] BasicContactCoefficients<T> coefficients(T /*overlap*/, T /*r_eff*/, T m_eff) const {
+    using L = Lanes<T>;
+    return {L::splat(p_.k_n_N_per_m), m_eff * L::splat(p_.gamma_n_per_s),
+            L::splat(p_.k_t_N_per_m), m_eff * L::splat(p_.gamma_t_per_s)};
   }
   double friction() const { return p_.friction; }
 

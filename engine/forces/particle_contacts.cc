@@ -1,3 +1,8 @@
+// The lane functions on 4-double vectors (D4 below, and the law templates of the headers
+// instantiated on it) are only ever inlined into the AVX2 pass, so the ABI of passing 32-byte
+// vectors without AVX, which GCC warns about, never applies.
+#pragma GCC diagnostic ignored "-Wpsabi"
+
 #include "forces/particle_contacts.h"
 
 #include <algorithm>
@@ -49,11 +54,75 @@ struct PairInputs {
   double half[3];
 };
 
+// One listed pair, on lane type T (double, or four pairs at once): from the gathered inputs
+// to the force on i, n x F_t (the torques are -r_i and -r_j times it), the overlap and the
+// new spring. A pair not touching (overlap <= 0) gets a reset spring and zero force, plus the
+// attraction when van der Waals is on (zero beyond its cutoff gap). Returns the touching mask.
+template <bool kVdw, class T, class Law>
+[[gnu::always_inline]] inline auto lane_pair(const Law& law, const VanDerWaals& vdw, double mu,
+                                             double dt, const T (&len)[3], const T (&half)[3],
+                                             T xi, T yi, T zi, T ri, T xj, T yj, T zj, T rj,
+                                             T inv_mi, T inv_mj, T vix, T viy, T viz, T vjx,
+                                             T vjy, T vjz, T wix, T wiy, T wiz, T wjx, T wjy,
+                                             T wjz, T& s_x, T& s_y, T& s_z, T& fx, T& fy, T& fz,
+                                             T& tx, T& ty, T& tz, T& ov) {
+  using L = Lanes<T>;
+  const T zero = L::splat(0.0);
+  T dx = xi - xj, dy = yi - yj, dz = zi - zj;
+  // Minimum image, as Box::minimum_image (|d| < 1.5 L), as selects.
+  dx = dx - L::select(dx > half[0], len[0], zero);
+  dx = dx + L::select(dx < -half[0], len[0], zero);
+  dy = dy - L::select(dy > half[1], len[1], zero);
+  dy = dy + L::select(dy < -half[1], len[1], zero);
+  dz = dz - L::select(dz > half[2], len[2], zero);
+  dz = dz + L::select(dz < -half[2], len[2], zero);
+  const T dist = L::sqrt(dx * dx + dy * dy + dz * dz);
+  // One division for both 1/dist and m* = 1 / (1/m_i + 1/m_j).
+  const T ims = inv_mi + inv_mj;
+  const T q = L::splat(1.0) / (dist * ims);
+  const T inv_dist = q * ims;
+  const T m_eff = q * dist;
+  const T nx = dx * inv_dist, ny = dy * inv_dist, nz = dz * inv_dist;
+  const T rsum = ri + rj;
+  const T overlap = rsum - dist;
+  const T r_eff = ri * rj / rsum;  // dead (and dropped) for laws without it
+  // Relative velocity of the contact points: i's at x_i - r_i n, j's at x_j + r_j n:
+  // v_rel = v_i - v_j - (r_i w_i + r_j w_j) x n.
+  const T wsx = ri * wix + rj * wjx;
+  const T wsy = ri * wiy + rj * wjy;
+  const T wsz = ri * wiz + rj * wjz;
+  const T vx = (vix - vjx) - (wsy * nz - wsz * ny);
+  const T vy = (viy - vjy) - (wsz * nx - wsx * nz);
+  const T vz = (viz - vjz) - (wsx * ny - wsy * nx);
+  const auto touching = overlap > zero;
+  const T safe_overlap = L::select(touching, overlap, zero);
+  T f_n, ftx, fty, ftz;
+  voigt_force_xyz(nx, ny, nz, safe_overlap, vx, vy, vz,
+                  law.coefficients(safe_overlap, r_eff, m_eff), mu, dt, s_x, s_y, s_z, f_n,
+                  ftx, fty, ftz);
+  f_n = L::select(touching, f_n, zero);
+  ftx = L::select(touching, ftx, zero);
+  fty = L::select(touching, fty, zero);
+  ftz = L::select(touching, ftz, zero);
+  s_x = L::select(touching, s_x, zero);
+  s_y = L::select(touching, s_y, zero);
+  s_z = L::select(touching, s_z, zero);
+  if constexpr (kVdw) {
+    f_n = f_n - vdw.attraction_select(-overlap, L::splat(2.0) * r_eff);  // d_i d_j/(d_i+d_j) = 2R*
+  }
+  fx = f_n * nx + ftx;
+  fy = f_n * ny + fty;
+  fz = f_n * nz + ftz;
+  tx = ny * ftz - nz * fty;
+  ty = nz * ftx - nx * ftz;
+  tz = nx * fty - ny * ftx;
+  ov = overlap;
+  return touching;
+}
+
 // Pass 1 of the pair loop: the contact law and the attraction over the slots [s0, s1), one
 // SIMD lane per listed pair. No branches and no conditional arithmetic, so it vectorises on
-// the baseline x86-64 SSE2 as well as with AVX2 (gathers). A pair not touching (overlap <= 0)
-// gets a reset spring and zero force, plus the attraction when van der Waals is on (it is zero
-// beyond its cutoff gap). Returns the number of pairs touching.
+// the baseline x86-64 SSE2 (the compiler gathers the inputs). Returns the pairs touching.
 template <bool kVdw, class Law>
 [[gnu::always_inline]] inline std::uint32_t pair_pass(const Law& law_in, const VanDerWaals& vdw_in,
                                                       double dt, const PairInputs& in,
@@ -71,8 +140,8 @@ template <bool kVdw, class Law>
   double* __restrict sx = in.sx + s0;
   double* __restrict sy = in.sy + s0;
   double* __restrict sz = in.sz + s0;
-  const double lx = in.len[0], ly = in.len[1], lz = in.len[2];
-  const double hx = in.half[0], hy = in.half[1], hz = in.half[2];
+  const double len[3] = {in.len[0], in.len[1], in.len[2]};
+  const double half[3] = {in.half[0], in.half[1], in.half[2]};
   double* __restrict fx = out.fx.data();
   double* __restrict fy = out.fy.data();
   double* __restrict fz = out.fz.data();
@@ -85,72 +154,175 @@ template <bool kVdw, class Law>
 #pragma omp simd reduction(+ : touching_pairs)
   for (std::uint32_t k = 0; k < m; ++k) {
     const std::uint32_t i = row[k], j = nbr[k];
-    const double ri = sph[i].r, rj = sph[j].r;
-    double dx = sph[i].x - sph[j].x, dy = sph[i].y - sph[j].y, dz = sph[i].z - sph[j].z;
-    // Minimum image, as Box::minimum_image (|d| < 1.5 L), as selects.
-    dx -= dx > hx ? lx : 0.0;
-    dx += dx < -hx ? lx : 0.0;
-    dy -= dy > hy ? ly : 0.0;
-    dy += dy < -hy ? ly : 0.0;
-    dz -= dz > hz ? lz : 0.0;
-    dz += dz < -hz ? lz : 0.0;
-    const double dist = std::sqrt(dx * dx + dy * dy + dz * dz);
-    // One division for both 1/dist and m* = 1 / (1/m_i + 1/m_j).
-    const double ims = inv_m[i] + inv_m[j];
-    const double q = 1.0 / (dist * ims);
-    const double inv_dist = q * ims;
-    const double m_eff = q * dist;
-    const double nx = dx * inv_dist, ny = dy * inv_dist, nz = dz * inv_dist;
-    const double rsum = ri + rj;
-    const double overlap = rsum - dist;
-    const double r_eff = ri * rj / rsum;  // dead (and dropped) for laws without it
-    // Relative velocity of the contact points: i's at x_i - r_i n, j's at x_j + r_j n:
-    // v_rel = v_i - v_j - (r_i w_i + r_j w_j) x n.
-    const double wsx = ri * omg[3 * i] + rj * omg[3 * j];
-    const double wsy = ri * omg[3 * i + 1] + rj * omg[3 * j + 1];
-    const double wsz = ri * omg[3 * i + 2] + rj * omg[3 * j + 2];
-    const double vx = (vel[3 * i] - vel[3 * j]) - (wsy * nz - wsz * ny);
-    const double vy = (vel[3 * i + 1] - vel[3 * j + 1]) - (wsz * nx - wsx * nz);
-    const double vz = (vel[3 * i + 2] - vel[3 * j + 2]) - (wsx * ny - wsy * nx);
-    const bool touching = overlap > 0.0;
-    const double safe_overlap = touching ? overlap : 0.0;
     double s_x = sx[k], s_y = sy[k], s_z = sz[k];
-    double f_n, ftx, fty, ftz;
-    voigt_force_xyz(nx, ny, nz, safe_overlap, vx, vy, vz,
-                    law.coefficients(safe_overlap, r_eff, m_eff), mu, dt, s_x, s_y, s_z, f_n,
-                    ftx, fty, ftz);
-    f_n = touching ? f_n : 0.0;
-    ftx = touching ? ftx : 0.0;
-    fty = touching ? fty : 0.0;
-    ftz = touching ? ftz : 0.0;
-    sx[k] = touching ? s_x : 0.0;
-    sy[k] = touching ? s_y : 0.0;
-    sz[k] = touching ? s_z : 0.0;
-    if constexpr (kVdw) f_n -= vdw.attraction_select(-overlap, 2.0 * r_eff);  // d_i d_j / (d_i + d_j) = 2 R*
-    fx[k] = f_n * nx + ftx;
-    fy[k] = f_n * ny + fty;
-    fz[k] = f_n * nz + ftz;
-    // n x F_t; the torques are -r_i (n x F_t) on i and -r_j (n x F_t) on j.
-    tx[k] = ny * ftz - nz * fty;
-    ty[k] = nz * ftx - nx * ftz;
-    tz[k] = nx * fty - ny * ftx;
-    ov[k] = overlap;
+    const bool touching = lane_pair<kVdw>(
+        law, vdw, mu, dt, len, half, sph[i].x, sph[i].y, sph[i].z, sph[i].r, sph[j].x,
+        sph[j].y, sph[j].z, sph[j].r, inv_m[i], inv_m[j], vel[3 * i], vel[3 * i + 1],
+        vel[3 * i + 2], vel[3 * j], vel[3 * j + 1], vel[3 * j + 2], omg[3 * i], omg[3 * i + 1],
+        omg[3 * i + 2], omg[3 * j], omg[3 * j + 1], omg[3 * j + 2], s_x, s_y, s_z, fx[k], fy[k],
+        fz[k], tx[k], ty[k], tz[k], ov[k]);
+    sx[k] = s_x;
+    sy[k] = s_y;
+    sz[k] = s_z;
     touching_pairs += touching ? 1u : 0u;
   }
   return touching_pairs;
 }
 
-// The same pass compiled for the baseline and, on x86-64 builds without AVX2, once more for
-// AVX2 (four lanes instead of two, hardware gathers), chosen at run time by the CPU. AVX2
-// without FMA gives the same correctly rounded operations as SSE2, so the results do not
-// depend on the CPU.
+// The same pass written for AVX2 (four pairs per iteration), on x86-64 builds for the
+// baseline, chosen at run time by the CPU: the particle records are loaded whole and
+// transposed into lanes instead of gathered value by value. Every lane runs lane_pair(), the
+// code of the baseline pass, and AVX2 without fused multiply-adds rounds each operation as
+// SSE2 does, so the results do not depend on the CPU.
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__AVX2__)
 #define MAGBRUSH_CONTACT_AVX2 1
+}  // namespace magbrush
+#include <immintrin.h>
+namespace magbrush {
+
+// Four doubles as a generic GCC vector: the operators and selects below need no target
+// option, so lane_pair() on it can be inlined into the AVX2 pass (and compiled for AVX2 there).
+using D4 = double __attribute__((vector_size(32)));
+using I4 = std::int64_t __attribute__((vector_size(32)));
+
+template <>
+struct Lanes<D4> {
+  [[gnu::always_inline]] static D4 splat(double x) { return D4{x, x, x, x}; }
+  [[gnu::always_inline]] static D4 sqrt(D4 x) {  // correctly rounded per lane, as std::sqrt (vsqrtpd once inlined)
+    return D4{__builtin_sqrt(x[0]), __builtin_sqrt(x[1]), __builtin_sqrt(x[2]),
+              __builtin_sqrt(x[3])};
+  }
+  [[gnu::always_inline]] static D4 abs(D4 x) {
+    constexpr std::int64_t kNoSign = 0x7fffffffffffffff;
+    return reinterpret_cast<D4>(reinterpret_cast<I4>(x) & I4{kNoSign, kNoSign, kNoSign, kNoSign});
+  }
+  [[gnu::always_inline]] static D4 select(I4 m, D4 a, D4 b) { return m ? a : b; }
+  [[gnu::always_inline]] static D4 min(D4 a, D4 b) { return select(b < a, b, a); }  // std::min
+  [[gnu::always_inline]] static D4 max(D4 a, D4 b) { return select(a < b, b, a); }  // std::max
+};
+
+// Columns c0..c3 of the 4 x 4 matrix whose rows are r0..r3.
+__attribute__((target("avx2"), always_inline)) inline void transpose4(__m256d r0, __m256d r1,
+                                                                  __m256d r2, __m256d r3,
+                                                                  __m256d& c0, __m256d& c1,
+                                                                  __m256d& c2, __m256d& c3) {
+  const __m256d t0 = _mm256_unpacklo_pd(r0, r1), t1 = _mm256_unpackhi_pd(r0, r1);
+  const __m256d t2 = _mm256_unpacklo_pd(r2, r3), t3 = _mm256_unpackhi_pd(r2, r3);
+  c0 = _mm256_permute2f128_pd(t0, t2, 0x20);
+  c1 = _mm256_permute2f128_pd(t1, t3, 0x20);
+  c2 = _mm256_permute2f128_pd(t0, t2, 0x31);
+  c3 = _mm256_permute2f128_pd(t1, t3, 0x31);
+}
+
+// x, y, z of four 3-vectors (masked loads: the fourth double may lie past the array).
+__attribute__((target("avx2"), always_inline)) inline void load_vec3x4(
+    const double* base, std::uint32_t a, std::uint32_t b, std::uint32_t c, std::uint32_t d,
+    __m256d& x, __m256d& y, __m256d& z) {
+  const __m256i mask = _mm256_set_epi64x(0, -1, -1, -1);
+  __m256d unused;
+  transpose4(_mm256_maskload_pd(base + 3 * std::size_t{a}, mask),
+             _mm256_maskload_pd(base + 3 * std::size_t{b}, mask),
+             _mm256_maskload_pd(base + 3 * std::size_t{c}, mask),
+             _mm256_maskload_pd(base + 3 * std::size_t{d}, mask), x, y, z, unused);
+}
+
+// The inputs of the four pairs at k0 in lanes.
+struct PairGroup {
+  D4 xi, yi, zi, ri, xj, yj, zj, rj, inv_mi, inv_mj;
+  D4 vix, viy, viz, vjx, vjy, vjz, wix, wiy, wiz, wjx, wjy, wjz, sx, sy, sz;
+};
+
+__attribute__((target("avx2"), always_inline)) inline PairGroup load_group(
+    const PaddedSphere* sph, const double* vel, const double* omg, const double* inv_m,
+    const std::uint32_t* row, const std::uint32_t* nbr, const double* sx, const double* sy,
+    const double* sz, std::uint32_t k0) {
+  using V = __m256d;
+  PairGroup g;
+  const std::uint32_t i0 = row[k0], i1 = row[k0 + 1], i2 = row[k0 + 2], i3 = row[k0 + 3];
+  const std::uint32_t j0 = nbr[k0], j1 = nbr[k0 + 1], j2 = nbr[k0 + 2], j3 = nbr[k0 + 3];
+  V c0, c1, c2, c3;
+  transpose4(_mm256_load_pd(&sph[i0].x), _mm256_load_pd(&sph[i1].x), _mm256_load_pd(&sph[i2].x),
+             _mm256_load_pd(&sph[i3].x), c0, c1, c2, c3);
+  g.xi = D4(c0), g.yi = D4(c1), g.zi = D4(c2), g.ri = D4(c3);
+  transpose4(_mm256_load_pd(&sph[j0].x), _mm256_load_pd(&sph[j1].x), _mm256_load_pd(&sph[j2].x),
+             _mm256_load_pd(&sph[j3].x), c0, c1, c2, c3);
+  g.xj = D4(c0), g.yj = D4(c1), g.zj = D4(c2), g.rj = D4(c3);
+  load_vec3x4(vel, i0, i1, i2, i3, c0, c1, c2);
+  g.vix = D4(c0), g.viy = D4(c1), g.viz = D4(c2);
+  load_vec3x4(vel, j0, j1, j2, j3, c0, c1, c2);
+  g.vjx = D4(c0), g.vjy = D4(c1), g.vjz = D4(c2);
+  load_vec3x4(omg, i0, i1, i2, i3, c0, c1, c2);
+  g.wix = D4(c0), g.wiy = D4(c1), g.wiz = D4(c2);
+  load_vec3x4(omg, j0, j1, j2, j3, c0, c1, c2);
+  g.wjx = D4(c0), g.wjy = D4(c1), g.wjz = D4(c2);
+  g.inv_mi = D4(_mm256_set_pd(inv_m[i3], inv_m[i2], inv_m[i1], inv_m[i0]));
+  g.inv_mj = D4(_mm256_set_pd(inv_m[j3], inv_m[j2], inv_m[j1], inv_m[j0]));
+  g.sx = D4(_mm256_loadu_pd(sx + k0));
+  g.sy = D4(_mm256_loadu_pd(sy + k0));
+  g.sz = D4(_mm256_loadu_pd(sz + k0));
+  return g;
+}
+
 template <bool kVdw, class Law>
 __attribute__((target("avx2"), noinline)) std::uint32_t pair_pass_avx2(
-    const Law& law, const VanDerWaals& vdw, double dt, const PairInputs& in, std::uint32_t s0,
-    std::uint32_t s1, PairResults& out) {
-  return pair_pass<kVdw>(law, vdw, dt, in, s0, s1, out);
+    const Law& law_in, const VanDerWaals& vdw_in, double dt, const PairInputs& in,
+    std::uint32_t s0, std::uint32_t s1, PairResults& out) {
+  using V = __m256d;
+  const Law law = law_in;
+  const VanDerWaals vdw = vdw_in;
+  const double mu = law.friction();
+  const PaddedSphere* __restrict sph = in.sph;
+  const double* __restrict vel = in.vel;
+  const double* __restrict omg = in.omg;
+  const double* __restrict inv_m = in.inv_m;
+  const std::uint32_t* __restrict row = in.row + s0;
+  const std::uint32_t* __restrict nbr = in.nbr + s0;
+  double* __restrict sx = in.sx + s0;
+  double* __restrict sy = in.sy + s0;
+  double* __restrict sz = in.sz + s0;
+  const std::uint32_t m = s1 - s0;
+  std::uint32_t touching_pairs = 0;
+  std::uint32_t k = 0;
+  using L = Lanes<D4>;
+  const D4 len[3] = {L::splat(in.len[0]), L::splat(in.len[1]), L::splat(in.len[2])};
+  const D4 half[3] = {L::splat(in.half[0]), L::splat(in.half[1]), L::splat(in.half[2])};
+  for (; k + 4 <= m; k += 4) {
+    PairGroup g = load_group(sph, vel, omg, inv_m, row, nbr, sx, sy, sz, k);
+    D4 fx, fy, fz, tx, ty, tz, ov;
+    const I4 touching = lane_pair<kVdw, D4>(
+        law, vdw, mu, dt, len, half, g.xi, g.yi, g.zi, g.ri, g.xj, g.yj, g.zj, g.rj, g.inv_mi,
+        g.inv_mj, g.vix, g.viy, g.viz, g.vjx, g.vjy, g.vjz, g.wix, g.wiy, g.wiz, g.wjx, g.wjy,
+        g.wjz, g.sx, g.sy, g.sz, fx, fy, fz, tx, ty, tz, ov);
+    _mm256_storeu_pd(sx + k, V(g.sx));
+    _mm256_storeu_pd(sy + k, V(g.sy));
+    _mm256_storeu_pd(sz + k, V(g.sz));
+    _mm256_storeu_pd(out.fx.data() + k, V(fx));
+    _mm256_storeu_pd(out.fy.data() + k, V(fy));
+    _mm256_storeu_pd(out.fz.data() + k, V(fz));
+    _mm256_storeu_pd(out.tx.data() + k, V(tx));
+    _mm256_storeu_pd(out.ty.data() + k, V(ty));
+    _mm256_storeu_pd(out.tz.data() + k, V(tz));
+    _mm256_storeu_pd(out.overlap.data() + k, V(ov));
+    touching_pairs += static_cast<std::uint32_t>(
+        __builtin_popcount(_mm256_movemask_pd(_mm256_castsi256_pd(__m256i(touching)))));
+  }
+  const double len_s[3] = {in.len[0], in.len[1], in.len[2]};
+  const double half_s[3] = {in.half[0], in.half[1], in.half[2]};
+  for (; k < m; ++k) {  // the last pairs of the block, one by one (the same operations)
+    const std::uint32_t i = row[k], j = nbr[k];
+    double s_x = sx[k], s_y = sy[k], s_z = sz[k];
+    const bool touching = lane_pair<kVdw>(
+        law, vdw, mu, dt, len_s, half_s, sph[i].x, sph[i].y, sph[i].z, sph[i].r, sph[j].x,
+        sph[j].y, sph[j].z, sph[j].r, inv_m[i], inv_m[j], vel[3 * i], vel[3 * i + 1],
+        vel[3 * i + 2], vel[3 * j], vel[3 * j + 1], vel[3 * j + 2], omg[3 * i], omg[3 * i + 1],
+        omg[3 * i + 2], omg[3 * j], omg[3 * j + 1], omg[3 * j + 2], s_x, s_y, s_z,
+        out.fx[k], out.fy[k], out.fz[k], out.tx[k], out.ty[k], out.tz[k], out.overlap[k]);
+    sx[k] = s_x;
+    sy[k] = s_y;
+    sz[k] = s_z;
+    touching_pairs += touching ? 1u : 0u;
+  }
+  return touching_pairs;
 }
 #endif
 

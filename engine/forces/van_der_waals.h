@@ -12,6 +12,7 @@
 #include <algorithm>
 
 #include "core/error.h"
+#include "forces/contact_kinematics.h"
 
 namespace magbrush {
 
@@ -39,10 +40,12 @@ class VanDerWaals {
   }
   // attraction() without branches, for SIMD lanes (the caller checks `enabled`): the division
   // is evaluated in every lane and the result selected.
-  double attraction_select(double gap_m, double d_harmonic_m) const {
-    const double h = std::max(gap_m, p_.min_gap_m);
-    const double f = p_.hamaker_J * d_harmonic_m / (12.0 * h * h);  // eq. (13)
-    return gap_m < p_.cutoff_gap_m ? f : 0.0;
+  template <class T>
+  [[gnu::always_inline]] T attraction_select(T gap_m, T d_harmonic_m) const {
+    using L = Lanes<T>;
+    const T h = L::max(gap_m, L::splat(p_.min_gap_m));
+    const T f = L::splat(p_.hamaker_J) * d_harmonic_m / (L::splat(12.0) * h * h);  // eq. (13)
+    return L::select(gap_m < L::splat(p_.cutoff_gap_m), f, L::splat(0.0));
   }
   // The gap within which pairs must be listed.
   double reach_m() const { return p_.enabled ? p_.cutoff_gap_m : 0.0; }

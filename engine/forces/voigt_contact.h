@@ -47,11 +47,13 @@ class VoigtContact {
   }
 
   // eqs. (5)-(8) at overlap delta: b = sqrt(R* delta).
-  ContactCoefficients coefficients(double overlap, double r_eff, double m_eff) const {
-    const double b = std::sqrt(r_eff * overlap);  // Hertz contact radius
-    const double k_n = kn_per_b_ * b;             // eq. (5)
-    const double eta_n = 2.0 * material_.damping_ratio * std::sqrt(m_eff * k_n);  // eq. (7)
-    return {k_n, eta_n, kt_per_b_ * b, eta_n * eta_ratio_};  // eqs. (6), (8)
+  template <class T>
+  [[gnu::always_inline]] BasicContactCoefficients<T> coefficients(T overlap, T r_eff, T m_eff) const {
+    using L = Lanes<T>;
+    const T b = L::sqrt(r_eff * overlap);  // Hertz contact radius
+    const T k_n = L::splat(kn_per_b_) * b;  // eq. (5)
+    const T eta_n = L::splat(2.0 * material_.damping_ratio) * L::sqrt(m_eff * k_n);  // eq. (7)
+    return {k_n, eta_n, L::splat(kt_per_b_) * b, eta_n * L::splat(eta_ratio_)};  // eqs. (6), (8)
   }
   double friction() const { return material_.friction; }
 
