@@ -139,6 +139,7 @@ bool WallContacts<Law>::near_lists_valid(const ParticleStore& p) const {
   const Vec3* __restrict pos = p.position.data();
   const Vec3* __restrict x0 = near_position_.data();
   double max_d2 = 0.0;
+#pragma omp parallel for schedule(static) reduction(max : max_d2) if (n >= 4096)
   for (std::size_t i = 0; i < n; ++i) {
     const double dx = pos[i].x() - x0[i].x(), dy = pos[i].y() - x0[i].y(),
                  dz = pos[i].z() - x0[i].z();
@@ -179,8 +180,9 @@ void WallContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   if (!near_lists_valid(p)) build_near_lists(p);
   std::size_t near_count = 0;
   for (const auto& l : near_) near_count += l.size();
-  // Threads only pay for long lists (rolls covered with carriers), not for a floor layer.
-  const int threads = near_count >= 4096 ? omp_get_max_threads() : 1;
+  // Threads only pay for lists of a thousand particles or more (a floor layer of the contact
+  // benchmark: 500 particles, 10 us per step, less than starting the threads).
+  const int threads = near_count >= 1024 ? omp_get_max_threads() : 1;
   partial_.assign(static_cast<std::size_t>(threads) * nw, WallLoad{});
   worst_.assign(threads, StabilityReport{});
   const double dt = ctx.dt_s;
