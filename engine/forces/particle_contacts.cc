@@ -34,6 +34,7 @@ ParticleContacts<Law>::ParticleContacts(const Law& law, const VanDerWaalsParams&
 void PairResults::reserve(std::size_t pairs) {
   if (fx.size() < pairs) {
     for (auto* v : {&fx, &fy, &fz, &tx, &ty, &tz, &overlap}) v->resize(pairs);
+    geometry.resize(9 * pairs);
   }
 }
 
@@ -54,18 +55,20 @@ struct PairInputs {
   double half[3];
 };
 
-// One listed pair, on lane type T (double, or four pairs at once): from the gathered inputs
-// to the force on i, n x F_t (the torques are -r_i and -r_j times it), the overlap and the
-// new spring. A pair not touching (overlap <= 0) gets a reset spring and zero force, plus the
-// attraction when van der Waals is on (zero beyond its cutoff gap). Returns the touching mask.
-template <bool kVdw, class T, class Law>
-[[gnu::always_inline]] inline auto lane_pair(const Law& law, const VanDerWaals& vdw, double mu,
-                                             double dt, const T (&len)[3], const T (&half)[3],
-                                             T xi, T yi, T zi, T ri, T xj, T yj, T zj, T rj,
-                                             T inv_mi, T inv_mj, T vix, T viy, T viz, T vjx,
-                                             T vjy, T vjz, T wix, T wiy, T wiz, T wjx, T wjy,
-                                             T wjz, T& s_x, T& s_y, T& s_z, T& fx, T& fy, T& fz,
-                                             T& tx, T& ty, T& tz, T& ov) {
+// The geometry and kinematics of one pair, on lane type T (double, or four pairs at once).
+template <class T>
+struct PairGeometry {
+  T nx, ny, nz;  // unit normal, from j to i
+  T overlap;     // r_i + r_j - |x_i - x_j| (< 0 apart)
+  T r_eff, m_eff;
+  T vx, vy, vz;  // relative velocity of the contact points
+};
+
+template <class T>
+[[gnu::always_inline]] inline PairGeometry<T> lane_geometry(
+    const T (&len)[3], const T (&half)[3], T xi, T yi, T zi, T ri, T xj, T yj, T zj, T rj,
+    T inv_mi, T inv_mj, T vix, T viy, T viz, T vjx, T vjy, T vjz, T wix, T wiy, T wiz, T wjx,
+    T wjy, T wjz) {
   using L = Lanes<T>;
   const T zero = L::splat(0.0);
   T dx = xi - xj, dy = yi - yj, dz = zi - zj;
@@ -81,24 +84,38 @@ template <bool kVdw, class T, class Law>
   const T ims = inv_mi + inv_mj;
   const T q = L::splat(1.0) / (dist * ims);
   const T inv_dist = q * ims;
-  const T m_eff = q * dist;
-  const T nx = dx * inv_dist, ny = dy * inv_dist, nz = dz * inv_dist;
+  PairGeometry<T> g;
+  g.m_eff = q * dist;
+  g.nx = dx * inv_dist, g.ny = dy * inv_dist, g.nz = dz * inv_dist;
   const T rsum = ri + rj;
-  const T overlap = rsum - dist;
-  const T r_eff = ri * rj / rsum;  // dead (and dropped) for laws without it
+  g.overlap = rsum - dist;
+  g.r_eff = ri * rj / rsum;  // dead (and dropped) for laws without it
   // Relative velocity of the contact points: i's at x_i - r_i n, j's at x_j + r_j n:
   // v_rel = v_i - v_j - (r_i w_i + r_j w_j) x n.
   const T wsx = ri * wix + rj * wjx;
   const T wsy = ri * wiy + rj * wjy;
   const T wsz = ri * wiz + rj * wjz;
-  const T vx = (vix - vjx) - (wsy * nz - wsz * ny);
-  const T vy = (viy - vjy) - (wsz * nx - wsx * nz);
-  const T vz = (viz - vjz) - (wsx * ny - wsy * nx);
-  const auto touching = overlap > zero;
-  const T safe_overlap = L::select(touching, overlap, zero);
+  g.vx = (vix - vjx) - (wsy * g.nz - wsz * g.ny);
+  g.vy = (viy - vjy) - (wsz * g.nx - wsx * g.nz);
+  g.vz = (viz - vjz) - (wsx * g.ny - wsy * g.nx);
+  return g;
+}
+
+// The law on a pair's geometry: the force on i, n x F_t (the torques are -r_i and -r_j times
+// it), the overlap and the new spring. A pair not touching (overlap <= 0) gets a reset spring
+// and zero force, plus the attraction when van der Waals is on (zero beyond its cutoff gap).
+// Returns the touching mask.
+template <bool kVdw, class T, class Law>
+[[gnu::always_inline]] inline auto lane_law(const Law& law, const VanDerWaals& vdw, double mu,
+                                            double dt, const PairGeometry<T>& g, T& s_x, T& s_y,
+                                            T& s_z, T& fx, T& fy, T& fz, T& tx, T& ty, T& tz) {
+  using L = Lanes<T>;
+  const T zero = L::splat(0.0);
+  const auto touching = g.overlap > zero;
+  const T safe_overlap = L::select(touching, g.overlap, zero);
   T f_n, ftx, fty, ftz;
-  voigt_force_xyz(nx, ny, nz, safe_overlap, vx, vy, vz,
-                  law.coefficients(safe_overlap, r_eff, m_eff), mu, dt, s_x, s_y, s_z, f_n,
+  voigt_force_xyz(g.nx, g.ny, g.nz, safe_overlap, g.vx, g.vy, g.vz,
+                  law.coefficients(safe_overlap, g.r_eff, g.m_eff), mu, dt, s_x, s_y, s_z, f_n,
                   ftx, fty, ftz);
   f_n = L::select(touching, f_n, zero);
   ftx = L::select(touching, ftx, zero);
@@ -108,16 +125,31 @@ template <bool kVdw, class T, class Law>
   s_y = L::select(touching, s_y, zero);
   s_z = L::select(touching, s_z, zero);
   if constexpr (kVdw) {
-    f_n = f_n - vdw.attraction_select(-overlap, L::splat(2.0) * r_eff);  // d_i d_j/(d_i+d_j) = 2R*
+    f_n = f_n - vdw.attraction_select(-g.overlap, L::splat(2.0) * g.r_eff);  // 2R* = d_i d_j/(d_i+d_j)
   }
-  fx = f_n * nx + ftx;
-  fy = f_n * ny + fty;
-  fz = f_n * nz + ftz;
-  tx = ny * ftz - nz * fty;
-  ty = nz * ftx - nx * ftz;
-  tz = nx * fty - ny * ftx;
-  ov = overlap;
+  fx = f_n * g.nx + ftx;
+  fy = f_n * g.ny + fty;
+  fz = f_n * g.nz + ftz;
+  tx = g.ny * ftz - g.nz * fty;
+  ty = g.nz * ftx - g.nx * ftz;
+  tz = g.nx * fty - g.ny * ftx;
   return touching;
+}
+
+// One listed pair, geometry then law.
+template <bool kVdw, class T, class Law>
+[[gnu::always_inline]] inline auto lane_pair(const Law& law, const VanDerWaals& vdw, double mu,
+                                             double dt, const T (&len)[3], const T (&half)[3],
+                                             T xi, T yi, T zi, T ri, T xj, T yj, T zj, T rj,
+                                             T inv_mi, T inv_mj, T vix, T viy, T viz, T vjx,
+                                             T vjy, T vjz, T wix, T wiy, T wiz, T wjx, T wjy,
+                                             T wjz, T& s_x, T& s_y, T& s_z, T& fx, T& fy, T& fz,
+                                             T& tx, T& ty, T& tz, T& ov) {
+  const PairGeometry<T> g =
+      lane_geometry(len, half, xi, yi, zi, ri, xj, yj, zj, rj, inv_mi, inv_mj, vix, viy, viz,
+                    vjx, vjy, vjz, wix, wiy, wiz, wjx, wjy, wjz);
+  ov = g.overlap;
+  return lane_law<kVdw>(law, vdw, mu, dt, g, s_x, s_y, s_z, fx, fy, fz, tx, ty, tz);
 }
 
 // Pass 1 of the pair loop: the contact law and the attraction over the slots [s0, s1), one
@@ -286,23 +318,44 @@ __attribute__((target("avx2"), noinline)) std::uint32_t pair_pass_avx2(
   using L = Lanes<D4>;
   const D4 len[3] = {L::splat(in.len[0]), L::splat(in.len[1]), L::splat(in.len[2])};
   const D4 half[3] = {L::splat(in.half[0]), L::splat(in.half[1]), L::splat(in.half[2])};
-  for (; k + 4 <= m; k += 4) {
-    PairGroup g = load_group(sph, vel, omg, inv_m, row, nbr, sx, sy, sz, k);
-    D4 fx, fy, fz, tx, ty, tz, ov;
-    const I4 touching = lane_pair<kVdw, D4>(
-        law, vdw, mu, dt, len, half, g.xi, g.yi, g.zi, g.ri, g.xj, g.yj, g.zj, g.rj, g.inv_mi,
-        g.inv_mj, g.vix, g.viy, g.viz, g.vjx, g.vjy, g.vjz, g.wix, g.wiy, g.wiz, g.wjx, g.wjy,
-        g.wjz, g.sx, g.sy, g.sz, fx, fy, fz, tx, ty, tz, ov);
-    _mm256_storeu_pd(sx + k, V(g.sx));
-    _mm256_storeu_pd(sy + k, V(g.sy));
-    _mm256_storeu_pd(sz + k, V(g.sz));
-    _mm256_storeu_pd(out.fx.data() + k, V(fx));
-    _mm256_storeu_pd(out.fy.data() + k, V(fy));
-    _mm256_storeu_pd(out.fz.data() + k, V(fz));
-    _mm256_storeu_pd(out.tx.data() + k, V(tx));
-    _mm256_storeu_pd(out.ty.data() + k, V(ty));
-    _mm256_storeu_pd(out.tz.data() + k, V(tz));
-    _mm256_storeu_pd(out.overlap.data() + k, V(ov));
+  // Two loops over the block, geometry then law, through buffers in L1: each iteration's chain
+  // of dependent operations (square root, division; law, square root, division) is half as
+  // long, so more iterations overlap in the out-of-order window than in one fused loop.
+  const std::uint32_t m4 = m / 4 * 4;
+  double* __restrict geo = out.geometry.data();  // per group of 4: 9 fields x 4 lanes
+  for (; k < m4; k += 4) {
+    const PairGroup p = load_group(sph, vel, omg, inv_m, row, nbr, sx, sy, sz, k);
+    const PairGeometry<D4> g =
+        lane_geometry(len, half, p.xi, p.yi, p.zi, p.ri, p.xj, p.yj, p.zj, p.rj, p.inv_mi,
+                      p.inv_mj, p.vix, p.viy, p.viz, p.vjx, p.vjy, p.vjz, p.wix, p.wiy, p.wiz,
+                      p.wjx, p.wjy, p.wjz);
+    double* at = geo + 9 * k;
+    const D4 fields[9] = {g.nx, g.ny, g.nz, g.overlap, g.r_eff, g.m_eff, g.vx, g.vy, g.vz};
+    for (int f = 0; f < 9; ++f) _mm256_storeu_pd(at + 4 * f, V(fields[f]));
+  }
+  for (std::uint32_t q = 0; q < m4; q += 4) {
+    const double* at = geo + 9 * q;
+    PairGeometry<D4> g;
+    g.nx = D4(_mm256_loadu_pd(at)), g.ny = D4(_mm256_loadu_pd(at + 4));
+    g.nz = D4(_mm256_loadu_pd(at + 8)), g.overlap = D4(_mm256_loadu_pd(at + 12));
+    g.r_eff = D4(_mm256_loadu_pd(at + 16)), g.m_eff = D4(_mm256_loadu_pd(at + 20));
+    g.vx = D4(_mm256_loadu_pd(at + 24)), g.vy = D4(_mm256_loadu_pd(at + 28));
+    g.vz = D4(_mm256_loadu_pd(at + 32));
+    D4 s_x = D4(_mm256_loadu_pd(sx + q)), s_y = D4(_mm256_loadu_pd(sy + q)),
+       s_z = D4(_mm256_loadu_pd(sz + q));
+    D4 fx, fy, fz, tx, ty, tz;
+    const I4 touching =
+        lane_law<kVdw, D4>(law, vdw, mu, dt, g, s_x, s_y, s_z, fx, fy, fz, tx, ty, tz);
+    _mm256_storeu_pd(sx + q, V(s_x));
+    _mm256_storeu_pd(sy + q, V(s_y));
+    _mm256_storeu_pd(sz + q, V(s_z));
+    _mm256_storeu_pd(out.fx.data() + q, V(fx));
+    _mm256_storeu_pd(out.fy.data() + q, V(fy));
+    _mm256_storeu_pd(out.fz.data() + q, V(fz));
+    _mm256_storeu_pd(out.tx.data() + q, V(tx));
+    _mm256_storeu_pd(out.ty.data() + q, V(ty));
+    _mm256_storeu_pd(out.tz.data() + q, V(tz));
+    _mm256_storeu_pd(out.overlap.data() + q, V(g.overlap));
     touching_pairs += static_cast<std::uint32_t>(
         __builtin_popcount(_mm256_movemask_pd(_mm256_castsi256_pd(__m256i(touching)))));
   }

@@ -60,6 +60,7 @@ struct alignas(32) PaddedSphere {
 // torques are -r_i and -r_j times it) and the overlap (< 0 apart).
 struct PairResults {
   std::vector<double> fx, fy, fz, tx, ty, tz, overlap;
+  std::vector<double> geometry;  // the AVX2 pass's pair geometry, 9 values per pair
   void reserve(std::size_t pairs);
 };
 
