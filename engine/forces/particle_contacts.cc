@@ -183,16 +183,35 @@ template <bool kVdw, class Law>
   double* __restrict ov = out.overlap.data();
   const std::uint32_t m = s1 - s0;
   std::uint32_t touching_pairs = 0;
-#pragma omp simd reduction(+ : touching_pairs)
+  // Two loops, geometry then law, through buffers (as the AVX2 pass, for the same reason).
+  double* __restrict g_nx = out.geometry.data();
+  double* __restrict g_ny = g_nx + m;
+  double* __restrict g_nz = g_ny + m;
+  double* __restrict g_ov = g_nz + m;
+  double* __restrict g_re = g_ov + m;
+  double* __restrict g_me = g_re + m;
+  double* __restrict g_vx = g_me + m;
+  double* __restrict g_vy = g_vx + m;
+  double* __restrict g_vz = g_vy + m;
+#pragma omp simd
   for (std::uint32_t k = 0; k < m; ++k) {
     const std::uint32_t i = row[k], j = nbr[k];
+    const PairGeometry<double> g = lane_geometry(
+        len, half, sph[i].x, sph[i].y, sph[i].z, sph[i].r, sph[j].x, sph[j].y, sph[j].z,
+        sph[j].r, inv_m[i], inv_m[j], vel[3 * i], vel[3 * i + 1], vel[3 * i + 2], vel[3 * j],
+        vel[3 * j + 1], vel[3 * j + 2], omg[3 * i], omg[3 * i + 1], omg[3 * i + 2], omg[3 * j],
+        omg[3 * j + 1], omg[3 * j + 2]);
+    g_nx[k] = g.nx, g_ny[k] = g.ny, g_nz[k] = g.nz, g_ov[k] = g.overlap;
+    g_re[k] = g.r_eff, g_me[k] = g.m_eff, g_vx[k] = g.vx, g_vy[k] = g.vy, g_vz[k] = g.vz;
+  }
+#pragma omp simd reduction(+ : touching_pairs)
+  for (std::uint32_t k = 0; k < m; ++k) {
+    const PairGeometry<double> g{g_nx[k], g_ny[k], g_nz[k], g_ov[k], g_re[k],
+                                 g_me[k], g_vx[k], g_vy[k], g_vz[k]};
     double s_x = sx[k], s_y = sy[k], s_z = sz[k];
-    const bool touching = lane_pair<kVdw>(
-        law, vdw, mu, dt, len, half, sph[i].x, sph[i].y, sph[i].z, sph[i].r, sph[j].x,
-        sph[j].y, sph[j].z, sph[j].r, inv_m[i], inv_m[j], vel[3 * i], vel[3 * i + 1],
-        vel[3 * i + 2], vel[3 * j], vel[3 * j + 1], vel[3 * j + 2], omg[3 * i], omg[3 * i + 1],
-        omg[3 * i + 2], omg[3 * j], omg[3 * j + 1], omg[3 * j + 2], s_x, s_y, s_z, fx[k], fy[k],
-        fz[k], tx[k], ty[k], tz[k], ov[k]);
+    const bool touching = lane_law<kVdw>(law, vdw, mu, dt, g, s_x, s_y, s_z, fx[k], fy[k],
+                                         fz[k], tx[k], ty[k], tz[k]);
+    ov[k] = g.overlap;
     sx[k] = s_x;
     sy[k] = s_y;
     sz[k] = s_z;
