@@ -136,30 +136,16 @@ template <bool kVdw, class T, class Law>
   return touching;
 }
 
-// One listed pair, geometry then law.
-template <bool kVdw, class T, class Law>
-[[gnu::always_inline]] inline auto lane_pair(const Law& law, const VanDerWaals& vdw, double mu,
-                                             double dt, const T (&len)[3], const T (&half)[3],
-                                             T xi, T yi, T zi, T ri, T xj, T yj, T zj, T rj,
-                                             T inv_mi, T inv_mj, T vix, T viy, T viz, T vjx,
-                                             T vjy, T vjz, T wix, T wiy, T wiz, T wjx, T wjy,
-                                             T wjz, T& s_x, T& s_y, T& s_z, T& fx, T& fy, T& fz,
-                                             T& tx, T& ty, T& tz, T& ov) {
-  const PairGeometry<T> g =
-      lane_geometry(len, half, xi, yi, zi, ri, xj, yj, zj, rj, inv_mi, inv_mj, vix, viy, viz,
-                    vjx, vjy, vjz, wix, wiy, wiz, wjx, wjy, wjz);
-  ov = g.overlap;
-  return lane_law<kVdw>(law, vdw, mu, dt, g, s_x, s_y, s_z, fx, fy, fz, tx, ty, tz);
-}
-
 // Pass 1 of the pair loop: the contact law and the attraction over the slots [s0, s1), one
-// SIMD lane per listed pair. No branches and no conditional arithmetic, so it vectorises on
-// the baseline x86-64 SSE2 (the compiler gathers the inputs). Returns the pairs touching.
+// SIMD lane per listed pair, results from out_offset on. No branches and no conditional
+// arithmetic, so it vectorises on the baseline x86-64 SSE2 (the compiler gathers the
+// inputs). Returns the pairs touching.
 template <bool kVdw, class Law>
 [[gnu::always_inline]] inline std::uint32_t pair_pass(const Law& law_in, const VanDerWaals& vdw_in,
                                                       double dt, const PairInputs& in,
                                                       std::uint32_t s0, std::uint32_t s1,
-                                                      PairResults& out) {
+                                                      PairResults& out,
+                                                      std::uint32_t out_offset = 0) {
   const Law law = law_in;  // local copies: the stores below cannot alias them, so the
   const VanDerWaals vdw = vdw_in;  // law's constants (1 / k_t, ...) stay out of the loop
   const double mu = law.friction();
@@ -174,13 +160,13 @@ template <bool kVdw, class Law>
   double* __restrict sz = in.sz + s0;
   const double len[3] = {in.len[0], in.len[1], in.len[2]};
   const double half[3] = {in.half[0], in.half[1], in.half[2]};
-  double* __restrict fx = out.fx.data();
-  double* __restrict fy = out.fy.data();
-  double* __restrict fz = out.fz.data();
-  double* __restrict tx = out.tx.data();
-  double* __restrict ty = out.ty.data();
-  double* __restrict tz = out.tz.data();
-  double* __restrict ov = out.overlap.data();
+  double* __restrict fx = out.fx.data() + out_offset;
+  double* __restrict fy = out.fy.data() + out_offset;
+  double* __restrict fz = out.fz.data() + out_offset;
+  double* __restrict tx = out.tx.data() + out_offset;
+  double* __restrict ty = out.ty.data() + out_offset;
+  double* __restrict tz = out.tz.data() + out_offset;
+  double* __restrict ov = out.overlap.data() + out_offset;
   const std::uint32_t m = s1 - s0;
   std::uint32_t touching_pairs = 0;
   // Two loops, geometry then law, through buffers (as the AVX2 pass, for the same reason).
@@ -222,8 +208,8 @@ template <bool kVdw, class Law>
 
 // The same pass written for AVX2 (four pairs per iteration), on x86-64 builds for the
 // baseline, chosen at run time by the CPU: the particle records are loaded whole and
-// transposed into lanes instead of gathered value by value. Every lane runs lane_pair(), the
-// code of the baseline pass, and AVX2 without fused multiply-adds rounds each operation as
+// transposed into lanes instead of gathered value by value. Every lane runs lane_geometry()
+// and lane_law(), the code of the baseline pass, and AVX2 without fused multiply-adds rounds each operation as
 // SSE2 does, so the results do not depend on the CPU.
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__AVX2__)
 #define MAGBRUSH_CONTACT_AVX2 1
@@ -232,7 +218,7 @@ template <bool kVdw, class Law>
 namespace magbrush {
 
 // Four doubles as a generic GCC vector: the operators and selects below need no target
-// option, so lane_pair() on it can be inlined into the AVX2 pass (and compiled for AVX2 there).
+// option, so lane_geometry() and lane_law() on it can be inlined into the AVX2 pass (and compiled for AVX2 there).
 using D4 = double __attribute__((vector_size(32)));
 using I4 = std::int64_t __attribute__((vector_size(32)));
 
@@ -322,18 +308,13 @@ __attribute__((target("avx2"), noinline)) std::uint32_t pair_pass_avx2(
   const Law law = law_in;
   const VanDerWaals vdw = vdw_in;
   const double mu = law.friction();
-  const PaddedSphere* __restrict sph = in.sph;
-  const double* __restrict vel = in.vel;
-  const double* __restrict omg = in.omg;
-  const double* __restrict inv_m = in.inv_m;
-  const std::uint32_t* __restrict row = in.row + s0;
-  const std::uint32_t* __restrict nbr = in.nbr + s0;
-  double* __restrict sx = in.sx + s0;
-  double* __restrict sy = in.sy + s0;
-  double* __restrict sz = in.sz + s0;
+  const std::uint32_t* row = in.row + s0;
+  const std::uint32_t* nbr = in.nbr + s0;
+  double* sx = in.sx + s0;
+  double* sy = in.sy + s0;
+  double* sz = in.sz + s0;
   const std::uint32_t m = s1 - s0;
   std::uint32_t touching_pairs = 0;
-  std::uint32_t k = 0;
   using L = Lanes<D4>;
   const D4 len[3] = {L::splat(in.len[0]), L::splat(in.len[1]), L::splat(in.len[2])};
   const D4 half[3] = {L::splat(in.half[0]), L::splat(in.half[1]), L::splat(in.half[2])};
@@ -342,8 +323,8 @@ __attribute__((target("avx2"), noinline)) std::uint32_t pair_pass_avx2(
   // long, so more iterations overlap in the out-of-order window than in one fused loop.
   const std::uint32_t m4 = m / 4 * 4;
   double* __restrict geo = out.geometry.data();  // per group of 4: 9 fields x 4 lanes
-  for (; k < m4; k += 4) {
-    const PairGroup p = load_group(sph, vel, omg, inv_m, row, nbr, sx, sy, sz, k);
+  for (std::uint32_t k = 0; k < m4; k += 4) {
+    const PairGroup p = load_group(in.sph, in.vel, in.omg, in.inv_m, row, nbr, sx, sy, sz, k);
     const PairGeometry<D4> g =
         lane_geometry(len, half, p.xi, p.yi, p.zi, p.ri, p.xj, p.yj, p.zj, p.rj, p.inv_mi,
                       p.inv_mj, p.vix, p.viy, p.viz, p.vjx, p.vjy, p.vjz, p.wix, p.wiy, p.wiz,
@@ -378,23 +359,8 @@ __attribute__((target("avx2"), noinline)) std::uint32_t pair_pass_avx2(
     touching_pairs += static_cast<std::uint32_t>(
         __builtin_popcount(_mm256_movemask_pd(_mm256_castsi256_pd(__m256i(touching)))));
   }
-  const double len_s[3] = {in.len[0], in.len[1], in.len[2]};
-  const double half_s[3] = {in.half[0], in.half[1], in.half[2]};
-  for (; k < m; ++k) {  // the last pairs of the block, one by one (the same operations)
-    const std::uint32_t i = row[k], j = nbr[k];
-    double s_x = sx[k], s_y = sy[k], s_z = sz[k];
-    const bool touching = lane_pair<kVdw>(
-        law, vdw, mu, dt, len_s, half_s, sph[i].x, sph[i].y, sph[i].z, sph[i].r, sph[j].x,
-        sph[j].y, sph[j].z, sph[j].r, inv_m[i], inv_m[j], vel[3 * i], vel[3 * i + 1],
-        vel[3 * i + 2], vel[3 * j], vel[3 * j + 1], vel[3 * j + 2], omg[3 * i], omg[3 * i + 1],
-        omg[3 * i + 2], omg[3 * j], omg[3 * j + 1], omg[3 * j + 2], s_x, s_y, s_z,
-        out.fx[k], out.fy[k], out.fz[k], out.tx[k], out.ty[k], out.tz[k], out.overlap[k]);
-    sx[k] = s_x;
-    sy[k] = s_y;
-    sz[k] = s_z;
-    touching_pairs += touching ? 1u : 0u;
-  }
-  return touching_pairs;
+  // The last pairs of the block: the baseline pass (the same operations per pair).
+  return touching_pairs + pair_pass<kVdw>(law, vdw, dt, in, s0 + m4, s1, out, m4);
 }
 #endif
 
