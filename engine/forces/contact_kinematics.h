@@ -65,18 +65,19 @@ struct ContactForce {
 // outputs: f_n and F_t.
 template <class T>
 [[gnu::always_inline]] inline void voigt_force_xyz(T nx, T ny, T nz, T overlap, T vx, T vy, T vz,
-                            const BasicContactCoefficients<T>& k, double mu, double dt_s, T& sx,
-                            T& sy, T& sz, T& f_n, T& ftx, T& fty, T& ftz) {
+                                                   const BasicContactCoefficients<T>& k, double mu,
+                                                   double dt_s, T& sx, T& sy, T& sz, T& f_n, T& ftx,
+                                                   T& fty, T& ftz) {
   using L = Lanes<T>;
   const T dt = L::splat(dt_s);
   const T v_n = vx * nx + vy * ny + vz * nz;
   const T vtx = vx - v_n * nx, vty = vy - v_n * ny, vtz = vz - v_n * nz;
-  f_n = k.k_n * overlap - k.c_n * v_n;                          // eq. (3)
+  f_n = k.k_n * overlap - k.c_n * v_n;  // eq. (3)
   const T sn = sx * nx + sy * ny + sz * nz;
-  const T rx = sx + (vtx * dt - sn * nx);                       // rotated and incremented xi
+  const T rx = sx + (vtx * dt - sn * nx);  // rotated and incremented xi
   const T ry = sy + (vty * dt - sn * ny);
   const T rz = sz + (vtz * dt - sn * nz);
-  const T tx = -(k.k_t * rx + k.c_t * vtx);                     // eq. (4), before the cap
+  const T tx = -(k.k_t * rx + k.c_t * vtx);  // eq. (4), before the cap
   const T ty = -(k.k_t * ry + k.c_t * vty);
   const T tz = -(k.k_t * rz + k.c_t * vtz);
   const T cap = L::splat(mu) * L::abs(f_n);
@@ -103,8 +104,8 @@ inline ContactForce voigt_force(const Vec3& n, double overlap, const Vec3& v_rel
                                 Vec3& spring) {
   double sx = spring.x(), sy = spring.y(), sz = spring.z();
   double f_n, ftx, fty, ftz;
-  voigt_force_xyz(n.x(), n.y(), n.z(), overlap, v_rel.x(), v_rel.y(), v_rel.z(), k, mu, dt_s,
-                  sx, sy, sz, f_n, ftx, fty, ftz);
+  voigt_force_xyz(n.x(), n.y(), n.z(), overlap, v_rel.x(), v_rel.y(), v_rel.z(), k, mu, dt_s, sx,
+                  sy, sz, f_n, ftx, fty, ftz);
   spring = Vec3(sx, sy, sz);
   return {f_n, Vec3(ftx, fty, ftz)};
 }

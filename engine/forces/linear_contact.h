@@ -33,19 +33,18 @@ class LinearContact {
   }
 
   template <class T>
-  [[gnu::always_inline]] BasicContactCoefficients<T> coefficients(T /*overlap*/, T /*r_eff*/, T m_eff) const {
+  [[gnu::always_inline]] BasicContactCoefficients<T> coefficients(T /*overlap*/, T /*r_eff*/,
+                                                                  T m_eff) const {
     using L = Lanes<T>;
-    return {L::splat(p_.k_n_N_per_m), m_eff * L::splat(p_.gamma_n_per_s),
-            L::splat(p_.k_t_N_per_m), m_eff * L::splat(p_.gamma_t_per_s)};
+    return {L::splat(p_.k_n_N_per_m), m_eff * L::splat(p_.gamma_n_per_s), L::splat(p_.k_t_N_per_m),
+            m_eff * L::splat(p_.gamma_t_per_s)};
   }
   double friction() const { return p_.friction; }
 
   double normal_tangent_stiffness(double, double) const { return p_.k_n_N_per_m; }
   double tangential_stiffness(double, double) const { return p_.k_t_N_per_m; }
   double normal_damping(double, double m_eff, double) const { return m_eff * p_.gamma_n_per_s; }
-  double tangential_damping(double, double m_eff, double) const {
-    return m_eff * p_.gamma_t_per_s;
-  }
+  double tangential_damping(double, double m_eff, double) const { return m_eff * p_.gamma_t_per_s; }
   const LinearContactParams& params() const { return p_; }
   static const char* law_name() { return "linear_contact"; }
 

@@ -5,11 +5,11 @@
 
 #include "forces/particle_contacts.h"
 
+#include <omp.h>
+
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-
-#include <omp.h>
 
 #include "core/error.h"
 #include "forces/linear_contact.h"
@@ -22,8 +22,8 @@ double damped_critical_time_step(double omega0_per_s, double zeta) {
 }
 
 template <class Law>
-ParticleContacts<Law>::ParticleContacts(const Law& law, const VanDerWaalsParams& vdw,
-                                        double skin_m, double near_skin_m)
+ParticleContacts<Law>::ParticleContacts(const Law& law, const VanDerWaalsParams& vdw, double skin_m,
+                                        double near_skin_m)
     : law_(law),
       vdw_(vdw),
       list_(NeighborSettings{.radius_scale = 1.0, .extra_m = vdw_.reach_m(), .skin_m = skin_m}),
@@ -41,8 +41,8 @@ void PairResults::reserve(std::size_t pairs) {
 // What the pair pass reads: particle arrays, the list, and the periodic lengths.
 struct PairInputs {
   const PaddedSphere* sph;
-  const double* vel;    // 3 per particle
-  const double* omg;    // 3 per particle
+  const double* vel;  // 3 per particle
+  const double* omg;  // 3 per particle
   const double* inv_m;
   const std::uint32_t* row;  // per slot
   const std::uint32_t* nbr;  // per slot
@@ -66,9 +66,8 @@ struct PairGeometry {
 
 template <class T>
 [[gnu::always_inline]] inline PairGeometry<T> lane_geometry(
-    const T (&len)[3], const T (&half)[3], T xi, T yi, T zi, T ri, T xj, T yj, T zj, T rj,
-    T inv_mi, T inv_mj, T vix, T viy, T viz, T vjx, T vjy, T vjz, T wix, T wiy, T wiz, T wjx,
-    T wjy, T wjz) {
+    const T (&len)[3], const T (&half)[3], T xi, T yi, T zi, T ri, T xj, T yj, T zj, T rj, T inv_mi,
+    T inv_mj, T vix, T viy, T viz, T vjx, T vjy, T vjz, T wix, T wiy, T wiz, T wjx, T wjy, T wjz) {
   using L = Lanes<T>;
   const T zero = L::splat(0.0);
   T dx = xi - xj, dy = yi - yj, dz = zi - zj;
@@ -115,8 +114,8 @@ template <bool kVdw, class T, class Law>
   const T safe_overlap = L::select(touching, g.overlap, zero);
   T f_n, ftx, fty, ftz;
   voigt_force_xyz(g.nx, g.ny, g.nz, safe_overlap, g.vx, g.vy, g.vz,
-                  law.coefficients(safe_overlap, g.r_eff, g.m_eff), mu, dt, s_x, s_y, s_z, f_n,
-                  ftx, fty, ftz);
+                  law.coefficients(safe_overlap, g.r_eff, g.m_eff), mu, dt, s_x, s_y, s_z, f_n, ftx,
+                  fty, ftz);
   f_n = L::select(touching, f_n, zero);
   ftx = L::select(touching, ftx, zero);
   fty = L::select(touching, fty, zero);
@@ -125,7 +124,8 @@ template <bool kVdw, class T, class Law>
   s_y = L::select(touching, s_y, zero);
   s_z = L::select(touching, s_z, zero);
   if constexpr (kVdw) {
-    f_n = f_n - vdw.attraction_select(-g.overlap, L::splat(2.0) * g.r_eff);  // 2R* = d_i d_j/(d_i+d_j)
+    f_n = f_n -
+          vdw.attraction_select(-g.overlap, L::splat(2.0) * g.r_eff);  // 2R* = d_i d_j/(d_i+d_j)
   }
   fx = f_n * g.nx + ftx;
   fy = f_n * g.ny + fty;
@@ -146,7 +146,7 @@ template <bool kVdw, class Law>
                                                       std::uint32_t s0, std::uint32_t s1,
                                                       PairResults& out,
                                                       std::uint32_t out_offset = 0) {
-  const Law law = law_in;  // local copies: the stores below cannot alias them, so the
+  const Law law = law_in;          // local copies: the stores below cannot alias them, so the
   const VanDerWaals vdw = vdw_in;  // law's constants (1 / k_t, ...) stay out of the loop
   const double mu = law.friction();
   const PaddedSphere* __restrict sph = in.sph;
@@ -182,11 +182,11 @@ template <bool kVdw, class Law>
 #pragma omp simd
   for (std::uint32_t k = 0; k < m; ++k) {
     const std::uint32_t i = row[k], j = nbr[k];
-    const PairGeometry<double> g = lane_geometry(
-        len, half, sph[i].x, sph[i].y, sph[i].z, sph[i].r, sph[j].x, sph[j].y, sph[j].z,
-        sph[j].r, inv_m[i], inv_m[j], vel[3 * i], vel[3 * i + 1], vel[3 * i + 2], vel[3 * j],
-        vel[3 * j + 1], vel[3 * j + 2], omg[3 * i], omg[3 * i + 1], omg[3 * i + 2], omg[3 * j],
-        omg[3 * j + 1], omg[3 * j + 2]);
+    const PairGeometry<double> g =
+        lane_geometry(len, half, sph[i].x, sph[i].y, sph[i].z, sph[i].r, sph[j].x, sph[j].y,
+                      sph[j].z, sph[j].r, inv_m[i], inv_m[j], vel[3 * i], vel[3 * i + 1],
+                      vel[3 * i + 2], vel[3 * j], vel[3 * j + 1], vel[3 * j + 2], omg[3 * i],
+                      omg[3 * i + 1], omg[3 * i + 2], omg[3 * j], omg[3 * j + 1], omg[3 * j + 2]);
     g_nx[k] = g.nx, g_ny[k] = g.ny, g_nz[k] = g.nz, g_ov[k] = g.overlap;
     g_re[k] = g.r_eff, g_me[k] = g.m_eff, g_vx[k] = g.vx, g_vy[k] = g.vy, g_vz[k] = g.vz;
   }
@@ -195,8 +195,8 @@ template <bool kVdw, class Law>
     const PairGeometry<double> g{g_nx[k], g_ny[k], g_nz[k], g_ov[k], g_re[k],
                                  g_me[k], g_vx[k], g_vy[k], g_vz[k]};
     double s_x = sx[k], s_y = sy[k], s_z = sz[k];
-    const bool touching = lane_law<kVdw>(law, vdw, mu, dt, g, s_x, s_y, s_z, fx[k], fy[k],
-                                         fz[k], tx[k], ty[k], tz[k]);
+    const bool touching = lane_law<kVdw>(law, vdw, mu, dt, g, s_x, s_y, s_z, fx[k], fy[k], fz[k],
+                                         tx[k], ty[k], tz[k]);
     ov[k] = g.overlap;
     sx[k] = s_x;
     sy[k] = s_y;
@@ -209,8 +209,8 @@ template <bool kVdw, class Law>
 // The same pass written for AVX2 (four pairs per iteration), on x86-64 builds for the
 // baseline, chosen at run time by the CPU: the particle records are loaded whole and
 // transposed into lanes instead of gathered value by value. Every lane runs lane_geometry()
-// and lane_law(), the code of the baseline pass, and AVX2 without fused multiply-adds rounds each operation as
-// SSE2 does, so the results do not depend on the CPU.
+// and lane_law(), the code of the baseline pass, and AVX2 without fused multiply-adds rounds each
+// operation as SSE2 does, so the results do not depend on the CPU.
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__AVX2__)
 #define MAGBRUSH_CONTACT_AVX2 1
 }  // namespace magbrush
@@ -218,14 +218,16 @@ template <bool kVdw, class Law>
 namespace magbrush {
 
 // Four doubles as a generic GCC vector: the operators and selects below need no target
-// option, so lane_geometry() and lane_law() on it can be inlined into the AVX2 pass (and compiled for AVX2 there).
+// option, so lane_geometry() and lane_law() on it can be inlined into the AVX2 pass (and compiled
+// for AVX2 there).
 using D4 = double __attribute__((vector_size(32)));
 using I4 = std::int64_t __attribute__((vector_size(32)));
 
 template <>
 struct Lanes<D4> {
   [[gnu::always_inline]] static D4 splat(double x) { return D4{x, x, x, x}; }
-  [[gnu::always_inline]] static D4 sqrt(D4 x) {  // correctly rounded per lane, as std::sqrt (vsqrtpd once inlined)
+  [[gnu::always_inline]] static D4 sqrt(
+      D4 x) {  // correctly rounded per lane, as std::sqrt (vsqrtpd once inlined)
     return D4{__builtin_sqrt(x[0]), __builtin_sqrt(x[1]), __builtin_sqrt(x[2]),
               __builtin_sqrt(x[3])};
   }
@@ -240,9 +242,9 @@ struct Lanes<D4> {
 
 // Columns c0..c3 of the 4 x 4 matrix whose rows are r0..r3.
 __attribute__((target("avx2"), always_inline)) inline void transpose4(__m256d r0, __m256d r1,
-                                                                  __m256d r2, __m256d r3,
-                                                                  __m256d& c0, __m256d& c1,
-                                                                  __m256d& c2, __m256d& c3) {
+                                                                      __m256d r2, __m256d r3,
+                                                                      __m256d& c0, __m256d& c1,
+                                                                      __m256d& c2, __m256d& c3) {
   const __m256d t0 = _mm256_unpacklo_pd(r0, r1), t1 = _mm256_unpackhi_pd(r0, r1);
   const __m256d t2 = _mm256_unpacklo_pd(r2, r3), t3 = _mm256_unpackhi_pd(r2, r3);
   c0 = _mm256_permute2f128_pd(t0, t2, 0x20);
@@ -302,8 +304,8 @@ __attribute__((target("avx2"), always_inline)) inline PairGroup load_group(
 
 template <bool kVdw, class Law>
 __attribute__((target("avx2"), noinline)) std::uint32_t pair_pass_avx2(
-    const Law& law_in, const VanDerWaals& vdw_in, double dt, const PairInputs& in,
-    std::uint32_t s0, std::uint32_t s1, PairResults& out) {
+    const Law& law_in, const VanDerWaals& vdw_in, double dt, const PairInputs& in, std::uint32_t s0,
+    std::uint32_t s1, PairResults& out) {
   using V = __m256d;
   const Law law = law_in;
   const VanDerWaals vdw = vdw_in;
@@ -325,10 +327,9 @@ __attribute__((target("avx2"), noinline)) std::uint32_t pair_pass_avx2(
   double* __restrict geo = out.geometry.data();  // per group of 4: 9 fields x 4 lanes
   for (std::uint32_t k = 0; k < m4; k += 4) {
     const PairGroup p = load_group(in.sph, in.vel, in.omg, in.inv_m, row, nbr, sx, sy, sz, k);
-    const PairGeometry<D4> g =
-        lane_geometry(len, half, p.xi, p.yi, p.zi, p.ri, p.xj, p.yj, p.zj, p.rj, p.inv_mi,
-                      p.inv_mj, p.vix, p.viy, p.viz, p.vjx, p.vjy, p.vjz, p.wix, p.wiy, p.wiz,
-                      p.wjx, p.wjy, p.wjz);
+    const PairGeometry<D4> g = lane_geometry(
+        len, half, p.xi, p.yi, p.zi, p.ri, p.xj, p.yj, p.zj, p.rj, p.inv_mi, p.inv_mj, p.vix, p.viy,
+        p.viz, p.vjx, p.vjy, p.vjz, p.wix, p.wiy, p.wiz, p.wjx, p.wjy, p.wjz);
     double* at = geo + 9 * k;
     const D4 fields[9] = {g.nx, g.ny, g.nz, g.overlap, g.r_eff, g.m_eff, g.vx, g.vy, g.vz};
     for (int f = 0; f < 9; ++f) _mm256_storeu_pd(at + 4 * f, V(fields[f]));
@@ -532,7 +533,8 @@ void ParticleContacts<Law>::partition(int threads) {
   for (std::size_t i = 0; i < n && t < static_cast<std::size_t>(threads); i += kBlockRows) {
     // Cost of rows [0, i): their pairs plus one per row.
     const double done = static_cast<double>(off[i]) + static_cast<double>(i);
-    while (t < static_cast<std::size_t>(threads) && done >= total * t / threads) row_begin_[t++] = i;
+    while (t < static_cast<std::size_t>(threads) && done >= total * t / threads)
+      row_begin_[t++] = i;
   }
   partition_build_ = near_builds_;
   partition_threads_ = threads;

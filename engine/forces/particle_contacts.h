@@ -44,11 +44,11 @@
 namespace magbrush {
 
 struct ContactStatistics {
-  std::int64_t contacts = 0;        // particle pairs in contact at the last compute
-  std::int64_t listed_pairs = 0;    // pairs in the neighbour list
-  std::int64_t list_builds = 0;     // neighbour list builds so far
-  std::int64_t near_pairs = 0;      // pairs in the near list (the pair loop's pairs)
-  std::int64_t near_builds = 0;     // near list filters so far
+  std::int64_t contacts = 0;      // particle pairs in contact at the last compute
+  std::int64_t listed_pairs = 0;  // pairs in the neighbour list
+  std::int64_t list_builds = 0;   // neighbour list builds so far
+  std::int64_t near_pairs = 0;    // pairs in the near list (the pair loop's pairs)
+  std::int64_t near_builds = 0;   // near list filters so far
 };
 
 // Position and radius of a particle in one 32-byte record (built once per compute()).

@@ -17,9 +17,9 @@
 namespace magbrush {
 
 struct VanDerWaalsParams {
-  double hamaker_J = 7.9e-20;   // A
-  double min_gap_m = 0.4e-9;    // h in contact
-  double cutoff_gap_m = 1e-7;   // no force beyond this gap
+  double hamaker_J = 7.9e-20;  // A
+  double min_gap_m = 0.4e-9;   // h in contact
+  double cutoff_gap_m = 1e-7;  // no force beyond this gap
   bool enabled = true;
 };
 

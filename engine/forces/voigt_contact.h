@@ -41,16 +41,17 @@ class VoigtContact {
     require_range("friction coefficient", m.friction, 0.0, 10.0);
     require_range("damping_ratio", m.damping_ratio, 0.0, 10.0);
     const double e = m.young_modulus_Pa, nu = m.poisson_ratio;
-    kn_per_b_ = 2.0 / 3.0 * e / (1.0 - nu * nu);                  // eq. (5)
+    kn_per_b_ = 2.0 / 3.0 * e / (1.0 - nu * nu);                    // eq. (5)
     kt_per_b_ = 8.0 / (2.0 * (1.0 + nu)) * e / (2.0 * (2.0 - nu));  // eq. (6)
-    eta_ratio_ = std::sqrt(kt_per_b_ / kn_per_b_);                 // eq. (8)
+    eta_ratio_ = std::sqrt(kt_per_b_ / kn_per_b_);                  // eq. (8)
   }
 
   // eqs. (5)-(8) at overlap delta: b = sqrt(R* delta).
   template <class T>
-  [[gnu::always_inline]] BasicContactCoefficients<T> coefficients(T overlap, T r_eff, T m_eff) const {
+  [[gnu::always_inline]] BasicContactCoefficients<T> coefficients(T overlap, T r_eff,
+                                                                  T m_eff) const {
     using L = Lanes<T>;
-    const T b = L::sqrt(r_eff * overlap);  // Hertz contact radius
+    const T b = L::sqrt(r_eff * overlap);   // Hertz contact radius
     const T k_n = L::splat(kn_per_b_) * b;  // eq. (5)
     const T eta_n = L::splat(2.0 * material_.damping_ratio) * L::sqrt(m_eff * k_n);  // eq. (7)
     return {k_n, eta_n, L::splat(kt_per_b_) * b, eta_n * L::splat(eta_ratio_)};  // eqs. (6), (8)
@@ -66,7 +67,8 @@ class VoigtContact {
     return kt_per_b_ * std::sqrt(r_eff * overlap);
   }
   double normal_damping(double r_eff, double m_eff, double overlap) const {
-    return 2.0 * material_.damping_ratio * std::sqrt(m_eff * kn_per_b_ * std::sqrt(r_eff * overlap));
+    return 2.0 * material_.damping_ratio *
+           std::sqrt(m_eff * kn_per_b_ * std::sqrt(r_eff * overlap));
   }
   double tangential_damping(double r_eff, double m_eff, double overlap) const {
     return normal_damping(r_eff, m_eff, overlap) * eta_ratio_;

@@ -1,9 +1,9 @@
 #include "sim/simulation.h"
 
+#include <omp.h>
+
 #include <cmath>
 #include <sstream>
-
-#include <omp.h>
 
 #include "core/error.h"
 #include "integrate/velocity_verlet.h"

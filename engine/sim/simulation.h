@@ -12,8 +12,9 @@
 // operations in the same order, so the same bits) and one pass over the particles is saved;
 // anything that looks at the particles from outside (particles(), kinetic_energy_J(), the
 // monitor) first completes it. Models with a uniform acceleration (gravity)
-// are not called: the drift pass starts the forces at m a (ForceModel::uniform_acceleration). The OpenMP thread count is set by
-// `threads`; results are bit-identical for the same input and thread count.
+// are not called: the drift pass starts the forces at m a (ForceModel::uniform_acceleration). The
+// OpenMP thread count is set by `threads`; results are bit-identical for the same input and thread
+// count.
 #pragma once
 
 #include <memory>
@@ -84,7 +85,10 @@ class Simulation {
   double integrate_seconds() const { return integrate_seconds_; }
   double kinetic_energy_J() const;
   // Restores the step counter and time (for checkpoints).
-  void set_clock(std::int64_t step, double time_s) { step_ = step; time_s_ = time_s; }
+  void set_clock(std::int64_t step, double time_s) {
+    step_ = step;
+    time_s_ = time_s;
+  }
 
  private:
   void compute_forces();

@@ -1,12 +1,12 @@
 #include "forces/particle_contacts.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <limits>
 #include <map>
 #include <random>
 #include <utility>
-
-#include <gtest/gtest.h>
 
 #include "core/error.h"
 #include "forces/linear_contact.h"
@@ -72,8 +72,8 @@ TEST(ParticleContacts, ForcesMatchPairwiseReferenceWithPeriodicImagesAndAttracti
     settings.threads = threads;
     const VanDerWaalsParams vdw{};  // on: Hamaker 7.9e-20 J, with its cutoff gap
     Simulation sim(dense_gas(7), periodic_cube(), settings);
-    auto& model = sim.add(std::make_unique<ParticleContacts<VoigtContact>>(VoigtContact({}), vdw,
-                                                                           1e-6, near_skin_m));
+    auto& model = sim.add(
+        std::make_unique<ParticleContacts<VoigtContact>>(VoigtContact({}), vdw, 1e-6, near_skin_m));
     sim.setup();
     sim.run(1500);  // 15 us: particles travel ~5 um, gaps start at ~1 um
     const ParticleStore p = sim.particles();
@@ -108,9 +108,10 @@ TEST(ParticleContacts, ForcesMatchPairwiseReferenceWithPeriodicImagesAndAttracti
         if (overlap > 0.0) {
           ++touching;
           if (raw != d) ++imaged;
-          const Vec3 v_rel = p.velocity[i] - p.velocity[j] -
-                             (p.radius[i] * p.angular_velocity[i] +
-                              p.radius[j] * p.angular_velocity[j]).cross(n_ij);
+          const Vec3 v_rel =
+              p.velocity[i] - p.velocity[j] -
+              (p.radius[i] * p.angular_velocity[i] + p.radius[j] * p.angular_velocity[j])
+                  .cross(n_ij);
           const double m_eff = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j]);
           auto it = before.find({i, j});
           ASSERT_NE(it, before.end()) << "touching pair " << i << "-" << j << " not listed";
@@ -189,8 +190,8 @@ TEST(ParticleContacts, NearListGivesTheSameBitsAsTheWholeList) {
 // A negative near skin is refused, naming the parameter.
 TEST(ParticleContacts, RejectsNegativeNearSkin) {
   try {
-    ParticleContacts<LinearContact> m(LinearContact({}), VanDerWaalsParams{.enabled = false},
-                                      1e-6, -1e-7);
+    ParticleContacts<LinearContact> m(LinearContact({}), VanDerWaalsParams{.enabled = false}, 1e-6,
+                                      -1e-7);
     FAIL() << "accepted a negative near skin";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("near_skin_m"), std::string::npos) << e.what();
@@ -206,8 +207,8 @@ TEST(ParticleContacts, BaselineAndAvx2BuildsGiveTheSameBits) {
     SimulationSettings settings;
     settings.dt_s = 2e-9;
     Simulation sim(dense_gas(3), periodic_cube(), settings);
-    sim.add(std::make_unique<ParticleContacts<VoigtContact>>(VoigtContact({}),
-                                                             VanDerWaalsParams{}, 1e-6));
+    sim.add(std::make_unique<ParticleContacts<VoigtContact>>(VoigtContact({}), VanDerWaalsParams{},
+                                                             1e-6));
     sim.add(std::make_unique<ParticleContacts<LinearContact>>(
         LinearContact({}), VanDerWaalsParams{.enabled = false}, 1e-6));
     sim.setup();
