@@ -95,8 +95,11 @@ ContactScene read_lammps_packing(const std::string& path) {
 
 ContactScene build_contact_packing(int n, std::uint64_t seed, int threads) {
   // A loose jittered lattice (spacing 1.1 d) over the box's x-z cross-section, tall enough to
-  // hold n spheres, then settled under gravity with the benchmark law. Settling starts close to
-  // the floor, so a few thousand steps at a larger step bring the bed to rest.
+  // hold n spheres, then settled under gravity with the benchmark law without friction: the
+  // reference bed fills 0.64 of its height (random close packing), which a frictional pour
+  // does not reach (2.9 contacts per particle in the timed window against the reference's
+  // 3.8; frictionless, 3.3). Settling starts close to the floor, so a few thousand steps at
+  // a larger step bring the bed nearly to rest.
   ContactScene scene;
   scene.box = bench_box();
   const double d = kBenchDiameter_m;
@@ -123,7 +126,9 @@ ContactScene build_contact_packing(int n, std::uint64_t seed, int threads) {
   s.threads = threads;
   s.stability.check_every = 1000;
   Simulation sim(std::move(p), settle_box, s);
-  const LinearContact law(benchmark_contact_law());
+  LinearContactParams pour = benchmark_contact_law();
+  pour.friction = 0.0;
+  const LinearContact law(pour);
   sim.add(std::make_unique<ParticleContacts<LinearContact>>(law, VanDerWaalsParams{.enabled = false},
                                                             5e-6));
   std::vector<Wall> walls{{"floor", PlaneWall{}},
@@ -138,7 +143,7 @@ ContactScene build_contact_packing(int n, std::uint64_t seed, int threads) {
     sim.run(1000);
     const double mean_v2 = 2.0 * sim.kinetic_energy_J() /
                            (static_cast<double>(n) * sim.particles().mass[0]);
-    if (chunk >= 10 && mean_v2 < 1e-6) break;
+    if (chunk >= 10 && mean_v2 < 1e-8) break;
   }
   scene.particles = sim.particles();
   for (auto& v : scene.particles.velocity) v.setZero();
