@@ -15,22 +15,24 @@
 // filter, and its spring is zero. With near_skin_m >= skin_m the near list is the whole list.
 //
 // The pair loop (one code path, with or without van der Waals) works on blocks of 64
-// particles in two passes per block: (1) one SIMD loop over every listed pair of the block,
-// flat across rows: the pair's positions, radii, velocities and spins are read from the
-// particle arrays (gathers), the minimum image taken branch-free, and the contact law and the
-// attraction evaluated with the contact as a mask (a pair out of reach gets zero force and a
-// reset spring; no branch, so no misprediction on the 1 in 3 listed pairs not touching); the
-// springs are read and written in place, as arrays parallel to the list; on an x86-64
-// baseline build the loop is compiled twice, for SSE2 and for AVX2, and the CPU picks at run
-// time (the results are the same); (2) forces and torques are scattered in pair order, those
-// of a row's own particle summed in registers.
+// particles in two passes per block: (1) a SIMD pass over every near pair of the block, flat
+// across rows, in two loops through an L1 buffer: the geometry (positions, radii, velocities
+// and spins read from the particle arrays, the minimum image taken branch-free), then the
+// contact law and the attraction with the contact as a mask (a pair apart gets zero force and
+// a reset spring; no branch, so no misprediction on pairs not touching); the springs are read
+// and written in place, as arrays parallel to the list. On an x86-64 baseline build the pass
+// exists twice, compiled for SSE2 and written for AVX2 (whole particle records loaded and
+// transposed into lanes), picked by the CPU at run time; both run the same arithmetic per
+// lane (templates on a lane type), so the results are the same. (2) Forces and torques are
+// scattered in pair order, those of a row's own particle summed in registers.
 //
-// Threads own contiguous row ranges, balanced by listed pairs at each list build. A thread
-// writes the forces of its own rows directly; a contribution to a partner owned by a later
-// thread (pairs straddling a range boundary: a thin layer, since particles are kept in spatial
-// order) is deferred and added after the parallel region in thread order. So no per-thread
-// force arrays and no reduction pass are needed, and a run is bit-identical for a given thread
-// count (the order of the floating-point sums, and so the last bits, differs between counts).
+// Threads own contiguous row ranges, balanced by near pairs at each filter. A thread writes
+// the forces of its own rows directly; a contribution to a partner owned by a later thread
+// (pairs straddling a range boundary: a thin layer, since particles are kept in spatial order)
+// is deferred and, after a barrier, added by the partner's thread, from the earlier threads in
+// thread order. So no per-thread force arrays and no reduction pass are needed, and a run is
+// bit-identical for a given thread count (the order of the floating-point sums, and so the
+// last bits, differs between counts).
 #pragma once
 
 #include <limits>
@@ -60,7 +62,7 @@ struct alignas(32) PaddedSphere {
 // torques are -r_i and -r_j times it) and the overlap (< 0 apart).
 struct PairResults {
   std::vector<double> fx, fy, fz, tx, ty, tz, overlap;
-  std::vector<double> geometry;  // the AVX2 pass's pair geometry, 9 values per pair
+  std::vector<double> geometry;  // the pair geometry between the pass's two loops, 9 per pair
   void reserve(std::size_t pairs);
 };
 
