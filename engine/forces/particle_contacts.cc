@@ -49,8 +49,7 @@ struct PairInputs {
   double* sx;                // springs, per slot (in and out)
   double* sy;
   double* sz;
-  // Per axis: the box length and half of it on periodic axes; 0 and +inf on the others, so
-  // that the same selects leave those components alone.
+  // Per axis: the periodic lengths (periodic_lengths()).
   double len[3];
   double half[3];
 };
@@ -64,20 +63,36 @@ struct PairGeometry {
   T vx, vy, vz;  // relative velocity of the contact points
 };
 
+// Minimum image of (dx, dy, dz), as Box::minimum_image (|d| < 1.5 L), as selects: len and half
+// are the box length and half of it on periodic axes, 0 and +inf on the others (see
+// periodic_lengths()), so that the same selects leave those components alone.
 template <class T>
-[[gnu::always_inline]] inline PairGeometry<T> lane_geometry(
-    const T (&len)[3], const T (&half)[3], T xi, T yi, T zi, T ri, T xj, T yj, T zj, T rj, T inv_mi,
-    T inv_mj, T vix, T viy, T viz, T vjx, T vjy, T vjz, T wix, T wiy, T wiz, T wjx, T wjy, T wjz) {
+[[gnu::always_inline]] inline void minimum_image_lanes(T& dx, T& dy, T& dz, const T (&len)[3],
+                                                       const T (&half)[3]) {
   using L = Lanes<T>;
   const T zero = L::splat(0.0);
-  T dx = xi - xj, dy = yi - yj, dz = zi - zj;
-  // Minimum image, as Box::minimum_image (|d| < 1.5 L), as selects.
   dx = dx - L::select(dx > half[0], len[0], zero);
   dx = dx + L::select(dx < -half[0], len[0], zero);
   dy = dy - L::select(dy > half[1], len[1], zero);
   dy = dy + L::select(dy < -half[1], len[1], zero);
   dz = dz - L::select(dz > half[2], len[2], zero);
   dz = dz + L::select(dz < -half[2], len[2], zero);
+}
+
+inline void periodic_lengths(const Box& box, double (&len)[3], double (&half)[3]) {
+  for (int a = 0; a < 3; ++a) {
+    len[a] = box.periodic[a] ? box.hi[a] - box.lo[a] : 0.0;
+    half[a] = box.periodic[a] ? 0.5 * len[a] : std::numeric_limits<double>::infinity();
+  }
+}
+
+template <class T>
+[[gnu::always_inline]] inline PairGeometry<T> lane_geometry(
+    const T (&len)[3], const T (&half)[3], T xi, T yi, T zi, T ri, T xj, T yj, T zj, T rj, T inv_mi,
+    T inv_mj, T vix, T viy, T viz, T vjx, T vjy, T vjz, T wix, T wiy, T wiz, T wjx, T wjy, T wjz) {
+  using L = Lanes<T>;
+  T dx = xi - xj, dy = yi - yj, dz = zi - zj;
+  minimum_image_lanes(dx, dy, dz, len, half);
   const T dist = L::sqrt(dx * dx + dy * dy + dz * dz);
   // One division for both 1/dist and m* = 1 / (1/m_i + 1/m_j).
   const T ims = inv_mi + inv_mj;
@@ -425,18 +440,6 @@ void ParticleContacts<Law>::set_springs(const std::vector<Vec3>& springs) {
   near_valid_ = false;  // filtered again, with these springs, at the next compute()
 }
 
-// The largest displacement of a particle from `ref` (minimum image), squared.
-inline double max_displacement2(const ParticleStore& p, const Box& box,
-                                const std::vector<Vec3>& ref) {
-  double worst = 0.0;
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    Vec3 d = p.position[i] - ref[i];
-    box.minimum_image(d);
-    worst = std::max(worst, d.squaredNorm());
-  }
-  return worst;
-}
-
 // Brings the neighbour list up to date if the near list could miss pairs, then filters the
 // near list from it. Runs when some particle moved more than near_skin / 2 since the last
 // filter (or, without a near list, skin / 2 since the list's build), or on a stale list.
@@ -453,14 +456,9 @@ void ParticleContacts<Law>::filter_near_list(const ParticleStore& p, const Box& 
       spring_z_[near_slot_[e]] = near_sz_[e];
     }
   }
-  bool rebuild = list_.stale() || list_.builds() == 0 || list_.positions_at_build().size() != n;
-  if (!rebuild) {
-    const double limit = near_on ? 0.5 * (skin - near_skin_m_) : list_.rebuild_distance_m();
-    rebuild = max_displacement2(p, box, list_.positions_at_build()) > limit * limit;
-  }
-  if (rebuild) {
-    list_.invalidate();
-    list_.update(p, box);
+  const double limit = near_on ? 0.5 * (skin - near_skin_m_) : list_.rebuild_distance_m();
+  if (list_.needs_rebuild(p, box, limit)) {
+    list_.build(p, box);
     // Carry each pair's spring over to its new slot; new pairs start unloaded.
     const std::size_t pairs = list_.num_pairs();
     std::vector<double> mx(pairs, 0.0), my(pairs, 0.0), mz(pairs, 0.0);
@@ -545,6 +543,8 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   const std::size_t n = p.size();
   const int threads = omp_get_max_threads();
   const Box& box = ctx.box;
+  PairInputs in{};  // the pair pass's inputs; the list's arrays are set after the filter below
+  periodic_lengths(box, in.len, in.half);
 
   // The padded position+radius records and, in the same pass, the largest displacement since
   // the near list's filter (minimum image, branch-free).
@@ -555,23 +555,13 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
     const double* __restrict rad = p.radius.data();
     const bool have_ref = near_valid_ && near_reference_.size() == n;
     const Vec3* __restrict x0 = have_ref ? near_reference_.data() : pos;
-    double len[3], half[3];
-    for (int a = 0; a < 3; ++a) {
-      len[a] = box.periodic[a] ? box.hi[a] - box.lo[a] : 0.0;
-      half[a] = box.periodic[a] ? 0.5 * len[a] : std::numeric_limits<double>::infinity();
-    }
     double max_d2 = have_ref ? 0.0 : std::numeric_limits<double>::infinity();
 #pragma omp parallel for schedule(static) reduction(max : max_d2) if (threads > 1)
     for (std::size_t i = 0; i < n; ++i) {
       const double x = pos[i].x(), y = pos[i].y(), z = pos[i].z();
       sph[i] = PaddedSphere{x, y, z, rad[i]};
       double dx = x - x0[i].x(), dy = y - x0[i].y(), dz = z - x0[i].z();
-      dx -= dx > half[0] ? len[0] : 0.0;
-      dx += dx < -half[0] ? len[0] : 0.0;
-      dy -= dy > half[1] ? len[1] : 0.0;
-      dy += dy < -half[1] ? len[1] : 0.0;
-      dz -= dz > half[2] ? len[2] : 0.0;
-      dz += dz < -half[2] ? len[2] : 0.0;
+      minimum_image_lanes(dx, dy, dz, in.len, in.half);
       max_d2 = std::max(max_d2, dx * dx + dy * dy + dz * dz);
     }
     const bool near_on = near_skin_m_ < list_.settings().skin_m;
@@ -589,7 +579,6 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   const bool avx2 = use_avx2();
   std::int64_t contacts = 0;
 
-  PairInputs in{};
   in.sph = spheres_.data();
   in.vel = p.velocity.data()->data();
   in.omg = p.angular_velocity.data()->data();
@@ -599,10 +588,6 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   in.sx = near_sx_.data();
   in.sy = near_sy_.data();
   in.sz = near_sz_.data();
-  for (int a = 0; a < 3; ++a) {
-    in.len[a] = box.periodic[a] ? box.hi[a] - box.lo[a] : 0.0;
-    in.half[a] = box.periodic[a] ? 0.5 * in.len[a] : std::numeric_limits<double>::infinity();
-  }
   const PaddedSphere* __restrict sph = spheres_.data();
   Vec3* __restrict force = ctx.force.data();
   Vec3* __restrict torque = ctx.torque.data();

@@ -9,6 +9,7 @@
 #include "forces/linear_contact.h"
 #include "forces/particle_contacts.h"
 #include "forces/voigt_contact.h"
+#include "particles/displacement.h"
 
 namespace magbrush {
 namespace {
@@ -134,19 +135,9 @@ bool WallContacts<Law>::near_lists_valid(const ParticleStore& p) const {
   for (std::size_t w = 0; w < walls_.size(); ++w) {
     if (!same_surface(walls_[w], walls_at_build_[w])) return false;
   }
-  // Raw displacements (never shorter than the minimum image, so this only errs towards a
-  // rebuild, e.g. after a periodic wrap).
-  const Vec3* __restrict pos = p.position.data();
-  const Vec3* __restrict x0 = near_position_.data();
-  double max_d2 = 0.0;
-#pragma omp parallel for schedule(static) reduction(max : max_d2) if (n >= 4096)
-  for (std::size_t i = 0; i < n; ++i) {
-    const double dx = pos[i].x() - x0[i].x(), dy = pos[i].y() - x0[i].y(),
-                 dz = pos[i].z() - x0[i].z();
-    max_d2 = std::max(max_d2, dx * dx + dy * dy + dz * dz);
-  }
-  const double limit = 0.5 * near_skin_m_;
-  return max_d2 <= limit * limit;
+  // Raw displacements, in a box without periodic axes (never shorter than the minimum image,
+  // so this only errs towards a rebuild, e.g. after a periodic wrap).
+  return !moved_beyond(p.position, near_position_, Box{}, 0.5 * near_skin_m_);
 }
 
 template <class Law>

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "particles/displacement.h"
 
 namespace magbrush {
 
@@ -15,21 +16,12 @@ NeighborList::NeighborList(NeighborSettings settings) : settings_(settings) {
 }
 
 bool NeighborList::needs_rebuild(const ParticleStore& p, const Box& box) const {
+  return needs_rebuild(p, box, rebuild_distance_m());
+}
+
+bool NeighborList::needs_rebuild(const ParticleStore& p, const Box& box, double limit_m) const {
   if (stale_ || builds_ == 0 || position_at_build_.size() != p.size()) return true;
-  const double limit2 = 0.25 * settings_.skin_m * settings_.skin_m;
-  const std::size_t n = p.size();
-  bool moved = false;
-#pragma omp parallel for schedule(static) reduction(|| : moved)
-  for (std::size_t i = 0; i < n; ++i) {
-    // The minimum image never lengthens d, so it is needed only when the raw displacement
-    // exceeds the limit (rare: a particle that moved, or wrapped across a periodic face).
-    Vec3 d = p.position[i] - position_at_build_[i];
-    if (d.squaredNorm() > limit2) {
-      box.minimum_image(d);
-      if (d.squaredNorm() > limit2) moved = true;
-    }
-  }
-  return moved;
+  return moved_beyond(p.position, position_at_build_, box, limit_m);
 }
 
 bool NeighborList::update(const ParticleStore& p, const Box& box) {

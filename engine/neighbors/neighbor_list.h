@@ -43,6 +43,9 @@ class NeighborList {
   // True when never built, when the particle count changed, or when some particle moved more
   // than skin/2 since the last build.
   bool needs_rebuild(const ParticleStore& p, const Box& box) const;
+  // The same with another displacement limit than skin/2 (a stricter one, for a list filtered
+  // from this one with a smaller skin).
+  bool needs_rebuild(const ParticleStore& p, const Box& box, double limit_m) const;
 
   // Rebuilds when needs_rebuild(); returns whether it did.
   bool update(const ParticleStore& p, const Box& box);
