@@ -283,19 +283,24 @@ TEST(Simulation, RejectsBadParameters) {
   EXPECT_THROW(Simulation(ParticleStore{}, Box{}, SimulationSettings{.dt_s = 0.0}), Error);
 }
 
+// A periodic gas of 125 carriers (spacing 51 um, 0.2 m/s) with the paper's contact law and
+// van der Waals, at dt = 1e-8 s; the caller adds further models and calls setup().
+std::unique_ptr<Simulation> voigt_gas(std::uint64_t seed, SimulationSettings s) {
+  s.dt_s = 1e-8;
+  auto sim =
+      std::make_unique<Simulation>(random_gas(5, 51e-6, 0.2, seed), periodic_cube(5 * 51e-6), s);
+  sim->add(std::make_unique<ParticleContacts<VoigtContact>>(VoigtContact({}), VanDerWaalsParams{},
+                                                            2e-6));
+  return sim;
+}
+
 // The same input and thread count give bit-identical states (run twice, two threads).
 TEST(Simulation, BitIdenticalRerunsForFixedThreadCount) {
   auto run = [](int threads) {
-    ParticleStore p = random_gas(5, 51e-6, 0.2, 11);
-    SimulationSettings s;
-    s.dt_s = 1e-8;
-    s.threads = threads;
-    Simulation sim(std::move(p), periodic_cube(5 * 51e-6), s);
-    sim.add(std::make_unique<ParticleContacts<VoigtContact>>(VoigtContact({}),
-                                                             VanDerWaalsParams{}, 2e-6));
-    sim.setup();
-    sim.run(3000);
-    return sim.particles();
+    auto sim = voigt_gas(11, SimulationSettings{.threads = threads});
+    sim->setup();
+    sim->run(3000);
+    return sim->particles();
   };
   for (int threads : {1, 2}) {
     const ParticleStore a = run(threads), b = run(threads);
@@ -313,12 +318,8 @@ TEST(Simulation, BitIdenticalRerunsForFixedThreadCount) {
 TEST(Simulation, DeferredHalfKickGivesTheSameBitsAsCompletingEveryStep) {
   auto make = [] {
     SimulationSettings s;
-    s.dt_s = 1e-8;
     s.stability.check_every = 7;  // checks (which complete the kick) at steps between runs
-    auto sim = std::make_unique<Simulation>(random_gas(5, 51e-6, 0.2, 13),
-                                            periodic_cube(5 * 51e-6), s);
-    sim->add(std::make_unique<ParticleContacts<VoigtContact>>(VoigtContact({}),
-                                                              VanDerWaalsParams{}, 2e-6));
+    auto sim = voigt_gas(13, s);
     sim->add(std::make_unique<Gravity>(Vec3(0, -9.81, 0)));
     sim->setup();
     return sim;
