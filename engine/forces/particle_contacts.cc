@@ -31,13 +31,6 @@ ParticleContacts<Law>::ParticleContacts(const Law& law, const VanDerWaalsParams&
   require_range("near_skin_m", near_skin_m, 0.0, std::numeric_limits<double>::infinity());
 }
 
-void PairResults::reserve(std::size_t pairs) {
-  if (fx.size() < pairs) {
-    for (auto* v : {&fx, &fy, &fz, &tx, &ty, &tz, &overlap}) v->resize(pairs);
-    geometry.resize(9 * pairs);
-  }
-}
-
 // What the pair pass reads: particle arrays, the list, and the periodic lengths.
 struct PairInputs {
   const PaddedSphere* sph;
@@ -83,6 +76,17 @@ inline void periodic_lengths(const Box& box, double (&len)[3], double (&half)[3]
   for (int a = 0; a < 3; ++a) {
     len[a] = box.periodic[a] ? box.hi[a] - box.lo[a] : 0.0;
     half[a] = box.periodic[a] ? 0.5 * len[a] : std::numeric_limits<double>::infinity();
+  }
+}
+
+// PairGeometry's fields, the values per pair in PairResults::geometry between the two loops.
+constexpr int kGeometryFields = 9;
+static_assert(sizeof(PairGeometry<double>) == kGeometryFields * sizeof(double));
+
+void PairResults::reserve(std::size_t pairs) {
+  if (fx.size() < pairs) {
+    for (auto* v : {&fx, &fy, &fz, &tx, &ty, &tz, &overlap}) v->resize(pairs);
+    geometry.resize(kGeometryFields * pairs);
   }
 }
 
@@ -241,8 +245,8 @@ using I4 = std::int64_t __attribute__((vector_size(32)));
 template <>
 struct Lanes<D4> {
   [[gnu::always_inline]] static D4 splat(double x) { return D4{x, x, x, x}; }
-  [[gnu::always_inline]] static D4 sqrt(
-      D4 x) {  // correctly rounded per lane, as std::sqrt (vsqrtpd once inlined)
+  // Correctly rounded per lane, as std::sqrt (vsqrtpd once inlined).
+  [[gnu::always_inline]] static D4 sqrt(D4 x) {
     return D4{__builtin_sqrt(x[0]), __builtin_sqrt(x[1]), __builtin_sqrt(x[2]),
               __builtin_sqrt(x[3])};
   }
@@ -283,13 +287,12 @@ __attribute__((target("avx2"), always_inline)) inline void load_vec3x4(
 // The inputs of the four pairs at k0 in lanes.
 struct PairGroup {
   D4 xi, yi, zi, ri, xj, yj, zj, rj, inv_mi, inv_mj;
-  D4 vix, viy, viz, vjx, vjy, vjz, wix, wiy, wiz, wjx, wjy, wjz, sx, sy, sz;
+  D4 vix, viy, viz, vjx, vjy, vjz, wix, wiy, wiz, wjx, wjy, wjz;
 };
 
 __attribute__((target("avx2"), always_inline)) inline PairGroup load_group(
     const PaddedSphere* sph, const double* vel, const double* omg, const double* inv_m,
-    const std::uint32_t* row, const std::uint32_t* nbr, const double* sx, const double* sy,
-    const double* sz, std::uint32_t k0) {
+    const std::uint32_t* row, const std::uint32_t* nbr, std::uint32_t k0) {
   using V = __m256d;
   PairGroup g;
   const std::uint32_t i0 = row[k0], i1 = row[k0 + 1], i2 = row[k0 + 2], i3 = row[k0 + 3];
@@ -311,9 +314,6 @@ __attribute__((target("avx2"), always_inline)) inline PairGroup load_group(
   g.wjx = D4(c0), g.wjy = D4(c1), g.wjz = D4(c2);
   g.inv_mi = D4(_mm256_set_pd(inv_m[i3], inv_m[i2], inv_m[i1], inv_m[i0]));
   g.inv_mj = D4(_mm256_set_pd(inv_m[j3], inv_m[j2], inv_m[j1], inv_m[j0]));
-  g.sx = D4(_mm256_loadu_pd(sx + k0));
-  g.sy = D4(_mm256_loadu_pd(sy + k0));
-  g.sz = D4(_mm256_loadu_pd(sz + k0));
   return g;
 }
 
@@ -339,24 +339,22 @@ __attribute__((target("avx2"), noinline)) std::uint32_t pair_pass_avx2(
   // of dependent operations (square root, division; law, square root, division) is half as
   // long, so more iterations overlap in the out-of-order window than in one fused loop.
   const std::uint32_t m4 = m / 4 * 4;
-  double* __restrict geo = out.geometry.data();  // per group of 4: 9 fields x 4 lanes
+  double* __restrict geo = out.geometry.data();  // per group of 4: the fields x 4 lanes
   for (std::uint32_t k = 0; k < m4; k += 4) {
-    const PairGroup p = load_group(in.sph, in.vel, in.omg, in.inv_m, row, nbr, sx, sy, sz, k);
+    const PairGroup p = load_group(in.sph, in.vel, in.omg, in.inv_m, row, nbr, k);
     const PairGeometry<D4> g = lane_geometry(
         len, half, p.xi, p.yi, p.zi, p.ri, p.xj, p.yj, p.zj, p.rj, p.inv_mi, p.inv_mj, p.vix, p.viy,
         p.viz, p.vjx, p.vjy, p.vjz, p.wix, p.wiy, p.wiz, p.wjx, p.wjy, p.wjz);
-    double* at = geo + 9 * k;
-    const D4 fields[9] = {g.nx, g.ny, g.nz, g.overlap, g.r_eff, g.m_eff, g.vx, g.vy, g.vz};
-    for (int f = 0; f < 9; ++f) _mm256_storeu_pd(at + 4 * f, V(fields[f]));
+    double* at = geo + kGeometryFields * k;
+    const D4 fields[kGeometryFields] = {g.nx,    g.ny, g.nz, g.overlap, g.r_eff,
+                                        g.m_eff, g.vx, g.vy, g.vz};
+    for (int f = 0; f < kGeometryFields; ++f) _mm256_storeu_pd(at + 4 * f, V(fields[f]));
   }
   for (std::uint32_t q = 0; q < m4; q += 4) {
-    const double* at = geo + 9 * q;
-    PairGeometry<D4> g;
-    g.nx = D4(_mm256_loadu_pd(at)), g.ny = D4(_mm256_loadu_pd(at + 4));
-    g.nz = D4(_mm256_loadu_pd(at + 8)), g.overlap = D4(_mm256_loadu_pd(at + 12));
-    g.r_eff = D4(_mm256_loadu_pd(at + 16)), g.m_eff = D4(_mm256_loadu_pd(at + 20));
-    g.vx = D4(_mm256_loadu_pd(at + 24)), g.vy = D4(_mm256_loadu_pd(at + 28));
-    g.vz = D4(_mm256_loadu_pd(at + 32));
+    const double* at = geo + kGeometryFields * q;
+    D4 f[kGeometryFields];
+    for (int c = 0; c < kGeometryFields; ++c) f[c] = D4(_mm256_loadu_pd(at + 4 * c));
+    const PairGeometry<D4> g{f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8]};
     D4 s_x = D4(_mm256_loadu_pd(sx + q)), s_y = D4(_mm256_loadu_pd(sy + q)),
        s_z = D4(_mm256_loadu_pd(sz + q));
     D4 fx, fy, fz, tx, ty, tz;
