@@ -4,6 +4,14 @@ namespace magbrush {
 
 namespace {
 
+// Half a kick of one particle: eqs. (1) and (2) over dt/2. One function for kick() and both
+// kicks of kick_drift(), so that a deferred kick is the same operations as a separate one.
+inline void half_kick(Vec3& v, Vec3& w, const Vec3& f, const Vec3& t, double half, double inv_m,
+                      double inv_i) {
+  v += (half * inv_m) * f;  // eq. (1)
+  w += (half * inv_i) * t;  // eq. (2)
+}
+
 template <bool kPendingKick>
 void kick_drift_pass(ParticleStore& p, const Box& box, double dt_s,
                      const Vec3& body_accel_m_per_s2) {
@@ -22,12 +30,9 @@ void kick_drift_pass(ParticleStore& p, const Box& box, double dt_s,
   const double* __restrict inv_i = p.inv_inertia.data();
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
-    if constexpr (kPendingKick) {  // the previous step's closing half kick, as kick() does it
-      v[i] += (half * inv_m[i]) * f[i];
-      w[i] += (half * inv_i[i]) * t[i];
-    }
-    v[i] += (half * inv_m[i]) * f[i];  // eq. (1)
-    w[i] += (half * inv_i[i]) * t[i];  // eq. (2)
+    // The previous step's closing half kick, then this step's opening one.
+    if constexpr (kPendingKick) half_kick(v[i], w[i], f[i], t[i], half, inv_m[i], inv_i[i]);
+    half_kick(v[i], w[i], f[i], t[i], half, inv_m[i], inv_i[i]);
     x[i] += dt_s * v[i];
     if (any_periodic) b.wrap(x[i]);
     f[i] = m[i] * g;  // the next step's forces start from the body force
@@ -56,10 +61,7 @@ void kick(ParticleStore& p, double dt_s) {
   const double* __restrict inv_m = p.inv_mass.data();
   const double* __restrict inv_i = p.inv_inertia.data();
 #pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    v[i] += (half * inv_m[i]) * f[i];
-    w[i] += (half * inv_i[i]) * t[i];
-  }
+  for (std::size_t i = 0; i < n; ++i) half_kick(v[i], w[i], f[i], t[i], half, inv_m[i], inv_i[i]);
 }
 
 }  // namespace magbrush
