@@ -14,35 +14,19 @@ using nlohmann::json;
   throw Error(Code::kInvalidInput, message, Where{-1, -1, "", pointer});
 }
 
-// RFC 6901 escaping of one reference token: ~ as ~0, / as ~1.
-std::string escape_token(const std::string& key) {
-  std::string out;
-  for (char c : key) {
-    if (c == '~') {
-      out += "~0";
-    } else if (c == '/') {
-      out += "~1";
-    } else {
-      out += c;
-    }
-  }
-  return out;
-}
-
 void reject_unknown_keys(const json& object, const std::set<std::string>& allowed,
                          const std::string& pointer) {
   for (auto it = object.begin(); it != object.end(); ++it) {
     if (!allowed.count(it.key())) {
       std::string list;
       for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
-      fail(pointer + "/" + escape_token(it.key()),
+      fail((json::json_pointer(pointer) / it.key()).to_string(),
            "unknown field \"" + it.key() + "\" (allowed: " + list + ")");
     }
   }
 }
 
 const char* type_name(const json& v) { return v.type_name(); }
-
 
 std::string require_string(const json& object, const char* key, const std::string& pointer) {
   const json& v = object.at(key);
@@ -55,7 +39,8 @@ std::string require_string(const json& object, const char* key, const std::strin
 double require_number(const json& object, const char* key, const std::string& pointer) {
   if (!object.contains(key)) fail(pointer, std::string("missing field \"") + key + "\"");
   const json& v = object.at(key);
-  if (!v.is_number()) fail(pointer + "/" + key, std::string("must be a number, got ") + type_name(v));
+  if (!v.is_number())
+    fail(pointer + "/" + key, std::string("must be a number, got ") + type_name(v));
   const double d = v.get<double>();
   if (!std::isfinite(d)) fail(pointer + "/" + key, "must be finite");
   return d;
@@ -126,7 +111,8 @@ bool is_prefix_pointer(const std::string& prefix, const std::string& pointer) {
 }  // namespace
 
 SweepSpec parse_sweep_spec(const json& spec, std::size_t max_jobs) {
-  if (!spec.is_object()) fail("", std::string("a sweep spec must be an object, got ") + type_name(spec));
+  if (!spec.is_object())
+    fail("", std::string("a sweep spec must be an object, got ") + type_name(spec));
   reject_unknown_keys(spec, {"$schema", "name", "description", "base", "mode", "axes"}, "");
   SweepSpec sweep;
   if (spec.contains("$schema")) require_string(spec, "$schema", "");
@@ -147,20 +133,26 @@ SweepSpec parse_sweep_spec(const json& spec, std::size_t max_jobs) {
       fail("/mode", "must be \"grid\" or \"zip\", got \"" + mode + "\"");
     }
   }
-  if (!spec.contains("axes")) fail("", "missing field \"axes\" (a list of {pointer, values|range})");
+  if (!spec.contains("axes"))
+    fail("", "missing field \"axes\" (a list of {pointer, values|range})");
   const json& axes = spec["axes"];
   if (!axes.is_array()) fail("/axes", std::string("must be an array, got ") + type_name(axes));
-  if (axes.empty()) fail("/axes", "must have at least one axis (submit a job without axes to /jobs)");
+  if (axes.empty())
+    fail("/axes", "must have at least one axis (submit a job without axes to /jobs)");
   for (std::size_t i = 0; i < axes.size(); ++i) {
     const std::string where = "/axes/" + std::to_string(i);
     const json& a = axes[i];
-    if (!a.is_object()) fail(where, std::string("must be an object {pointer, values|range}, got ") + type_name(a));
+    if (!a.is_object())
+      fail(where, std::string("must be an object {pointer, values|range}, got ") + type_name(a));
     reject_unknown_keys(a, {"pointer", "values", "range"}, where);
-    if (!a.contains("pointer")) fail(where, "missing field \"pointer\" (a JSON pointer into the job spec)");
+    if (!a.contains("pointer"))
+      fail(where, "missing field \"pointer\" (a JSON pointer into the job spec)");
     SweepAxis axis;
     axis.pointer = require_string(a, "pointer", where);
     if (axis.pointer.empty() || axis.pointer[0] != '/') {
-      fail(where + "/pointer", "\"" + axis.pointer + "\" is not a JSON pointer into the job spec (it must start with /)");
+      fail(where + "/pointer",
+           "\"" + axis.pointer +
+               "\" is not a JSON pointer into the job spec (it must start with /)");
     }
     try {
       json::json_pointer check(axis.pointer);
@@ -168,7 +160,8 @@ SweepSpec parse_sweep_spec(const json& spec, std::size_t max_jobs) {
       fail(where + "/pointer", "\"" + axis.pointer + "\" is not a valid JSON pointer: " + e.what());
     }
     for (const auto& other : sweep.axes) {
-      if (is_prefix_pointer(other.pointer, axis.pointer) || is_prefix_pointer(axis.pointer, other.pointer)) {
+      if (is_prefix_pointer(other.pointer, axis.pointer) ||
+          is_prefix_pointer(axis.pointer, other.pointer)) {
         fail(where + "/pointer", "\"" + axis.pointer + "\" overlaps the axis \"" + other.pointer +
                                      "\" (each field may be swept by one axis only)");
       }
@@ -178,11 +171,13 @@ SweepSpec parse_sweep_spec(const json& spec, std::size_t max_jobs) {
     if (has_values == has_range) fail(where, "needs exactly one of \"values\" and \"range\"");
     if (has_values) {
       const json& values = a["values"];
-      if (!values.is_array()) fail(where + "/values", std::string("must be an array, got ") + type_name(values));
+      if (!values.is_array())
+        fail(where + "/values", std::string("must be an array, got ") + type_name(values));
       if (values.empty()) fail(where + "/values", "must not be empty");
       if (values.size() > max_jobs) {
-        throw SweepTooLarge("axis has " + std::to_string(values.size()) + " values, more than the " +
-                                std::to_string(max_jobs) + " jobs a sweep may have",
+        throw SweepTooLarge("axis has " + std::to_string(values.size()) +
+                                " values, more than the " + std::to_string(max_jobs) +
+                                " jobs a sweep may have",
                             where + "/values");
       }
       axis.values.assign(values.begin(), values.end());
@@ -204,11 +199,12 @@ SweepSpec parse_sweep_spec(const json& spec, std::size_t max_jobs) {
   }
   const std::size_t size = sweep_size(sweep);
   if (size > max_jobs) {
-    throw SweepTooLarge("sweep has " +
-                            (size == std::numeric_limits<std::size_t>::max() ? std::string("too many")
-                                                                              : std::to_string(size)) +
-                            " jobs, more than the maximum of " + std::to_string(max_jobs),
-                        "/axes");
+    throw SweepTooLarge(
+        "sweep has " +
+            (size == std::numeric_limits<std::size_t>::max() ? std::string("too many")
+                                                             : std::to_string(size)) +
+            " jobs, more than the maximum of " + std::to_string(max_jobs),
+        "/axes");
   }
   return sweep;
 }
@@ -226,7 +222,8 @@ std::vector<SweepJob> expand_sweep(const SweepSpec& sweep, const JobValidator& v
   try {
     base = validate(sweep.base);
   } catch (const Error& e) {
-    throw Error(e.code(), "base job spec: " + e.message(), Where{-1, -1, "", "/base" + e.where().pointer});
+    throw Error(e.code(), "base job spec: " + e.message(),
+                Where{-1, -1, "", "/base" + e.where().pointer});
   }
   const std::size_t n = sweep_size(sweep);
   std::vector<SweepJob> jobs;
@@ -271,7 +268,8 @@ std::vector<SweepJob> expand_sweep(const SweepSpec& sweep, const JobValidator& v
           break;
         }
       }
-      throw Error(e.code(), "sweep job " + std::to_string(j) + " (" + described + "): " + e.message(),
+      throw Error(e.code(),
+                  "sweep job " + std::to_string(j) + " (" + described + "): " + e.message(),
                   Where{-1, -1, "", pointer});
     }
     jobs.push_back(std::move(job));
