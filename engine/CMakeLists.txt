@@ -14,8 +14,7 @@ endforeach()
 add_library(magbrush_engine STATIC ${ENGINE_SOURCES} ${CMAKE_BINARY_DIR}/generated/build_info.cc)
 add_dependencies(magbrush_engine magbrush_build_info)
 target_include_directories(magbrush_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(magbrush_engine PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
-  OpenMP::OpenMP_CXX)
+target_link_libraries(magbrush_engine PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX)
 
 function(magbrush_engine_module name dir)
   file(GLOB_RECURSE s CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*.cc)
@@ -28,7 +27,7 @@ function(magbrush_engine_module name dir)
   endif()
 endfunction()
 
-magbrush_engine_module(magbrush_io io hdf5::hdf5)
+magbrush_engine_module(magbrush_io io hdf5::hdf5 nlohmann_json::nlohmann_json)
 magbrush_engine_module(magbrush_render render PkgConfig::CAIRO)
 magbrush_engine_module(magbrush_magnetics magnetics magbrush_io magbrush_render)
 magbrush_engine_module(magbrush_electric electric)

@@ -1,7 +1,10 @@
-// Job spec parsing. Each section is a table of fields; one table gives the parser, the
-// canonical JSON, the JSON Schema and the Markdown reference, so they cannot disagree. The
-// `magnets` section is parsed by magnetics/magnet_config.h; its schema fragment is written out
-// below and tested against that parser. Checks across fields (check_consistency) are code.
+// Job spec parsing. Each section of the spec is a table of fields, described once: the table
+// gives the parser, the defaults, the ranges, the canonical JSON, the JSON Schema and the
+// Markdown reference, so they cannot disagree. Fields are numbers, integers, booleans, strings,
+// enums (choice), nested sections and arrays of objects (list); a field may carry a check
+// across fields, run once it is read. The engine's own checks of how the magnets fit together
+// (magnetics/magnet_config.h) are mapped to the pointer of the field they blame; the checks
+// across sections (check_consistency) are code.
 #include "jobs/job_spec.h"
 
 #include <algorithm>
@@ -9,6 +12,8 @@
 #include <cstdio>
 #include <functional>
 #include <limits>
+#include <type_traits>
+#include <utility>
 
 #include "core/error.h"
 #include "jobs/job_runner.h"
@@ -23,6 +28,7 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr std::int64_t kMaxSafeInteger = (std::int64_t{1} << 53) - 1;
 
 std::string num(double v) {
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.10g", v);
   return buf;
@@ -35,25 +41,16 @@ std::string shown(const json& v) {
   return s;
 }
 
-std::string escape_token(const std::string& key) {
-  std::string out;
-  for (char c : key) {
-    if (c == '~') {
-      out += "~0";
-    } else if (c == '/') {
-      out += "~1";
-    } else {
-      out += c;
-    }
-  }
-  return out;
-}
-
 [[noreturn]] void invalid(const std::string& pointer, const std::string& message) {
   throw Error(Code::kInvalidInput, message, Where{.pointer = pointer});
 }
 
-// An interval of allowed values; open ends are exclusive.
+// A field's value is refused: the message names the key (the pointer's last token).
+[[noreturn]] void refuse(const std::string& pointer, const std::string& message) {
+  invalid(pointer, pointer.substr(pointer.rfind('/') + 1) + " " + message);
+}
+
+// An interval of allowed values; open ends are exclusive (an infinite end is always open).
 struct Range {
   double lo = -kInf;
   double hi = kInf;
@@ -64,7 +61,8 @@ struct Range {
     return (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
   }
   std::string text() const {
-    return std::string(lo_open ? "(" : "[") + num(lo) + ", " + num(hi) + (hi_open ? ")" : "]");
+    const bool lo_x = lo_open || std::isinf(lo), hi_x = hi_open || std::isinf(hi);
+    return std::string(lo_x ? "(" : "[") + num(lo) + ", " + num(hi) + (hi_x ? ")" : "]");
   }
   void to_schema(json& j) const {
     if (std::isfinite(lo)) j[lo_open ? "exclusiveMinimum" : "minimum"] = lo;
@@ -73,46 +71,67 @@ struct Range {
 };
 Range closed(double lo, double hi) { return {lo, hi, false, false}; }
 Range above(double lo, double hi) { return {lo, hi, true, false}; }  // (lo, hi]
+Range at_least(double lo) { return {lo, kInf, false, false}; }       // [lo, inf)
+Range positive() { return {0, kInf, true, false}; }                  // (0, inf)
 
-// A field of section struct S: parser, canonical value, schema and reference row.
+// A field of an object S: parser, canonical value, schema and reference row.
 template <class S>
 struct Field {
   std::string key;
-  std::string type;     // reference: "number", "integer", "boolean", "string", "object"
+  std::string type;     // reference: "number", "integer", "boolean", "string", "object", "array"
   std::string unit;     // reference: SI unit, "" for dimensionless
   std::string allowed;  // reference: range or choices
   std::string doc;
+  bool required = false;  // must be given (array items); has no default
   std::function<void(S&, const json&, const std::string&)> read;
   std::function<json(const S&)> write;
-  std::function<json()> schema;
-  // Nested sections (objects) also render their own table.
-  std::function<void(const std::string&, std::string&)> nested_reference;
+  // The field's schema; `defaults` is the object S that holds the defaults.
+  std::function<json(const S& defaults)> schema;
+  // Sections and arrays of objects also render their own table, below their parent's.
+  std::function<void(const std::string&, const S& defaults, std::string&)> nested_reference;
+  // A check across fields, run once this field is read (given or not): sees the object S,
+  // whose earlier fields are read, and this field's pointer.
+  std::function<void(const S&, const std::string&)> check;
 };
+
+template <class S>
+using Table = std::vector<Field<S>>;
+
+template <class S>
+Field<S> required(Field<S> f) {
+  f.required = true;
+  return f;
+}
+
+template <class S>
+Field<S> checked(Field<S> f,
+                 std::type_identity_t<std::function<void(const S&, const std::string&)>> check) {
+  f.check = std::move(check);
+  return f;
+}
 
 std::string with_unit(const std::string& doc, const std::string& unit) {
   return unit.empty() ? doc : doc + " [" + unit + "]";
 }
 
-double read_number(const json& v, const std::string& ptr, const Range& r,
-                   const std::string& unit) {
-  if (!v.is_number()) invalid(ptr, "expected a number, got " + shown(v));
+double read_number(const json& v, const std::string& ptr, const Range& r, const std::string& unit) {
+  if (!v.is_number()) refuse(ptr, "must be a number, got " + shown(v));
   const double x = v.get<double>();
   if (!r.contains(x)) {
-    invalid(ptr, "value " + num(x) + (unit.empty() ? "" : " " + unit) +
-                     " is outside the allowed range " + r.text());
+    refuse(ptr, "= " + num(x) + (unit.empty() ? "" : " " + unit) +
+                    " is outside the allowed range " + r.text());
   }
   return x;
 }
 
-std::int64_t read_integer(const json& v, const std::string& ptr, std::int64_t lo,
-                          std::int64_t hi) {
+std::int64_t read_integer(const json& v, const std::string& ptr, std::int64_t lo, std::int64_t hi) {
   // A number with an integral value is an integer (1e4 too), as in JSON Schema.
-  if (!v.is_number()) invalid(ptr, "expected an integer, got " + shown(v));
+  if (!v.is_number()) refuse(ptr, "must be an integer, got " + shown(v));
   const double x = v.get<double>();
-  if (std::floor(x) != x) invalid(ptr, "expected an integer, got " + shown(v));
+  if (std::floor(x) != x) refuse(ptr, "must be an integer, got " + shown(v));
   if (x < static_cast<double>(lo) || x > static_cast<double>(hi)) {
-    invalid(ptr, "value " + shown(v) + " is outside the allowed range [" + std::to_string(lo) +
-                     ", " + std::to_string(hi) + "]");
+    refuse(ptr, "= " + shown(v) + " is outside the allowed range [" + std::to_string(lo) + ", " +
+                    std::to_string(hi) + "]");
   }
   return v.is_number_float() ? static_cast<std::int64_t>(x) : v.get<std::int64_t>();
 }
@@ -127,30 +146,35 @@ Field<S> number(std::string key, double S::*m, Range r, std::string unit, std::s
   f.doc = doc;
   f.read = [=](S& s, const json& v, const std::string& p) { s.*m = read_number(v, p, r, unit); };
   f.write = [=](const S& s) { return json(static_cast<double>(s.*m)); };
-  f.schema = [=] {
+  f.schema = [=](const S& d) {
     json j = {{"type", "number"}, {"description", with_unit(doc, unit)}};
     r.to_schema(j);
-    j["default"] = S{}.*m;
+    j["default"] = d.*m;
     return j;
   };
   return f;
 }
 
-template <class S>
-Field<S> integer(std::string key, std::int64_t S::*m, std::int64_t lo, std::int64_t hi,
-                 std::string unit, std::string doc) {
+// I: the member's integer type (std::int64_t, int).
+template <class S, class I>
+Field<S> integer(std::string key, I S::*m, std::int64_t lo, std::int64_t hi, std::string unit,
+                 std::string doc) {
   Field<S> f;
   f.key = key;
   f.type = "integer";
   f.unit = unit;
   f.allowed = "[" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
   f.doc = doc;
-  f.read = [=](S& s, const json& v, const std::string& p) { s.*m = read_integer(v, p, lo, hi); };
+  f.read = [=](S& s, const json& v, const std::string& p) {
+    s.*m = static_cast<I>(read_integer(v, p, lo, hi));
+  };
   f.write = [=](const S& s) { return json(s.*m); };
-  f.schema = [=] {
-    return json{{"type", "integer"}, {"description", with_unit(doc, unit)},
-                {"minimum", lo},     {"maximum", hi},
-                {"default", S{}.*m}};
+  f.schema = [=](const S& d) {
+    return json{{"type", "integer"},
+                {"description", with_unit(doc, unit)},
+                {"minimum", lo},
+                {"maximum", hi},
+                {"default", d.*m}};
   };
   return f;
 }
@@ -163,12 +187,39 @@ Field<S> boolean(std::string key, bool S::*m, std::string doc) {
   f.allowed = "true, false";
   f.doc = doc;
   f.read = [=](S& s, const json& v, const std::string& p) {
-    if (!v.is_boolean()) invalid(p, "expected true or false, got " + shown(v));
+    if (!v.is_boolean()) refuse(p, "must be true or false, got " + shown(v));
     s.*m = v.get<bool>();
   };
   f.write = [=](const S& s) { return json(s.*m); };
-  f.schema = [=] {
-    return json{{"type", "boolean"}, {"description", doc}, {"default", S{}.*m}};
+  f.schema = [=](const S& d) {
+    return json{{"type", "boolean"}, {"description", doc}, {"default", d.*m}};
+  };
+  return f;
+}
+
+// A string; min_length 1 refuses "". `allowed` is the reference's description of the values.
+template <class S>
+Field<S> text(std::string key, std::string S::*m, std::size_t min_length, std::string allowed,
+              std::string doc) {
+  Field<S> f;
+  f.key = key;
+  f.type = "string";
+  f.allowed = allowed;
+  f.doc = doc;
+  f.read = [=](S& s, const json& v, const std::string& p) {
+    if (!v.is_string()) refuse(p, "must be a string, got " + shown(v));
+    if (v.get_ref<const std::string&>().size() < min_length) {
+      refuse(p, "must be a string of at least " + std::to_string(min_length) +
+                    " character(s), got " + shown(v));
+    }
+    s.*m = v.get<std::string>();
+  };
+  f.write = [=](const S& s) { return json(s.*m); };
+  f.schema = [=](const S& d) {
+    json j = {{"type", "string"}, {"description", doc}};
+    if (min_length > 0) j["minLength"] = min_length;
+    j["default"] = d.*m;
+    return j;
   };
   return f;
 }
@@ -194,7 +245,7 @@ Field<S> choice(std::string key, E S::*m, std::vector<std::pair<E, std::string>>
     }
     std::string plain;
     for (const auto& [e, n] : names) plain += (plain.empty() ? "\"" : ", \"") + n + "\"";
-    invalid(p, "expected one of " + plain + ", got " + shown(v));
+    refuse(p, "must be one of " + plain + ", got " + shown(v));
   };
   f.write = [=](const S& s) {
     for (const auto& [e, n] : names) {
@@ -202,21 +253,20 @@ Field<S> choice(std::string key, E S::*m, std::vector<std::pair<E, std::string>>
     }
     throw Error(Code::kInternal, "no name for the value of " + key);
   };
-  f.schema = [=] {
+  f.schema = [=](const S& d) {
     json e = json::array();
     for (const auto& [v, n] : names) e.push_back(n);
     json j = {{"type", "string"}, {"description", doc}, {"enum", e}};
     for (const auto& [v, n] : names) {
-      if (S{}.*m == v) j["default"] = n;
+      if (d.*m == v) j["default"] = n;
     }
     return j;
   };
   return f;
 }
 
-template <class S>
-using Table = std::vector<Field<S>>;
-
+// Reads object `j` into `s`, which holds the defaults: unknown keys and missing required keys
+// are refused; every field is read (sections also when absent, to run their checks).
 template <class S>
 void read_table(const Table<S>& table, S& s, const json& j, const std::string& ptr) {
   if (!j.is_object()) invalid(ptr, "expected an object, got " + shown(j));
@@ -226,7 +276,13 @@ void read_table(const Table<S>& table, S& s, const json& j, const std::string& p
     if (!known) {
       std::string list;
       for (const auto& f : table) list += (list.empty() ? "" : ", ") + f.key;
-      invalid(ptr + "/" + escape_token(key), "unknown key \"" + key + "\" (allowed: " + list + ")");
+      invalid((json::json_pointer(ptr) / key).to_string(),
+              "unknown key \"" + key + "\" (allowed: " + list + ")");
+    }
+  }
+  for (const auto& f : table) {
+    if (f.required && !j.contains(f.key)) {
+      invalid(ptr + "/" + f.key, "the required key \"" + f.key + "\" is missing");
     }
   }
   for (const auto& f : table) {
@@ -236,6 +292,7 @@ void read_table(const Table<S>& table, S& s, const json& j, const std::string& p
     } else if (f.type == "object") {
       f.read(s, json::object(), p);  // nested sections check their defaults too
     }
+    if (f.check) f.check(s, p);
   }
 }
 
@@ -247,35 +304,45 @@ json write_table(const Table<S>& table, const S& s) {
 }
 
 template <class S>
-json schema_table(const Table<S>& table, const std::string& doc) {
-  json props = json::object();
-  for (const auto& f : table) props[f.key] = f.schema();
-  return {{"type", "object"},
-          {"description", doc},
-          {"additionalProperties", false},
-          {"properties", props}};
+json schema_table(const Table<S>& table, const std::string& doc, const S& defaults) {
+  json props = json::object(), req = json::array();
+  for (const auto& f : table) {
+    props[f.key] = f.schema(defaults);
+    if (f.required) {
+      props[f.key].erase("default");
+      req.push_back(f.key);
+    }
+  }
+  json j = {{"type", "object"},
+            {"description", doc},
+            {"additionalProperties", false},
+            {"properties", props}};
+  if (!req.empty()) j["required"] = req;
+  return j;
 }
 
 std::string md_cell(const std::string& s) { return s.empty() ? "-" : s; }
 
 template <class S>
 void reference_table(const Table<S>& table, const std::string& path, const std::string& doc,
-                     std::string& out) {
+                     const S& defaults, std::string& out) {
   out += "### `" + path + "`\n\n" + doc + "\n\n";
   out += "| key | type | unit | default | allowed | meaning |\n";
   out += "| --- | --- | --- | --- | --- | --- |\n";
-  const S defaults{};
   for (const auto& f : table) {
-    std::string def = f.type == "object" ? "see below" : f.write(defaults).dump();
+    const std::string def = f.required                                ? "required"
+                            : f.type == "object" || f.type == "array" ? "see below"
+                                                                      : f.write(defaults).dump();
     out += "| `" + f.key + "` | " + f.type + " | " + md_cell(f.unit) + " | " + def + " | " +
            md_cell(f.allowed) + " | " + f.doc + " |\n";
   }
   out += "\n";
   for (const auto& f : table) {
-    if (f.nested_reference) f.nested_reference(path + "/" + f.key, out);
+    if (f.nested_reference) f.nested_reference(path + "/" + f.key, defaults, out);
   }
 }
 
+// A nested object: member m of S, read into (so its defaults are those of S's defaults).
 template <class S, class T>
 Field<S> section(std::string key, T S::*m, const Table<T>& (*table)(), std::string doc) {
   Field<S> f;
@@ -283,15 +350,62 @@ Field<S> section(std::string key, T S::*m, const Table<T>& (*table)(), std::stri
   f.type = "object";
   f.allowed = "see below";
   f.doc = doc;
-  f.read = [=](S& s, const json& v, const std::string& p) {
-    T t{};
-    read_table(table(), t, v, p);
-    s.*m = t;
-  };
+  f.read = [=](S& s, const json& v, const std::string& p) { read_table(table(), s.*m, v, p); };
   f.write = [=](const S& s) { return write_table(table(), s.*m); };
-  f.schema = [=] { return schema_table(table(), doc); };
-  f.nested_reference = [=](const std::string& path, std::string& out) {
-    reference_table(table(), path, doc, out);
+  f.schema = [=](const S& d) { return schema_table(table(), doc, d.*m); };
+  f.nested_reference = [=](const std::string& path, const S& d, std::string& out) {
+    reference_table(table(), path, doc, d.*m, out);
+  };
+  return f;
+}
+
+// An array of at least min_items objects T, each read from T{}'s defaults; a given array
+// replaces the default one as a whole. item_doc describes one item.
+template <class S, class T>
+Field<S> list(std::string key, std::vector<T> S::*m, const Table<T>& (*table)(),
+              std::size_t min_items, std::string doc, std::string item_doc) {
+  Field<S> f;
+  f.key = key;
+  f.type = "array";
+  f.allowed = std::to_string(min_items) + " or more objects";
+  f.doc = doc;
+  f.read = [=](S& s, const json& v, const std::string& p) {
+    if (!v.is_array() || v.size() < min_items) {
+      refuse(p, "must be an array of at least " + std::to_string(min_items) + " object(s), got " +
+                    shown(v));
+    }
+    std::vector<T> items(v.size());
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      read_table(table(), items[i], v[i], p + "/" + std::to_string(i));
+    }
+    s.*m = std::move(items);
+  };
+  const auto write = [=](const S& s) {
+    json a = json::array();
+    for (const T& t : s.*m) a.push_back(write_table(table(), t));
+    return a;
+  };
+  f.write = write;
+  f.schema = [=](const S& d) {
+    return json{{"type", "array"},
+                {"description", doc},
+                {"minItems", min_items},
+                {"items", schema_table(table(), item_doc, T{})},
+                {"default", write(d)}};
+  };
+  f.nested_reference = [=](const std::string& path, const S& d, std::string& out) {
+    reference_table(table(), path, doc + " Each item: " + item_doc, T{}, out);
+    out += "Default `" + path + "`:\n\n|";
+    for (const auto& g : table()) out += " " + g.key + " |";
+    out += "\n|";
+    for (std::size_t i = 0; i < table().size(); ++i) out += " --- |";
+    out += "\n";
+    for (const T& t : d.*m) {
+      out += "|";
+      for (const auto& g : table()) out += " " + g.write(t).dump() + " |";
+      out += "\n";
+    }
+    out += "\n";
   };
   return f;
 }
@@ -325,12 +439,11 @@ const Table<GeometrySpec>& geometry_table() {
 const Table<MotionSpec>& motion_table() {
   using S = MotionSpec;
   static const Table<S> t = {
-      number("magnet_sleeve_speed_m_per_s", &S::magnet_sleeve_speed_m_per_s, above(0, 10),
-             "m/s",
+      number("magnet_sleeve_speed_m_per_s", &S::magnet_sleeve_speed_m_per_s, above(0, 10), "m/s",
              "Surface speed v_s of the magnet-roll sleeve (paper: 0.24 m/s; its rpm figure "
              "disagrees, the m/s figure is taken as authoritative)."),
-      number("development_roll_speed_m_per_s", &S::development_roll_speed_m_per_s,
-             closed(0, 10), "m/s", "Surface speed of the development roll (paper: 0.15 m/s)."),
+      number("development_roll_speed_m_per_s", &S::development_roll_speed_m_per_s, closed(0, 10),
+             "m/s", "Surface speed of the development roll (paper: 0.15 m/s)."),
       boolean("counter_rotating", &S::counter_rotating,
               "true: the rolls turn in opposite senses, so both surfaces move the same way "
               "through the nip (the paper's setup); false: the development-roll surface moves "
@@ -509,265 +622,180 @@ const Table<OutputSpec>& outputs_table() {
   return t;
 }
 
-// ---- magnets: parsed by magnetics/magnet_config.h; schema and reference written here ----------
+// ---- magnets (magnetics/magnet_config.h states the geometry of each block) ---------------------
 
-json magnets_schema() {
-  auto num_field = [](const std::string& doc, json extra) {
-    json j = {{"type", "number"}, {"description", doc}};
-    j.update(extra);
-    return j;
+const std::vector<std::pair<Polarity, std::string>> kPolarities = {{Polarity::kNorth, "N"},
+                                                                   {Polarity::kSouth, "S"}};
+const std::vector<std::pair<BlockShape, std::string>> kShapes = {
+    {BlockShape::kRectangle, "rectangle"}, {BlockShape::kWedge, "wedge"}};
+
+const Table<PoleConfig>& pole_table() {
+  using S = PoleConfig;
+  static const Table<S> t = {
+      required(text("name", &S::name, 1, "non-empty, unique",
+                    "Pole name, unique in the roll (N2 is the main pole).")),
+      required(number("angle_deg", &S::angle_deg, closed(-360, 360), "deg",
+                      "Angle of the pole axis from the line of centres, at the magnet-roll "
+                      "centre.")),
+      required(choice("polarity", &S::polarity, kPolarities,
+                      "Pole on the outer face (`N`: magnetised outwards).")),
+      number("width_m", &S::width_m, positive(), "m", "Width of the outer face."),
+      number("height_m", &S::height_m, positive(), "m",
+             "Radial thickness of the block; below outer_radius_m."),
+      number("outer_radius_m", &S::outer_radius_m, at_least(0), "m",
+             "Distance of the outer face from the roll centre; at most the sleeve radius."),
+      number("remanence_T", &S::remanence_T, closed(0, kMaxRemanence_T), "T", "Remanence B_r."),
+      choice("shape", &S::shape, kShapes,
+             "Block cross-section: `rectangle` (side faces parallel to the axis) or `wedge` "
+             "(side faces on the radial lines through the outer-face corners)."),
   };
-  const PoleConfig dp;
-  const CounterMagnetConfig dc;
-  json pole = {
-      {"type", "object"},
-      {"description", "One magnet-roll pole: a long block on the radial line at angle_deg."},
-      {"additionalProperties", false},
-      {"required", {"name", "angle_deg", "polarity"}},
-      {"properties",
-       {{"name", {{"type", "string"}, {"minLength", 1}, {"description", "Unique pole name."}}},
-        {"angle_deg", num_field("Angle of the pole axis from the line of centres [deg].",
-                                {{"minimum", -360}, {"maximum", 360}})},
-        {"polarity",
-         {{"type", "string"}, {"enum", {"N", "S"}}, {"description", "Pole on the outer face."}}},
-        {"width_m", num_field("Width of the outer face [m].",
-                              {{"exclusiveMinimum", 0}, {"default", dp.width_m}})},
-        {"height_m", num_field("Radial thickness of the block, below outer_radius_m [m].",
-                               {{"exclusiveMinimum", 0}, {"default", dp.height_m}})},
-        {"outer_radius_m",
-         num_field("Distance of the outer face from the roll centre, at most the sleeve "
-                   "radius [m].",
-                   {{"minimum", 0}, {"default", dp.outer_radius_m}})},
-        {"remanence_T",
-         num_field("Remanence B_r [T].",
-                   {{"minimum", 0}, {"maximum", 2}, {"default", dp.remanence_T}})},
-        {"shape",
-         {{"type", "string"},
-          {"enum", {"rectangle", "wedge"}},
-          {"default", "wedge"},
-          {"description", "Block cross-section."}}}}}};
-  json counter = {
-      {"type", "object"},
-      {"description", "Counter magnet S0 inside the development roll."},
-      {"additionalProperties", false},
-      {"properties",
-       {{"installed", {{"type", "boolean"}, {"default", dc.installed},
-                       {"description", "false removes the counter magnet."}}},
-        {"angle_deg",
-         num_field("Installation angle theta_c at the development-roll centre from the line of "
-                   "centres, positive downstream [deg].",
-                   {{"minimum", -90}, {"maximum", 90}, {"default", dc.angle_deg}})},
-        {"coercivity_ratio",
-         num_field("H_c,S0 / H_c of the reference pole; the remanence scales with it.",
-                   {{"minimum", 0}, {"maximum", 10}, {"default", dc.coercivity_ratio}})},
-        {"reference_pole", {{"type", "string"}, {"default", dc.reference_pole},
-                            {"description", "Name of the magnet-roll pole of the ratio."}}},
-        {"width_m", num_field("Width of the face towards the roll surface [m].",
-                              {{"exclusiveMinimum", 0}, {"default", dc.width_m}})},
-        {"height_m", num_field("Radial thickness [m].",
-                               {{"exclusiveMinimum", 0}, {"default", dc.height_m}})},
-        {"depth_below_surface_m",
-         num_field("Depth of its outer face below the development-roll surface [m].",
-                   {{"minimum", 0}, {"default", dc.depth_below_surface_m}})},
-        {"polarity", {{"type", "string"}, {"enum", {"N", "S"}}, {"default", "S"},
-                      {"description", "Pole on the face towards the nip."}}},
-        {"shape", {{"type", "string"}, {"enum", {"rectangle", "wedge"}},
-                   {"default", "rectangle"}, {"description", "Block cross-section."}}}}}};
-  return {{"type", "object"},
-          {"description",
-           "The magnets (magnetics/magnet_config.h). A given poles array replaces the seven "
-           "default poles as a whole."},
-          {"additionalProperties", false},
-          {"properties",
-           {{"magnet_roll",
-             {{"type", "object"},
-              {"description", "The magnet roll's poles (fixed; only the sleeve turns)."},
-              {"additionalProperties", false},
-              {"properties",
-               {{"poles", {{"type", "array"}, {"minItems", 1}, {"items", pole}}}}}}},
-            {"counter_magnet", counter}}}};
+  return t;
 }
 
-std::string magnets_reference() {
-  std::string out =
-      "### `/magnets`\n\n"
-      "Parsed by `magnetics/magnet_config.h`, which states the geometry of each block; the "
-      "defaults are documented assumptions (the paper's magnet design is not published).\n\n"
-      "`/magnets/magnet_roll/poles`: an array of poles; a given array replaces the seven "
-      "default poles as a whole. `name`, `angle_deg` and `polarity` are required in each.\n\n"
-      "| key | type | unit | default | allowed | meaning |\n"
-      "| --- | --- | --- | --- | --- | --- |\n"
-      "| `name` | string | - | required | non-empty, unique | Pole name (N2 is the main pole). |\n"
-      "| `angle_deg` | number | deg | required | [-360, 360] | Angle of the pole axis from "
-      "the line of centres. |\n"
-      "| `polarity` | string | - | required | `N`, `S` | Pole on the outer face. |\n"
-      "| `width_m` | number | m | 0.005 | > 0 | Width of the outer face. |\n"
-      "| `height_m` | number | m | 0.004 | > 0, < outer_radius_m | Radial thickness. |\n"
-      "| `outer_radius_m` | number | m | 0.0088 | [0, sleeve radius] | Distance of the outer "
-      "face from the roll centre. |\n"
-      "| `remanence_T` | number | T | 0.3 | [0, 2] | Remanence B_r. |\n"
-      "| `shape` | string | - | \"wedge\" | `rectangle`, `wedge` | Block cross-section. |\n\n"
-      "Default poles: N2 0 deg (4.5 mm wide), S1 55, N1 110, S2 165, S3 215, N3 265, S4 310 "
-      "deg (5 mm wide).\n\n"
-      "### `/magnets/counter_magnet`\n\n"
-      "| key | type | unit | default | allowed | meaning |\n"
-      "| --- | --- | --- | --- | --- | --- |\n"
-      "| `installed` | boolean | - | true | true, false | false removes the counter magnet. |\n"
-      "| `angle_deg` | number | deg | 0.0 | [-90, 90] | Installation angle theta_c at the "
-      "development-roll centre, positive downstream. |\n"
-      "| `coercivity_ratio` | number | - | 0.45 | [0, 10] | H_c,S0 / H_c of the reference "
-      "pole; the remanence scales with it. |\n"
-      "| `reference_pole` | string | - | \"N2\" | a pole name | Pole of the ratio. |\n"
-      "| `width_m` | number | m | 0.003 | > 0 | Width of the face towards the surface. |\n"
-      "| `height_m` | number | m | 0.003 | > 0 | Radial thickness. |\n"
-      "| `depth_below_surface_m` | number | m | 0.0006 | [0, R_dev - height_m] | Depth of "
-      "its outer face below the development-roll surface. |\n"
-      "| `polarity` | string | - | \"S\" | `N`, `S` | Pole facing the nip. |\n"
-      "| `shape` | string | - | \"rectangle\" | `rectangle`, `wedge` | Block cross-section. |\n\n"
-      "Every magnet must lie inside its roll and no two may overlap.\n\n";
-  return out;
-}
-
-// ---- dipoles: parsed by magnetics/dipole_spec.h; schema and reference from this list ----------
-
-// A field of a section parsed elsewhere: its schema keywords and reference row. The default
-// comes from that parser's canonical JSON.
-struct ForeignField {
-  std::string key, type, unit, allowed, doc;
-  json keywords;  // range / enum keywords of the schema
-};
-
-const std::vector<ForeignField>& dipole_fields() {
-  static const std::vector<ForeignField> f = {
-      {"method", "string", "", "`external`, `mutual`",
-       "`external`: moments from the magnets' field only, eq. (12) with B = B_field; "
-       "`mutual`: moments solved self-consistently with the fields of the other carriers "
-       "within the cutoff, eqs (10)-(12).",
-       {{"enum", {"external", "mutual"}}}},
-      {"relative_permeability", "number", "", "[1, 1e12]",
-       "Relative magnetic permeability mu_r of a carrier, eq. (12) (paper: 1e4); 1 switches "
-       "magnetism off.",
-       {{"minimum", 1}, {"maximum", 1e12}}},
-      {"cutoff_diameters", "number", "", "[1, 1e6]",
-       "Mutual terms for pairs closer than this many times r_i + r_j.",
-       {{"minimum", 1}, {"maximum", 1e6}}},
-      {"skin_diameters", "number", "", "[0, 10]",
-       "Verlet skin of the dipole neighbour list, in largest diameters.",
-       {{"minimum", 0}, {"maximum", 10}}},
-      {"solver", "string", "", "`krylov`, `fixed_point`",
-       "Moment solver for `mutual`: Krylov (conjugate gradients) on (I - beta T) m = m0, or "
-       "(damped) fixed-point iteration, both warm-started.",
-       {{"enum", {"krylov", "fixed_point"}}}},
-      {"tolerance", "number", "", "(0, 0.5]",
-       "Relative residual every solve ends below (the default keeps the solve error of the "
-       "forces ~70 times below the cutoff error at 3 diameters, docs/physics.md).",
-       {{"exclusiveMinimum", 0}, {"maximum", 0.5}}},
-      {"inner_tolerance_ratio", "number", "", "(0, 1]",
-       "A solve whose initial guess misses the tolerance iterates on to tolerance x this, so "
-       "that the next solves start within tolerance (1 = stop at the tolerance).",
-       {{"exclusiveMinimum", 0}, {"maximum", 1}}},
-      {"max_iterations", "integer", "", "[1, 1000000]",
-       "Iterations per solve (and per fallback attempt) before the run fails.",
-       {{"minimum", 1}, {"maximum", 1000000}}},
-      {"damping", "number", "", "(0, 1]",
-       "Fixed-point relaxation factor omega (1 = plain Jacobi iteration).",
-       {{"exclusiveMinimum", 0}, {"maximum", 1}}},
-      {"on_divergence", "string", "", "`krylov`, `under_relax`, `error`",
-       "When the fixed-point iteration diverges: switch to Krylov, under-relax, or stop with "
-       "an error.",
-       {{"enum", {"krylov", "under_relax", "error"}}}},
-      {"update_interval_steps", "integer", "steps", "[1, 1000000000]",
-       "Moments are re-solved every this many steps; forces are evaluated every step.",
-       {{"minimum", 1}, {"maximum", 1000000000}}},
-      {"predictor", "string", "", "`previous`, `linear`",
-       "Initial guess of a solve: the last solution, or the linear extrapolation of the last "
-       "two.",
-       {{"enum", {"previous", "linear"}}}},
+const Table<MagnetRollConfig>& magnet_roll_table() {
+  using S = MagnetRollConfig;
+  static const Table<S> t = {
+      list("poles", &S::poles, &pole_table, 1,
+           "The poles of the magnet roll; a given array replaces the default poles as a whole.",
+           "a long block on the radial line at angle_deg, magnetised along it."),
   };
-  return f;
+  return t;
 }
 
-json dipoles_schema() {
-  const json defaults = to_json(InducedDipoleOptions{});
-  const std::string doc = "Induced magnetic dipoles, eqs (10)-(12) (magnetics/dipole_spec.h).";
-  json props = json::object();
-  for (const ForeignField& f : dipole_fields()) {
-    json j = {{"type", f.type}, {"description", with_unit(f.doc, f.unit)}};
-    j.update(f.keywords);
-    j["default"] = defaults.at(f.key);
-    props[f.key] = j;
-  }
-  return {{"type", "object"},
-          {"description", doc},
-          {"additionalProperties", false},
-          {"properties", props}};
+const Table<CounterMagnetConfig>& counter_magnet_table() {
+  using S = CounterMagnetConfig;
+  static const Table<S> t = {
+      boolean("installed", &S::installed, "false removes the counter magnet."),
+      number("angle_deg", &S::angle_deg, closed(-90, 90), "deg",
+             "Installation angle theta_c at the development-roll centre from the line of "
+             "centres, positive downstream."),
+      number("coercivity_ratio", &S::coercivity_ratio, closed(0, 10), "",
+             "H_c,S0 / H_c of the reference pole; the remanence scales with it (at most "
+             "2 T)."),
+      text("reference_pole", &S::reference_pole, 0, "a pole name",
+           "Name of the magnet-roll pole of the ratio."),
+      number("width_m", &S::width_m, positive(), "m", "Width of the face towards the surface."),
+      number("height_m", &S::height_m, positive(), "m", "Radial thickness."),
+      number("depth_below_surface_m", &S::depth_below_surface_m, at_least(0), "m",
+             "Depth of its outer face below the development-roll surface; at most the "
+             "development-roll radius minus height_m."),
+      choice("polarity", &S::polarity, kPolarities, "Pole on the face towards the nip."),
+      choice("shape", &S::shape, kShapes, "Block cross-section (as for the poles)."),
+  };
+  return t;
 }
 
-std::string dipoles_reference(const std::string& path) {
-  const json defaults = to_json(InducedDipoleOptions{});
-  std::string out = "### `" + path +
-                    "`\n\nInduced magnetic dipoles, eqs (10)-(12); parsed by "
-                    "`magnetics/dipole_spec.h`.\n\n"
-                    "| key | type | unit | default | allowed | meaning |\n"
-                    "| --- | --- | --- | --- | --- | --- |\n";
-  for (const ForeignField& f : dipole_fields()) {
-    out += "| `" + f.key + "` | " + f.type + " | " + md_cell(f.unit) + " | " +
-           defaults.at(f.key).dump() + " | " + f.allowed + " | " + f.doc + " |\n";
+const Table<MagnetConfig>& magnets_table() {
+  using S = MagnetConfig;
+  static const Table<S> t = {
+      section("magnet_roll", &S::magnet_roll, &magnet_roll_table,
+              "The magnet roll's poles (fixed; only the sleeve turns)."),
+      section("counter_magnet", &S::counter_magnet, &counter_magnet_table,
+              "Counter magnet S0 inside the development roll."),
+  };
+  return t;
+}
+
+// The engine's checks of how the magnets fit together in `geometry`, at the blamed field.
+void check_magnets(const MagnetConfig& magnets, const RollGeometry& geometry,
+                   const std::string& ptr) {
+  try {
+    validate_magnet_config(magnets, geometry);
+  } catch (const MagnetConfigError& e) {
+    const MagnetFault& f = e.fault();
+    std::string p = ptr;
+    switch (f.part) {
+      case MagnetFault::Part::kPoles:
+        p += "/magnet_roll/poles";
+        break;
+      case MagnetFault::Part::kPole:
+        p += "/magnet_roll/poles/" + std::to_string(f.pole);
+        break;
+      case MagnetFault::Part::kCounterMagnet:
+        p += "/counter_magnet";
+        break;
+    }
+    invalid(f.member.empty() ? p : p + "/" + f.member, e.message());
   }
-  return out + "\n";
+}
+
+// ---- dipoles (magnetics/induced_dipole.h) ----------------------------------------------------
+
+const Table<InducedDipoleOptions>& dipoles_table() {
+  using S = InducedDipoleOptions;
+  static const Table<S> t = {
+      choice("method", &S::method,
+             {{DipoleMethod::kExternal, "external"}, {DipoleMethod::kMutual, "mutual"}},
+             "`external`: moments from the magnets' field only, eq. (12) with B = B_field; "
+             "`mutual`: moments solved self-consistently with the fields of the other carriers "
+             "within the cutoff, eqs (10)-(12)."),
+      number("relative_permeability", &S::relative_permeability, closed(1, 1e12), "",
+             "Relative magnetic permeability mu_r of a carrier, eq. (12) (paper: 1e4); 1 "
+             "switches magnetism off."),
+      number("cutoff_diameters", &S::cutoff_diameters, closed(1, 1e6), "",
+             "Mutual terms for pairs closer than this many times r_i + r_j."),
+      number("skin_diameters", &S::skin_diameters, closed(0, 10), "",
+             "Verlet skin of the dipole neighbour list, in largest diameters."),
+      choice("solver", &S::solver,
+             {{DipoleSolver::kKrylov, "krylov"}, {DipoleSolver::kFixedPoint, "fixed_point"}},
+             "Moment solver for `mutual`: Krylov (conjugate gradients) on (I - beta T) m = m0, "
+             "or (damped) fixed-point iteration, both warm-started."),
+      number("tolerance", &S::tolerance, above(0, 0.5), "",
+             "Relative residual every solve ends below (the default keeps the solve error of "
+             "the forces ~70 times below the cutoff error at 3 diameters, docs/physics.md)."),
+      number("inner_tolerance_ratio", &S::inner_tolerance_ratio, above(0, 1), "",
+             "A solve whose initial guess misses the tolerance iterates on to tolerance x this, "
+             "so that the next solves start within tolerance (1 = stop at the tolerance)."),
+      integer("max_iterations", &S::max_iterations, 1, 1000000, "",
+              "Iterations per solve (and per fallback attempt) before the run fails."),
+      number("damping", &S::damping, above(0, 1), "",
+             "Fixed-point relaxation factor omega (1 = plain Jacobi iteration)."),
+      choice("on_divergence", &S::on_divergence,
+             {{DivergencePolicy::kKrylov, "krylov"},
+              {DivergencePolicy::kUnderRelax, "under_relax"},
+              {DivergencePolicy::kError, "error"}},
+             "When the fixed-point iteration diverges: switch to Krylov, under-relax, or stop "
+             "with an error."),
+      integer("update_interval_steps", &S::update_interval_steps, 1, 1000000000, "steps",
+              "Moments are re-solved every this many steps; forces are evaluated every step."),
+      choice("predictor", &S::predictor,
+             {{InducedDipoleOptions::Predictor::kPrevious, "previous"},
+              {InducedDipoleOptions::Predictor::kLinear, "linear"}},
+             "Initial guess of a solve: the last solution, or the linear extrapolation of the "
+             "last two."),
+  };
+  return t;
 }
 
 // ---- top level ---------------------------------------------------------------------------------
 
 const Table<JobSpec>& job_table() {
   using S = JobSpec;
-  static const Table<S> t = [] {
-    Table<S> t = {
-        section("geometry", &S::geometry, &geometry_table,
-                "The two rolls and the simulated sector. Coordinates: magnet-roll centre at "
-                "the origin, development-roll centre at (R_mag + gap + R_dev, 0), z along the "
-                "axes."),
-        section("motion", &S::motion, &motion_table, "Sleeve surface speeds and sense."),
-    };
-    Field<S> magnets;
-    magnets.key = "magnets";
-    magnets.type = "object";
-    magnets.allowed = "see below";
-    magnets.doc = "The magnet roll's poles and the counter magnet.";
-    magnets.read = [](S& s, const json& v, const std::string& p) {
-      s.magnets = parse_magnet_config(v, s.geometry.roll_geometry(), p);
-    };
-    magnets.write = [](const S& s) { return to_json(s.magnets); };
-    magnets.schema = [] { return magnets_schema(); };
-    magnets.nested_reference = [](const std::string&, std::string& out) {
-      out += magnets_reference();
-    };
-    t.push_back(magnets);
-    t.push_back(section("carriers", &S::carriers, &carriers_table,
-                        "The carrier beads and their material (eqs 3-13)."));
-    t.push_back(section("supply", &S::supply, &supply_table,
-                        "The developer layer entering at the upstream sector edge."));
-    Field<S> dipoles;
-    dipoles.key = "dipoles";
-    dipoles.type = "object";
-    dipoles.allowed = "see below";
-    dipoles.doc = "Induced magnetic dipoles, eqs (10)-(12).";
-    dipoles.read = [](S& s, const json& v, const std::string& p) {
-      s.dipoles = parse_dipoles(v, p);
-    };
-    dipoles.write = [](const S& s) { return to_json(s.dipoles); };
-    dipoles.schema = [] { return dipoles_schema(); };
-    dipoles.nested_reference = [](const std::string& path, std::string& out) {
-      out += dipoles_reference(path);
-    };
-    t.push_back(dipoles);
-    t.push_back(section("electric", &S::electric, &electric_table,
-                        "The electric potential between the sleeves, eqs (14)-(16)."));
-    t.push_back(section("run", &S::run, &run_table, "Time stepping and execution."));
-    t.push_back(section("outputs", &S::outputs, &outputs_table,
-                        "What the result file holds (docs/results.md)."));
-    return t;
-  }();
+  static const Table<S> t = {
+      section("geometry", &S::geometry, &geometry_table,
+              "The two rolls and the simulated sector. Coordinates: magnet-roll centre at "
+              "the origin, development-roll centre at (R_mag + gap + R_dev, 0), z along the "
+              "axes."),
+      section("motion", &S::motion, &motion_table, "Sleeve surface speeds and sense."),
+      checked(section("magnets", &S::magnets, &magnets_table,
+                      "The magnet roll's poles and the counter magnet (the geometry of each "
+                      "block: magnetics/magnet_config.h; the defaults are documented "
+                      "assumptions, the paper's magnet design is not published). Every magnet "
+                      "must lie inside its roll and no two may overlap."),
+              [](const S& s, const std::string& p) {
+                check_magnets(s.magnets, s.geometry.roll_geometry(), p);
+              }),
+      section("carriers", &S::carriers, &carriers_table,
+              "The carrier beads and their material (eqs 3-13)."),
+      section("supply", &S::supply, &supply_table,
+              "The developer layer entering at the upstream sector edge."),
+      section("dipoles", &S::dipoles, &dipoles_table, "Induced magnetic dipoles, eqs (10)-(12)."),
+      section("electric", &S::electric, &electric_table,
+              "The electric potential between the sleeves, eqs (14)-(16)."),
+      section("run", &S::run, &run_table, "Time stepping and execution."),
+      section("outputs", &S::outputs, &outputs_table,
+              "What the result file holds (docs/results.md)."),
+  };
   return t;
 }
 
@@ -778,8 +806,8 @@ void check_consistency(const JobSpec& s) {
   const double d_max = s.carriers.max_diameter_m();
   if (!(g.sector_start_deg < g.sector_end_deg)) {
     invalid("/geometry/sector_end_deg",
-            "sector_end_deg = " + num(g.sector_end_deg) + " must be above sector_start_deg = " +
-                num(g.sector_start_deg));
+            "sector_end_deg = " + num(g.sector_end_deg) +
+                " must be above sector_start_deg = " + num(g.sector_start_deg));
   }
   const double nip = s.outputs.nip_half_angle_deg;
   if (g.sector_start_deg > -nip || g.sector_end_deg < nip) {
@@ -807,9 +835,11 @@ void check_consistency(const JobSpec& s) {
     const double need = 2.0 * reach * d_max;
     if (g.axial_length_m < need) {
       invalid("/geometry/axial_length_m",
-              "axial_length_m = " + num(g.axial_length_m) + " m is below twice the dipole "
-              "interaction range (2 x (cutoff " + num(s.dipoles.cutoff_diameters) + " + skin " +
-                  num(s.dipoles.skin_diameters) + ") x " + num(d_max) + " m = " + num(need) +
+              "axial_length_m = " + num(g.axial_length_m) +
+                  " m is below twice the dipole "
+                  "interaction range (2 x (cutoff " +
+                  num(s.dipoles.cutoff_diameters) + " + skin " + num(s.dipoles.skin_diameters) +
+                  ") x " + num(d_max) + " m = " + num(need) +
                   " m), so a carrier would meet its own periodic image");
     }
   } else if (g.axial_length_m < 2.0 * d_max) {
@@ -824,8 +854,7 @@ void check_consistency(const JobSpec& s) {
                 " m must exceed vdw_min_separation_m = " + num(c.vdw_min_separation_m) + " m");
   }
   if (s.supply.layer_thickness_m < d_max) {
-    invalid("/supply/layer_thickness_m", "layer_thickness_m = " +
-                                             num(s.supply.layer_thickness_m) +
+    invalid("/supply/layer_thickness_m", "layer_thickness_m = " + num(s.supply.layer_thickness_m) +
                                              " m is thinner than the largest carrier (" +
                                              num(d_max) + " m)");
   }
@@ -836,12 +865,12 @@ void check_consistency(const JobSpec& s) {
   }
   const RunSpec& r = s.run;
   if (!(r.warmup_s < r.duration_s)) {
-    invalid("/run/warmup_s", "warmup_s = " + num(r.warmup_s) + " s must be below duration_s = " +
-                                 num(r.duration_s) + " s");
+    invalid("/run/warmup_s", "warmup_s = " + num(r.warmup_s) +
+                                 " s must be below duration_s = " + num(r.duration_s) + " s");
   }
   if (r.dt_s > r.duration_s) {
-    invalid("/run/dt_s", "dt_s = " + num(r.dt_s) + " s is longer than duration_s = " +
-                             num(r.duration_s) + " s");
+    invalid("/run/dt_s",
+            "dt_s = " + num(r.dt_s) + " s is longer than duration_s = " + num(r.duration_s) + " s");
   }
   if (r.duration_s / r.dt_s > 1e12) {
     invalid("/run/dt_s", "duration_s / dt_s = " + num(r.duration_s / r.dt_s) +
@@ -854,23 +883,22 @@ void check_consistency(const JobSpec& s) {
       {"checkpoint_interval_s", o.checkpoint_interval_s}};
   for (const auto& [key, value] : intervals) {
     if (value < r.dt_s) {
-      invalid(std::string("/outputs/") + key, std::string(key) + " = " + num(value) +
-                                                  " s is shorter than the time step dt_s = " +
-                                                  num(r.dt_s) + " s");
+      invalid(std::string("/outputs/") + key,
+              std::string(key) + " = " + num(value) +
+                  " s is shorter than the time step dt_s = " + num(r.dt_s) + " s");
     }
   }
   const FieldMapSpec& f = o.field_map;
   if (!(f.x_min_m < f.x_max_m)) {
-    invalid("/outputs/field_map/x_max_m", "x_max_m = " + num(f.x_max_m) +
-                                              " m must be above x_min_m = " + num(f.x_min_m));
+    invalid("/outputs/field_map/x_max_m",
+            "x_max_m = " + num(f.x_max_m) + " m must be above x_min_m = " + num(f.x_min_m));
   }
   if (!(f.y_min_m < f.y_max_m)) {
-    invalid("/outputs/field_map/y_max_m", "y_max_m = " + num(f.y_max_m) +
-                                              " m must be above y_min_m = " + num(f.y_min_m));
+    invalid("/outputs/field_map/y_max_m",
+            "y_max_m = " + num(f.y_max_m) + " m must be above y_min_m = " + num(f.y_min_m));
   }
-  const double points =
-      (std::floor((f.x_max_m - f.x_min_m) / f.spacing_m) + 1.0) *
-      (std::floor((f.y_max_m - f.y_min_m) / f.spacing_m) + 1.0);
+  const double points = (std::floor((f.x_max_m - f.x_min_m) / f.spacing_m) + 1.0) *
+                        (std::floor((f.y_max_m - f.y_min_m) / f.spacing_m) + 1.0);
   if (points > 1e7) {
     invalid("/outputs/field_map/spacing_m", "spacing_m = " + num(f.spacing_m) + " m gives " +
                                                 num(points) + " points, more than 1e7");
@@ -934,12 +962,15 @@ JobSpec parse_job_spec(const json& spec) {
 
 json to_json(const JobSpec& spec) { return write_table(job_table(), spec); }
 
+json to_json(const MagnetConfig& magnets) { return write_table(magnets_table(), magnets); }
+
 json canonical_job_spec(const json& spec) { return to_json(parse_job_spec(spec)); }
 
 json job_spec_schema() {
   json j = schema_table(job_table(),
                         "A magbrush job: one simulation of the magnetic brush in the nip of a "
-                        "touchdown developing system. Every key is optional; see docs/spec.md.");
+                        "touchdown developing system. Every key is optional; see docs/spec.md.",
+                        JobSpec{});
   json out = {{"$schema", "https://json-schema.org/draft/2020-12/schema"},
               {"$id", "urn:magbrush:schema:job"},
               {"title", "magbrush job spec"}};
@@ -949,8 +980,9 @@ json job_spec_schema() {
 
 std::string job_spec_reference_markdown() {
   std::string out;
+  const JobSpec defaults;
   for (const auto& f : job_table()) {
-    if (f.nested_reference) f.nested_reference("/" + f.key, out);
+    if (f.nested_reference) f.nested_reference("/" + f.key, defaults, out);
   }
   return out;
 }

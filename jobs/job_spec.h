@@ -6,7 +6,8 @@
 // that the files in the repository equal what the tables give.
 //
 // Layout: nine top-level sections, each an object; every key is optional and has the
-// default below (the paper's setup, Mio et al. 2008). Unknown keys, wrong types and
+// default below (the paper's setup, Mio et al. 2008), except the name, angle and polarity of a
+// pole given in /magnets/magnet_roll/poles. Unknown keys, wrong types and
 // out-of-range values are refused, and so are inconsistent combinations (a gap narrower than
 // a carrier, a sector that does not hold the nip window, output intervals shorter than the time
 // step, ...): parse_job_spec throws Error(kInvalidInput) whose Where::pointer is the JSON
@@ -17,14 +18,13 @@
 #pragma once
 
 #include <cstdint>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "electric/nip_potential.h"
 #include "electric/permittivity.h"
-#include "magnetics/dipole_spec.h"
 #include "magnetics/field_map.h"
+#include "magnetics/induced_dipole.h"
 #include "magnetics/magnet_config.h"
 #include "magnetics/roll_geometry.h"
 
@@ -32,12 +32,12 @@ namespace magbrush {
 
 // /geometry: the two rolls and the simulated sector (coordinates: magnetics/roll_geometry.h).
 struct GeometrySpec {
-  double magnet_roll_diameter_m = 0.020;        // magnet-roll sleeve, outer diameter
-  double development_roll_diameter_m = 0.016;   // development roll, outer diameter
-  double gap_m = 3.0e-4;                        // closest sleeve-to-roll distance, at the nip
-  double axial_length_m = 5.0e-4;               // periodic length along the roll axes (z)
-  double sector_start_deg = -30.0;              // upstream edge of the simulated sector
-  double sector_end_deg = 30.0;                 // downstream edge
+  double magnet_roll_diameter_m = 0.020;       // magnet-roll sleeve, outer diameter
+  double development_roll_diameter_m = 0.016;  // development roll, outer diameter
+  double gap_m = 3.0e-4;                       // closest sleeve-to-roll distance, at the nip
+  double axial_length_m = 5.0e-4;              // periodic length along the roll axes (z)
+  double sector_start_deg = -30.0;             // upstream edge of the simulated sector
+  double sector_end_deg = 30.0;                // downstream edge
   RollGeometry roll_geometry() const;
 };
 
@@ -53,22 +53,22 @@ struct MotionSpec {
 
 // /carriers: the ferrite carrier beads (contact eqs 3-8, magnetic eqs 9-12, vdW eq. 13).
 struct CarrierSpec {
-  std::int64_t count = 10000;           // carriers in the simulation (kept constant)
-  double diameter_m = 5.0e-5;           // diameter; the median (d50) when distributed
+  std::int64_t count = 10000;  // carriers in the simulation (kept constant)
+  double diameter_m = 5.0e-5;  // diameter; the median (d50) when distributed
   // Log-normal size distribution: geometric standard deviation sigma_g of the diameter
   // (1 = all carriers of diameter_m), truncated at d50 * sigma_g^(+-truncation_sigmas).
   double diameter_geometric_std = 1.0;
   double diameter_truncation_sigmas = 2.0;
   double density_kg_m3 = 5000.0;
-  double young_modulus_Pa = 1.0e8;      // E, eqs (5)-(6)
-  double poisson_ratio = 0.3;           // nu, eqs (5)-(6)
-  double friction_coefficient = 0.58;   // mu_f, eq. (4)
-  double damping_ratio = 1.0;           // eta_n = damping_ratio * 2 sqrt(m K_n), eq. (7)
+  double young_modulus_Pa = 1.0e8;     // E, eqs (5)-(6)
+  double poisson_ratio = 0.3;          // nu, eqs (5)-(6)
+  double friction_coefficient = 0.58;  // mu_f, eq. (4)
+  double damping_ratio = 1.0;          // eta_n = damping_ratio * 2 sqrt(m K_n), eq. (7)
   // (mu_r of eq. (12) is /dipoles/relative_permeability, with the dipole options.)
-  double hamaker_J = 7.9e-20;           // A, eq. (13)
-  double vdw_min_separation_m = 4.0e-10;  // h at contact (Born repulsion), eq. (13)
+  double hamaker_J = 7.9e-20;               // A, eq. (13)
+  double vdw_min_separation_m = 4.0e-10;    // h at contact (Born repulsion), eq. (13)
   double vdw_cutoff_separation_m = 1.0e-6;  // surface separation beyond which vdW is dropped
-  double relative_permittivity = 15.0;  // eps_r of a carrier, for the potential (eq. 16)
+  double relative_permittivity = 15.0;      // eps_r of a carrier, for the potential (eq. 16)
 
   // Largest diameter present: diameter_m * sigma_g^truncation_sigmas.
   double max_diameter_m() const;
@@ -84,23 +84,23 @@ struct SupplySpec {
 // /electric: the potential between the sleeves, eqs (14)-(16).
 struct ElectricSpec {
   bool enabled = true;
-  double offset_V = 300.0;           // development-roll bias V(t) = offset + amplitude sin(2 pi f t)
-  double amplitude_V = 1000.0;       // half the peak-to-peak voltage (2000 V p-p)
+  double offset_V = 300.0;      // development-roll bias V(t) = offset + amplitude sin(2 pi f t)
+  double amplitude_V = 1000.0;  // half the peak-to-peak voltage (2000 V p-p)
   double frequency_Hz = 3000.0;
   double charge_density_C_m3 = 0.0;  // rho in eq. (16)
   double grid_spacing_m = 1.0e-5;
   double region_half_height_m = 3.0e-3;  // solve region: |y| <= this (+-17 deg at the sleeve)
   double region_margin_m = 1.0e-4;       // region widened by this beyond the sleeves in x
   MixingRule mixing_rule = MixingRule::kMaxwellGarnett;  // eps of cells partly filled
-  std::int64_t solve_every = 1000;   // steps between solves
-  double tolerance = 1.0e-8;         // relative residual of the linear solve
+  std::int64_t solve_every = 1000;                       // steps between solves
+  double tolerance = 1.0e-8;                             // relative residual of the linear solve
   std::int64_t max_iterations = 20000;
 };
 
 // /run: time stepping and execution.
 struct RunSpec {
-  double duration_s = 0.05;          // simulated time, warm-up included (paper: 5e6 x 1e-8 s)
-  double warmup_s = 0.01;            // statistics start after this time
+  double duration_s = 0.05;  // simulated time, warm-up included (paper: 5e6 x 1e-8 s)
+  double warmup_s = 0.01;    // statistics start after this time
   double dt_s = 1.0e-8;
   std::int64_t seed = 1;
   std::int64_t threads = 1;
@@ -108,7 +108,7 @@ struct RunSpec {
   double max_overlap_ratio = 0.1;     // stop when a contact overlap exceeds this x radius
   double progress_interval_s = 2.0;   // wall-clock seconds between progress reports
 
-  std::int64_t total_steps() const;   // round(duration_s / dt_s)
+  std::int64_t total_steps() const;  // round(duration_s / dt_s)
 };
 
 // /outputs/snapshot_fields: optional per-carrier arrays stored at each snapshot (position and
@@ -140,7 +140,7 @@ struct OutputSpec {
   double nip_half_angle_deg = 10.0;        // nip window: +-this about the line of centres
   std::int64_t angle_bins = 60;            // bins over the sector for profiles
   bool potential_snapshots = true;         // potential at each snapshot (when electric on)
-  std::int64_t deflate_level = 4;                   // gzip level of particle datasets, 0 = none
+  std::int64_t deflate_level = 4;          // gzip level of particle datasets, 0 = none
   bool xdmf = true;                        // write RESULT.xdmf next to RESULT.h5
   SnapshotFieldsSpec snapshot_fields;
   FieldMapSpec field_map;
@@ -152,7 +152,7 @@ struct JobSpec {
   MagnetConfig magnets = default_magnet_config();
   CarrierSpec carriers;
   SupplySpec supply;
-  InducedDipoleOptions dipoles;  // parsed by magnetics/dipole_spec.h
+  InducedDipoleOptions dipoles;
   ElectricSpec electric;
   RunSpec run;
   OutputSpec outputs;
@@ -163,6 +163,10 @@ JobSpec parse_job_spec(const nlohmann::json& spec);
 
 // The canonical JSON of a spec: every key present; parse_job_spec(to_json(s)) == s.
 nlohmann::json to_json(const JobSpec& spec);
+
+// The canonical JSON of the /magnets section alone: to_json(s)["magnets"] == to_json(s.magnets)
+// (stored with field maps, so that a map names the magnets it was sampled from).
+nlohmann::json to_json(const MagnetConfig& magnets);
 
 // The options of the nip potential solver (electric/nip_potential.h) that `spec` asks for:
 // roll geometry, grid, region, bias, carrier permittivity, mixing rule and solver settings.

@@ -1,17 +1,6 @@
-// MagnetConfig: the `magnets` section of a job spec, checked and with defaults filled.
-//
-// JSON layout (every key optional; missing keys take the defaults below):
-//   "magnets": {
-//     "magnet_roll": {
-//       "poles": [ {"name": "N2", "angle_deg": 0, "polarity": "N", "width_m": 4.5e-3,
-//                   "height_m": 4e-3, "outer_radius_m": 8.8e-3, "remanence_T": 0.30,
-//                   "shape": "wedge"}, ... ]          // name, angle_deg, polarity required
-//     },
-//     "counter_magnet": {"installed": true, "angle_deg": 0, "coercivity_ratio": 0.45,
-//                        "reference_pole": "N2", "width_m": 3e-3, "height_m": 3e-3,
-//                        "depth_below_surface_m": 6e-4, "polarity": "S", "shape": "rectangle"}
-//   }
-// A given "poles" array replaces the default seven poles as a whole.
+// MagnetConfig: the magnets of the nip, a magnet roll of poles and a counter magnet, as plain
+// values. The job spec's `magnets` section (docs/spec.md) is read into it by jobs/job_spec.h,
+// which holds each field's range; validate_magnet_config() checks how the magnets fit together.
 //
 // Geometry (see roll_geometry.h for the coordinates):
 //   - A magnet-roll pole is a long block (uniform along z) whose axis is the radial line at
@@ -38,17 +27,17 @@
 // installed at 0 deg, 3 mm x 3 mm rectangle, 0.6 mm below the surface, ratio 0.45 (Fig. 3).
 #pragma once
 
+#include <cstddef>
 #include <string>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
+#include "core/error.h"
 #include "magnetics/roll_geometry.h"
 
 namespace magbrush {
 
-enum class Polarity { kNorth, kSouth };        // JSON "N" / "S": the pole on the outer face
-enum class BlockShape { kRectangle, kWedge };  // JSON "rectangle" / "wedge"
+enum class Polarity { kNorth, kSouth };        // spec "N" / "S": the pole on the outer face
+enum class BlockShape { kRectangle, kWedge };  // spec "rectangle" / "wedge"
 
 struct PoleConfig {
   std::string name;
@@ -67,8 +56,8 @@ struct MagnetRollConfig {
 
 struct CounterMagnetConfig {
   bool installed = true;
-  double angle_deg = 0.0;          // theta_c, in [-90, 90]
-  double coercivity_ratio = 0.45;  // H_c,S0 / H_c,reference, >= 0
+  double angle_deg = 0.0;          // theta_c
+  double coercivity_ratio = 0.45;  // H_c,S0 / H_c,reference
   std::string reference_pole = "N2";
   double width_m = 3.0e-3;
   double height_m = 3.0e-3;
@@ -89,21 +78,33 @@ MagnetRollConfig default_magnet_roll();
 // Every default (poles and counter magnet).
 MagnetConfig default_magnet_config();
 
-// Parses the `magnets` section (`pointer` is its JSON pointer, e.g. "/magnets"). Fills defaults,
-// rejects unknown keys, wrong types and out-of-range values, then checks the assembly with
-// validate_magnet_config(). Throws Error(kInvalidInput) naming the JSON pointer of the offending
-// field, its value and the allowed range.
-MagnetConfig parse_magnet_config(const nlohmann::json& magnets_section,
-                                 const RollGeometry& geometry, const std::string& pointer);
+// Largest remanence of a magnet: above any NdFeB grade.
+inline constexpr double kMaxRemanence_T = 2.0;
 
-// Checks (also run by parse_magnet_config): ranges of every field, unique non-empty pole names,
-// the reference pole exists, every magnet lies inside its roll (no corner beyond the magnet
-// sleeve / development-roll radius; height_m < outer_radius_m so that no block crosses its roll
-// centre) and no two magnets overlap. `pointer` as above; errors name the offending field.
-void validate_magnet_config(const MagnetConfig& config, const RollGeometry& geometry,
-                            const std::string& pointer);
+// The part of a MagnetConfig a check failed on, and its member to blame ("" for the whole part).
+struct MagnetFault {
+  enum class Part { kPoles, kPole, kCounterMagnet };
+  Part part = Part::kPoles;
+  std::size_t pole = 0;  // kPole: index in magnet_roll.poles
+  std::string member;    // e.g. "width_m"
+};
 
-// Canonical JSON of a config (every key present); parse_magnet_config(to_json(c)) == c.
-nlohmann::json to_json(const MagnetConfig& config);
+// The Error(kInvalidInput) that validate_magnet_config() throws; fault() says where.
+class MagnetConfigError : public Error {
+ public:
+  MagnetConfigError(MagnetFault fault, const std::string& message);
+  const MagnetFault& fault() const { return fault_; }
+
+ private:
+  MagnetFault fault_;
+};
+
+// Checks how the magnets fit together (each field's own range is the spec's, jobs/job_spec.h):
+// at least one pole, unique pole names, an existing reference pole when the counter magnet is
+// installed and its remanence at most kMaxRemanence_T, every magnet inside its roll (a pole's
+// outer face at most at the sleeve radius, height_m < outer_radius_m so that no block crosses
+// its roll centre, the counter magnet no deeper than the development-roll radius allows, no
+// corner beyond the sleeve / development-roll radius) and no two magnets overlapping.
+void validate_magnet_config(const MagnetConfig& config, const RollGeometry& geometry);
 
 }  // namespace magbrush

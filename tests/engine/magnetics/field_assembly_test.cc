@@ -1,9 +1,9 @@
 // The magnet roll's field (MagnetAssembly): Maxwell in air, gradient, symmetry, layout.
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <complex>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "core/units.h"
 #include "magnetics/magnet_assembly.h"
@@ -27,7 +27,8 @@ std::vector<Vec3> air_points(const RollGeometry& g) {
       if ((x - cd).norm() >= g.development_roll_radius_m) p.push_back(x);  // not in the roll
     }
   }
-  for (double y = -2e-3; y <= 2e-3; y += 5e-4) p.push_back(Vec3(g.magnet_roll_radius_m + 0.5 * g.gap_m, y, 0));
+  for (double y = -2e-3; y <= 2e-3; y += 5e-4)
+    p.push_back(Vec3(g.magnet_roll_radius_m + 0.5 * g.gap_m, y, 0));
   for (double deg = -30; deg <= 30; deg += 10)
     p.push_back(cd + polar(g.development_roll_radius_m, 180 - deg));
   return p;
@@ -122,7 +123,7 @@ TEST(FieldAssembly, MirrorImageRollGivesMirroredField) {
   // so B_x(x, -y) = B'_x(x, y) and B_y(x, -y) = -B'_y(x, y): equal up to rounding of the
   // mirrored vertex coordinates (cos/sin of +-angles: 1e-15 relative, tolerance 1e-12 T).
   const RollGeometry g;
-  validate_magnet_config(symmetric_config(8.0), g, "/magnets");
+  validate_magnet_config(symmetric_config(8.0), g);
   const MagnetAssembly plus = make_magnet_assembly(symmetric_config(8.0), g, true);
   const MagnetAssembly minus = make_magnet_assembly(symmetric_config(-8.0), g, true);
   const MagnetAssembly zero = make_magnet_assembly(symmetric_config(0.0), g, true);

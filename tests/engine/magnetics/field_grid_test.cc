@@ -1,12 +1,11 @@
 // Sampled field output (magbrush field, result files): grid, HDF5 layout, picture panel.
 #include "magnetics/field_grid.h"
 
+#include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
-
-#include <gtest/gtest.h>
 
 #include "core/error.h"
 
@@ -37,12 +36,14 @@ TEST(FieldGrid, HdfLayoutRoundTrips) {
   const MagnetConfig c = default_magnet_config();
   const MagnetAssembly m = make_magnet_assembly(c, g, true);
   const SampledField f = sample_field_on_grid(m, nip_box());
-  const std::string path =
-      (std::filesystem::temp_directory_path() / ("magbrush_field_grid_" + std::to_string(::getpid()) + ".h5")).string();
+  const std::string magnets_text = R"({"counter_magnet":{"angle_deg":0.0}})";
+  const std::string path = (std::filesystem::temp_directory_path() /
+                            ("magbrush_field_grid_" + std::to_string(::getpid()) + ".h5"))
+                               .string();
   {
     H5File file = H5File::create(path);
     H5Group grp = file.require_group("fields/magnetic");
-    write_sampled_field(grp, f, m, true, to_json(c).dump());
+    write_sampled_field(grp, f, m, true, magnets_text);
   }
   H5File file = H5File::open_read_only(path);
   H5Group grp = file.open_group("fields/magnetic");
@@ -53,7 +54,7 @@ TEST(FieldGrid, HdfLayoutRoundTrips) {
   EXPECT_EQ(grp.open_dataset("magnet_vertices_m").shape(), (std::vector<hsize_t>{8, 4, 2}));
   EXPECT_EQ(grp.attribute_string("magnet_names"), "N2,S1,N1,S2,S3,N3,S4,counter");
   EXPECT_EQ(grp.attribute_int64("counter_magnet_included"), 1);
-  EXPECT_EQ(nlohmann::json::parse(grp.attribute_string("magnets")), to_json(c));
+  EXPECT_EQ(grp.attribute_string("magnets"), magnets_text);  // as given (jobs/: the spec's)
   std::filesystem::remove(path);
 }
 
