@@ -1,7 +1,8 @@
 // Checks schemas/sweep.schema.json (with job.schema.json, which it refers to) with ajv, a real JSON
 // Schema 2020-12 validator, against the same corpus the C++ parser test reads
 // (sweep_corpus_test.cc): valid/ and parser_only/ must pass the schema, invalid/ must fail
-// it; the sweep examples must pass, and their bases the job schema. Run by scripts/test:
+// it; the sweep examples must pass, and their bases the job schema; and job.schema.json against
+// the job-spec corpus (tests/jobs/spec_corpus, read by job_spec_test.cc). Run by scripts/test:
 //   node tests/jobs/schema_check.mjs
 import { readFileSync, readdirSync } from "node:fs";
 import { join, dirname } from "node:path";
@@ -47,6 +48,18 @@ for (const f of readdirSync(examples).sort()) {
   } else {
     expect(job(spec), `examples/${f}: job schema: ${JSON.stringify(job.errors)}`);
   }
+}
+// The job-spec corpus of the C++ parser test (job_spec_test.cc): valid/ passes the job schema;
+// invalid/ fails it exactly when its "schema_rejects" says so.
+const specCorpus = join(root, "tests/jobs/spec_corpus");
+for (const f of readdirSync(join(specCorpus, "valid")).sort()) {
+  expect(job(load(join(specCorpus, "valid", f))),
+    `spec_corpus/valid/${f}: job schema: ${JSON.stringify(job.errors)}`);
+}
+for (const f of readdirSync(join(specCorpus, "invalid")).sort()) {
+  const w = load(join(specCorpus, "invalid", f));
+  const ok = job(w.spec);
+  expect(ok === !w.schema_rejects, `spec_corpus/invalid/${f}: job schema ${ok ? "accepted" : "refused"} it`);
 }
 JSON.parse(readFileSync(join(root, "schemas/openapi.json"), "utf8"));
 // A sweep whose base is not a valid job spec is refused by the sweep schema itself.
