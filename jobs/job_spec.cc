@@ -12,6 +12,7 @@
 
 #include "core/error.h"
 #include "jobs/job_runner.h"
+#include "jobs/json_input.h"
 
 namespace magbrush {
 namespace {
@@ -30,8 +31,8 @@ std::string num(double v) {
 
 // A JSON value for messages, shortened.
 std::string shown(const json& v) {
-  std::string s = v.dump();
-  if (s.size() > 60) s = s.substr(0, 57) + "...";
+  std::string s = dump_json(v);
+  if (s.size() > 60) s = printable(s, 57);  // cut at a character, not inside one
   return s;
 }
 

@@ -8,6 +8,7 @@
 #include <random>
 
 #include "core/error.h"
+#include "jobs/json_input.h"
 #include "jobs/spec_hash.h"
 
 namespace magbrush {
@@ -139,7 +140,7 @@ void bind_value(Stmt& s, int index, const json& v) {
     }
     case json::value_t::number_float: s.bind(index, v.get<double>()); break;
     case json::value_t::string: s.bind(index, v.get<std::string>()); break;
-    default: s.bind(index, v.dump()); break;
+    default: s.bind(index, dump_json(v)); break;
   }
 }
 
@@ -339,8 +340,8 @@ SubmitOutcome Queue::insert_job(const json& spec, const std::string& hash, const
   } else {
     ins.bind_null(1);
   }
-  ins.bind(2, index).bind(3, int(out.state)).bind(4, spec.dump()).bind(5, hash);
-  ins.bind(6, params.dump()).bind(7, rerun ? 1 : 0).bind(8, options_.max_attempts);
+  ins.bind(2, index).bind(3, int(out.state)).bind(4, dump_json(spec)).bind(5, hash);
+  ins.bind(6, dump_json(params)).bind(7, rerun ? 1 : 0).bind(8, options_.max_attempts);
   if (out.cache_hit) {
     ins.bind(9, source_path).bind(10, source_summary).bind(11, source);
   } else {
@@ -385,8 +386,8 @@ std::int64_t Queue::submit_sweep(const SweepSpec& sweep, const json& sweep_spec,
   Stmt& ins = db_->cached(
       "INSERT INTO sweeps (name, description, spec, mode, axes, job_count, created_at_s) "
       "VALUES (?, ?, ?, ?, ?, ?, ?)");
-  ins.bind(1, sweep.name).bind(2, sweep.description).bind(3, sweep_spec.dump());
-  ins.bind(4, sweep.mode == SweepMode::kZip ? "zip" : "grid").bind(5, axes.dump());
+  ins.bind(1, sweep.name).bind(2, sweep.description).bind(3, dump_json(sweep_spec));
+  ins.bind(4, sweep.mode == SweepMode::kZip ? "zip" : "grid").bind(5, dump_json(axes));
   ins.bind(6, std::int64_t(jobs.size())).bind(7, now());
   ins.run();
   const std::int64_t sweep_id = db_->last_insert_rowid();
@@ -621,7 +622,7 @@ HeartbeatReply Queue::heartbeat(const std::string& token, double fraction, const
       "UPDATE jobs SET lease_expires_at_s = ?2, heartbeat_at_s = ?3, progress = ?4, "
       "progress_detail = ?5 WHERE id = ?1");
   u.bind(1, id).bind(2, t_now + options_.lease_s).bind(3, t_now);
-  u.bind(4, std::clamp(fraction, 0.0, 1.0)).bind(5, detail.dump()).run();
+  u.bind(4, std::clamp(fraction, 0.0, 1.0)).bind(5, dump_json(detail)).run();
   touch_worker(owner, false);
   t.commit();
   return cancel ? HeartbeatReply::kCancel : HeartbeatReply::kContinue;
@@ -675,7 +676,7 @@ bool Queue::complete(const std::string& token, const std::string& result_path, c
       "UPDATE jobs SET state = 2, lease_token = NULL, lease_expires_at_s = NULL, progress = 1, "
       "result_path = ?2, summary = ?3, error_code = NULL, error_message = NULL, finished_at_s = ?4 "
       "WHERE id = ?1");
-  u.bind(1, id).bind(2, result_path).bind(3, summary.dump()).bind(4, t_now).run();
+  u.bind(1, id).bind(2, result_path).bind(3, dump_json(summary)).bind(4, t_now).run();
   insert_summary_row(id, sweep_id, params, summary);
   // Queued twins (same hash, no rerun asked) become cache hits of this run.
   std::vector<std::tuple<std::int64_t, std::int64_t, json>> twins;
@@ -690,7 +691,7 @@ bool Queue::complete(const std::string& token, const std::string& result_path, c
     Stmt& w = db_->cached(
         "UPDATE jobs SET state = 2, progress = 1, result_path = ?2, summary = ?3, "
         "cache_source_job = ?4, cache_note = ?5, finished_at_s = ?6 WHERE id = ?1");
-    w.bind(1, twin).bind(2, result_path).bind(3, summary.dump()).bind(4, id);
+    w.bind(1, twin).bind(2, result_path).bind(3, dump_json(summary)).bind(4, id);
     w.bind(5, "cache hit: job " + std::to_string(id) + " with the same spec hash succeeded");
     w.bind(6, t_now).run();
     insert_summary_row(twin, twin_sweep, twin_params, summary);

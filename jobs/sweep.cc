@@ -5,6 +5,8 @@
 #include <limits>
 #include <set>
 
+#include "jobs/json_input.h"
+
 namespace magbrush {
 namespace {
 
@@ -257,7 +259,7 @@ std::vector<SweepJob> expand_sweep(const SweepSpec& sweep, const JobValidator& v
              "\"" + axis.pointer + "\" does not name a field of the job spec: " + e.what());
       }
       job.params[axis.pointer] = value;
-      described += (described.empty() ? "" : ", ") + axis.pointer + " = " + value.dump();
+      described += (described.empty() ? "" : ", ") + axis.pointer + " = " + dump_json(value);
     }
     try {
       job.spec = validate(job.spec);

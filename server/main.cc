@@ -7,10 +7,16 @@
 #include "command_registry.h"
 #include "core/build_info.h"
 #include "core/error.h"
+#include "jobs/json_input.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"magbrush: DEM of the magnetic brush in touchdown developing systems"};
   app.require_subcommand(0, 1);
+  app.footer(
+      "Exit status: 0 success; 2 bad input (a spec, sweep or option refused; the message names "
+      "the field); 3 a run or request that failed (unstable, diverged, I/O, server unreachable, "
+      "failed jobs with --wait); 4 an internal error (a bug); 100-127 the command line itself "
+      "(CLI11's codes). docs/reliability.md lists them.");
   app.set_version_flag("--version",
                        std::string("magbrush ") + magbrush::version() + " (git " +
                            magbrush::git_revision() + ")");
@@ -32,7 +38,10 @@ int main(int argc, char** argv) {
       default: return 3;
     }
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "magbrush: error: %s\n", e.what());
+    std::fprintf(stderr, "magbrush: error: %s\n", magbrush::printable(e.what(), 2000).c_str());
+    return 4;
+  } catch (...) {
+    std::fprintf(stderr, "magbrush: error: unknown exception\n");
     return 4;
   }
   return 0;

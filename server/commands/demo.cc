@@ -18,6 +18,7 @@
 
 #include "command_registry.h"
 #include "core/error.h"
+#include "jobs/json_input.h"
 #include "server/lib/client.h"
 #include "server/lib/schema_dir.h"
 #include "server/lib/text_table.h"
@@ -76,11 +77,9 @@ std::pair<pid_t, std::string> start_server(const DemoFlags& f) {
 
 void demo(const DemoFlags& f) {
   const std::string schemas = find_schema_dir(f.schemas);
-  std::ifstream in(schemas + "/examples/small-sweep.json");
-  if (!in) throw Error(Code::kIo, "cannot find " + schemas + "/examples/small-sweep.json (use --schemas DIR)");
-  std::stringstream text;
-  text << in.rdbuf();
-  const json sweep = json::parse(text.str());
+  const std::string sweep_path = schemas + "/examples/small-sweep.json";
+  if (!std::ifstream(sweep_path)) throw Error(Code::kIo, "cannot find " + sweep_path + " (use --schemas DIR)");
+  const json sweep = read_json_file(sweep_path);
   DemoFlags g = f;
   g.schemas = schemas;
   const auto [pid, url] = start_server(g);
@@ -128,7 +127,7 @@ void demo(const DemoFlags& f) {
               "the summaries table):\n\n%s\n",
               id.c_str(), all.size(), id.c_str(), url.c_str(), text_table(columns, rows).c_str());
   for (const auto& j : client.get("/jobs?sweep=" + id + "&state=failed").json()["jobs"]) {
-    std::printf("job %lld failed: %s\n", (long long)j["id"].get<std::int64_t>(), j["error"].dump().c_str());
+    std::printf("job %lld failed: %s\n", (long long)j["id"].get<std::int64_t>(), dump_json(j["error"]).c_str());
   }
   std::printf("server: %s/api/v1/sweeps/%s  (API: docs/api.md)\n", url.c_str(), id.c_str());
   std::fflush(stdout);

@@ -19,6 +19,7 @@
 #include "core/units.h"
 #include "io/hdf5_file.h"
 #include "jobs/job_spec.h"
+#include "jobs/json_input.h"
 #include "magnetics/field_grid.h"
 
 namespace magbrush {
@@ -28,18 +29,6 @@ struct FieldOptions {
   std::string spec_path, output, csv, png, svg;
   bool no_counter = false;
 };
-
-nlohmann::json read_spec(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(Code::kIo, "cannot open spec file '" + path + "'");
-  std::ostringstream s;
-  s << in.rdbuf();
-  try {
-    return nlohmann::json::parse(s.str());
-  } catch (const nlohmann::json::parse_error& e) {
-    throw Error(Code::kInvalidInput, "'" + path + "' is not valid JSON: " + e.what());
-  }
-}
 
 struct Case {
   std::string group, title;
@@ -85,7 +74,7 @@ double colour_max_T(const std::vector<Case>& cases) {
 }
 
 void run_field(const FieldOptions& o) {
-  const nlohmann::json spec = read_spec(o.spec_path);
+  const nlohmann::json spec = read_json_file(o.spec_path);
   const JobSpec job = parse_job_spec(spec);
   const RollGeometry geometry = job.geometry.roll_geometry();
   const FieldMapSpec& fm = job.outputs.field_map;

@@ -4,13 +4,12 @@
 
 #include <chrono>
 #include <cstdio>
-#include <fstream>
 #include <iostream>
-#include <sstream>
 
 #include "command_registry.h"
 #include "core/error.h"
 #include "jobs/job_runner.h"
+#include "jobs/json_input.h"
 
 namespace magbrush {
 namespace {
@@ -20,18 +19,6 @@ struct RunOptions {
   std::string output = "result.h5";
   int threads = 0;  // 0: as the spec says
 };
-
-nlohmann::json read_spec(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw Error(Code::kInvalidInput, "cannot open job spec '" + path + "'");
-  std::stringstream text;
-  text << in.rdbuf();
-  try {
-    return nlohmann::json::parse(text.str());
-  } catch (const nlohmann::json::parse_error& e) {
-    throw Error(Code::kInvalidInput, "'" + path + "' is not valid JSON: " + e.what());
-  }
-}
 
 void print_progress(const JobProgress& p, bool terminal, double elapsed_s) {
   const double eta_s = p.fraction > 0 ? elapsed_s * (1.0 - p.fraction) / p.fraction : 0.0;
@@ -50,7 +37,11 @@ void print_progress(const JobProgress& p, bool terminal, double elapsed_s) {
 }
 
 void run(const RunOptions& o) {
-  nlohmann::json spec = read_spec(o.spec_path);
+  nlohmann::json spec = read_json_file(o.spec_path);
+  if (o.threads > 0 && !(spec.is_object() && (!spec.contains("run") || spec["run"].is_object()))) {
+    throw Error(Code::kInvalidInput, "--threads needs a spec object whose /run is an object",
+                Where{.pointer = "/run"});
+  }
   if (o.threads > 0) spec["run"]["threads"] = o.threads;
   const nlohmann::json canonical = canonical_job_spec(spec);
   const bool terminal = isatty(fileno(stderr));
@@ -61,7 +52,7 @@ void run(const RunOptions& o) {
     return true;
   });
   if (terminal) std::fprintf(stderr, "\n");
-  std::cout << summary.dump() << std::endl;
+  std::cout << dump_json(summary) << std::endl;
 }
 
 const CommandRegistrar kRun("run", [](CLI::App& app) {

@@ -3,6 +3,7 @@
 
 #include "command_registry.h"
 #include "core/error.h"
+#include "jobs/json_input.h"
 #include "server/lib/client.h"
 #include "server/lib/text_table.h"
 
@@ -38,12 +39,12 @@ void status(const StatusFlags& f) {
     return;
   }
   if (f.job) {
-    std::printf("%s\n", fetch(c, "/jobs/" + f.id).dump(2).c_str());
+    std::printf("%s\n", dump_json(fetch(c, "/jobs/" + f.id), 2).c_str());
     return;
   }
   const json s = fetch(c, "/sweeps/" + f.id);
   std::printf("sweep %s \"%s\" (%s over %s): %s", f.id.c_str(), s["name"].get<std::string>().c_str(),
-              s["mode"].get<std::string>().c_str(), s["axes"].dump().c_str(),
+              s["mode"].get<std::string>().c_str(), dump_json(s["axes"]).c_str(),
               progress_bar(s["progress"].get<double>()).c_str());
   if (!s["eta_s"].is_null()) std::printf(", ETA %.0f s", s["eta_s"].get<double>());
   std::printf("\n\n");

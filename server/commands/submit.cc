@@ -5,12 +5,11 @@
 
 #include <chrono>
 #include <cstdio>
-#include <fstream>
-#include <sstream>
 #include <thread>
 
 #include "command_registry.h"
 #include "core/error.h"
+#include "jobs/json_input.h"
 #include "server/lib/client.h"
 #include "server/lib/text_table.h"
 
@@ -24,18 +23,6 @@ struct SubmitFlags {
   bool wait = false, rerun = false;
   double poll_s = 1.0;
 };
-
-json read_json_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(Code::kIo, "cannot open '" + path + "'");
-  std::ostringstream s;
-  s << in.rdbuf();
-  try {
-    return json::parse(s.str());
-  } catch (const json::parse_error& e) {
-    throw Error(Code::kInvalidInput, "'" + path + "' is not valid JSON: " + e.what());
-  }
-}
 
 // Polls a sweep (or a job) until it has finished; returns true when nothing failed.
 bool wait_for(ApiClient& client, const std::string& path, bool is_sweep, double poll_s) {
@@ -88,7 +75,8 @@ void submit(const SubmitFlags& f) {
   const std::string path = std::string(is_sweep ? "/sweeps" : "/jobs") + (f.rerun ? "?rerun=true" : "");
   const HttpReply r = client.post(path, spec);
   if (r.status != 201) {
-    throw Error(r.status == 422 || r.status == 400 || r.status == 413 ? Code::kInvalidInput : Code::kIo,
+    throw Error(r.status == 422 || r.status == 400 || r.status == 413 || r.status == 415 ? Code::kInvalidInput
+                                                                                          : Code::kIo,
                 "server refused " + f.file + " (HTTP " + std::to_string(r.status) + "): " + r.error_message());
   }
   const json created = r.json();

@@ -2,10 +2,7 @@
 // filled in). An invalid spec prints the error with its JSON pointer and exits with status 2.
 // `--schema` prints the JSON Schema and `--reference` the Markdown field reference, both
 // generated from the parser's field tables (schemas/job.schema.json and docs/spec.md hold them).
-#include <fstream>
 #include <iostream>
-#include <iterator>
-#include <sstream>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -14,29 +11,10 @@
 #include "core/error.h"
 #include "jobs/job_runner.h"
 #include "jobs/job_spec.h"
+#include "jobs/json_input.h"
 
 namespace magbrush {
 namespace {
-
-std::string read_input(const std::string& path) {
-  if (path == "-") {
-    return std::string(std::istreambuf_iterator<char>(std::cin), {});
-  }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(Code::kIo, "cannot open spec file '" + path + "'");
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-nlohmann::json parse_json_text(const std::string& text, const std::string& path) {
-  try {
-    return nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
-    throw Error(Code::kInvalidInput, "'" + path + "' is not valid JSON: " + e.what(),
-                Where{.pointer = ""});
-  }
-}
 
 struct ValidateOptions {
   std::string spec_path;
@@ -56,8 +34,8 @@ void run_validate(const ValidateOptions& o) {
   if (o.spec_path.empty()) {
     throw Error(Code::kInvalidInput, "validate needs a SPEC.json (or --schema / --reference)");
   }
-  const nlohmann::json spec = parse_json_text(read_input(o.spec_path), o.spec_path);
-  std::cout << canonical_job_spec(spec).dump(2) << "\n";
+  const nlohmann::json spec = read_json_file(o.spec_path);
+  std::cout << dump_json(canonical_job_spec(spec), 2) << "\n";
 }
 
 CommandRegistrar reg("validate", [](CLI::App& app) {

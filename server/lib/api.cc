@@ -1,15 +1,19 @@
 #include "server/lib/api.h"
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
 #include <memory>
+#include <regex>
 #include <sstream>
 
 #include "core/build_info.h"
 #include "core/error.h"
+#include "jobs/json_input.h"
 #include "jobs/spec_hash.h"
 #include "server/lib/http_error.h"
 #include "server/lib/metrics.h"
@@ -33,6 +37,21 @@ struct Route {
   ReaderHandler reader;  // set instead of handler for streamed uploads
 };
 
+}  // namespace
+
+// The route table with its compiled patterns and the request counter for server faults.
+struct ApiRouting {
+  struct Entry {
+    Route route;
+    std::regex pattern;
+  };
+  std::vector<Entry> entries;
+  std::string id_prefix;  // start time of the server, so request ids differ across restarts
+  std::atomic<std::uint64_t> faults{0};
+};
+
+namespace {
+
 // "/api/v1/jobs/{id}" -> "/api/v1/jobs/(\d+)"
 std::string to_regex(const std::string& path) {
   std::string out;
@@ -52,26 +71,41 @@ std::string to_regex(const std::string& path) {
 
 void send_json(httplib::Response& res, int status, const json& body) {
   res.status = status;
-  res.set_content(body.dump() + "\n", kJsonType);
+  res.set_content(dump_json(body) + "\n", kJsonType);
 }
 
+// application/json or application/<anything>+json, with or without parameters (charset).
+bool is_json_media_type(const std::string& content_type) {
+  std::string type = content_type.substr(0, content_type.find(';'));
+  while (!type.empty() && (type.back() == ' ' || type.back() == '\t')) type.pop_back();
+  std::transform(type.begin(), type.end(), type.begin(), [](unsigned char c) { return std::tolower(c); });
+  return type == kJsonType ||
+         (type.rfind("application/", 0) == 0 && type.size() > 5 && type.compare(type.size() - 5, 5, "+json") == 0);
+}
+
+// The body of a JSON endpoint: size (413), media type (415), then the checked parse
+// (jobs/json_input.h: 400 when it is not JSON, 422 over a limit or ambiguous).
 json parse_body(const httplib::Request& req, std::size_t max_bytes) {
   if (req.body.size() > max_bytes) {
     throw HttpError(413, "body_too_large", "request body of " + std::to_string(req.body.size()) +
                                                " bytes exceeds the limit of " +
                                                std::to_string(max_bytes) + " bytes");
   }
-  if (req.body.empty()) throw HttpError(400, "malformed_json", "empty request body: a JSON document is required");
-  try {
-    return json::parse(req.body);
-  } catch (const json::parse_error& e) {
-    throw HttpError(400, "malformed_json", std::string("request body is not valid JSON: ") + e.what());
+  const std::string type = req.get_header_value("Content-Type");
+  if (!is_json_media_type(type)) {
+    throw HttpError(415, "unsupported_media_type",
+                    type.empty() ? "this endpoint takes JSON: send Content-Type: application/json"
+                                 : "this endpoint takes JSON (Content-Type: application/json), got \"" +
+                                       printable(type, 100) + "\"");
   }
+  JsonLimits limits;
+  limits.max_bytes = max_bytes;
+  return parse_json_text(req.body, limits, "request body");
 }
 
 std::int64_t parse_int(const std::string& text, const std::string& what) {
   if (text.empty() || text.size() > 18 || !std::all_of(text.begin(), text.end(), ::isdigit)) {
-    throw HttpError(400, "bad_request", what + " must be a non-negative integer, got \"" + text + "\"");
+    throw HttpError(400, "bad_request", what + " must be a non-negative integer, got \"" + printable(text, 40) + "\"");
   }
   return std::stoll(text);
 }
@@ -83,7 +117,8 @@ bool query_flag(const httplib::Request& req, const char* name) {
   const std::string v = req.get_param_value(name);
   if (v == "" || v == "1" || v == "true") return true;
   if (v == "0" || v == "false") return false;
-  throw HttpError(400, "bad_request", std::string("query parameter ") + name + " must be true or false, got \"" + v + "\"");
+  throw HttpError(400, "bad_request", std::string("query parameter ") + name + " must be true or false, got \"" +
+                                          printable(v, 40) + "\"");
 }
 
 std::int64_t query_int(const httplib::Request& req, const char* name, std::int64_t fallback,
@@ -153,7 +188,7 @@ json sweep_json(const SweepRecord& s, bool with_spec) {
 // RFC 4180 field: quoted when it holds a comma, quote or line break.
 std::string csv_field(const json& v) {
   if (v.is_null()) return "";
-  std::string text = v.is_string() ? v.get<std::string>() : v.dump();
+  std::string text = v.is_string() ? v.get<std::string>() : dump_json(v);
   if (text.find_first_of(",\"\r\n") == std::string::npos) return text;
   std::string out = "\"";
   for (char c : text) {
@@ -244,7 +279,7 @@ std::vector<Route> route_table(Queue* queue_ptr, const ApiOptions* opt_ptr) {
       state = parse_state(req.get_param_value("state"));
       if (!state) {
         throw HttpError(400, "bad_request", "state must be one of queued, running, succeeded, failed, cancelled; got \"" +
-                                                req.get_param_value("state") + "\"");
+                                                printable(req.get_param_value("state"), 40) + "\"");
       }
     }
     const std::int64_t sweep = query_int(req, "sweep", 0, INT64_MAX / 2);
@@ -337,7 +372,7 @@ std::vector<Route> route_table(Queue* queue_ptr, const ApiOptions* opt_ptr) {
     const std::int64_t id = parse_int(req.get_param_value("sweep"), "query parameter sweep");
     const std::string format = req.has_param("format") ? req.get_param_value("format") : "json";
     if (format != "json" && format != "csv") {
-      throw HttpError(400, "bad_request", "format must be json or csv, got \"" + format + "\"");
+      throw HttpError(400, "bad_request", "format must be json or csv, got \"" + printable(format, 40) + "\"");
     }
     if (!q->sweep(id)) throw HttpError(404, "not_found", "no sweep " + std::to_string(id));
     const SummaryTable t = q->summary_table(id);
@@ -401,13 +436,17 @@ std::vector<Route> route_table(Queue* queue_ptr, const ApiOptions* opt_ptr) {
     std::ofstream out(part, std::ios::binary | std::ios::trunc);
     std::size_t bytes = 0;
     bool too_large = false;
-    reader([&](const char* data, std::size_t n) {
+    const bool complete = reader([&](const char* data, std::size_t n) {
       bytes += n;
       if (bytes > o->max_upload_bytes) too_large = true;
       if (!too_large) out.write(data, std::streamsize(n));
       return true;  // keep reading: the connection stays usable
     });
     out.close();
+    if (!complete) {  // the client stopped mid-body (a truncated chunked upload): keep nothing
+      fs::remove(part);
+      throw HttpError(400, "truncated_upload", "the result upload ended before its last byte; nothing was stored");
+    }
     if (too_large) {
       fs::remove(part);
       throw HttpError(413, "body_too_large", "result upload exceeds " + std::to_string(o->max_upload_bytes) + " bytes");
@@ -464,17 +503,149 @@ std::vector<Route> route_table(Queue* queue_ptr, const ApiOptions* opt_ptr) {
   return r;
 }
 
-}  // namespace
-
-std::string error_body(const std::string& code, const std::string& message, const std::string& pointer) {
-  return json{{"error", {{"code", code}, {"message", message}, {"pointer", pointer}}}}.dump() + "\n";
+// Status and code of a JsonInputError (jobs/json_input.h).
+void answer_json_input(const JsonInputError& e, httplib::Response& res) {
+  int status = 422;
+  const char* code = "json_limit";
+  if (e.fault() == JsonFault::kMalformed) {
+    status = 400;
+    code = "malformed_json";
+  } else if (e.fault() == JsonFault::kRefused) {
+    code = "refused_json";
+  }
+  res.status = status;
+  res.set_content(error_body(code, e.message(), e.where().pointer), kJsonType);
 }
 
-Api::Api(Queue& queue, ApiOptions options) : queue_(queue), options_(std::move(options)) {
+// Every answer to an exception of a handler: never throws (a fixed 500 body when even that
+// fails, e.g. out of memory). 4xx for the client's faults; 500, logged with a request id, for
+// the server's own.
+void answer_exception(const httplib::Request& req, httplib::Response& res, std::exception_ptr ep,
+                      ApiRouting& routing) noexcept {
+  const auto server_fault = [&](const std::string& code, const std::string& message) {
+    const std::string id = routing.id_prefix + "-" + std::to_string(++routing.faults);
+    std::fprintf(stderr, "magbrush serve: request %s: %s %s -> 500 %s: %s\n", id.c_str(),
+                 printable(req.method, 16).c_str(), printable(req.path, 200).c_str(), code.c_str(),
+                 printable(message, 500).c_str());
+    res.status = 500;
+    res.set_content(error_body(code, message, "", id), kJsonType);
+  };
+  try {
+    try {
+      std::rethrow_exception(ep);
+    } catch (const HttpError& e) {
+      res.status = e.status();
+      res.set_content(error_body(e.code(), e.what(), e.pointer()), kJsonType);
+    } catch (const SweepTooLarge& e) {
+      res.status = 413;
+      res.set_content(error_body("sweep_too_large", e.message(), e.where().pointer), kJsonType);
+    } catch (const JsonInputError& e) {
+      answer_json_input(e, res);
+    } catch (const Error& e) {
+      if (e.code() == Code::kInvalidInput) {
+        res.status = 422;
+        res.set_content(error_body("invalid_spec", e.message(), e.where().pointer), kJsonType);
+      } else {
+        server_fault(code_name(e.code()), e.message());
+      }
+    } catch (const std::bad_alloc&) {
+      server_fault("out_of_memory", "the server ran out of memory answering this request");
+    } catch (const std::exception& e) {
+      server_fault("internal", e.what());
+    } catch (...) {
+      server_fault("internal", "unknown exception");
+    }
+  } catch (...) {
+    try {
+      res.status = 500;
+      res.body = "{\"error\":{\"code\":\"internal\",\"message\":\"error while answering an error\",\"pointer\":\"\"}}\n";
+      res.set_header("Content-Type", kJsonType);
+    } catch (...) {
+    }
+  }
+}
+
+// The token and body-size checks before a body is read; Handled when the request is refused.
+httplib::Server::HandlerResponse pre_route(const ApiOptions& o, const httplib::Request& req,
+                                           httplib::Response& res) {
+  const auto reject = [&res](int status, const std::string& code, const std::string& message) {
+    res.status = status;
+    res.set_header("Connection", "close");
+    res.set_content(error_body(code, message), kJsonType);
+    return httplib::Server::HandlerResponse::Handled;
+  };
+  if (req.method != "GET" && req.method != "HEAD" && !o.token.empty()) {
+    const std::string auth = req.get_header_value("Authorization");
+    const std::string prefix = "Bearer ";
+    if (auth.rfind(prefix, 0) != 0 || !constant_time_equal(auth.substr(prefix.size()), o.token)) {
+      res.set_header("WWW-Authenticate", "Bearer");
+      return reject(401, "unauthorized",
+                    auth.empty() ? "this server requires Authorization: Bearer <token> for this request"
+                                 : "wrong token in the Authorization header");
+    }
+  }
+  if (req.has_header("Content-Length") && !is_upload_path(req.path)) {
+    const std::string len = req.get_header_value("Content-Length");
+    if (len.empty() || len.size() > 18 || !std::all_of(len.begin(), len.end(), ::isdigit)) {
+      return reject(400, "bad_request", "Content-Length must be a decimal number of bytes, got \"" +
+                                            printable(len, 40) + "\"");
+    }
+    if (std::stoull(len) > o.max_body_bytes) {
+      return reject(413, "body_too_large", "request body of " + len + " bytes exceeds the limit of " +
+                                               std::to_string(o.max_body_bytes) + " bytes");
+    }
+  }
+  return httplib::Server::HandlerResponse::Unhandled;
+}
+
+// The body of an error status that has none yet (no route, httplib's own 400 and 413).
+// Never throws.
+void answer_error_status(const httplib::Request& req, httplib::Response& res) noexcept {
+  try {
+    if (!res.body.empty()) return;
+    std::string code = "http_" + std::to_string(res.status), message = "request failed";
+    if (res.status == 404) {
+      code = "not_found";
+      message = "no route " + printable(req.method, 16) + " " + printable(req.path, 200) +
+                " (see /api/v1/openapi.json)";
+    } else if (res.status == 413) {
+      code = "body_too_large";
+      message = "request body too large";
+    } else if (res.status == 400) {
+      code = "bad_request";
+      message = "malformed HTTP request";
+    }
+    res.set_content(error_body(code, message), kJsonType);
+  } catch (...) {
+  }
+}
+
+}  // namespace
+
+std::string error_body(const std::string& code, const std::string& message, const std::string& pointer,
+                       const std::string& request_id) {
+  json e{{"code", code}, {"message", message}, {"pointer", pointer}};
+  if (!request_id.empty()) e["request_id"] = request_id;
+  return dump_json(json{{"error", e}}) + "\n";
+}
+
+Api::Api(Queue& queue, ApiOptions options)
+    : queue_(queue), options_(std::move(options)), routing_(std::make_unique<ApiRouting>()) {
   if (!options_.validate) throw Error(Code::kInternal, "Api needs a job validator");
   fs::create_directories(fs::path(options_.data_dir) / "results");
   fs::create_directories(fs::path(options_.data_dir) / "uploads");
+  for (auto& r : route_table(&queue_, &options_)) {
+    std::regex pattern(to_regex(r.info.path));
+    routing_->entries.push_back(ApiRouting::Entry{std::move(r), std::move(pattern)});
+  }
+  const auto start_s = std::chrono::duration_cast<std::chrono::seconds>(
+      std::chrono::system_clock::now().time_since_epoch());
+  char prefix[32];
+  std::snprintf(prefix, sizeof prefix, "%llx", static_cast<unsigned long long>(start_s.count()));
+  routing_->id_prefix = prefix;
 }
+
+Api::~Api() = default;
 
 std::vector<RouteInfo> Api::routes() {
   std::vector<RouteInfo> out;
@@ -483,7 +654,8 @@ std::vector<RouteInfo> Api::routes() {
 }
 
 void Api::attach(httplib::Server& server) {
-  for (auto& r : route_table(&queue_, &options_)) {
+  for (const auto& e : routing_->entries) {
+    const Route& r = e.route;
     const std::string pattern = to_regex(r.info.path);
     if (r.reader) {
       server.Put(pattern, r.reader);
@@ -496,66 +668,46 @@ void Api::attach(httplib::Server& server) {
     }
   }
   const ApiOptions* o = &options_;
-  server.set_pre_routing_handler([o](const httplib::Request& req, httplib::Response& res) {
-    const auto reject = [&res](int status, const std::string& code, const std::string& message) {
-      res.status = status;
-      res.set_header("Connection", "close");
-      res.set_content(error_body(code, message), kJsonType);
-      return httplib::Server::HandlerResponse::Handled;
-    };
-    if (req.method != "GET" && req.method != "HEAD" && !o->token.empty()) {
-      const std::string auth = req.get_header_value("Authorization");
-      const std::string prefix = "Bearer ";
-      if (auth.rfind(prefix, 0) != 0 || !constant_time_equal(auth.substr(prefix.size()), o->token)) {
-        res.set_header("WWW-Authenticate", "Bearer");
-        return reject(401, "unauthorized",
-                      auth.empty() ? "this server requires Authorization: Bearer <token> for this request"
-                                   : "wrong token in the Authorization header");
-      }
-    }
-    if (req.has_header("Content-Length") && !is_upload_path(req.path)) {
-      const std::string len = req.get_header_value("Content-Length");
-      if (len.size() > 18 || std::stoull("0" + len) > o->max_body_bytes) {
-        return reject(413, "body_too_large", "request body of " + len + " bytes exceeds the limit of " +
-                                                 std::to_string(o->max_body_bytes) + " bytes");
-      }
-    }
-    return httplib::Server::HandlerResponse::Unhandled;
-  });
-  server.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
+  ApiRouting* routing = routing_.get();
+  server.set_pre_routing_handler([o, routing](const httplib::Request& req, httplib::Response& res) {
     try {
-      std::rethrow_exception(ep);
-    } catch (const HttpError& e) {
-      res.status = e.status();
-      res.set_content(error_body(e.code(), e.what(), e.pointer()), kJsonType);
-    } catch (const SweepTooLarge& e) {
-      res.status = 413;
-      res.set_content(error_body("sweep_too_large", e.message(), e.where().pointer), kJsonType);
-    } catch (const Error& e) {
-      const bool bad_input = e.code() == Code::kInvalidInput;
-      res.status = bad_input ? 422 : 500;
-      res.set_content(error_body(bad_input ? "invalid_spec" : code_name(e.code()), e.message(), e.where().pointer),
-                      kJsonType);
-    } catch (const std::exception& e) {
-      res.status = 500;
-      res.set_content(error_body("internal", e.what()), kJsonType);
+      return pre_route(*o, req, res);
+    } catch (...) {
+      answer_exception(req, res, std::current_exception(), *routing);
+      return httplib::Server::HandlerResponse::Handled;
     }
   });
-  server.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
-    if (!res.body.empty()) return;
-    std::string code = "http_" + std::to_string(res.status), message = "request failed";
-    if (res.status == 404) {
-      code = "not_found";
-      message = "no route " + req.method + " " + req.path + " (see /api/v1/openapi.json)";
-    } else if (res.status == 413) {
-      code = "body_too_large";
-      message = "request body too large";
-    } else if (res.status == 400) {
-      code = "bad_request";
-      message = "malformed HTTP request";
-    }
-    res.set_content(error_body(code, message), kJsonType);
+  server.set_exception_handler([routing](const httplib::Request& req, httplib::Response& res, std::exception_ptr ep) {
+    answer_exception(req, res, ep, *routing);
   });
+  server.set_error_handler([](const httplib::Request& req, httplib::Response& res) { answer_error_status(req, res); });
+}
+
+void Api::handle(httplib::Request& req, httplib::Response& res) {
+  try {
+    if (pre_route(options_, req, res) == httplib::Server::HandlerResponse::Unhandled) {
+      const std::string method = req.method == "HEAD" ? "GET" : req.method;
+      bool routed = false;
+      for (const auto& e : routing_->entries) {
+        if (e.route.info.method != method || !std::regex_match(req.path, req.matches, e.pattern)) continue;
+        routed = true;
+        if (e.route.reader) {
+          const httplib::ContentReader reader(
+              [&req](httplib::ContentReceiver receive) { return receive(req.body.data(), req.body.size()); },
+              [](httplib::MultipartContentHeader, httplib::ContentReceiver) { return false; });
+          e.route.reader(req, res, reader);
+        } else {
+          e.route.handler(req, res);
+        }
+        break;
+      }
+      if (!routed) res.status = 404;
+    }
+  } catch (...) {
+    answer_exception(req, res, std::current_exception(), *routing_);
+  }
+  if (res.status == -1) res.status = 200;
+  if (res.status >= 400) answer_error_status(req, res);
 }
 
 }  // namespace magbrush

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstddef>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -36,22 +37,39 @@ struct RouteInfo {
   bool mutating;         // needs the bearer token when one is set
 };
 
+struct ApiRouting;  // the route table (api.cc)
+
+// Exception safety: every request is answered and nothing a request does escapes to the
+// server's threads. A handler's exception becomes a 4xx for the client's faults (HttpError,
+// Error(kInvalidInput), JsonInputError) and a 500 for the server's own, logged on stderr with a
+// request id that the body repeats; formatting an error never throws (strings from the request
+// are shown through printable() and dumped with invalid UTF-8 replaced).
 class Api {
  public:
   Api(Queue& queue, ApiOptions options);
+  ~Api();
+  Api(const Api&) = delete;
+  Api& operator=(const Api&) = delete;
   // Registers every route, the pre-routing checks (token, body size) and the error and
-  // exception handlers on `server`.
+  // exception handlers on `server`. The Api must outlive the server.
   void attach(httplib::Server& server);
+  // Answers one request in process as the attached server does (pre-routing checks, the
+  // route, its handler, the error and exception mapping), without a socket: for the fuzzer
+  // and tests. `req` needs method, path, headers, params and body; a streamed upload reads
+  // req.body. Never throws.
+  void handle(httplib::Request& req, httplib::Response& res);
   // The routes attach() registers.
   static std::vector<RouteInfo> routes();
 
  private:
   Queue& queue_;
   ApiOptions options_;
+  std::unique_ptr<ApiRouting> routing_;
 };
 
-// The error body {"error": {"code", "message", "pointer"}}.
+// The error body {"error": {"code", "message", "pointer"}}, with "request_id" for a 500.
+// Never fails on invalid UTF-8 in the message.
 std::string error_body(const std::string& code, const std::string& message,
-                       const std::string& pointer = "");
+                       const std::string& pointer = "", const std::string& request_id = "");
 
 }  // namespace magbrush

@@ -4,19 +4,32 @@
 #include <fstream>
 
 #include "core/error.h"
+#include "jobs/json_input.h"
 
 namespace magbrush {
 
-nlohmann::json HttpReply::json() const { return nlohmann::json::parse(body, nullptr, false, true); }
+nlohmann::json HttpReply::json() const {
+  // Replies are bigger than requests (job lists, summary tables) but as deep as they.
+  JsonLimits limits;
+  limits.max_bytes = std::size_t(1) << 30;
+  limits.max_object_keys = 100000;
+  limits.max_array_elements = 10000000;
+  try {
+    return parse_json_text(body, limits, "server reply");
+  } catch (const JsonInputError&) {
+    return nullptr;
+  }
+}
 
 std::string HttpReply::error_message() const {
   const auto j = json();
   if (j.is_object() && j.contains("error") && j["error"].is_object()) {
-    std::string m = j["error"].value("message", "");
-    const std::string p = j["error"].value("pointer", "");
+    const nlohmann::json& e = j["error"];
+    const std::string m = e.contains("message") && e["message"].is_string() ? e["message"].get<std::string>() : "";
+    const std::string p = e.contains("pointer") && e["pointer"].is_string() ? e["pointer"].get<std::string>() : "";
     return p.empty() ? m : m + " (at " + p + ")";
   }
-  return body;
+  return printable(body, 500);
 }
 
 ApiClient::ApiClient(const std::string& url, const std::string& token) : token_(token) {
@@ -54,7 +67,7 @@ HttpReply ApiClient::get(const std::string& path) {
 }
 
 HttpReply ApiClient::post(const std::string& path, const nlohmann::json& body) {
-  return reply_of(client_->Post(("/api/v1" + path).c_str(), headers(), body.dump(), "application/json"),
+  return reply_of(client_->Post(("/api/v1" + path).c_str(), headers(), dump_json(body), "application/json"),
                   url_, path);
 }
 

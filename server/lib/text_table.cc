@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "jobs/json_input.h"
+
 namespace magbrush {
 
 namespace {
@@ -16,7 +18,7 @@ std::string cell(const nlohmann::json& v) {
     std::snprintf(text, sizeof text, "%.6g", v.get<double>());
     return text;
   }
-  return v.dump();
+  return dump_json(v);
 }
 }  // namespace
 

@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "core/error.h"
+#include "jobs/json_input.h"
 #include "server/lib/client.h"
 
 namespace magbrush {
@@ -70,14 +71,17 @@ void heartbeat_loop(const WorkerOptions& o, const std::string& token, double int
                                        {"simulated_time_s", p.simulated_time_s},
                                        {"steps_per_s", p.steps_per_s},
                                        {"phase", p.phase}});
+      const json reply = r.json();
       if (r.status == 409) {
         st.lost = true;
-      } else if (r.status == 200 && r.json().value("cancel", false)) {
+      } else if (r.status == 200 && reply.is_object() && reply.contains("cancel") &&
+                 reply["cancel"].is_boolean() && reply["cancel"].get<bool>()) {
         st.cancel = true;
       }
-    } catch (const Error&) {
-      // Server unreachable: keep running; the lease survives a short outage, and if it
-      // expires the completion is refused and the job runs again elsewhere.
+    } catch (const std::exception&) {
+      // Server unreachable (or a reply it cannot have meant): keep running; the lease
+      // survives a short outage, and if it expires the completion is refused and the job runs
+      // again elsewhere. Nothing may escape this thread.
     }
     lock.lock();
   }
@@ -105,13 +109,26 @@ int run_worker(const WorkerOptions& opts) {
                   "claiming a job: HTTP " + std::to_string(claim.status) + ": " + claim.error_message());
     }
     const json lease = claim.json();
-    const std::string token = lease.at("lease").get<std::string>();
-    const std::int64_t job_id = lease.at("job_id").get<std::int64_t>();
-    const double heartbeat_s = lease.value("heartbeat_s", 2.0);
+    if (!lease.is_object() || !lease.contains("lease") || !lease["lease"].is_string() ||
+        lease["lease"].get<std::string>().empty() || lease["lease"].get<std::string>().size() > 64 ||
+        lease["lease"].get<std::string>().find_first_not_of("0123456789abcdef") != std::string::npos ||
+        !lease.contains("job_id") ||
+        !lease["job_id"].is_number_integer() || !lease.contains("spec")) {
+      throw Error(Code::kIo, "the server's lease reply is not {job_id, lease, spec, ...}: " +
+                                 printable(claim.body, 200));
+    }
+    const std::string token = lease["lease"].get<std::string>();
+    const std::int64_t job_id = lease["job_id"].get<std::int64_t>();
+    const double heartbeat_s = lease.contains("heartbeat_s") && lease["heartbeat_s"].is_number() &&
+                                       lease["heartbeat_s"].get<double>() > 0
+                                   ? lease["heartbeat_s"].get<double>()
+                                   : 2.0;
+    const int attempt = lease.contains("attempt") && lease["attempt"].is_number_integer()
+                            ? lease["attempt"].get<int>()
+                            : 1;
     const std::string result = (work_dir / ("magbrush-job-" + std::to_string(job_id) + "-" +
                                             token.substr(0, 8) + ".h5")).string();
-    std::fprintf(stderr, "worker %s: job %lld (attempt %d)\n", o.name.c_str(), (long long)job_id,
-                 lease.value("attempt", 1));
+    std::fprintf(stderr, "worker %s: job %lld (attempt %d)\n", o.name.c_str(), (long long)job_id, attempt);
     RunState st;
     std::thread beat(heartbeat_loop, std::cref(o), token, heartbeat_s, std::ref(st));
     json summary;
@@ -130,6 +147,9 @@ int run_worker(const WorkerOptions& opts) {
     } catch (const std::exception& e) {
       fail_code = "internal";
       fail_message = e.what();
+    } catch (...) {
+      fail_code = "internal";
+      fail_message = "unknown exception";
     }
     {
       std::lock_guard lock(st.mutex);

@@ -1,0 +1,45 @@
+# libFuzzer harnesses (issue 9), built only with -DMAGBRUSH_FUZZ=ON and clang, in a build
+# directory of their own (scripts/test: build-fuzz):
+#   CC=clang CXX=clang++ cmake -S . -B build-fuzz -DMAGBRUSH_FUZZ=ON -DMAGBRUSH_BUILD_TESTS=OFF
+#   cmake --build build-fuzz --target job_spec_fuzz sweep_fuzz http_api_fuzz
+# The code under test is compiled here from its sources, with the fuzzer's coverage and
+# ASan + UBSan, and only the files the harnesses reach (the engine's physics is not built).
+if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  message(FATAL_ERROR "MAGBRUSH_FUZZ needs clang (CXX=clang++): libFuzzer is clang's")
+endif()
+
+set(MAGBRUSH_FUZZ_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=undefined
+  -fno-omit-frame-pointer -g -O1)
+set(src ${CMAKE_SOURCE_DIR})
+add_library(magbrush_fuzz_code STATIC
+  ${src}/engine/core/error.cc
+  ${CMAKE_BINARY_DIR}/generated/build_info.cc
+  ${src}/engine/magnetics/magnet_config.cc
+  ${src}/engine/magnetics/dipole_spec.cc
+  ${src}/engine/magnetics/field_map.cc
+  ${src}/engine/electric/permittivity.cc
+  ${src}/engine/electric/nip_potential.cc
+  ${src}/jobs/json_input.cc
+  ${src}/jobs/job_spec.cc
+  ${src}/jobs/sweep.cc
+  ${src}/jobs/queue.cc
+  ${src}/jobs/sqlite.cc
+  ${src}/jobs/spec_hash.cc
+  ${src}/jobs/sha256.cc
+  ${src}/server/lib/api.cc
+  ${src}/server/lib/metrics.cc)
+add_dependencies(magbrush_fuzz_code magbrush_build_info)
+target_include_directories(magbrush_fuzz_code PUBLIC ${src} ${src}/engine)
+target_compile_options(magbrush_fuzz_code PUBLIC ${MAGBRUSH_FUZZ_FLAGS} PRIVATE -fsanitize=fuzzer-no-link)
+target_link_options(magbrush_fuzz_code PUBLIC -fsanitize=address,undefined)
+target_link_libraries(magbrush_fuzz_code PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
+  SQLite::SQLite3 PkgConfig::HTTPLIB Threads::Threads)
+
+foreach(harness job_spec_fuzz sweep_fuzz http_api_fuzz)
+  add_executable(${harness} ${harness}.cc)
+  target_compile_options(${harness} PRIVATE -fsanitize=fuzzer)
+  target_link_options(${harness} PRIVATE -fsanitize=fuzzer)
+  target_compile_definitions(${harness} PRIVATE MAGBRUSH_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  target_link_libraries(${harness} PRIVATE magbrush_fuzz_code)
+  set_target_properties(${harness} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/fuzz)
+endforeach()
