@@ -181,9 +181,11 @@ class CheckedBuilder {
       if (i + 1 == depth && !pending) break;
       if (f.value->is_array()) {
         // The child of an inner frame is the last element placed; the pending one is next.
-        out += "/" + std::to_string(inner ? f.count - 1 : f.count);
+        out.push_back('/');  // appended, not "/" + ...: GCC 12 warns falsely (-Wrestrict)
+        out.append(std::to_string(inner ? f.count - 1 : f.count));
       } else if (inner || f.has_key) {
-        out += "/" + escape_token(f.key);
+        out.push_back('/');
+        out.append(escape_token(f.key));
       }
     }
     return out;

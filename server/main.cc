@@ -1,8 +1,7 @@
 // magbrush: the one executable. Subcommands register themselves (command_registry.h).
+#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <iostream>
-
-#include <CLI/CLI.hpp>
 
 #include "command_registry.h"
 #include "core/build_info.h"
@@ -17,9 +16,8 @@ int main(int argc, char** argv) {
       "the field); 3 a run or request that failed (unstable, diverged, I/O, server unreachable, "
       "failed jobs with --wait); 4 an internal error (a bug); 100-127 the command line itself "
       "(CLI11's codes). docs/reliability.md lists them.");
-  app.set_version_flag("--version",
-                       std::string("magbrush ") + magbrush::version() + " (git " +
-                           magbrush::git_revision() + ")");
+  app.set_version_flag("--version", std::string("magbrush ") + magbrush::version() + " (git " +
+                                        magbrush::git_revision() + ")");
   magbrush::register_all_commands(app);
   try {
     app.parse(argc, argv);
@@ -33,9 +31,12 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "magbrush: error: %s\n", e.what());
     // Exit status 2 for bad input, 3 for a run that failed (unstable, diverged, I/O), 4 internal.
     switch (e.code()) {
-      case magbrush::Code::kInvalidInput: return 2;
-      case magbrush::Code::kInternal: return 4;
-      default: return 3;
+      case magbrush::Code::kInvalidInput:
+        return 2;
+      case magbrush::Code::kInternal:
+        return 4;
+      default:
+        return 3;
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "magbrush: error: %s\n", magbrush::printable(e.what(), 2000).c_str());

@@ -78,7 +78,8 @@ std::pair<pid_t, std::string> start_server(const DemoFlags& f) {
 void demo(const DemoFlags& f) {
   const std::string schemas = find_schema_dir(f.schemas);
   const std::string sweep_path = schemas + "/examples/small-sweep.json";
-  if (!std::ifstream(sweep_path)) throw Error(Code::kIo, "cannot find " + sweep_path + " (use --schemas DIR)");
+  if (!std::ifstream(sweep_path))
+    throw Error(Code::kIo, "cannot find " + sweep_path + " (use --schemas DIR)");
   const json sweep = read_json_file(sweep_path);
   DemoFlags g = f;
   g.schemas = schemas;
@@ -88,16 +89,19 @@ void demo(const DemoFlags& f) {
   if (r.status != 201) {
     kill(pid, SIGTERM);
     waitpid(pid, nullptr, 0);
-    throw Error(Code::kIo, "submitting the demo sweep: HTTP " + std::to_string(r.status) + ": " + r.error_message());
+    throw Error(Code::kIo, "submitting the demo sweep: HTTP " + std::to_string(r.status) + ": " +
+                               r.error_message());
   }
   const json created = r.json();
   const std::string id = std::to_string(created["id"].get<int>());
-  std::printf("submitted sweep %s: %d jobs, %d answered from the cache\n", id.c_str(), created["job_count"].get<int>(),
-              created["cache_hits"].get<int>());
+  std::printf("submitted sweep %s: %d jobs, %d answered from the cache\n", id.c_str(),
+              created["job_count"].get<int>(), created["cache_hits"].get<int>());
   for (;;) {
     const json s = client.get("/sweeps/" + id).json();
-    std::fprintf(stderr, "\r%s %d of %d finished   ", progress_bar(s["progress"].get<double>()).c_str(),
-                 s["counts"]["succeeded"].get<int>() + s["counts"]["failed"].get<int>() + s["counts"]["cancelled"].get<int>(),
+    std::fprintf(stderr, "\r%s %d of %d finished   ",
+                 progress_bar(s["progress"].get<double>()).c_str(),
+                 s["counts"]["succeeded"].get<int>() + s["counts"]["failed"].get<int>() +
+                     s["counts"]["cancelled"].get<int>(),
                  s["job_count"].get<int>());
     if (s["finished"].get<bool>()) break;
     std::this_thread::sleep_for(std::chrono::seconds(1));
@@ -106,9 +110,9 @@ void demo(const DemoFlags& f) {
   const json t = client.get("/summary?sweep=" + id).json();
   // The swept parameters and the paper's Table I metrics; the full table has every metric.
   const std::vector<std::string> all = t["columns"].get<std::vector<std::string>>();
-  const std::vector<std::string> key = {"carriers_in_nip_mean", "carriers_in_nip_stderr",
-                                        "shear_per_contact_uN_mean", "shear_per_contact_uN_stderr",
-                                        "development_roll_contacts_mean", "wall_time_s"};
+  const std::vector<std::string> key = {
+      "carriers_in_nip_mean",        "carriers_in_nip_stderr",         "shear_per_contact_uN_mean",
+      "shear_per_contact_uN_stderr", "development_roll_contacts_mean", "wall_time_s"};
   std::vector<std::size_t> shown;
   for (std::size_t c = 0; c < all.size(); ++c) {
     if (all[c] == "job_id" || all[c].rfind("/", 0) == 0 ||
@@ -123,11 +127,14 @@ void demo(const DemoFlags& f) {
     rows.emplace_back();
     for (std::size_t c : shown) rows.back().push_back(row[c]);
   }
-  std::printf("\nsummary of sweep %s, main columns (all %zu: magbrush summary %s --csv --server %s, or SQL on "
-              "the summaries table):\n\n%s\n",
-              id.c_str(), all.size(), id.c_str(), url.c_str(), text_table(columns, rows).c_str());
+  std::printf(
+      "\nsummary of sweep %s, main columns (all %zu: magbrush summary %s --csv --server %s, or SQL "
+      "on "
+      "the summaries table):\n\n%s\n",
+      id.c_str(), all.size(), id.c_str(), url.c_str(), text_table(columns, rows).c_str());
   for (const auto& j : client.get("/jobs?sweep=" + id + "&state=failed").json()["jobs"]) {
-    std::printf("job %lld failed: %s\n", (long long)j["id"].get<std::int64_t>(), dump_json(j["error"]).c_str());
+    std::printf("job %lld failed: %s\n", (long long)j["id"].get<std::int64_t>(),
+                dump_json(j["error"]).c_str());
   }
   std::printf("server: %s/api/v1/sweeps/%s  (API: docs/api.md)\n", url.c_str(), id.c_str());
   std::fflush(stdout);
@@ -143,11 +150,13 @@ void demo(const DemoFlags& f) {
 
 const CommandRegistrar reg("demo", [](CLI::App& app) {
   auto f = std::make_shared<DemoFlags>();
-  CLI::App* c = app.add_subcommand("demo", "Serve, run the small demo sweep, print its summary table");
+  CLI::App* c =
+      app.add_subcommand("demo", "Serve, run the small demo sweep, print its summary table");
   c->add_option("--port", f->port, "Port of the server (0: any free port)")->capture_default_str();
   c->add_option("--workers", f->workers, "Local workers (default: one per core)");
   c->add_flag("--keep-serving", f->keep_serving, "Leave the server running after the sweep");
-  c->add_option("--schemas", f->schemas, "schemas/ directory (default: found next to the executable)");
+  c->add_option("--schemas", f->schemas,
+                "schemas/ directory (default: found next to the executable)");
   c->callback([f] { demo(*f); });
 });
 

@@ -10,9 +10,8 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
-#include <sstream>
-
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "command_registry.h"
 #include "core/error.h"
@@ -135,7 +134,8 @@ void run_field(const FieldOptions& o) {
     if (p.name == job.magnets.counter_magnet.reference_pole) pole_deg = p.angle_deg;
   const double t = pole_deg * kPi / 180;
   const Vec3 rhat(std::cos(t), std::sin(t), 0);
-  nlohmann::json summary = {{"output", o.output}, {"grid", {{"nx", cases[0].field.nx()}, {"ny", cases[0].field.ny()}}}};
+  nlohmann::json summary = {{"output", o.output},
+                            {"grid", {{"nx", cases[0].field.nx()}, {"ny", cases[0].field.ny()}}}};
   for (const Case& c : cases) {
     const double br = c.magnets.sample(geometry.magnet_roll_radius_m * rhat).B_T.dot(rhat);
     const double bgap =
@@ -147,8 +147,10 @@ void run_field(const FieldOptions& o) {
 
 const CommandRegistrar kField("field", [](CLI::App& app) {
   auto o = std::make_shared<FieldOptions>();
-  auto* c = app.add_subcommand("field", "Static field of the magnets around the nip (HDF5, CSV, PNG/SVG maps)");
-  c->add_option("spec", o->spec_path, "job spec (JSON); uses /geometry, /magnets, /outputs/field_map")
+  auto* c = app.add_subcommand(
+      "field", "Static field of the magnets around the nip (HDF5, CSV, PNG/SVG maps)");
+  c->add_option("spec", o->spec_path,
+                "job spec (JSON); uses /geometry, /magnets, /outputs/field_map")
       ->required();
   c->add_option("-o,--output", o->output, "HDF5 file to write")->required();
   c->add_option("--csv", o->csv, "also write the grid as CSV");

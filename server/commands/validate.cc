@@ -3,9 +3,8 @@
 // `--schema` prints the JSON Schema and `--reference` the Markdown field reference, both
 // generated from the parser's field tables (schemas/job.schema.json and docs/spec.md hold them).
 #include <iostream>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "command_registry.h"
 #include "core/error.h"

@@ -78,25 +78,27 @@ void send_json(httplib::Response& res, int status, const json& body) {
 bool is_json_media_type(const std::string& content_type) {
   std::string type = content_type.substr(0, content_type.find(';'));
   while (!type.empty() && (type.back() == ' ' || type.back() == '\t')) type.pop_back();
-  std::transform(type.begin(), type.end(), type.begin(), [](unsigned char c) { return std::tolower(c); });
-  return type == kJsonType ||
-         (type.rfind("application/", 0) == 0 && type.size() > 5 && type.compare(type.size() - 5, 5, "+json") == 0);
+  std::transform(type.begin(), type.end(), type.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
+  return type == kJsonType || (type.rfind("application/", 0) == 0 && type.size() > 5 &&
+                               type.compare(type.size() - 5, 5, "+json") == 0);
 }
 
 // The body of a JSON endpoint: size (413), media type (415), then the checked parse
 // (jobs/json_input.h: 400 when it is not JSON, 422 over a limit or ambiguous).
 json parse_body(const httplib::Request& req, std::size_t max_bytes) {
   if (req.body.size() > max_bytes) {
-    throw HttpError(413, "body_too_large", "request body of " + std::to_string(req.body.size()) +
-                                               " bytes exceeds the limit of " +
-                                               std::to_string(max_bytes) + " bytes");
+    throw HttpError(413, "body_too_large",
+                    "request body of " + std::to_string(req.body.size()) +
+                        " bytes exceeds the limit of " + std::to_string(max_bytes) + " bytes");
   }
   const std::string type = req.get_header_value("Content-Type");
   if (!is_json_media_type(type)) {
     throw HttpError(415, "unsupported_media_type",
-                    type.empty() ? "this endpoint takes JSON: send Content-Type: application/json"
-                                 : "this endpoint takes JSON (Content-Type: application/json), got \"" +
-                                       printable(type, 100) + "\"");
+                    type.empty()
+                        ? "this endpoint takes JSON: send Content-Type: application/json"
+                        : "this endpoint takes JSON (Content-Type: application/json), got \"" +
+                              printable(type, 100) + "\"");
   }
   JsonLimits limits;
   limits.max_bytes = max_bytes;
@@ -105,7 +107,8 @@ json parse_body(const httplib::Request& req, std::size_t max_bytes) {
 
 std::int64_t parse_int(const std::string& text, const std::string& what) {
   if (text.empty() || text.size() > 18 || !std::all_of(text.begin(), text.end(), ::isdigit)) {
-    throw HttpError(400, "bad_request", what + " must be a non-negative integer, got \"" + printable(text, 40) + "\"");
+    throw HttpError(400, "bad_request",
+                    what + " must be a non-negative integer, got \"" + printable(text, 40) + "\"");
   }
   return std::stoll(text);
 }
@@ -117,17 +120,20 @@ bool query_flag(const httplib::Request& req, const char* name) {
   const std::string v = req.get_param_value(name);
   if (v == "" || v == "1" || v == "true") return true;
   if (v == "0" || v == "false") return false;
-  throw HttpError(400, "bad_request", std::string("query parameter ") + name + " must be true or false, got \"" +
-                                          printable(v, 40) + "\"");
+  throw HttpError(400, "bad_request",
+                  std::string("query parameter ") + name + " must be true or false, got \"" +
+                      printable(v, 40) + "\"");
 }
 
 std::int64_t query_int(const httplib::Request& req, const char* name, std::int64_t fallback,
                        std::int64_t max) {
   if (!req.has_param(name)) return fallback;
-  const std::int64_t v = parse_int(req.get_param_value(name), std::string("query parameter ") + name);
+  const std::int64_t v =
+      parse_int(req.get_param_value(name), std::string("query parameter ") + name);
   if (v > max) {
-    throw HttpError(400, "bad_request", std::string("query parameter ") + name + " must be at most " +
-                                            std::to_string(max) + ", got " + std::to_string(v));
+    throw HttpError(400, "bad_request",
+                    std::string("query parameter ") + name + " must be at most " +
+                        std::to_string(max) + ", got " + std::to_string(v));
   }
   return v;
 }
@@ -140,28 +146,29 @@ json cache_json(bool hit, std::int64_t source, const std::string& note) {
 }
 
 json job_json(const JobRecord& j, bool with_spec) {
-  json out{{"id", j.id},
-           {"sweep_id", null_if_zero(j.sweep_id)},
-           {"sweep_index", j.sweep_index},
-           {"state", state_name(j.state)},
-           {"spec_hash", j.spec_hash},
-           {"params", j.params},
-           {"attempts", j.attempts},
-           {"max_attempts", j.max_attempts},
-           {"lease_owner", j.state == JobState::kRunning ? json(j.lease_owner) : json()},
-           {"progress", j.progress},
-           {"progress_detail", j.progress_detail},
-           {"cancel_requested", j.cancel_requested},
-           {"error", j.error_code.empty() ? json()
-                                          : json{{"code", j.error_code}, {"message", j.error_message}}},
-           {"summary", j.summary},
-           {"result", j.state == JobState::kSucceeded
-                          ? json(std::string(kPrefix) + "/jobs/" + std::to_string(j.id) + "/result")
-                          : json()},
-           {"cache", cache_json(j.cache_source_job != 0, j.cache_source_job, j.cache_note)},
-           {"created_at_s", j.created_at_s},
-           {"started_at_s", null_if_zero(j.started_at_s)},
-           {"finished_at_s", null_if_zero(j.finished_at_s)}};
+  json out{
+      {"id", j.id},
+      {"sweep_id", null_if_zero(j.sweep_id)},
+      {"sweep_index", j.sweep_index},
+      {"state", state_name(j.state)},
+      {"spec_hash", j.spec_hash},
+      {"params", j.params},
+      {"attempts", j.attempts},
+      {"max_attempts", j.max_attempts},
+      {"lease_owner", j.state == JobState::kRunning ? json(j.lease_owner) : json()},
+      {"progress", j.progress},
+      {"progress_detail", j.progress_detail},
+      {"cancel_requested", j.cancel_requested},
+      {"error",
+       j.error_code.empty() ? json() : json{{"code", j.error_code}, {"message", j.error_message}}},
+      {"summary", j.summary},
+      {"result", j.state == JobState::kSucceeded
+                     ? json(std::string(kPrefix) + "/jobs/" + std::to_string(j.id) + "/result")
+                     : json()},
+      {"cache", cache_json(j.cache_source_job != 0, j.cache_source_job, j.cache_note)},
+      {"created_at_s", j.created_at_s},
+      {"started_at_s", null_if_zero(j.started_at_s)},
+      {"finished_at_s", null_if_zero(j.finished_at_s)}};
   if (with_spec) out["spec"] = j.spec;
   return out;
 }
@@ -200,7 +207,9 @@ std::string csv_field(const json& v) {
 
 std::string read_file(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw HttpError(404, "not_found", "file " + path.filename().string() + " is not available on this server");
+  if (!in)
+    throw HttpError(404, "not_found",
+                    "file " + path.filename().string() + " is not available on this server");
   std::ostringstream s;
   s << in.rdbuf();
   return s.str();
@@ -208,7 +217,8 @@ std::string read_file(const fs::path& path) {
 
 bool constant_time_equal(const std::string& a, const std::string& b) {
   unsigned char diff = a.size() == b.size() ? 0 : 1;
-  for (std::size_t i = 0; i < a.size(); ++i) diff |= std::uint8_t(a[i] ^ b[i % (b.empty() ? 1 : b.size())]);
+  for (std::size_t i = 0; i < a.size(); ++i)
+    diff |= std::uint8_t(a[i] ^ b[i % (b.empty() ? 1 : b.size())]);
   return diff == 0 && !b.empty();
 }
 
@@ -229,8 +239,10 @@ std::vector<Route> route_table(Queue* queue_ptr, const ApiOptions* opt_ptr) {
   const auto lease_or_409 = [q](const std::string& token) {
     auto id = q->lease_job(token);
     if (!id) {
-      throw HttpError(409, "lease_lost", "lease " + token.substr(0, 8) +
-                                             "... no longer holds a running job (it expired, or the job finished or was cancelled)");
+      throw HttpError(409, "lease_lost",
+                      "lease " + token.substr(0, 8) +
+                          "... no longer holds a running job (it expired, or the job finished or "
+                          "was cancelled)");
     }
     return *id;
   };
@@ -239,11 +251,13 @@ std::vector<Route> route_table(Queue* queue_ptr, const ApiOptions* opt_ptr) {
   };
   std::vector<Route> r;
   const auto add = [&r](const char* method, const char* path, Handler h) {
-    r.push_back(Route{RouteInfo{method, std::string(kPrefix) + path, std::string(method) != "GET"}, std::move(h), nullptr});
+    r.push_back(Route{RouteInfo{method, std::string(kPrefix) + path, std::string(method) != "GET"},
+                      std::move(h), nullptr});
   };
 
   add("GET", "/healthz", [q](const auto&, auto& res) {
-    send_json(res, 200, {{"status", "ok"}, {"version", version()}, {"schema_version", q->schema_version()}});
+    send_json(res, 200,
+              {{"status", "ok"}, {"version", version()}, {"schema_version", q->schema_version()}});
   });
   add("GET", "/metrics", [q](const auto&, auto& res) {
     res.status = 200;
@@ -255,11 +269,13 @@ std::vector<Route> route_table(Queue* queue_ptr, const ApiOptions* opt_ptr) {
   });
   add("GET", "/schemas/job", [o](const auto&, auto& res) {
     res.status = 200;
-    res.set_content(read_file(fs::path(o->schema_dir) / "job.schema.json"), "application/schema+json");
+    res.set_content(read_file(fs::path(o->schema_dir) / "job.schema.json"),
+                    "application/schema+json");
   });
   add("GET", "/schemas/sweep", [o](const auto&, auto& res) {
     res.status = 200;
-    res.set_content(read_file(fs::path(o->schema_dir) / "sweep.schema.json"), "application/schema+json");
+    res.set_content(read_file(fs::path(o->schema_dir) / "sweep.schema.json"),
+                    "application/schema+json");
   });
 
   add("POST", "/jobs", [q, o](const auto& req, auto& res) {
@@ -267,19 +283,22 @@ std::vector<Route> route_table(Queue* queue_ptr, const ApiOptions* opt_ptr) {
     const bool rerun = query_flag(req, "rerun");
     const json canonical = o->validate(spec);  // throws Error -> 422 with the pointer
     const SubmitOutcome out = q->submit_job(canonical, rerun);
-    send_json(res, 201, {{"id", out.job_id},
-                         {"state", state_name(out.state)},
-                         {"spec_hash", spec_hash(canonical)},
-                         {"cache", cache_json(out.cache_hit, out.cache_source_job, out.cache_note)},
-                         {"url", std::string(kPrefix) + "/jobs/" + std::to_string(out.job_id)}});
+    send_json(res, 201,
+              {{"id", out.job_id},
+               {"state", state_name(out.state)},
+               {"spec_hash", spec_hash(canonical)},
+               {"cache", cache_json(out.cache_hit, out.cache_source_job, out.cache_note)},
+               {"url", std::string(kPrefix) + "/jobs/" + std::to_string(out.job_id)}});
   });
   add("GET", "/jobs", [q](const auto& req, auto& res) {
     std::optional<JobState> state;
     if (req.has_param("state")) {
       state = parse_state(req.get_param_value("state"));
       if (!state) {
-        throw HttpError(400, "bad_request", "state must be one of queued, running, succeeded, failed, cancelled; got \"" +
-                                                printable(req.get_param_value("state"), 40) + "\"");
+        throw HttpError(
+            400, "bad_request",
+            "state must be one of queued, running, succeeded, failed, cancelled; got \"" +
+                printable(req.get_param_value("state"), 40) + "\"");
       }
     }
     const std::int64_t sweep = query_int(req, "sweep", 0, INT64_MAX / 2);
@@ -295,36 +314,44 @@ std::vector<Route> route_table(Queue* queue_ptr, const ApiOptions* opt_ptr) {
   add("GET", "/jobs/{id}/result", [job_or_404, o](const auto& req, auto& res) {
     const JobRecord j = job_or_404(path_id(req));
     if (j.state != JobState::kSucceeded) {
-      throw HttpError(409, "no_result", "job " + std::to_string(j.id) + " is " + state_name(j.state) +
-                                            ": only a succeeded job has a result");
+      throw HttpError(409, "no_result",
+                      "job " + std::to_string(j.id) + " is " + state_name(j.state) +
+                          ": only a succeeded job has a result");
     }
     const fs::path path = fs::path(o->data_dir) / j.result_path;
     std::error_code ec;
     const auto size = fs::file_size(path, ec);
-    if (ec) throw HttpError(404, "not_found", "the result file of job " + std::to_string(j.id) + " is missing from the data directory");
+    if (ec)
+      throw HttpError(
+          404, "not_found",
+          "the result file of job " + std::to_string(j.id) + " is missing from the data directory");
     auto in = std::make_shared<std::ifstream>(path, std::ios::binary);
     res.status = 200;
-    res.set_header("Content-Disposition", "attachment; filename=\"job-" + std::to_string(j.id) + ".h5\"");
-    res.set_content_provider(size, "application/x-hdf5", [in](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
-      std::vector<char> buf(std::min<std::size_t>(length, 1 << 20));
-      in->seekg(std::streamoff(offset));
-      in->read(buf.data(), std::streamsize(buf.size()));
-      const auto n = std::size_t(in->gcount());
-      if (n == 0) return false;
-      sink.write(buf.data(), n);
-      return true;
-    });
+    res.set_header("Content-Disposition",
+                   "attachment; filename=\"job-" + std::to_string(j.id) + ".h5\"");
+    res.set_content_provider(size, "application/x-hdf5",
+                             [in](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
+                               std::vector<char> buf(std::min<std::size_t>(length, 1 << 20));
+                               in->seekg(std::streamoff(offset));
+                               in->read(buf.data(), std::streamsize(buf.size()));
+                               const auto n = std::size_t(in->gcount());
+                               if (n == 0) return false;
+                               sink.write(buf.data(), n);
+                               return true;
+                             });
   });
   add("POST", "/jobs/{id}/cancel", [q](const auto& req, auto& res) {
     const std::int64_t id = path_id(req);
     const auto state = q->cancel_job(id);
     if (!state) throw HttpError(404, "not_found", "no job " + std::to_string(id));
     if (*state == JobState::kSucceeded || *state == JobState::kFailed) {
-      throw HttpError(409, "already_finished", "job " + std::to_string(id) + " already " + state_name(*state));
+      throw HttpError(409, "already_finished",
+                      "job " + std::to_string(id) + " already " + state_name(*state));
     }
-    send_json(res, 200, {{"id", id},
-                         {"state", state_name(*state)},
-                         {"cancel_requested", *state == JobState::kRunning}});
+    send_json(res, 200,
+              {{"id", id},
+               {"state", state_name(*state)},
+               {"cancel_requested", *state == JobState::kRunning}});
   });
 
   add("POST", "/sweeps", [q, o](const auto& req, auto& res) {
@@ -338,14 +365,16 @@ std::vector<Route> route_table(Queue* queue_ptr, const ApiOptions* opt_ptr) {
     std::int64_t hits = 0;
     for (const auto& x : outcomes) {
       hits += x.cache_hit ? 1 : 0;
-      list.push_back({{"id", x.job_id}, {"state", state_name(x.state)},
+      list.push_back({{"id", x.job_id},
+                      {"state", state_name(x.state)},
                       {"cache", cache_json(x.cache_hit, x.cache_source_job, x.cache_note)}});
     }
-    send_json(res, 201, {{"id", id},
-                         {"job_count", jobs.size()},
-                         {"cache_hits", hits},
-                         {"jobs", list},
-                         {"url", std::string(kPrefix) + "/sweeps/" + std::to_string(id)}});
+    send_json(res, 201,
+              {{"id", id},
+               {"job_count", jobs.size()},
+               {"cache_hits", hits},
+               {"jobs", list},
+               {"url", std::string(kPrefix) + "/sweeps/" + std::to_string(id)}});
   });
   add("GET", "/sweeps", [q](const auto& req, auto& res) {
     const std::int64_t limit = query_int(req, "limit", 1000, 10000);
@@ -368,11 +397,13 @@ std::vector<Route> route_table(Queue* queue_ptr, const ApiOptions* opt_ptr) {
   });
 
   add("GET", "/summary", [q](const auto& req, auto& res) {
-    if (!req.has_param("sweep")) throw HttpError(400, "bad_request", "query parameter sweep (a sweep id) is required");
+    if (!req.has_param("sweep"))
+      throw HttpError(400, "bad_request", "query parameter sweep (a sweep id) is required");
     const std::int64_t id = parse_int(req.get_param_value("sweep"), "query parameter sweep");
     const std::string format = req.has_param("format") ? req.get_param_value("format") : "json";
     if (format != "json" && format != "csv") {
-      throw HttpError(400, "bad_request", "format must be json or csv, got \"" + printable(format, 40) + "\"");
+      throw HttpError(400, "bad_request",
+                      "format must be json or csv, got \"" + printable(format, 40) + "\"");
     }
     if (!q->sweep(id)) throw HttpError(404, "not_found", "no sweep " + std::to_string(id));
     const SummaryTable t = q->summary_table(id);
@@ -397,26 +428,31 @@ std::vector<Route> route_table(Queue* queue_ptr, const ApiOptions* opt_ptr) {
   add("POST", "/leases", [q, o](const auto& req, auto& res) {
     const json body = parse_body(req, o->max_body_bytes);
     if (!body.is_object() || !body.contains("worker") || !body["worker"].is_string() ||
-        body["worker"].get<std::string>().empty() || body["worker"].get<std::string>().size() > 200) {
-      throw HttpError(422, "invalid_request", "body must be {\"worker\": name} with a name of 1 to 200 characters", "/worker");
+        body["worker"].get<std::string>().empty() ||
+        body["worker"].get<std::string>().size() > 200) {
+      throw HttpError(422, "invalid_request",
+                      "body must be {\"worker\": name} with a name of 1 to 200 characters",
+                      "/worker");
     }
     const auto lease = q->claim(body["worker"].get<std::string>());
     if (!lease) {
       res.status = 204;
       return;
     }
-    send_json(res, 200, {{"job_id", lease->job_id},
-                         {"lease", lease->token},
-                         {"attempt", lease->attempt},
-                         {"spec", lease->spec},
-                         {"lease_s", o->lease_s},
-                         {"heartbeat_s", o->heartbeat_s}});
+    send_json(res, 200,
+              {{"job_id", lease->job_id},
+               {"lease", lease->token},
+               {"attempt", lease->attempt},
+               {"spec", lease->spec},
+               {"lease_s", o->lease_s},
+               {"heartbeat_s", o->heartbeat_s}});
   });
   add("POST", "/leases/{lease}/heartbeat", [q, o](const auto& req, auto& res) {
     const std::string token = req.matches[1];
     const json body = parse_body(req, o->max_body_bytes);
     if (!body.is_object() || !body.contains("fraction") || !body["fraction"].is_number()) {
-      throw HttpError(422, "invalid_request", "body must be {\"fraction\": number, ...}", "/fraction");
+      throw HttpError(422, "invalid_request", "body must be {\"fraction\": number, ...}",
+                      "/fraction");
     }
     json detail = json::object();
     for (const char* k : {"simulated_time_s", "steps_per_s", "phase"}) {
@@ -424,74 +460,83 @@ std::vector<Route> route_table(Queue* queue_ptr, const ApiOptions* opt_ptr) {
     }
     const HeartbeatReply reply = q->heartbeat(token, body["fraction"].get<double>(), detail);
     if (reply == HeartbeatReply::kLost) {
-      throw HttpError(409, "lease_lost", "lease no longer holds a running job: stop and take the next");
+      throw HttpError(409, "lease_lost",
+                      "lease no longer holds a running job: stop and take the next");
     }
     send_json(res, 200, {{"cancel", reply == HeartbeatReply::kCancel}, {"lease_s", o->lease_s}});
   });
-  r.push_back(Route{RouteInfo{"PUT", std::string(kPrefix) + "/leases/{lease}/result", true}, nullptr,
-                    [lease_or_409, upload_path, o](const auto& req, auto& res, const httplib::ContentReader& reader) {
-    const std::string token = req.matches[1];
-    const fs::path final_path = upload_path(token);
-    const fs::path part = final_path.string() + ".part";
-    std::ofstream out(part, std::ios::binary | std::ios::trunc);
-    std::size_t bytes = 0;
-    bool too_large = false;
-    const bool complete = reader([&](const char* data, std::size_t n) {
-      bytes += n;
-      if (bytes > o->max_upload_bytes) too_large = true;
-      if (!too_large) out.write(data, std::streamsize(n));
-      return true;  // keep reading: the connection stays usable
-    });
-    out.close();
-    if (!complete) {  // the client stopped mid-body (a truncated chunked upload): keep nothing
-      fs::remove(part);
-      throw HttpError(400, "truncated_upload", "the result upload ended before its last byte; nothing was stored");
-    }
-    if (too_large) {
-      fs::remove(part);
-      throw HttpError(413, "body_too_large", "result upload exceeds " + std::to_string(o->max_upload_bytes) + " bytes");
-    }
-    if (!out) {
-      fs::remove(part);
-      throw HttpError(500, "io", "could not store the uploaded result");
-    }
-    lease_or_409(token);  // refuse an upload for a lease that is gone
-    fs::rename(part, final_path);
-    send_json(res, 200, {{"bytes", bytes}});
-  }});
-  add("POST", "/leases/{lease}/complete", [q, o, lease_or_409, upload_path](const auto& req, auto& res) {
-    const std::string token = req.matches[1];
-    const json body = parse_body(req, o->max_body_bytes);
-    if (!body.is_object() || !body.contains("summary")) {
-      throw HttpError(422, "invalid_request", "body must be {\"summary\": {...}}", "/summary");
-    }
-    const std::int64_t job_id = lease_or_409(token);
-    const fs::path upload = upload_path(token);
-    if (!fs::exists(upload)) {
-      throw HttpError(409, "no_result", "no result uploaded for this lease: PUT it to .../result first");
-    }
-    const std::string relative = "results/job-" + std::to_string(job_id) + ".h5";
-    const fs::path final_path = fs::path(o->data_dir) / relative;
-    fs::rename(upload, final_path);
-    bool ok = false;
-    try {
-      ok = q->complete(token, relative, body["summary"]);
-    } catch (...) {
-      fs::remove(final_path);
-      throw;
-    }
-    if (!ok) {
-      fs::remove(final_path);
-      throw HttpError(409, "lease_lost", "lease no longer holds a running job");
-    }
-    send_json(res, 200, {{"job_id", job_id}, {"state", "succeeded"}});
-  });
+  r.push_back(Route{
+      RouteInfo{"PUT", std::string(kPrefix) + "/leases/{lease}/result", true}, nullptr,
+      [lease_or_409, upload_path, o](const auto& req, auto& res,
+                                     const httplib::ContentReader& reader) {
+        const std::string token = req.matches[1];
+        const fs::path final_path = upload_path(token);
+        const fs::path part = final_path.string() + ".part";
+        std::ofstream out(part, std::ios::binary | std::ios::trunc);
+        std::size_t bytes = 0;
+        bool too_large = false;
+        const bool complete = reader([&](const char* data, std::size_t n) {
+          bytes += n;
+          if (bytes > o->max_upload_bytes) too_large = true;
+          if (!too_large) out.write(data, std::streamsize(n));
+          return true;  // keep reading: the connection stays usable
+        });
+        out.close();
+        if (!complete) {  // the client stopped mid-body (a truncated chunked upload): keep nothing
+          fs::remove(part);
+          throw HttpError(400, "truncated_upload",
+                          "the result upload ended before its last byte; nothing was stored");
+        }
+        if (too_large) {
+          fs::remove(part);
+          throw HttpError(
+              413, "body_too_large",
+              "result upload exceeds " + std::to_string(o->max_upload_bytes) + " bytes");
+        }
+        if (!out) {
+          fs::remove(part);
+          throw HttpError(500, "io", "could not store the uploaded result");
+        }
+        lease_or_409(token);  // refuse an upload for a lease that is gone
+        fs::rename(part, final_path);
+        send_json(res, 200, {{"bytes", bytes}});
+      }});
+  add("POST", "/leases/{lease}/complete",
+      [q, o, lease_or_409, upload_path](const auto& req, auto& res) {
+        const std::string token = req.matches[1];
+        const json body = parse_body(req, o->max_body_bytes);
+        if (!body.is_object() || !body.contains("summary")) {
+          throw HttpError(422, "invalid_request", "body must be {\"summary\": {...}}", "/summary");
+        }
+        const std::int64_t job_id = lease_or_409(token);
+        const fs::path upload = upload_path(token);
+        if (!fs::exists(upload)) {
+          throw HttpError(409, "no_result",
+                          "no result uploaded for this lease: PUT it to .../result first");
+        }
+        const std::string relative = "results/job-" + std::to_string(job_id) + ".h5";
+        const fs::path final_path = fs::path(o->data_dir) / relative;
+        fs::rename(upload, final_path);
+        bool ok = false;
+        try {
+          ok = q->complete(token, relative, body["summary"]);
+        } catch (...) {
+          fs::remove(final_path);
+          throw;
+        }
+        if (!ok) {
+          fs::remove(final_path);
+          throw HttpError(409, "lease_lost", "lease no longer holds a running job");
+        }
+        send_json(res, 200, {{"job_id", job_id}, {"state", "succeeded"}});
+      });
   add("POST", "/leases/{lease}/fail", [q, o, upload_path](const auto& req, auto& res) {
     const std::string token = req.matches[1];
     const json body = parse_body(req, o->max_body_bytes);
     if (!body.is_object() || !body.contains("code") || !body["code"].is_string() ||
         !body.contains("message") || !body["message"].is_string()) {
-      throw HttpError(422, "invalid_request", "body must be {\"code\": string, \"message\": string}");
+      throw HttpError(422, "invalid_request",
+                      "body must be {\"code\": string, \"message\": string}");
     }
     std::error_code ec;
     fs::remove(upload_path(token), ec);
@@ -558,7 +603,9 @@ void answer_exception(const httplib::Request& req, httplib::Response& res, std::
   } catch (...) {
     try {
       res.status = 500;
-      res.body = "{\"error\":{\"code\":\"internal\",\"message\":\"error while answering an error\",\"pointer\":\"\"}}\n";
+      res.body =
+          "{\"error\":{\"code\":\"internal\",\"message\":\"error while answering an "
+          "error\",\"pointer\":\"\"}}\n";
       res.set_header("Content-Type", kJsonType);
     } catch (...) {
     }
@@ -580,19 +627,22 @@ httplib::Server::HandlerResponse pre_route(const ApiOptions& o, const httplib::R
     if (auth.rfind(prefix, 0) != 0 || !constant_time_equal(auth.substr(prefix.size()), o.token)) {
       res.set_header("WWW-Authenticate", "Bearer");
       return reject(401, "unauthorized",
-                    auth.empty() ? "this server requires Authorization: Bearer <token> for this request"
-                                 : "wrong token in the Authorization header");
+                    auth.empty()
+                        ? "this server requires Authorization: Bearer <token> for this request"
+                        : "wrong token in the Authorization header");
     }
   }
   if (req.has_header("Content-Length") && !is_upload_path(req.path)) {
     const std::string len = req.get_header_value("Content-Length");
     if (len.empty() || len.size() > 18 || !std::all_of(len.begin(), len.end(), ::isdigit)) {
-      return reject(400, "bad_request", "Content-Length must be a decimal number of bytes, got \"" +
-                                            printable(len, 40) + "\"");
+      return reject(
+          400, "bad_request",
+          "Content-Length must be a decimal number of bytes, got \"" + printable(len, 40) + "\"");
     }
     if (std::stoull(len) > o.max_body_bytes) {
-      return reject(413, "body_too_large", "request body of " + len + " bytes exceeds the limit of " +
-                                               std::to_string(o.max_body_bytes) + " bytes");
+      return reject(413, "body_too_large",
+                    "request body of " + len + " bytes exceeds the limit of " +
+                        std::to_string(o.max_body_bytes) + " bytes");
     }
   }
   return httplib::Server::HandlerResponse::Unhandled;
@@ -622,8 +672,8 @@ void answer_error_status(const httplib::Request& req, httplib::Response& res) no
 
 }  // namespace
 
-std::string error_body(const std::string& code, const std::string& message, const std::string& pointer,
-                       const std::string& request_id) {
+std::string error_body(const std::string& code, const std::string& message,
+                       const std::string& pointer, const std::string& request_id) {
   json e{{"code", code}, {"message", message}, {"pointer", pointer}};
   if (!request_id.empty()) e["request_id"] = request_id;
   return dump_json(json{{"error", e}}) + "\n";
@@ -677,10 +727,12 @@ void Api::attach(httplib::Server& server) {
       return httplib::Server::HandlerResponse::Handled;
     }
   });
-  server.set_exception_handler([routing](const httplib::Request& req, httplib::Response& res, std::exception_ptr ep) {
-    answer_exception(req, res, ep, *routing);
-  });
-  server.set_error_handler([](const httplib::Request& req, httplib::Response& res) { answer_error_status(req, res); });
+  server.set_exception_handler(
+      [routing](const httplib::Request& req, httplib::Response& res, std::exception_ptr ep) {
+        answer_exception(req, res, ep, *routing);
+      });
+  server.set_error_handler(
+      [](const httplib::Request& req, httplib::Response& res) { answer_error_status(req, res); });
 }
 
 void Api::handle(httplib::Request& req, httplib::Response& res) {
@@ -689,11 +741,14 @@ void Api::handle(httplib::Request& req, httplib::Response& res) {
       const std::string method = req.method == "HEAD" ? "GET" : req.method;
       bool routed = false;
       for (const auto& e : routing_->entries) {
-        if (e.route.info.method != method || !std::regex_match(req.path, req.matches, e.pattern)) continue;
+        if (e.route.info.method != method || !std::regex_match(req.path, req.matches, e.pattern))
+          continue;
         routed = true;
         if (e.route.reader) {
           const httplib::ContentReader reader(
-              [&req](httplib::ContentReceiver receive) { return receive(req.body.data(), req.body.size()); },
+              [&req](httplib::ContentReceiver receive) {
+                return receive(req.body.data(), req.body.size());
+              },
               [](httplib::MultipartContentHeader, httplib::ContentReceiver) { return false; });
           e.route.reader(req, res, reader);
         } else {

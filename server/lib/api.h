@@ -6,12 +6,12 @@
 // keeps no other mutable state except the upload directory (names unique per lease).
 #pragma once
 
+#include <httplib.h>
+
 #include <cstddef>
 #include <memory>
 #include <string>
 #include <vector>
-
-#include <httplib.h>
 
 #include "jobs/queue.h"
 #include "jobs/sweep.h"
@@ -19,10 +19,10 @@
 namespace magbrush {
 
 struct ApiOptions {
-  std::string data_dir = "magbrush-data";  // results/ and uploads/ live here
-  std::string schema_dir;                 // job/sweep schemas and openapi.json
-  std::string token;                      // empty: no authentication
-  std::size_t max_body_bytes = 8u << 20;  // JSON request bodies (413 above)
+  std::string data_dir = "magbrush-data";                // results/ and uploads/ live here
+  std::string schema_dir;                                // job/sweep schemas and openapi.json
+  std::string token;                                     // empty: no authentication
+  std::size_t max_body_bytes = 8u << 20;                 // JSON request bodies (413 above)
   std::size_t max_upload_bytes = std::size_t(64) << 30;  // one result file
   std::size_t max_sweep_jobs = kDefaultMaxSweepJobs;
   double heartbeat_s = 2.0;  // told to workers with each lease
@@ -32,9 +32,9 @@ struct ApiOptions {
 
 // One route, as the router registers it and as schemas/openapi.json must list it.
 struct RouteInfo {
-  std::string method;    // "GET", "POST", "PUT"
-  std::string path;      // OpenAPI template, e.g. "/api/v1/jobs/{id}"
-  bool mutating;         // needs the bearer token when one is set
+  std::string method;  // "GET", "POST", "PUT"
+  std::string path;    // OpenAPI template, e.g. "/api/v1/jobs/{id}"
+  bool mutating;       // needs the bearer token when one is set
 };
 
 struct ApiRouting;  // the route table (api.cc)

@@ -25,8 +25,10 @@ std::string HttpReply::error_message() const {
   const auto j = json();
   if (j.is_object() && j.contains("error") && j["error"].is_object()) {
     const nlohmann::json& e = j["error"];
-    const std::string m = e.contains("message") && e["message"].is_string() ? e["message"].get<std::string>() : "";
-    const std::string p = e.contains("pointer") && e["pointer"].is_string() ? e["pointer"].get<std::string>() : "";
+    const std::string m =
+        e.contains("message") && e["message"].is_string() ? e["message"].get<std::string>() : "";
+    const std::string p =
+        e.contains("pointer") && e["pointer"].is_string() ? e["pointer"].get<std::string>() : "";
     return p.empty() ? m : m + " (at " + p + ")";
   }
   return printable(body, 500);
@@ -55,8 +57,8 @@ httplib::Headers ApiClient::headers() const {
 namespace {
 HttpReply reply_of(const httplib::Result& r, const std::string& url, const std::string& path) {
   if (!r) {
-    throw Error(Code::kIo, "cannot reach the magbrush server at " + url + " (" + path + "): " +
-                               httplib::to_string(r.error()));
+    throw Error(Code::kIo, "cannot reach the magbrush server at " + url + " (" + path +
+                               "): " + httplib::to_string(r.error()));
   }
   return HttpReply{r->status, r->body};
 }
@@ -67,8 +69,9 @@ HttpReply ApiClient::get(const std::string& path) {
 }
 
 HttpReply ApiClient::post(const std::string& path, const nlohmann::json& body) {
-  return reply_of(client_->Post(("/api/v1" + path).c_str(), headers(), dump_json(body), "application/json"),
-                  url_, path);
+  return reply_of(
+      client_->Post(("/api/v1" + path).c_str(), headers(), dump_json(body), "application/json"),
+      url_, path);
 }
 
 HttpReply ApiClient::put_file(const std::string& path, const std::string& file) {
@@ -95,20 +98,20 @@ int ApiClient::download(const std::string& path, const std::string& file) {
   const std::string part = file + ".part";
   std::ofstream out(part, std::ios::binary | std::ios::trunc);
   int status = 0;
-  auto r = client_->Get(
-      ("/api/v1" + path).c_str(), headers(),
-      [&](const httplib::Response& res) {
-        status = res.status;
-        return true;
-      },
-      [&](const char* data, std::size_t n) {
-        if (status == 200) out.write(data, std::streamsize(n));
-        return true;
-      });
+  auto r = client_->Get(("/api/v1" + path).c_str(), headers(),
+                        [&](const httplib::Response& res) {
+                          status = res.status;
+                          return true;
+                        },
+                        [&](const char* data, std::size_t n) {
+                          if (status == 200) out.write(data, std::streamsize(n));
+                          return true;
+                        });
   out.close();
   if (!r) {
     std::remove(part.c_str());
-    throw Error(Code::kIo, "cannot reach the magbrush server at " + url_ + ": " + httplib::to_string(r.error()));
+    throw Error(Code::kIo, "cannot reach the magbrush server at " + url_ + ": " +
+                               httplib::to_string(r.error()));
   }
   if (status == 200) {
     std::rename(part.c_str(), file.c_str());

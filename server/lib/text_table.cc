@@ -27,7 +27,8 @@ std::string text_table(const std::vector<std::string>& header,
   std::vector<std::size_t> width(header.size());
   for (std::size_t c = 0; c < header.size(); ++c) width[c] = header[c].size();
   for (const auto& r : rows) {
-    for (std::size_t c = 0; c < r.size() && c < width.size(); ++c) width[c] = std::max(width[c], cell(r[c]).size());
+    for (std::size_t c = 0; c < r.size() && c < width.size(); ++c)
+      width[c] = std::max(width[c], cell(r[c]).size());
   }
   std::string out;
   const auto line = [&](const std::vector<std::string>& cells) {

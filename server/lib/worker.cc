@@ -40,7 +40,8 @@ HttpReply with_retry(const WorkerOptions& o, F call) {
       return call();
     } catch (const Error& e) {
       if (e.code() != Code::kIo) throw;
-      if (std::chrono::duration<double>(Clock::now() - start).count() > o.give_up_s || stopping(o)) throw;
+      if (std::chrono::duration<double>(Clock::now() - start).count() > o.give_up_s || stopping(o))
+        throw;
       sleep_s(wait_s);
       wait_s = std::min(wait_s * 2, 5.0);
     }
@@ -57,7 +58,8 @@ struct RunState {
   std::atomic<bool> lost{false};
 };
 
-void heartbeat_loop(const WorkerOptions& o, const std::string& token, double interval_s, RunState& st) {
+void heartbeat_loop(const WorkerOptions& o, const std::string& token, double interval_s,
+                    RunState& st) {
   ApiClient client(o.server_url, o.token);
   std::unique_lock lock(st.mutex);
   while (!st.done) {
@@ -66,11 +68,11 @@ void heartbeat_loop(const WorkerOptions& o, const std::string& token, double int
     const JobProgress p = st.progress;
     lock.unlock();
     try {
-      const HttpReply r = client.post("/leases/" + token + "/heartbeat",
-                                      {{"fraction", p.fraction},
-                                       {"simulated_time_s", p.simulated_time_s},
-                                       {"steps_per_s", p.steps_per_s},
-                                       {"phase", p.phase}});
+      const HttpReply r =
+          client.post("/leases/" + token + "/heartbeat", {{"fraction", p.fraction},
+                                                          {"simulated_time_s", p.simulated_time_s},
+                                                          {"steps_per_s", p.steps_per_s},
+                                                          {"phase", p.phase}});
       const json reply = r.json();
       if (r.status == 409) {
         st.lost = true;
@@ -93,27 +95,32 @@ int run_worker(const WorkerOptions& opts) {
   WorkerOptions o = opts;
   if (o.name.empty()) o.name = default_name();
   if (!o.run) throw Error(Code::kInternal, "worker needs a job runner");
-  const std::filesystem::path work_dir =
-      o.work_dir.empty() ? std::filesystem::temp_directory_path() : std::filesystem::path(o.work_dir);
+  const std::filesystem::path work_dir = o.work_dir.empty() ? std::filesystem::temp_directory_path()
+                                                            : std::filesystem::path(o.work_dir);
   std::filesystem::create_directories(work_dir);
   ApiClient client(o.server_url, o.token);
   int done = 0;
   while (!stopping(o) && (o.max_jobs == 0 || done < o.max_jobs)) {
-    const HttpReply claim = with_retry(o, [&] { return client.post("/leases", {{"worker", o.name}}); });
+    const HttpReply claim = with_retry(o, [&] {
+      return client.post("/leases", {{"worker", o.name}});
+    });
     if (claim.status == 204) {
       sleep_s(o.poll_s);
       continue;
     }
     if (claim.status != 200) {
-      throw Error(claim.status == 401 ? Code::kInvalidInput : Code::kIo,
-                  "claiming a job: HTTP " + std::to_string(claim.status) + ": " + claim.error_message());
+      throw Error(
+          claim.status == 401 ? Code::kInvalidInput : Code::kIo,
+          "claiming a job: HTTP " + std::to_string(claim.status) + ": " + claim.error_message());
     }
     const json lease = claim.json();
     if (!lease.is_object() || !lease.contains("lease") || !lease["lease"].is_string() ||
-        lease["lease"].get<std::string>().empty() || lease["lease"].get<std::string>().size() > 64 ||
-        lease["lease"].get<std::string>().find_first_not_of("0123456789abcdef") != std::string::npos ||
-        !lease.contains("job_id") ||
-        !lease["job_id"].is_number_integer() || !lease.contains("spec")) {
+        lease["lease"].get<std::string>().empty() ||
+        lease["lease"].get<std::string>().size() > 64 ||
+        lease["lease"].get<std::string>().find_first_not_of("0123456789abcdef") !=
+            std::string::npos ||
+        !lease.contains("job_id") || !lease["job_id"].is_number_integer() ||
+        !lease.contains("spec")) {
       throw Error(Code::kIo, "the server's lease reply is not {job_id, lease, spec, ...}: " +
                                  printable(claim.body, 200));
     }
@@ -126,9 +133,11 @@ int run_worker(const WorkerOptions& opts) {
     const int attempt = lease.contains("attempt") && lease["attempt"].is_number_integer()
                             ? lease["attempt"].get<int>()
                             : 1;
-    const std::string result = (work_dir / ("magbrush-job-" + std::to_string(job_id) + "-" +
-                                            token.substr(0, 8) + ".h5")).string();
-    std::fprintf(stderr, "worker %s: job %lld (attempt %d)\n", o.name.c_str(), (long long)job_id, attempt);
+    const std::string result =
+        (work_dir / ("magbrush-job-" + std::to_string(job_id) + "-" + token.substr(0, 8) + ".h5"))
+            .string();
+    std::fprintf(stderr, "worker %s: job %lld (attempt %d)\n", o.name.c_str(), (long long)job_id,
+                 attempt);
     RunState st;
     std::thread beat(heartbeat_loop, std::cref(o), token, heartbeat_s, std::ref(st));
     json summary;
@@ -163,19 +172,23 @@ int run_worker(const WorkerOptions& opts) {
       break;
     }
     if (st.lost) {
-      std::fprintf(stderr, "worker %s: lease of job %lld lost; result dropped\n", o.name.c_str(), (long long)job_id);
+      std::fprintf(stderr, "worker %s: lease of job %lld lost; result dropped\n", o.name.c_str(),
+                   (long long)job_id);
       std::filesystem::remove(result);
       continue;
     }
     if (fail_code.empty()) {
-      HttpReply up = with_retry(o, [&] { return client.put_file("/leases/" + token + "/result", result); });
+      HttpReply up =
+          with_retry(o, [&] { return client.put_file("/leases/" + token + "/result", result); });
       HttpReply fin = up;
       if (up.status == 200) {
-        fin = with_retry(o, [&] { return client.post("/leases/" + token + "/complete", {{"summary", summary}}); });
+        fin = with_retry(o, [&] {
+          return client.post("/leases/" + token + "/complete", {{"summary", summary}});
+        });
       }
       if (fin.status != 200) {
-        std::fprintf(stderr, "worker %s: job %lld: completion refused: HTTP %d: %s\n", o.name.c_str(),
-                     (long long)job_id, fin.status, fin.error_message().c_str());
+        std::fprintf(stderr, "worker %s: job %lld: completion refused: HTTP %d: %s\n",
+                     o.name.c_str(), (long long)job_id, fin.status, fin.error_message().c_str());
         if (fin.status == 422) {
           with_retry(o, [&] {
             return client.post("/leases/" + token + "/fail",
@@ -185,7 +198,8 @@ int run_worker(const WorkerOptions& opts) {
       }
     } else {
       with_retry(o, [&] {
-        return client.post("/leases/" + token + "/fail", {{"code", fail_code}, {"message", fail_message}});
+        return client.post("/leases/" + token + "/fail",
+                           {{"code", fail_code}, {"message", fail_message}});
       });
     }
     std::error_code ec;
