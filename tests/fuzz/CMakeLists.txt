@@ -3,7 +3,8 @@
 #   CC=clang CXX=clang++ cmake -S . -B build-fuzz -DMAGBRUSH_FUZZ=ON -DMAGBRUSH_BUILD_TESTS=OFF
 #   cmake --build build-fuzz --target job_spec_fuzz sweep_fuzz http_api_fuzz
 # The code under test is compiled here from its sources, with the fuzzer's coverage and
-# ASan + UBSan, and only the files the harnesses reach (the engine's physics is not built).
+# ASan + UBSan, and only the files the harnesses reach (validating a spec reaches the magnet
+# and dipole checks; the rest of the engine is not built).
 if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "MAGBRUSH_FUZZ needs clang (CXX=clang++): libFuzzer is clang's")
 endif()
@@ -16,6 +17,12 @@ add_library(magbrush_fuzz_code STATIC
   ${CMAKE_BINARY_DIR}/generated/build_info.cc
   ${src}/engine/magnetics/magnet_config.cc
   ${src}/engine/magnetics/dipole_spec.cc
+  ${src}/engine/magnetics/magnet_assembly.cc
+  ${src}/engine/magnetics/magnet_block.cc
+  ${src}/engine/magnetics/induced_dipole.cc
+  ${src}/engine/magnetics/dipole_coupling.cc
+  ${src}/engine/neighbors/neighbor_list.cc
+  ${src}/engine/particles/particle_store.cc
   ${src}/engine/magnetics/field_map.cc
   ${src}/engine/electric/permittivity.cc
   ${src}/engine/electric/nip_potential.cc
@@ -33,7 +40,7 @@ target_include_directories(magbrush_fuzz_code PUBLIC ${src} ${src}/engine)
 target_compile_options(magbrush_fuzz_code PUBLIC ${MAGBRUSH_FUZZ_FLAGS} PRIVATE -fsanitize=fuzzer-no-link)
 target_link_options(magbrush_fuzz_code PUBLIC -fsanitize=address,undefined)
 target_link_libraries(magbrush_fuzz_code PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
-  SQLite::SQLite3 PkgConfig::HTTPLIB Threads::Threads)
+  SQLite::SQLite3 PkgConfig::HTTPLIB Threads::Threads OpenMP::OpenMP_CXX)
 
 foreach(harness job_spec_fuzz sweep_fuzz http_api_fuzz)
   add_executable(${harness} ${harness}.cc)

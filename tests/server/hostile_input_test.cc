@@ -234,8 +234,8 @@ TEST(HostileInput, Issue9TruncatedChunkedUploadStoresNothing) {
                        "/result HTTP/1.1\r\nHost: x\r\nContent-Type: application/x-hdf5\r\n"
                        "Transfer-Encoding: chunked\r\n\r\n100\r\nabc",
                    true);
-  EXPECT_GE(r.status, 400) << r.body;
-  EXPECT_LT(r.status, 500) << r.body;
+  // The client is gone, so it may get no answer at all (status 0); never a 2xx or a 5xx.
+  EXPECT_TRUE(r.status == 0 || (r.status >= 400 && r.status < 500)) << r.status << " " << r.body;
   ASSERT_TRUE(healthy(client));
   const std::filesystem::path uploads = dir.path() / "data" / "uploads";
   EXPECT_FALSE(std::filesystem::exists(uploads / (token + ".h5")));
