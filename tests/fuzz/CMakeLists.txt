@@ -21,6 +21,7 @@ add_library(magbrush_fuzz_code STATIC
   ${src}/engine/magnetics/magnet_block.cc
   ${src}/engine/magnetics/induced_dipole.cc
   ${src}/engine/magnetics/dipole_coupling.cc
+  ${src}/engine/magnetics/external_field.cc
   ${src}/engine/neighbors/neighbor_list.cc
   ${src}/engine/particles/particle_store.cc
   ${src}/engine/magnetics/field_map.cc
