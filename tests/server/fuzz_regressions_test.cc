@@ -71,15 +71,20 @@ TEST(FuzzRegressions, SweepInputsAreRefusedOrExpanded) {
   }
 }
 
-TEST(FuzzRegressions, HttpRequestsAreAnsweredWithoutA5xx) {
-  testing::TempDir dir;
-  Queue queue(":memory:");
+// The API as the HTTP harness sets it up: a queue in memory, the real validator.
+ApiOptions harness_options(const testing::TempDir& dir) {
   ApiOptions o;
   o.data_dir = dir.file("data");
   o.schema_dir = std::string(MAGBRUSH_SOURCE_DIR) + "/schemas";
   o.max_sweep_jobs = 16;
   o.validate = canonical_job_spec;
-  Api api(queue, o);
+  return o;
+}
+
+TEST(FuzzRegressions, HttpRequestsAreAnsweredWithoutA5xx) {
+  testing::TempDir dir;
+  Queue queue(":memory:");
+  Api api(queue, harness_options(dir));
   const auto files = inputs("http");
   ASSERT_FALSE(files.empty());
   for (const auto& [name, bytes] : files) {
@@ -100,11 +105,7 @@ TEST(FuzzRegressions, HttpRequestsAreAnsweredWithoutA5xx) {
 TEST(FuzzRegressions, InProcessHandlingMatchesTheRoutes) {
   testing::TempDir dir;
   Queue queue(":memory:");
-  ApiOptions o;
-  o.data_dir = dir.file("data");
-  o.schema_dir = std::string(MAGBRUSH_SOURCE_DIR) + "/schemas";
-  o.validate = canonical_job_spec;
-  Api api(queue, o);
+  Api api(queue, harness_options(dir));
   const auto answer = [&](const std::string& bytes) {
     httplib::Request req = fuzz::parse_fuzz_request(bytes);
     httplib::Response res;
