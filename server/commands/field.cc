@@ -10,15 +10,15 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
-#include <sstream>
-
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "command_registry.h"
 #include "core/error.h"
 #include "core/units.h"
 #include "io/hdf5_file.h"
 #include "jobs/job_spec.h"
+#include "jobs/json_input.h"
 #include "magnetics/field_grid.h"
 
 namespace magbrush {
@@ -28,18 +28,6 @@ struct FieldOptions {
   std::string spec_path, output, csv, png, svg;
   bool no_counter = false;
 };
-
-nlohmann::json read_spec(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(Code::kIo, "cannot open spec file '" + path + "'");
-  std::ostringstream s;
-  s << in.rdbuf();
-  try {
-    return nlohmann::json::parse(s.str());
-  } catch (const nlohmann::json::parse_error& e) {
-    throw Error(Code::kInvalidInput, "'" + path + "' is not valid JSON: " + e.what());
-  }
-}
 
 struct Case {
   std::string group, title;
@@ -85,7 +73,7 @@ double colour_max_T(const std::vector<Case>& cases) {
 }
 
 void run_field(const FieldOptions& o) {
-  const nlohmann::json spec = read_spec(o.spec_path);
+  const nlohmann::json spec = read_json_file(o.spec_path);
   const JobSpec job = parse_job_spec(spec);
   const RollGeometry geometry = job.geometry.roll_geometry();
   const FieldMapSpec& fm = job.outputs.field_map;
@@ -146,7 +134,8 @@ void run_field(const FieldOptions& o) {
     if (p.name == job.magnets.counter_magnet.reference_pole) pole_deg = p.angle_deg;
   const double t = pole_deg * kPi / 180;
   const Vec3 rhat(std::cos(t), std::sin(t), 0);
-  nlohmann::json summary = {{"output", o.output}, {"grid", {{"nx", cases[0].field.nx()}, {"ny", cases[0].field.ny()}}}};
+  nlohmann::json summary = {{"output", o.output},
+                            {"grid", {{"nx", cases[0].field.nx()}, {"ny", cases[0].field.ny()}}}};
   for (const Case& c : cases) {
     const double br = c.magnets.sample(geometry.magnet_roll_radius_m * rhat).B_T.dot(rhat);
     const double bgap =
@@ -158,8 +147,10 @@ void run_field(const FieldOptions& o) {
 
 const CommandRegistrar kField("field", [](CLI::App& app) {
   auto o = std::make_shared<FieldOptions>();
-  auto* c = app.add_subcommand("field", "Static field of the magnets around the nip (HDF5, CSV, PNG/SVG maps)");
-  c->add_option("spec", o->spec_path, "job spec (JSON); uses /geometry, /magnets, /outputs/field_map")
+  auto* c = app.add_subcommand(
+      "field", "Static field of the magnets around the nip (HDF5, CSV, PNG/SVG maps)");
+  c->add_option("spec", o->spec_path,
+                "job spec (JSON); uses /geometry, /magnets, /outputs/field_map")
       ->required();
   c->add_option("-o,--output", o->output, "HDF5 file to write")->required();
   c->add_option("--csv", o->csv, "also write the grid as CSV");
