@@ -1,19 +1,17 @@
-# The HTTP service (library) and the one `magbrush` executable with its subcommands.
-# Each subcommand is one file in commands/ that registers itself (command_registry.h);
-# benchmarks live in tests/bench/ and are compiled into the executable as `magbrush bench ...`.
-file(GLOB_RECURSE SERVER_LIB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/lib/*.cc)
-if(SERVER_LIB_SOURCES)
-  add_library(magbrush_server STATIC ${SERVER_LIB_SOURCES})
-  target_include_directories(magbrush_server PUBLIC ${CMAKE_SOURCE_DIR})
-  target_link_libraries(magbrush_server PUBLIC magbrush_jobs PkgConfig::HTTPLIB Threads::Threads)
-else()
-  add_library(magbrush_server INTERFACE)
-  target_link_libraries(magbrush_server INTERFACE magbrush_jobs)
-endif()
+# The two parts of server/:
+#   http/  the HTTP API (routes by resource, one error-to-status map), its client and the worker
+#          loop: the library magbrush_server, no physics.
+#   cli/   the one `magbrush` executable: one file per subcommand, each registering itself
+#          (cli/command_registry.h); cli/bench/ holds the `magbrush bench ...` subcommands, part of
+#          the product and never registered with CTest.
+file(GLOB SERVER_HTTP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/http/*.cc)
+add_library(magbrush_server STATIC ${SERVER_HTTP_SOURCES})
+target_include_directories(magbrush_server PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(magbrush_server PUBLIC magbrush_jobs PkgConfig::HTTPLIB Threads::Threads)
 
-file(GLOB COMMAND_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/commands/*.cc)
-file(GLOB BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/bench/*.cc)
-add_executable(magbrush main.cc command_registry.cc ${COMMAND_SOURCES} ${BENCH_SOURCES})
-target_include_directories(magbrush PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/tests/bench)
+file(GLOB CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc)
+file(GLOB BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/bench/*.cc)
+add_executable(magbrush ${CLI_SOURCES} ${BENCH_SOURCES})
+target_include_directories(magbrush PRIVATE ${CMAKE_SOURCE_DIR})
 target_link_libraries(magbrush PRIVATE magbrush_server magbrush_jobs magbrush_engine CLI11::CLI11)
 set_target_properties(magbrush PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

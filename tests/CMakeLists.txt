@@ -1,5 +1,5 @@
 # Test executables, one per library; tests sit under the same path as the code they test.
-# Benchmarks (tests/bench) are not tests: they build into `magbrush bench ...` and never run here.
+# Benchmarks (server/cli/bench) are not tests: they build into `magbrush bench ...` and never run here.
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
@@ -38,4 +38,4 @@ magbrush_test_exe(render_tests DIRS engine/render LIBS magbrush_render)
 magbrush_test_exe(magnetics_tests DIRS engine/magnetics LIBS magbrush_magnetics)
 magbrush_test_exe(electric_tests DIRS engine/electric LIBS magbrush_electric)
 magbrush_test_exe(jobs_tests DIRS jobs LIBS magbrush_jobs)
-magbrush_test_exe(server_tests DIRS server LIBS magbrush_server)
+magbrush_test_exe(server_tests DIRS server LIBS magbrush_server magbrush_io)

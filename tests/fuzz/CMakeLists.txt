@@ -16,7 +16,6 @@ add_library(magbrush_fuzz_code STATIC
   ${src}/engine/core/error.cc
   ${CMAKE_BINARY_DIR}/generated/build_info.cc
   ${src}/engine/magnetics/magnet_config.cc
-  ${src}/engine/magnetics/dipole_spec.cc
   ${src}/engine/magnetics/magnet_assembly.cc
   ${src}/engine/magnetics/magnet_block.cc
   ${src}/engine/magnetics/induced_dipole.cc
@@ -34,8 +33,8 @@ add_library(magbrush_fuzz_code STATIC
   ${src}/jobs/sqlite.cc
   ${src}/jobs/spec_hash.cc
   ${src}/jobs/sha256.cc
-  ${src}/server/lib/api.cc
-  ${src}/server/lib/metrics.cc)
+  ${src}/server/http/api.cc
+  ${src}/server/http/metrics.cc)
 add_dependencies(magbrush_fuzz_code magbrush_build_info)
 target_include_directories(magbrush_fuzz_code PUBLIC ${src} ${src}/engine)
 target_compile_options(magbrush_fuzz_code PUBLIC ${MAGBRUSH_FUZZ_FLAGS} PRIVATE -fsanitize=fuzzer-no-link)

@@ -23,7 +23,7 @@
 #include "fuzz_request.h"
 #include "jobs/job_runner.h"
 #include "jobs/queue.h"
-#include "server/lib/api.h"
+#include "server/http/api.h"
 
 namespace {
 

@@ -1,0 +1,32 @@
+// Benchmarks: each server/cli/bench/*_bench.cc registers one `magbrush bench NAME` subcommand.
+//
+//   static magbrush::BenchRegistrar reg("contact", [](CLI::App& bench) { ... });
+//
+// A benchmark prints one JSON line on stdout; bench_environment() gives the fields every result
+// carries (machine, compiler, threads, commit) so results from different machines compare.
+#pragma once
+
+#include <functional>
+#include <vector>
+#include <string>
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+namespace magbrush {
+
+using BenchSetup = std::function<void(CLI::App& bench)>;
+
+struct BenchRegistrar {
+  BenchRegistrar(std::string name, BenchSetup setup);
+};
+
+void register_all_benches(CLI::App& bench);
+
+// {"machine": cpu model, "cores": n, "compiler": ..., "threads": threads, "commit": ..., "version": ...}
+nlohmann::json bench_environment(int threads);
+
+// Median of a sample (copies; the sample may be unsorted). REQUIRES: non-empty.
+double median(std::vector<double> values);
+
+}  // namespace magbrush

@@ -1,0 +1,52 @@
+// `magbrush validate SPEC.json`: checks a job spec and prints its canonical form (every default
+// filled in). An invalid spec prints the error with its JSON pointer and exits with status 2.
+// `--schema` prints the JSON Schema and `--reference` the Markdown field reference, both
+// generated from the parser's field tables (schemas/job.schema.json and docs/spec.md hold them).
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "server/cli/command_registry.h"
+#include "core/error.h"
+#include "jobs/job_runner.h"
+#include "jobs/job_spec.h"
+#include "jobs/json_input.h"
+
+namespace magbrush {
+namespace {
+
+struct ValidateOptions {
+  std::string spec_path;
+  bool schema = false;
+  bool reference = false;
+};
+
+void run_validate(const ValidateOptions& o) {
+  if (o.schema) {
+    std::cout << job_spec_schema().dump(2) << "\n";
+    return;
+  }
+  if (o.reference) {
+    std::cout << job_spec_reference_markdown();
+    return;
+  }
+  if (o.spec_path.empty()) {
+    throw Error(Code::kInvalidInput, "validate needs a SPEC.json (or --schema / --reference)");
+  }
+  const nlohmann::json spec = read_json_file(o.spec_path);
+  std::cout << dump_json(canonical_job_spec(spec), 2) << "\n";
+}
+
+CommandRegistrar reg("validate", [](CLI::App& app) {
+  auto opts = std::make_shared<ValidateOptions>();
+  CLI::App* c = app.add_subcommand(
+      "validate",
+      "Check a job spec and print its canonical form; exit status 2 when it is invalid");
+  c->add_option("spec", opts->spec_path, "job spec JSON file ('-' reads standard input)");
+  c->add_flag("--schema", opts->schema, "print the JSON Schema of job specs");
+  c->add_flag("--reference", opts->reference, "print the field reference (Markdown)");
+  c->callback([opts] { run_validate(*opts); });
+});
+
+}  // namespace
+}  // namespace magbrush

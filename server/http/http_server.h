@@ -1,0 +1,43 @@
+// The API on a listening socket: an httplib::Server with the Api attached, its limits and
+// timeouts set, serving on a thread of its own.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <thread>
+
+#include <httplib.h>
+
+#include "server/http/api.h"
+
+namespace magbrush {
+
+struct ListenOptions {
+  std::string host = "127.0.0.1";  // loopback unless told otherwise
+  int port = 8080;                 // 0: any free port
+  int read_timeout_s = 30;         // a client that stops sending mid-request is dropped
+  int write_timeout_s = 30;
+};
+
+class ApiServer {
+ public:
+  ApiServer(Queue& queue, ApiOptions api, ListenOptions listen);
+  ~ApiServer();  // stops
+  ApiServer(const ApiServer&) = delete;
+  ApiServer& operator=(const ApiServer&) = delete;
+
+  // Binds and starts serving on a thread. Returns the port. Throws Error(kIo) if it cannot bind.
+  int start();
+  void stop();
+  int port() const { return port_; }
+  std::string url() const;
+
+ private:
+  httplib::Server server_;
+  Api api_;
+  ListenOptions listen_;
+  int port_ = 0;
+  std::thread thread_;
+};
+
+}  // namespace magbrush
