@@ -11,13 +11,13 @@
 #include <filesystem>
 #include <thread>
 
-#include "server/cli/command_registry.h"
 #include "core/error.h"
 #include "jobs/job_runner.h"
 #include "jobs/queue.h"
-#include "server/http/client.h"
-#include "server/http/http_server.h"
+#include "server/cli/client_options.h"
+#include "server/cli/command_registry.h"
 #include "server/cli/local_workers.h"
+#include "server/http/http_server.h"
 #include "server/http/schema_dir.h"
 
 namespace magbrush {
@@ -47,7 +47,8 @@ void serve(const ServeFlags& f) {
     throw Error(Code::kInvalidInput, "--heartbeat-s must be positive and shorter than --lease-s (" +
                                          std::to_string(f.lease_s) + ")");
   }
-  const int workers = f.workers >= 0 ? f.workers : int(std::max(1u, std::thread::hardware_concurrency()));
+  const int workers =
+      f.workers >= 0 ? f.workers : int(std::max(1u, std::thread::hardware_concurrency()));
   const fs::path data = fs::absolute(f.data);
   fs::create_directories(data);
   QueueOptions qo;
@@ -68,8 +69,8 @@ void serve(const ServeFlags& f) {
   lo.port = f.port;
   ApiServer server(queue, ao, lo);
   const int port = server.start();
-  const std::string url = "http://" + (f.host == "0.0.0.0" ? std::string("127.0.0.1") : f.host) + ":" +
-                          std::to_string(port);
+  const std::string url = "http://" + (f.host == "0.0.0.0" ? std::string("127.0.0.1") : f.host) +
+                          ":" + std::to_string(port);
 
   struct sigaction sa {};
   sa.sa_handler = on_signal;
@@ -79,8 +80,8 @@ void serve(const ServeFlags& f) {
 
   LocalWorkers local(workers, {"--server", url, "--work-dir", (data / "work").string()}, ao.token);
   local.start_all();
-  std::printf("magbrush serve: listening on %s (database %s, data %s, %d local workers)\n", url.c_str(),
-              fs::absolute(f.db).string().c_str(), data.string().c_str(), workers);
+  std::printf("magbrush serve: listening on %s (database %s, data %s, %d local workers)\n",
+              url.c_str(), fs::absolute(f.db).string().c_str(), data.string().c_str(), workers);
   std::fflush(stdout);
 
   auto last_expiry = std::chrono::steady_clock::now();
@@ -106,15 +107,20 @@ const CommandRegistrar reg("serve", [](CLI::App& app) {
   CLI::App* c = app.add_subcommand("serve", "Run the HTTP API and local workers on a job database");
   c->add_option("--db", flags->db, "SQLite database file (on a local disk)")->capture_default_str();
   c->add_option("--data", flags->data, "Directory for results")->capture_default_str();
-  c->add_option("--host", flags->host, "Address to bind (0.0.0.0 for every interface)")->capture_default_str();
-  c->add_option("--port", flags->port, "Port (0: any free port, printed at start)")->capture_default_str();
+  c->add_option("--host", flags->host, "Address to bind (0.0.0.0 for every interface)")
+      ->capture_default_str();
+  c->add_option("--port", flags->port, "Port (0: any free port, printed at start)")
+      ->capture_default_str();
   c->add_option("--workers", flags->workers, "Local worker processes (default: one per core)");
   c->add_option("--token", flags->token, "Bearer token for mutating requests (or MAGBRUSH_TOKEN)");
   c->add_option("--lease-s", flags->lease_s, "Lease length in seconds")->capture_default_str();
-  c->add_option("--heartbeat-s", flags->heartbeat_s, "Heartbeat interval told to workers")->capture_default_str();
-  c->add_option("--max-attempts", flags->max_attempts, "Claims of a job before a lost lease fails it")
+  c->add_option("--heartbeat-s", flags->heartbeat_s, "Heartbeat interval told to workers")
       ->capture_default_str();
-  c->add_option("--max-body-bytes", flags->max_body_bytes, "Largest JSON request body")->capture_default_str();
+  c->add_option("--max-attempts", flags->max_attempts,
+                "Claims of a job before a lost lease fails it")
+      ->capture_default_str();
+  c->add_option("--max-body-bytes", flags->max_body_bytes, "Largest JSON request body")
+      ->capture_default_str();
   c->add_option("--max-sweep-jobs", flags->max_sweep_jobs, "Largest sweep")->capture_default_str();
   c->add_option("--schemas", flags->schemas, "Directory with openapi.json and the schemas");
   c->callback([flags] { serve(*flags); });

@@ -1,10 +1,10 @@
 // `magbrush status [ID] [--job]`: the sweeps on a server, one sweep with its jobs, or one job.
 #include <cstdio>
 
-#include "server/cli/command_registry.h"
 #include "core/error.h"
 #include "jobs/json_input.h"
-#include "server/http/client.h"
+#include "server/cli/client_options.h"
+#include "server/cli/command_registry.h"
 #include "server/cli/text_table.h"
 
 namespace magbrush {
@@ -13,7 +13,8 @@ namespace {
 using nlohmann::json;
 
 struct StatusFlags {
-  std::string id, server, token;
+  std::string id;
+  ClientOptions client;
   bool job = false;
 };
 
@@ -27,7 +28,7 @@ json fetch(ApiClient& c, const std::string& path) {
 }
 
 void status(const StatusFlags& f) {
-  ApiClient c(default_server_url(f.server), default_token(f.token));
+  ApiClient c = f.client.connect();
   if (f.id.empty()) {
     std::vector<std::vector<json>> rows;
     const json list = fetch(c, "/sweeps");
@@ -73,9 +74,7 @@ const CommandRegistrar reg("status", [](CLI::App& app) {
       "status", "Show the sweeps on a server, one sweep and its jobs, or one job (--job)");
   c->add_option("id", f->id, "Sweep id (or job id with --job)");
   c->add_flag("--job", f->job, "ID is a job id");
-  c->add_option("--server", f->server,
-                "Server URL (default $MAGBRUSH_SERVER or http://127.0.0.1:8080)");
-  c->add_option("--token", f->token, "Bearer token (default $MAGBRUSH_TOKEN)");
+  f->client.add_to(*c);
   c->callback([f] { status(*f); });
 });
 

@@ -7,10 +7,10 @@
 #include <cstdio>
 #include <thread>
 
-#include "server/cli/command_registry.h"
 #include "core/error.h"
 #include "jobs/json_input.h"
-#include "server/http/client.h"
+#include "server/cli/client_options.h"
+#include "server/cli/command_registry.h"
 #include "server/cli/text_table.h"
 
 namespace magbrush {
@@ -19,7 +19,8 @@ namespace {
 using nlohmann::json;
 
 struct SubmitFlags {
-  std::string file, server, token;
+  std::string file;
+  ClientOptions client;
   bool wait = false, rerun = false;
   double poll_s = 1.0;
 };
@@ -74,7 +75,7 @@ bool wait_for(ApiClient& client, const std::string& path, bool is_sweep, double 
 void submit(const SubmitFlags& f) {
   const json spec = read_json_file(f.file);
   const bool is_sweep = spec.is_object() && spec.contains("axes");
-  ApiClient client(default_server_url(f.server), default_token(f.token));
+  ApiClient client = f.client.connect();
   const std::string path =
       std::string(is_sweep ? "/sweeps" : "/jobs") + (f.rerun ? "?rerun=true" : "");
   const HttpReply r = client.post(path, spec);
@@ -110,9 +111,7 @@ const CommandRegistrar reg("submit", [](CLI::App& app) {
   CLI::App* c =
       app.add_subcommand("submit", "Submit a sweep spec (with axes) or a job spec to a server");
   c->add_option("spec", f->file, "Sweep or job spec (JSON)")->required();
-  c->add_option("--server", f->server,
-                "Server URL (default $MAGBRUSH_SERVER or http://127.0.0.1:8080)");
-  c->add_option("--token", f->token, "Bearer token (default $MAGBRUSH_TOKEN)");
+  f->client.add_to(*c);
   c->add_flag("--wait", f->wait, "Show progress until every job has finished");
   c->add_flag("--rerun", f->rerun, "Run even when the same spec already succeeded");
   c->add_option("--poll-s", f->poll_s, "Seconds between progress polls with --wait")

@@ -2,9 +2,9 @@
 // metrics), aligned text or CSV with a header row.
 #include <cstdio>
 
-#include "server/cli/command_registry.h"
 #include "core/error.h"
-#include "server/http/client.h"
+#include "server/cli/client_options.h"
+#include "server/cli/command_registry.h"
 #include "server/cli/text_table.h"
 
 namespace magbrush {
@@ -13,16 +13,19 @@ namespace {
 using nlohmann::json;
 
 struct SummaryFlags {
-  std::string id, server, token;
+  std::string id;
+  ClientOptions client;
   bool csv = false;
 };
 
 void summary(const SummaryFlags& f) {
-  ApiClient c(default_server_url(f.server), default_token(f.token));
+  ApiClient c = f.client.connect();
   const std::string path = "/summary?sweep=" + f.id + (f.csv ? "&format=csv" : "");
   const HttpReply r = c.get(path);
   if (r.status == 404 || r.status == 400) throw Error(Code::kInvalidInput, r.error_message());
-  if (r.status != 200) throw Error(Code::kIo, "GET " + path + ": HTTP " + std::to_string(r.status) + ": " + r.error_message());
+  if (r.status != 200)
+    throw Error(Code::kIo,
+                "GET " + path + ": HTTP " + std::to_string(r.status) + ": " + r.error_message());
   if (f.csv) {
     std::fputs(r.body.c_str(), stdout);
     return;
@@ -38,8 +41,7 @@ const CommandRegistrar reg("summary", [](CLI::App& app) {
   CLI::App* c = app.add_subcommand("summary", "Print a sweep's summary table");
   c->add_option("sweep", f->id, "Sweep id")->required();
   c->add_flag("--csv", f->csv, "CSV with a header row");
-  c->add_option("--server", f->server, "Server URL (default $MAGBRUSH_SERVER or http://127.0.0.1:8080)");
-  c->add_option("--token", f->token, "Bearer token (default $MAGBRUSH_TOKEN)");
+  f->client.add_to(*c);
   c->callback([f] { summary(*f); });
 });
 

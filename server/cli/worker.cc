@@ -1,15 +1,16 @@
 // `magbrush worker --server URL [--token T] [--max-jobs N]`: claims jobs from a server over
 // HTTP, runs them with the engine (run_job), heartbeats progress, uploads results. Runs next
 // to the server (`magbrush serve` starts them) or on any machine that reaches it.
+#include "server/http/worker.h"
+
 #include <signal.h>
 
 #include <atomic>
 #include <cstdio>
 
-#include "server/cli/command_registry.h"
 #include "jobs/job_runner.h"
-#include "server/http/client.h"
-#include "server/http/worker.h"
+#include "server/cli/client_options.h"
+#include "server/cli/command_registry.h"
 
 namespace magbrush {
 namespace {
@@ -19,25 +20,26 @@ void on_signal(int) { g_stop = true; }
 
 const CommandRegistrar reg("worker", [](CLI::App& app) {
   auto o = std::make_shared<WorkerOptions>();
-  auto server = std::make_shared<std::string>();
-  auto token = std::make_shared<std::string>();
+  auto client = std::make_shared<ClientOptions>();
   CLI::App* c = app.add_subcommand("worker", "Claim and run jobs from a magbrush server");
-  c->add_option("--server", *server, "Server URL (default $MAGBRUSH_SERVER or http://127.0.0.1:8080)");
-  c->add_option("--token", *token, "Bearer token (default $MAGBRUSH_TOKEN)");
-  c->add_option("--max-jobs", o->max_jobs, "Stop after this many jobs (0: never)")->capture_default_str();
+  client->add_to(*c);
+  c->add_option("--max-jobs", o->max_jobs, "Stop after this many jobs (0: never)")
+      ->capture_default_str();
   c->add_option("--name", o->name, "Name of this worker in leases (default host-pid)");
-  c->add_option("--poll-s", o->poll_s, "Seconds between claims when the queue is empty")->capture_default_str();
-  c->add_option("--give-up-s", o->give_up_s, "Stop when the server is unreachable this long")->capture_default_str();
+  c->add_option("--poll-s", o->poll_s, "Seconds between claims when the queue is empty")
+      ->capture_default_str();
+  c->add_option("--give-up-s", o->give_up_s, "Stop when the server is unreachable this long")
+      ->capture_default_str();
   c->add_option("--work-dir", o->work_dir, "Directory for results before upload (default $TMPDIR)");
-  c->callback([o, server, token] {
+  c->callback([o, client] {
     struct sigaction sa {};
     sa.sa_handler = on_signal;
     sigemptyset(&sa.sa_mask);
     sigaction(SIGINT, &sa, nullptr);
     sigaction(SIGTERM, &sa, nullptr);
     WorkerOptions options = *o;
-    options.server_url = default_server_url(*server);
-    options.token = default_token(*token);
+    options.server_url = client->server_url();
+    options.token = client->bearer_token();
     options.run = run_job;
     options.stop = &g_stop;
     const int n = run_worker(options);

@@ -5,6 +5,7 @@
 
 #include "core/error.h"
 #include "jobs/json_input.h"
+#include "server/http/file_body.h"
 
 namespace magbrush {
 
@@ -75,21 +76,9 @@ HttpReply ApiClient::post(const std::string& path, const nlohmann::json& body) {
 }
 
 HttpReply ApiClient::put_file(const std::string& path, const std::string& file) {
-  auto in = std::make_shared<std::ifstream>(file, std::ios::binary);
-  if (!*in) throw Error(Code::kIo, "cannot read " + file);
-  in->seekg(0, std::ios::end);
-  const auto size = std::size_t(in->tellg());
-  in->seekg(0);
-  auto r = client_->Put(("/api/v1" + path).c_str(), headers(), size,
-                        [in](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
-                          std::vector<char> buf(std::min<std::size_t>(length, 1 << 20));
-                          in->seekg(std::streamoff(offset));
-                          in->read(buf.data(), std::streamsize(buf.size()));
-                          const auto n = std::size_t(in->gcount());
-                          if (n == 0) return false;
-                          sink.write(buf.data(), n);
-                          return true;
-                        },
+  const auto body = open_file_body(file);
+  if (!body) throw Error(Code::kIo, "cannot read " + file);
+  auto r = client_->Put(("/api/v1" + path).c_str(), headers(), body->size_bytes, body->provider,
                         "application/x-hdf5");
   return reply_of(r, url_, path);
 }
@@ -119,18 +108,6 @@ int ApiClient::download(const std::string& path, const std::string& file) {
     std::remove(part.c_str());
   }
   return status;
-}
-
-std::string default_server_url(const std::string& flag) {
-  if (!flag.empty()) return flag;
-  if (const char* env = std::getenv("MAGBRUSH_SERVER"); env && *env) return env;
-  return "http://127.0.0.1:8080";
-}
-
-std::string default_token(const std::string& flag) {
-  if (!flag.empty()) return flag;
-  if (const char* env = std::getenv("MAGBRUSH_TOKEN"); env) return env;
-  return "";
 }
 
 }  // namespace magbrush

@@ -4,11 +4,11 @@
 // HTTP error status is returned to the caller, who knows what it means for its request.
 #pragma once
 
-#include <memory>
-#include <string>
-
 #include <httplib.h>
+
+#include <memory>
 #include <nlohmann/json.hpp>
+#include <string>
 
 namespace magbrush {
 
@@ -40,10 +40,5 @@ class ApiClient {
   std::string token_;
   std::unique_ptr<httplib::Client> client_;
 };
-
-// The server URL from --server, else $MAGBRUSH_SERVER, else http://127.0.0.1:8080; the token
-// from --token, else $MAGBRUSH_TOKEN.
-std::string default_server_url(const std::string& flag);
-std::string default_token(const std::string& flag);
 
 }  // namespace magbrush
