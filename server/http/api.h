@@ -37,7 +37,7 @@ struct RouteInfo {
   bool mutating;       // needs the bearer token when one is set
 };
 
-struct ApiRouting;  // the route table (api.cc)
+struct ApiRouting;  // the route table (api.cc, routes_*.cc)
 
 // Exception safety: every request is answered and nothing a request does escapes to the
 // server's threads. A handler's exception becomes a 4xx for the client's faults (HttpError,

@@ -10,7 +10,10 @@ namespace magbrush {
 class HttpError : public std::runtime_error {
  public:
   HttpError(int status, std::string code, const std::string& message, std::string pointer = "")
-      : std::runtime_error(message), status_(status), code_(std::move(code)), pointer_(std::move(pointer)) {}
+      : std::runtime_error(message),
+        status_(status),
+        code_(std::move(code)),
+        pointer_(std::move(pointer)) {}
   int status() const { return status_; }
   const std::string& code() const { return code_; }
   const std::string& pointer() const { return pointer_; }

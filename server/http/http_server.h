@@ -2,11 +2,11 @@
 // timeouts set, serving on a thread of its own.
 #pragma once
 
+#include <httplib.h>
+
 #include <memory>
 #include <string>
 #include <thread>
-
-#include <httplib.h>
 
 #include "server/http/api.h"
 

@@ -8,7 +8,8 @@ std::string prometheus_metrics(const QueueStats& stats) {
   std::ostringstream out;
   out << "# HELP magbrush_jobs Jobs in the queue by state.\n# TYPE magbrush_jobs gauge\n";
   for (int i = 0; i < kJobStateCount; ++i) {
-    out << "magbrush_jobs{state=\"" << state_name(JobState(i)) << "\"} " << stats.jobs_by_state[i] << "\n";
+    out << "magbrush_jobs{state=\"" << state_name(JobState(i)) << "\"} " << stats.jobs_by_state[i]
+        << "\n";
   }
   out << "# HELP magbrush_sweeps Sweeps submitted.\n# TYPE magbrush_sweeps gauge\n"
       << "magbrush_sweeps " << stats.sweeps << "\n";
@@ -25,7 +26,8 @@ std::string prometheus_metrics(const QueueStats& stats) {
     for (double d : stats.run_durations_s) n += d <= le ? 1 : 0;
     out << "magbrush_job_duration_seconds_bucket{le=\"" << le << "\"} " << n << "\n";
   }
-  out << "magbrush_job_duration_seconds_bucket{le=\"+Inf\"} " << stats.run_durations_s.size() << "\n"
+  out << "magbrush_job_duration_seconds_bucket{le=\"+Inf\"} " << stats.run_durations_s.size()
+      << "\n"
       << "magbrush_job_duration_seconds_sum " << sum << "\n"
       << "magbrush_job_duration_seconds_count " << stats.run_durations_s.size() << "\n";
   return out.str();

@@ -10,27 +10,26 @@
 
 #include <atomic>
 #include <functional>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "jobs/job_runner.h"
 
 namespace magbrush {
 
-using JobRunner = std::function<nlohmann::json(const nlohmann::json& canonical_spec,
-                                               const std::string& result_path,
-                                               const ProgressCallback& progress)>;
+using JobRunner =
+    std::function<nlohmann::json(const nlohmann::json& canonical_spec,
+                                 const std::string& result_path, const ProgressCallback& progress)>;
 
 struct WorkerOptions {
   std::string server_url;
   std::string token;
-  std::string name;           // lease owner; empty: host-pid
-  int max_jobs = 0;           // stop after this many jobs; 0: never
-  double poll_s = 1.0;        // wait between claims when the queue is empty
-  double give_up_s = 600.0;   // stop when the server has been unreachable this long
-  std::string work_dir;       // where results are written before upload; empty: $TMPDIR
-  JobRunner run;              // run_job in production
+  std::string name;                   // lease owner; empty: host-pid
+  int max_jobs = 0;                   // stop after this many jobs; 0: never
+  double poll_s = 1.0;                // wait between claims when the queue is empty
+  double give_up_s = 600.0;           // stop when the server has been unreachable this long
+  std::string work_dir;               // where results are written before upload; empty: $TMPDIR
+  JobRunner run;                      // run_job in production
   std::atomic<bool>* stop = nullptr;  // set from a signal handler: finish nothing more
 };
 

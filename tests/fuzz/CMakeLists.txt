@@ -34,7 +34,14 @@ add_library(magbrush_fuzz_code STATIC
   ${src}/jobs/spec_hash.cc
   ${src}/jobs/sha256.cc
   ${src}/server/http/api.cc
-  ${src}/server/http/metrics.cc)
+  ${src}/server/http/metrics.cc
+  ${src}/server/http/file_body.cc
+  ${src}/server/http/route.cc
+  ${src}/server/http/routes_meta.cc
+  ${src}/server/http/routes_jobs.cc
+  ${src}/server/http/routes_sweeps.cc
+  ${src}/server/http/routes_leases.cc
+  ${src}/server/http/error_status.cc)
 add_dependencies(magbrush_fuzz_code magbrush_build_info)
 target_include_directories(magbrush_fuzz_code PUBLIC ${src} ${src}/engine)
 target_compile_options(magbrush_fuzz_code PUBLIC ${MAGBRUSH_FUZZ_FLAGS} PRIVATE -fsanitize=fuzzer-no-link)

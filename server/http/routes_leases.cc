@@ -1,0 +1,151 @@
+// The worker protocol: claim a lease, heartbeat, upload the result, complete or fail.
+#include <filesystem>
+#include <fstream>
+
+#include "server/http/route.h"
+
+namespace magbrush::http {
+
+namespace fs = std::filesystem;
+
+void add_lease_routes(std::vector<Route>& r, Queue* q, const ApiOptions* o) {
+  const auto lease_or_409 = [q](const std::string& token) {
+    auto id = q->lease_job(token);
+    if (!id) {
+      throw HttpError(409, "lease_lost",
+                      "lease " + token.substr(0, 8) +
+                          "... no longer holds a running job (it expired, or the job finished or "
+                          "was cancelled)");
+    }
+    return *id;
+  };
+  const auto upload_path = [o](const std::string& token) {
+    return fs::path(o->data_dir) / "uploads" / (token + ".h5");
+  };
+  const auto add = [&r](const char* method, const char* path, Handler h) {
+    add_route(r, method, path, std::move(h));
+  };
+
+  add("POST", "/leases", [q, o](const auto& req, auto& res) {
+    const json body = parse_body(req, o->max_body_bytes);
+    if (!body.is_object() || !body.contains("worker") || !body["worker"].is_string() ||
+        body["worker"].get<std::string>().empty() ||
+        body["worker"].get<std::string>().size() > 200) {
+      throw HttpError(422, "invalid_request",
+                      "body must be {\"worker\": name} with a name of 1 to 200 characters",
+                      "/worker");
+    }
+    const auto lease = q->claim(body["worker"].get<std::string>());
+    if (!lease) {
+      res.status = 204;
+      return;
+    }
+    send_json(res, 200,
+              {{"job_id", lease->job_id},
+               {"lease", lease->token},
+               {"attempt", lease->attempt},
+               {"spec", lease->spec},
+               {"lease_s", o->lease_s},
+               {"heartbeat_s", o->heartbeat_s}});
+  });
+  add("POST", "/leases/{lease}/heartbeat", [q, o](const auto& req, auto& res) {
+    const std::string token = req.matches[1];
+    const json body = parse_body(req, o->max_body_bytes);
+    if (!body.is_object() || !body.contains("fraction") || !body["fraction"].is_number()) {
+      throw HttpError(422, "invalid_request", "body must be {\"fraction\": number, ...}",
+                      "/fraction");
+    }
+    json detail = json::object();
+    for (const char* k : {"simulated_time_s", "steps_per_s", "phase"}) {
+      if (body.contains(k)) detail[k] = body[k];
+    }
+    const HeartbeatReply reply = q->heartbeat(token, body["fraction"].get<double>(), detail);
+    if (reply == HeartbeatReply::kLost) {
+      throw HttpError(409, "lease_lost",
+                      "lease no longer holds a running job: stop and take the next");
+    }
+    send_json(res, 200, {{"cancel", reply == HeartbeatReply::kCancel}, {"lease_s", o->lease_s}});
+  });
+  r.push_back(Route{
+      RouteInfo{"PUT", std::string(kPrefix) + "/leases/{lease}/result", true}, nullptr,
+      [lease_or_409, upload_path, o](const auto& req, auto& res,
+                                     const httplib::ContentReader& reader) {
+        const std::string token = req.matches[1];
+        const fs::path final_path = upload_path(token);
+        const fs::path part = final_path.string() + ".part";
+        std::ofstream out(part, std::ios::binary | std::ios::trunc);
+        std::size_t bytes = 0;
+        bool too_large = false;
+        const bool complete = reader([&](const char* data, std::size_t n) {
+          bytes += n;
+          if (bytes > o->max_upload_bytes) too_large = true;
+          if (!too_large) out.write(data, std::streamsize(n));
+          return true;  // keep reading: the connection stays usable
+        });
+        out.close();
+        if (!complete) {  // the client stopped mid-body (a truncated chunked upload): keep nothing
+          fs::remove(part);
+          throw HttpError(400, "truncated_upload",
+                          "the result upload ended before its last byte; nothing was stored");
+        }
+        if (too_large) {
+          fs::remove(part);
+          throw HttpError(
+              413, "body_too_large",
+              "result upload exceeds " + std::to_string(o->max_upload_bytes) + " bytes");
+        }
+        if (!out) {
+          fs::remove(part);
+          throw HttpError(500, "io", "could not store the uploaded result");
+        }
+        lease_or_409(token);  // refuse an upload for a lease that is gone
+        fs::rename(part, final_path);
+        send_json(res, 200, {{"bytes", bytes}});
+      }});
+  add("POST", "/leases/{lease}/complete",
+      [q, o, lease_or_409, upload_path](const auto& req, auto& res) {
+        const std::string token = req.matches[1];
+        const json body = parse_body(req, o->max_body_bytes);
+        if (!body.is_object() || !body.contains("summary")) {
+          throw HttpError(422, "invalid_request", "body must be {\"summary\": {...}}", "/summary");
+        }
+        const std::int64_t job_id = lease_or_409(token);
+        const fs::path upload = upload_path(token);
+        if (!fs::exists(upload)) {
+          throw HttpError(409, "no_result",
+                          "no result uploaded for this lease: PUT it to .../result first");
+        }
+        const std::string relative = "results/job-" + std::to_string(job_id) + ".h5";
+        const fs::path final_path = fs::path(o->data_dir) / relative;
+        fs::rename(upload, final_path);
+        bool ok = false;
+        try {
+          ok = q->complete(token, relative, body["summary"]);
+        } catch (...) {
+          fs::remove(final_path);
+          throw;
+        }
+        if (!ok) {
+          fs::remove(final_path);
+          throw HttpError(409, "lease_lost", "lease no longer holds a running job");
+        }
+        send_json(res, 200, {{"job_id", job_id}, {"state", "succeeded"}});
+      });
+  add("POST", "/leases/{lease}/fail", [q, o, upload_path](const auto& req, auto& res) {
+    const std::string token = req.matches[1];
+    const json body = parse_body(req, o->max_body_bytes);
+    if (!body.is_object() || !body.contains("code") || !body["code"].is_string() ||
+        !body.contains("message") || !body["message"].is_string()) {
+      throw HttpError(422, "invalid_request",
+                      "body must be {\"code\": string, \"message\": string}");
+    }
+    std::error_code ec;
+    fs::remove(upload_path(token), ec);
+    if (!q->fail(token, body["code"].get<std::string>(), body["message"].get<std::string>())) {
+      throw HttpError(409, "lease_lost", "lease no longer holds a running job");
+    }
+    send_json(res, 200, {{"state", body["code"] == "cancelled" ? "cancelled" : "failed"}});
+  });
+}
+
+}  // namespace magbrush::http
