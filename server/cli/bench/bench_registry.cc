@@ -5,8 +5,8 @@
 #include <map>
 #include <thread>
 
-#include "server/cli/command_registry.h"
 #include "core/build_info.h"
+#include "server/cli/command_registry.h"
 
 namespace magbrush {
 namespace {

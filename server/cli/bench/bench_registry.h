@@ -6,12 +6,11 @@
 // carries (machine, compiler, threads, commit) so results from different machines compare.
 #pragma once
 
-#include <functional>
-#include <vector>
-#include <string>
-
 #include <CLI/CLI.hpp>
+#include <functional>
 #include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
 
 namespace magbrush {
 
@@ -23,7 +22,8 @@ struct BenchRegistrar {
 
 void register_all_benches(CLI::App& bench);
 
-// {"machine": cpu model, "cores": n, "compiler": ..., "threads": threads, "commit": ..., "version": ...}
+// {"machine": cpu model, "cores": n, "compiler": ..., "threads": threads, "commit": ..., "version":
+// ...}
 nlohmann::json bench_environment(int threads);
 
 // Median of a sample (copies; the sample may be unsorted). REQUIRES: non-empty.

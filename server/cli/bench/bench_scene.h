@@ -9,12 +9,13 @@
 
 #include <cstdint>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <string>
 
-#include "server/cli/bench/contact_scene.h"
 #include "forces/linear_contact.h"
 #include "forces/particle_contacts.h"
 #include "forces/walls.h"
+#include "server/cli/bench/contact_scene.h"
 #include "sim/simulation.h"
 
 namespace magbrush {
@@ -39,5 +40,15 @@ struct BenchContactModels {
 BenchContactModels add_bench_contact_models(
     Simulation& sim, const Box& box, double skin_m,
     double near_skin_m = std::numeric_limits<double>::infinity());
+
+// The timed part of one repetition: `steps` steps of `sim` (set up and warmed up), timed by the
+// wall clock and by the CPU time of all threads.
+struct TimedSteps {
+  double ns_per_particle_step = 0.0;      // wall time
+  double cpu_ns_per_particle_step = 0.0;  // CPU time of all threads
+  double contacts_per_particle = 0.0;     // per step: particle pairs counted twice, plus walls
+  nlohmann::json ns_by_part;              // ns per particle-step of each model and "integrate"
+};
+TimedSteps run_timed_steps(Simulation& sim, const BenchContactModels& models, int steps);
 
 }  // namespace magbrush

@@ -1,9 +1,8 @@
 // `magbrush bench contact`: the contact-only benchmark scene (contact-scene.md), timed.
-#include <cstdlib>
-#include <ctime>
-#include <iostream>
-
 #include <omp.h>
+
+#include <cstdlib>
+#include <iostream>
 
 #include "server/cli/bench/bench_registry.h"
 #include "server/cli/bench/bench_scene.h"
@@ -11,20 +10,14 @@
 namespace magbrush {
 namespace {
 
-double process_cpu_seconds() {
-  timespec ts;
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
-
 struct ContactBenchOptions {
   std::string packing;
   int warmup = 2000;
   int steps = 5000;
   int threads = 1;
   int repeat = 3;
-  double skin_m = 1e-6;        // the fastest on the reference scene (docs/performance.md)
-  double near_skin_m = 1e-7;   // the pair loop's near list (>= skin: off)
+  double skin_m = 1e-6;       // the fastest on the reference scene (docs/performance.md)
+  double near_skin_m = 1e-7;  // the pair loop's near list (>= skin: off)
   std::uint64_t seed = 1;
   std::string kernel = "auto";  // the pair pass's build: auto (the CPU's best) or baseline
 };
@@ -40,40 +33,23 @@ void run_contact_bench(const ContactBenchOptions& o) {
   nlohmann::json breakdown;
   for (int r = 0; r < o.repeat; ++r) {
     Simulation sim(ParticleStore(scene.particles), scene.box, bench_settings(o.threads));
-    const BenchContactModels models = add_bench_contact_models(sim, scene.box, o.skin_m, o.near_skin_m);
+    const BenchContactModels models =
+        add_bench_contact_models(sim, scene.box, o.skin_m, o.near_skin_m);
     auto& pairs = models.pairs;
-    auto& wall_model = models.walls;
     sim.setup();
     sim.run(o.warmup);
     const std::int64_t builds0 = pairs.statistics().list_builds;
     const std::int64_t near_builds0 = pairs.statistics().near_builds;
-    std::vector<double> model_s0;
-    for (const auto& t : sim.timings()) model_s0.push_back(t.seconds);
-    const double integ0 = sim.integrate_seconds();
-    double contact_sum = 0.0;
-    const double t0 = omp_get_wtime();
-    const double cpu0 = process_cpu_seconds();
-    for (int k = 0; k < o.steps; ++k) {
-      sim.step();
-      contact_sum += 2.0 * pairs.statistics().contacts + wall_model.loads()[0].contacts +
-                     wall_model.loads()[1].contacts;
-    }
-    const double wall_s = omp_get_wtime() - t0;
-    const double cpu_s = process_cpu_seconds() - cpu0;
+    const TimedSteps timed = run_timed_steps(sim, models, o.steps);
     const double n = static_cast<double>(sim.particles().size());
-    ns_samples.push_back(wall_s * 1e9 / (o.steps * n));
-    cpu_samples.push_back(cpu_s * 1e9 / (o.steps * n));
-    contacts_per_particle = contact_sum / (o.steps * n);
+    ns_samples.push_back(timed.ns_per_particle_step);
+    cpu_samples.push_back(timed.cpu_ns_per_particle_step);
+    contacts_per_particle = timed.contacts_per_particle;
     builds_per_1000 = 1000.0 * (pairs.statistics().list_builds - builds0) / o.steps;
     listed_per_particle = static_cast<double>(pairs.statistics().listed_pairs) / n;
     near_per_particle = static_cast<double>(pairs.statistics().near_pairs) / n;
     near_builds_per_1000 = 1000.0 * (pairs.statistics().near_builds - near_builds0) / o.steps;
-    breakdown = nlohmann::json::object();
-    for (std::size_t k = 0; k < sim.timings().size(); ++k) {
-      breakdown[sim.timings()[k].model] =
-          (sim.timings()[k].seconds - model_s0[k]) * 1e9 / (o.steps * n);
-    }
-    breakdown["integrate"] = (sim.integrate_seconds() - integ0) * 1e9 / (o.steps * n);
+    breakdown = timed.ns_by_part;
   }
   nlohmann::json out = bench_environment(o.threads);
   out["bench"] = "contact";
@@ -113,7 +89,8 @@ const BenchRegistrar kContactBench("contact", [](CLI::App& bench) {
   c->add_option("--repeat", opts->repeat, "timed repetitions (median reported)")
       ->check(CLI::Range(1, 100));
   c->add_option("--skin", opts->skin_m, "neighbour skin (m)")->check(CLI::PositiveNumber);
-  c->add_option("--near-skin", opts->near_skin_m, "skin of the pair loop's near list (m; >= skin: off)")
+  c->add_option("--near-skin", opts->near_skin_m,
+                "skin of the pair loop's near list (m; >= skin: off)")
       ->check(CLI::NonNegativeNumber);
   c->add_option("--seed", opts->seed, "seed of the built packing");
   c->add_option("--kernel", opts->kernel, "build of the pair pass (same results)")

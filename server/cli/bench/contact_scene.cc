@@ -42,7 +42,10 @@ ContactScene read_lammps_packing(const std::string& path) {
   long expected = -1;
   Box box = bench_box();
   bool in_atoms = false;
-  struct Row { double diameter, density; Vec3 x; };
+  struct Row {
+    double diameter, density;
+    Vec3 x;
+  };
   std::map<long, Row> rows;
   while (std::getline(in, line)) {
     ++line_no;
@@ -72,9 +75,18 @@ ContactScene read_lammps_packing(const std::string& path) {
     double a, b;
     std::string w1, w2;
     if (body.find("atoms") != std::string::npos && (std::istringstream(body) >> expected)) continue;
-    if (body.find("xlo") != std::string::npos && (s >> a >> b)) { box.lo.x() = a; box.hi.x() = b; }
-    if (body.find("ylo") != std::string::npos && (s >> a >> b)) { box.lo.y() = a; box.hi.y() = b; }
-    if (body.find("zlo") != std::string::npos && (s >> a >> b)) { box.lo.z() = a; box.hi.z() = b; }
+    if (body.find("xlo") != std::string::npos && (s >> a >> b)) {
+      box.lo.x() = a;
+      box.hi.x() = b;
+    }
+    if (body.find("ylo") != std::string::npos && (s >> a >> b)) {
+      box.lo.y() = a;
+      box.hi.y() = b;
+    }
+    if (body.find("zlo") != std::string::npos && (s >> a >> b)) {
+      box.lo.z() = a;
+      box.hi.z() = b;
+    }
   }
   if (rows.empty()) throw Error(Code::kIo, "no 'Atoms # sphere' rows in '" + path + "'");
   if (expected >= 0 && static_cast<long>(rows.size()) != expected) {
@@ -129,11 +141,11 @@ ContactScene build_contact_packing(int n, std::uint64_t seed, int threads) {
   LinearContactParams pour = benchmark_contact_law();
   pour.friction = 0.0;
   const LinearContact law(pour);
-  sim.add(std::make_unique<ParticleContacts<LinearContact>>(law, VanDerWaalsParams{.enabled = false},
-                                                            5e-6));
-  std::vector<Wall> walls{{"floor", PlaneWall{}},
-                          {"ceiling", PlaneWall{.point_m = Vec3(0, settle_box.hi.y(), 0),
-                                                .normal = -Vec3::UnitY()}}};
+  sim.add(std::make_unique<ParticleContacts<LinearContact>>(
+      law, VanDerWaalsParams{.enabled = false}, 5e-6));
+  std::vector<Wall> walls{
+      {"floor", PlaneWall{}},
+      {"ceiling", PlaneWall{.point_m = Vec3(0, settle_box.hi.y(), 0), .normal = -Vec3::UnitY()}}};
   sim.add(std::make_unique<WallContacts<LinearContact>>(law, VanDerWaalsParams{.enabled = false},
                                                         walls));
   sim.add(std::make_unique<Gravity>(Vec3(0, -9.81, 0)));
@@ -141,8 +153,8 @@ ContactScene build_contact_packing(int n, std::uint64_t seed, int threads) {
   // Pour and settle: run until the bed is at rest (mean speed below 1 mm/s) or 60k steps.
   for (int chunk = 0; chunk < 60; ++chunk) {
     sim.run(1000);
-    const double mean_v2 = 2.0 * sim.kinetic_energy_J() /
-                           (static_cast<double>(n) * sim.particles().mass[0]);
+    const double mean_v2 =
+        2.0 * sim.kinetic_energy_J() / (static_cast<double>(n) * sim.particles().mass[0]);
     if (chunk >= 10 && mean_v2 < 1e-8) break;
   }
   scene.particles = sim.particles();

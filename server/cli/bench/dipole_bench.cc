@@ -1,23 +1,14 @@
 // `magbrush bench dipole`: the "dipoles" variant of the contact benchmark scene
 // (contact-scene.md): the settled bed plus induced dipoles (eq. (12), mu_r = 1e4) in a uniform
 // 0.1 T field along +y with mutual interaction within a cutoff, timed with the moment solve.
-#include <ctime>
 #include <iostream>
 
-#include <omp.h>
-
+#include "magnetics/induced_dipole.h"
 #include "server/cli/bench/bench_registry.h"
 #include "server/cli/bench/bench_scene.h"
-#include "magnetics/induced_dipole.h"
 
 namespace magbrush {
 namespace {
-
-double process_cpu_seconds() {
-  timespec ts;
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
 
 struct DipoleBenchOptions {
   std::string packing;
@@ -70,37 +61,18 @@ void run_dipole_bench(const DipoleBenchOptions& o) {
     Simulation sim(ParticleStore(scene.particles), scene.box, bench_settings(o.threads));
     const BenchContactModels models = add_bench_contact_models(sim, scene.box, o.skin_m);
     auto& pairs = models.pairs;
-    auto& wall_model = models.walls;
     auto& dipoles = sim.add(std::make_unique<InducedDipoleModel>(field, dip));
     sim.setup();
     sim.run(o.warmup);
     const DipoleSolveStats stats0 = dipoles.stats();
     const std::int64_t dip_builds0 = dipoles.neighbor_builds();
     const std::int64_t contact_builds0 = pairs.statistics().list_builds;
-    std::vector<double> model_s0;
-    for (const auto& t : sim.timings()) model_s0.push_back(t.seconds);
-    const double integ0 = sim.integrate_seconds();
-    double contact_sum = 0.0;
-    const double t0 = omp_get_wtime();
-    const double cpu0 = process_cpu_seconds();
-    for (int k = 0; k < o.steps; ++k) {
-      sim.step();
-      contact_sum += 2.0 * pairs.statistics().contacts + wall_model.loads()[0].contacts +
-                     wall_model.loads()[1].contacts;
-    }
-    const double wall_s = omp_get_wtime() - t0;
-    const double cpu_s = process_cpu_seconds() - cpu0;
+    const TimedSteps timed = run_timed_steps(sim, models, o.steps);
+    ns_samples.push_back(timed.ns_per_particle_step);
+    cpu_samples.push_back(timed.cpu_ns_per_particle_step);
     const double n = static_cast<double>(sim.particles().size());
-    ns_samples.push_back(wall_s * 1e9 / (o.steps * n));
-    cpu_samples.push_back(cpu_s * 1e9 / (o.steps * n));
     const DipoleSolveStats& st = dipoles.stats();
     const double solves = static_cast<double>(st.solves - stats0.solves);
-    nlohmann::json breakdown = nlohmann::json::object();
-    for (std::size_t k = 0; k < sim.timings().size(); ++k) {
-      breakdown[sim.timings()[k].model] =
-          (sim.timings()[k].seconds - model_s0[k]) * 1e9 / (o.steps * n);
-    }
-    breakdown["integrate"] = (sim.integrate_seconds() - integ0) * 1e9 / (o.steps * n);
 
     // Accuracy of the moments used at the next step (frozen between solves when
     // --update-every > 1) against a fresh tight solve at the same positions and cutoff.
@@ -146,9 +118,9 @@ void run_dipole_bench(const DipoleBenchOptions& o) {
         1000.0 * static_cast<double>(dipoles.neighbor_builds() - dip_builds0) / o.steps;
     result["contact_neighbor_builds_per_1000_steps"] =
         1000.0 * static_cast<double>(pairs.statistics().list_builds - contact_builds0) / o.steps;
-    result["contacts_per_particle"] = contact_sum / (o.steps * n);
+    result["contacts_per_particle"] = timed.contacts_per_particle;
     result["dipole_force_error_vs_fresh_solve"] = relative_difference(f_used, f_fresh);
-    result["ns_per_particle_step_by_part"] = breakdown;
+    result["ns_per_particle_step_by_part"] = timed.ns_by_part;
   }
   result["ns_per_particle_step"] = median(ns_samples);
   result["ns_per_particle_step_samples"] = ns_samples;
@@ -165,14 +137,12 @@ const BenchRegistrar kDipoleBench("dipole", [](CLI::App& bench) {
       ->check(CLI::Range(1.0, 20.0));
   c->add_option("--update-every", o->update_every, "re-solve the moments every K steps")
       ->check(CLI::Range(1, 1000000));
-  c->add_option("--solver", o->solver, "moment solver")
-      ->check(CLI::IsMember({"fixed", "krylov"}));
+  c->add_option("--solver", o->solver, "moment solver")->check(CLI::IsMember({"fixed", "krylov"}));
   c->add_option("--predictor", o->predictor, "initial guess of each solve")
       ->check(CLI::IsMember({"previous", "linear"}));
   c->add_option("--tolerance", o->tolerance, "relative residual of the solve")
       ->check(CLI::Range(1e-14, 0.5));
-  c->add_option("--inner-ratio", o->inner_ratio,
-                "iterating solves go to tolerance x this ratio")
+  c->add_option("--inner-ratio", o->inner_ratio, "iterating solves go to tolerance x this ratio")
       ->check(CLI::Range(1e-6, 1.0));
   c->add_flag("--assemble", o->assemble, "Krylov on an assembled sparse matrix (comparison)");
   c->add_option("--threads", o->threads, "OpenMP threads")->check(CLI::Range(1, 256));

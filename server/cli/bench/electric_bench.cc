@@ -6,21 +6,21 @@
 #include <memory>
 #include <random>
 
-#include "server/cli/bench/bench_registry.h"
 #include "core/units.h"
 #include "electric/nip_potential.h"
+#include "server/cli/bench/bench_registry.h"
 
 namespace magbrush {
 namespace {
 
 struct ElectricBenchOptions {
-  int carriers = 5000;           // carriers inside the region
+  int carriers = 5000;  // carriers inside the region
   double radius_m = 25e-6;
   double slab_m = 0.5e-3;
   double spacing_m = 10e-6;
-  int solves = 20;               // warm solves timed
-  int steps_between = 1000;      // DEM steps of 1e-8 s between solves
-  double speed_m_per_s = 0.24;   // carrier speed along the sleeve
+  int solves = 20;              // warm solves timed
+  int steps_between = 1000;     // DEM steps of 1e-8 s between solves
+  double speed_m_per_s = 0.24;  // carrier speed along the sleeve
   std::uint64_t seed = 1;
 };
 
@@ -85,15 +85,12 @@ void run_electric_bench(const ElectricBenchOptions& o) {
       warm_ms.push_back(1e3 * (cpu_seconds() - t0));
       warm_it.push_back(st.iterations);
     }
-    out[pc == Preconditioner::kJacobi              ? "jacobi"
+    out[pc == Preconditioner::kJacobi               ? "jacobi"
         : pc == Preconditioner::kIncompleteCholesky ? "ic0"
                                                     : "mic0"] = {
-        {"unknowns", nip.solver().unknown_count()},
-        {"setup_ms", 1e3 * setup_s},
-        {"permittivity_fill_ms", 1e3 * fill_s},
-        {"cold_solve_ms", 1e3 * cold_s},
-        {"cold_iterations", cold.iterations},
-        {"warm_solve_ms_median", median(warm_ms)},
+        {"unknowns", nip.solver().unknown_count()}, {"setup_ms", 1e3 * setup_s},
+        {"permittivity_fill_ms", 1e3 * fill_s},     {"cold_solve_ms", 1e3 * cold_s},
+        {"cold_iterations", cold.iterations},       {"warm_solve_ms_median", median(warm_ms)},
         {"warm_iterations_median", median(warm_it)}};
     (void)eps;
   }

@@ -7,9 +7,9 @@
 #include <memory>
 #include <random>
 
-#include "server/cli/bench/bench_registry.h"
 #include "core/units.h"
 #include "magnetics/field_map.h"
+#include "server/cli/bench/bench_registry.h"
 
 namespace magbrush {
 namespace {
@@ -55,7 +55,9 @@ nlohmann::json errors(const ExternalField& exact, const ExternalField& map,
     mb += rb / pts.size();
     mg += rg / pts.size();
   }
-  return {{"max_rel_err_B", eb}, {"max_rel_err_grad_B", eg}, {"mean_rel_err_B", mb},
+  return {{"max_rel_err_B", eb},
+          {"max_rel_err_grad_B", eg},
+          {"mean_rel_err_B", mb},
           {"mean_rel_err_grad_B", mg}};
 }
 
@@ -124,10 +126,12 @@ const BenchRegistrar kFieldBench("field", [](CLI::App& bench) {
   c->add_option("--points", o->points, "carrier positions")->check(CLI::Range(1, 10000000));
   c->add_option("--thickness", o->thickness_m, "carrier layer above the sleeve (m)")
       ->check(CLI::PositiveNumber);
-  c->add_option("--sector", o->sector_deg, "half-angle of the sector (deg)")->check(CLI::Range(1.0, 180.0));
+  c->add_option("--sector", o->sector_deg, "half-angle of the sector (deg)")
+      ->check(CLI::Range(1.0, 180.0));
   c->add_option("--spacing", o->spacing_m, "table node spacing (m)")->check(CLI::PositiveNumber);
   c->add_option("--order", o->order, "Taylor order of the table")->check(CLI::Range(1, 6));
-  c->add_option("--repeat", o->repeat, "timed passes (median reported)")->check(CLI::Range(1, 1000));
+  c->add_option("--repeat", o->repeat, "timed passes (median reported)")
+      ->check(CLI::Range(1, 1000));
   c->add_option("--seed", o->seed, "seed of the carrier positions");
   c->callback([o] { run_field_bench(*o); });
 });

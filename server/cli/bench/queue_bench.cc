@@ -17,9 +17,9 @@
 #include <fstream>
 #include <thread>
 
-#include "server/cli/bench/bench_registry.h"
 #include "jobs/job_runner.h"
 #include "jobs/queue.h"
+#include "server/cli/bench/bench_registry.h"
 #include "server/http/http_server.h"
 
 namespace magbrush {
@@ -28,7 +28,9 @@ namespace {
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 struct TempDir {
   std::filesystem::path path;
@@ -53,14 +55,19 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
   auto schemas = std::make_shared<std::string>(std::string("schemas"));
   CLI::App* c = bench.add_subcommand("queue", "Sweep submission time and lease claims per second");
   c->add_option("--jobs", *jobs, "Jobs in the submitted sweep")->capture_default_str();
-  c->add_option("--repeats", *repeats, "Submissions timed (median reported)")->capture_default_str();
-  c->add_option("--clients", *clients, "Concurrent HTTP clients claiming leases")->capture_default_str();
-  c->add_option("--schemas", *schemas, "schemas/ directory (for examples/small.json)")->capture_default_str();
+  c->add_option("--repeats", *repeats, "Submissions timed (median reported)")
+      ->capture_default_str();
+  c->add_option("--clients", *clients, "Concurrent HTTP clients claiming leases")
+      ->capture_default_str();
+  c->add_option("--schemas", *schemas, "schemas/ directory (for examples/small.json)")
+      ->capture_default_str();
   c->callback([=] {
     const json base = small_spec(*schemas);
-    const json sweep{{"name", "bench"},
-                     {"base", base},
-                     {"axes", {{{"pointer", "/run/seed"}, {"range", {{"start", 1}, {"stop", *jobs}, {"step", 1}}}}}}};
+    const json sweep{
+        {"name", "bench"},
+        {"base", base},
+        {"axes",
+         {{{"pointer", "/run/seed"}, {"range", {{"start", 1}, {"stop", *jobs}, {"step", 1}}}}}}};
     const std::string body = sweep.dump();
     std::vector<double> submit_s;
     double http_claims_per_s = 0.0, queue_claims_per_s = 0.0;
@@ -78,7 +85,8 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
       const auto t0 = Clock::now();
       auto res = client.Post("/api/v1/sweeps", body, "application/json");
       submit_s.push_back(seconds_since(t0));
-      if (!res || res->status != 201) throw std::runtime_error("sweep submission failed: " + (res ? res->body : "no reply"));
+      if (!res || res->status != 201)
+        throw std::runtime_error("sweep submission failed: " + (res ? res->body : "no reply"));
       if (r > 0) continue;
       // Drain the queue with concurrent HTTP clients: claim, upload a token byte, complete.
       const auto t1 = Clock::now();
@@ -92,8 +100,10 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
             auto lease = cl.Post("/api/v1/leases", who, "application/json");
             if (!lease || lease->status != 200) break;
             const std::string token = json::parse(lease->body)["lease"];
-            cl.Put(("/api/v1/leases/" + token + "/result").c_str(), "x", "application/octet-stream");
-            cl.Post(("/api/v1/leases/" + token + "/complete").c_str(), "{\"summary\": {}}", "application/json");
+            cl.Put(("/api/v1/leases/" + token + "/result").c_str(), "x",
+                   "application/octet-stream");
+            cl.Post(("/api/v1/leases/" + token + "/complete").c_str(), "{\"summary\": {}}",
+                    "application/json");
             ++claimed[std::size_t(w)];
           }
         });
