@@ -9,13 +9,13 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <functional>
 #include <limits>
 #include <type_traits>
 #include <utility>
 
 #include "core/error.h"
+#include "core/format.h"
 #include "jobs/job_runner.h"
 #include "jobs/json_input.h"
 
@@ -28,12 +28,7 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // Largest integer a JSON number keeps exactly in every implementation (IEEE double).
 constexpr std::int64_t kMaxSafeInteger = (std::int64_t{1} << 53) - 1;
 
-std::string num(double v) {
-  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
-}
+std::string num(double v) { return format_number(v); }
 
 // A JSON value for messages, shortened.
 std::string shown(const json& v) {

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <sstream>
 
+#include "core/format.h"
+
 namespace magbrush {
 
 const char* code_name(Code code) {
@@ -31,13 +33,6 @@ std::string format(Code code, const std::string& message, const Where& where) {
   s << ": " << message;
   return s.str();
 }
-
-std::string number(double v) {
-  std::ostringstream s;
-  s.precision(10);
-  s << v;
-  return s.str();
-}
 }  // namespace
 
 Error::Error(Code code, const std::string& message, Where where)
@@ -50,8 +45,8 @@ void require_range(const std::string& name, double value, double lo, double hi,
                    const std::string& pointer) {
   if (!(value >= lo && value <= hi)) {  // also rejects NaN
     throw Error(Code::kInvalidInput,
-                name + " = " + number(value) + " is outside the allowed range [" + number(lo) +
-                    ", " + number(hi) + "]",
+                name + " = " + format_number(value) + " is outside the allowed range [" +
+                    format_number(lo) + ", " + format_number(hi) + "]",
                 Where{.pointer = pointer});
   }
 }
@@ -59,7 +54,7 @@ void require_range(const std::string& name, double value, double lo, double hi,
 void require_positive(const std::string& name, double value, const std::string& pointer) {
   if (!(value > 0.0) || !std::isfinite(value)) {
     throw Error(Code::kInvalidInput,
-                name + " = " + number(value) + " must be a finite number > 0",
+                name + " = " + format_number(value) + " must be a finite number > 0",
                 Where{.pointer = pointer});
   }
 }

@@ -5,16 +5,13 @@
 #include <string>
 
 #include "core/error.h"
+#include "core/format.h"
 #include "core/units.h"
 
 namespace magbrush {
 
 namespace {
-std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
+std::string num(double v) { return format_number(v, 6); }
 }  // namespace
 
 Rectangle NipGeometry::resolved_region() const {

@@ -2,12 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <string>
 
 #include <Eigen/SparseCore>
 
 #include "core/error.h"
+#include "core/format.h"
 #include "core/units.h"
 
 namespace magbrush {
@@ -35,11 +35,7 @@ constexpr int kDj[4] = {0, 0, -1, 1};
 
 Where here() { return Where{.model = "electric"}; }
 
-std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
+std::string num(double v) { return format_number(v, 6); }
 
 bool inside_conductor(const CircleElectrode& e, double x, double y) {
   const double d2 = (x - e.centre_x_m) * (x - e.centre_x_m) + (y - e.centre_y_m) * (y - e.centre_y_m);

@@ -1,20 +1,16 @@
 #include "magnetics/magnet_config.h"
 
 #include <algorithm>
-#include <cstdio>
 #include <set>
 #include <utility>
 
+#include "core/format.h"
 #include "magnetics/magnet_assembly.h"
 
 namespace magbrush {
 namespace {
 
-std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
-}
+std::string num(double v) { return format_number(v); }
 
 [[noreturn]] void pole_fault(std::size_t pole, const char* member, const std::string& message) {
   throw MagnetConfigError({MagnetFault::Part::kPole, pole, member}, message);

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "core/format.h"
 #include "jobs/json_input.h"
 
 namespace magbrush {
@@ -13,11 +14,7 @@ namespace {
 std::string cell(const nlohmann::json& v) {
   if (v.is_null()) return "-";
   if (v.is_string()) return v.get<std::string>();
-  if (v.is_number_float()) {
-    char text[32];
-    std::snprintf(text, sizeof text, "%.6g", v.get<double>());
-    return text;
-  }
+  if (v.is_number_float()) return format_number(v.get<double>(), 6);
   return dump_json(v);
 }
 }  // namespace
