@@ -7,10 +7,9 @@
 // failure by throwing (magbrush::Error or CLI::Error); main() turns that into an exit status.
 #pragma once
 
+#include <CLI/CLI.hpp>
 #include <functional>
 #include <string>
-
-#include <CLI/CLI.hpp>
 
 namespace magbrush {
 

@@ -16,12 +16,12 @@
 #include <sstream>
 #include <thread>
 
-#include "server/cli/command_registry.h"
 #include "core/error.h"
 #include "jobs/json_input.h"
+#include "server/cli/command_registry.h"
+#include "server/cli/text_table.h"
 #include "server/http/client.h"
 #include "server/http/schema_dir.h"
-#include "server/cli/text_table.h"
 
 namespace magbrush {
 namespace {

@@ -3,10 +3,10 @@
 #include <cstdio>
 #include <iostream>
 
-#include "server/cli/command_registry.h"
 #include "core/build_info.h"
 #include "core/error.h"
 #include "jobs/json_input.h"
+#include "server/cli/command_registry.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"magbrush: DEM of the magnetic brush in touchdown developing systems"};

@@ -15,12 +15,12 @@
 #include <string>
 #include <vector>
 
-#include "server/cli/command_registry.h"
 #include "core/error.h"
 #include "core/units.h"
 #include "io/result_reader.h"
 #include "jobs/job_spec.h"
 #include "render/heat_map.h"
+#include "server/cli/command_registry.h"
 
 namespace magbrush {
 namespace {
@@ -74,10 +74,14 @@ ScalarGrid rasterise(const SnapshotView& s, const Region& r, int cells,
   for (std::size_t i : order) {
     const Vec3& c = s.position_m[i];
     const double rad = s.radius_m[i];
-    const auto i0 = std::max<std::ptrdiff_t>(0, std::ptrdiff_t(std::floor((c.x() - rad - r.x0) / h)));
-    const auto i1 = std::min<std::ptrdiff_t>(nx - 1, std::ptrdiff_t(std::ceil((c.x() + rad - r.x0) / h)));
-    const auto j0 = std::max<std::ptrdiff_t>(0, std::ptrdiff_t(std::floor((c.y() - rad - r.y0) / h)));
-    const auto j1 = std::min<std::ptrdiff_t>(ny - 1, std::ptrdiff_t(std::ceil((c.y() + rad - r.y0) / h)));
+    const auto i0 =
+        std::max<std::ptrdiff_t>(0, std::ptrdiff_t(std::floor((c.x() - rad - r.x0) / h)));
+    const auto i1 =
+        std::min<std::ptrdiff_t>(nx - 1, std::ptrdiff_t(std::ceil((c.x() + rad - r.x0) / h)));
+    const auto j0 =
+        std::max<std::ptrdiff_t>(0, std::ptrdiff_t(std::floor((c.y() - rad - r.y0) / h)));
+    const auto j1 =
+        std::min<std::ptrdiff_t>(ny - 1, std::ptrdiff_t(std::ceil((c.y() + rad - r.y0) / h)));
     for (std::ptrdiff_t j = j0; j <= j1; ++j) {
       for (std::ptrdiff_t k = i0; k <= i1; ++k) {
         const double dx = g.x[k] - c.x(), dy = g.y[j] - c.y();
@@ -123,8 +127,9 @@ void run_render(const RenderOptions& o) {
   style.panel_width_px = std::max(200, std::min(o.width_px, static_cast<int>(1600.0 / aspect)));
   if (o.view == "velocity") {
     if (s.velocity_m_per_s.empty()) {
-      throw Error(Code::kInvalidInput, "the result holds no velocities "
-                                       "(outputs.snapshot_fields.velocity was false)");
+      throw Error(Code::kInvalidInput,
+                  "the result holds no velocities "
+                  "(outputs.snapshot_fields.velocity was false)");
     }
     const double v_s = spec.motion.magnet_sleeve_speed_m_per_s;
     std::vector<double> ratio(s.position_m.size());

@@ -1,10 +1,9 @@
 // Plain-text tables and progress bars for the CLI commands.
 #pragma once
 
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 namespace magbrush {
 

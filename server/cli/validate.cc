@@ -6,11 +6,11 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "server/cli/command_registry.h"
 #include "core/error.h"
 #include "jobs/job_runner.h"
 #include "jobs/job_spec.h"
 #include "jobs/json_input.h"
+#include "server/cli/command_registry.h"
 
 namespace magbrush {
 namespace {

@@ -23,7 +23,8 @@ class Process {
  public:
   // Starts `argv` (argv[0] a path) with stdout on a pipe; stderr goes to `stderr_file` when
   // given (else inherited); `env` entries "NAME=value" are added.
-  Process(std::vector<std::string> argv, std::vector<std::string> env = {}, std::string stderr_file = "") {
+  Process(std::vector<std::string> argv, std::vector<std::string> env = {},
+          std::string stderr_file = "") {
     int fds[2];
     if (pipe(fds) != 0) throw std::runtime_error("pipe");
     pid_ = fork();
@@ -59,7 +60,8 @@ class Process {
 
   // The next line of stdout, or nullopt after timeout_s or at end of output.
   std::optional<std::string> read_line(double timeout_s) {
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
     for (;;) {
       const auto nl = buffer_.find('\n');
       if (nl != std::string::npos) {
@@ -67,7 +69,8 @@ class Process {
         buffer_.erase(0, nl + 1);
         return line;
       }
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+          deadline - std::chrono::steady_clock::now());
       if (left.count() <= 0) return std::nullopt;
       pollfd p{out_, POLLIN, 0};
       if (poll(&p, 1, int(left.count())) <= 0) continue;
@@ -87,7 +90,8 @@ class Process {
   // Waits for exit (up to timeout_s, then SIGKILL); returns the wait status.
   int wait(double timeout_s = 30.0) {
     if (pid_ <= 0) return status_;
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
     for (;;) {
       const pid_t r = waitpid(pid_, &status_, WNOHANG);
       if (r == pid_) break;
@@ -122,8 +126,8 @@ inline std::vector<pid_t> children_of(pid_t parent) {
     if (close_paren == std::string::npos) continue;
     char state = 0;
     int ppid = 0;
-    if (std::sscanf(stat.c_str() + close_paren + 1, " %c %d", &state, &ppid) == 2 && ppid == parent &&
-        state != 'Z') {
+    if (std::sscanf(stat.c_str() + close_paren + 1, " %c %d", &state, &ppid) == 2 &&
+        ppid == parent && state != 'Z') {
       out.push_back(pid_t(std::stoi(name)));
     }
   }

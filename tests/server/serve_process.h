@@ -2,9 +2,9 @@
 // data in a temp dir, for the integration tests.
 #pragma once
 
-#include <string>
-
 #include <gtest/gtest.h>
+
+#include <string>
 
 #include "process.h"
 
@@ -13,10 +13,14 @@ namespace magbrush::testing {
 class ServeProcess {
  public:
   // Starts `magbrush serve --port 0 ...extra` and waits for its "listening on URL" line.
-  ServeProcess(const std::string& dir, std::vector<std::string> extra, std::vector<std::string> env = {}) {
-    std::vector<std::string> argv = {MAGBRUSH_BINARY, "serve", "--port", "0", "--db", dir + "/magbrush.db",
-                                     "--data", dir + "/data", "--schemas",
-                                     std::string(MAGBRUSH_SOURCE_DIR) + "/schemas"};
+  ServeProcess(const std::string& dir, std::vector<std::string> extra,
+               std::vector<std::string> env = {}) {
+    std::vector<std::string> argv = {
+        MAGBRUSH_BINARY, "serve",
+        "--port",        "0",
+        "--db",          dir + "/magbrush.db",
+        "--data",        dir + "/data",
+        "--schemas",     std::string(MAGBRUSH_SOURCE_DIR) + "/schemas"};
     argv.insert(argv.end(), extra.begin(), extra.end());
     process_ = std::make_unique<Process>(argv, env, dir + "/serve.log");
     const auto line = process_->read_line(30.0);

@@ -1,12 +1,11 @@
 // The curl and Python examples of docs/api.md, run as written against a live server (a real
 // `magbrush serve` process with a token), from the repository root. A ```sh block runs in
 // bash -euo pipefail, a ```python block in python3; each must exit 0.
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <fstream>
 #include <sstream>
-
-#include <gtest/gtest.h>
 
 #include "jobs/temp_dir.h"
 #include "server/serve_process.h"
@@ -48,7 +47,8 @@ int run_block(const Block& b, const std::string& dir, const std::string& url, st
   const std::string file = dir + "/example" + (b.language == "python" ? ".py" : ".sh");
   std::ofstream(file) << b.code;
   const std::string runner = b.language == "python" ? "python3 " : "bash -euo pipefail ";
-  Process p({"/bin/bash", "-c", "cd '" + std::string(MAGBRUSH_SOURCE_DIR) + "' && " + runner + file + " 2>&1"},
+  Process p({"/bin/bash", "-c",
+             "cd '" + std::string(MAGBRUSH_SOURCE_DIR) + "' && " + runner + file + " 2>&1"},
             {"MAGBRUSH_URL=" + url, "MAGBRUSH_TOKEN=d0cs"});
   while (auto line = p.read_line(60.0)) *output += *line + "\n";
   const int status = p.wait(60.0);
@@ -66,8 +66,10 @@ TEST(DocsExamples, ApiMdCurlAndPythonExamplesRunAgainstALiveServer) {
   for (const auto& b : blocks) {
     if (b.language != "sh" && b.language != "python") continue;
     std::string output;
-    EXPECT_EQ(run_block(b, dir.path().string(), serve.url(), &output), 0) << b.language << " example failed:\n"
-                                                                         << b.code << "\noutput:\n" << output;
+    EXPECT_EQ(run_block(b, dir.path().string(), serve.url(), &output), 0)
+        << b.language << " example failed:\n"
+        << b.code << "\noutput:\n"
+        << output;
     (b.language == "sh" ? sh : py) += 1;
   }
   EXPECT_GE(sh, 1);

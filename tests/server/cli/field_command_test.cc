@@ -1,14 +1,13 @@
 // `magbrush field` end to end: the real executable on a real spec, real files.
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
-
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "io/hdf5_file.h"
 
@@ -28,8 +27,8 @@ struct TempDir {
 
 // Runs `magbrush field ARGS`, returns its exit status; stdout and stderr go to files in `dir`.
 int run(const std::string& args, const fs::path& dir, std::string* out, std::string* err) {
-  const std::string cmd = std::string(MAGBRUSH_BINARY) + " field " + args + " >" + (dir / "out").string() +
-                          " 2>" + (dir / "err").string();
+  const std::string cmd = std::string(MAGBRUSH_BINARY) + " field " + args + " >" +
+                          (dir / "out").string() + " 2>" + (dir / "err").string();
   const int status = std::system(cmd.c_str());
   auto slurp = [](const fs::path& p) {
     std::ifstream in(p);
@@ -48,13 +47,12 @@ TEST(FieldCommand, WritesBothConfigurationsCsvAndPictures) {
   ASSERT_TRUE(fs::exists(MAGBRUSH_BINARY)) << "build the magbrush executable first";
   TempDir t;
   // A coarse grid keeps the test quick.
-  write(t.path / "spec.json",
-        {{"magnets", {{"counter_magnet", {{"angle_deg", 5.0}}}}},
-         {"outputs", {{"field_map", {{"spacing_m", 2e-4}}}}}});
+  write(t.path / "spec.json", {{"magnets", {{"counter_magnet", {{"angle_deg", 5.0}}}}},
+                               {"outputs", {{"field_map", {{"spacing_m", 2e-4}}}}}});
   std::string out, err;
   const std::string base = (t.path / "f").string();
-  ASSERT_EQ(run((t.path / "spec.json").string() + " -o " + base + ".h5 --csv " + base + ".csv --png " +
-                    base + ".png --svg " + base + ".svg",
+  ASSERT_EQ(run((t.path / "spec.json").string() + " -o " + base + ".h5 --csv " + base +
+                    ".csv --png " + base + ".png --svg " + base + ".svg",
                 t.path, &out, &err),
             0)
       << err;
@@ -85,7 +83,10 @@ TEST(FieldCommand, NoCounterWritesOneFieldAndBadSpecExitsTwoWithPointer) {
   write(t.path / "spec.json", {{"outputs", {{"field_map", {{"spacing_m", 4e-4}}}}}});
   const std::string h5 = (t.path / "g.h5").string();
   std::string err;
-  ASSERT_EQ(run((t.path / "spec.json").string() + " -o " + h5 + " --no-counter", t.path, nullptr, &err), 0) << err;
+  ASSERT_EQ(
+      run((t.path / "spec.json").string() + " -o " + h5 + " --no-counter", t.path, nullptr, &err),
+      0)
+      << err;
   H5File f = H5File::open_read_only(h5);
   EXPECT_FALSE(f.contains("fields/magnetic_without_counter"));
   EXPECT_EQ(f.open_group("fields/magnetic").attribute_int64("counter_magnet_included"), 0);

@@ -1,16 +1,15 @@
 // `magbrush serve` as a real process: a real SQLite file in a temp dir, a free loopback port,
 // kill -9 of the server and of workers, and the CLI against it. Tests that need the engine
 // (real workers running jobs) skip while this build has no `magbrush worker`.
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <fstream>
 #include <thread>
 
-#include <gtest/gtest.h>
-
 #include "jobs/temp_dir.h"
-#include "server/serve_process.h"
 #include "server/http/client.h"
+#include "server/serve_process.h"
 
 namespace magbrush {
 namespace {
@@ -28,7 +27,8 @@ json load_example(const std::string& name) {
 }
 
 // Runs the CLI to completion; returns exit status and stdout.
-std::pair<int, std::string> run_cli(std::vector<std::string> args, std::vector<std::string> env = {}) {
+std::pair<int, std::string> run_cli(std::vector<std::string> args,
+                                    std::vector<std::string> env = {}) {
   args.insert(args.begin(), MAGBRUSH_BINARY);
   Process p(args, env, "/dev/null");
   std::string out;
@@ -106,7 +106,8 @@ TEST(ServeProcess, ServerKilledAndRestartedLosesNothingAndRunsNothingTwice) {
 
 TEST(ServeProcess, LeaseOfASilentWorkerExpiresAndTheJobIsRequeued) {
   TempDir dir;
-  ServeProcess serve(dir.path().string(), {"--workers", "0", "--lease-s", "1.5", "--heartbeat-s", "0.5"});
+  ServeProcess serve(dir.path().string(),
+                     {"--workers", "0", "--lease-s", "1.5", "--heartbeat-s", "0.5"});
   ApiClient c(serve.url(), "");
   ASSERT_EQ(c.post("/jobs", load_example("small.json")).status, 201);
   ASSERT_EQ(c.post("/leases", {{"worker", "gone"}}).status, 200);
@@ -120,7 +121,8 @@ TEST(ServeProcess, CliSubmitStatusSummaryCancelAgainstALiveServer) {
   TempDir dir;
   ServeProcess serve(dir.path().string(), {"--workers", "0", "--token", "t0ken"});
   const std::vector<std::string> env = {"MAGBRUSH_TOKEN=t0ken"};
-  auto [code, out] = run_cli({"submit", kExamples + "small-sweep.json", "--server", serve.url()}, env);
+  auto [code, out] =
+      run_cli({"submit", kExamples + "small-sweep.json", "--server", serve.url()}, env);
   EXPECT_EQ(code, 0) << out;
   EXPECT_NE(out.find("sweep 1: 3 jobs (0 cache hits)"), std::string::npos) << out;
   std::tie(code, out) = run_cli({"status", "--server", serve.url()});
@@ -131,7 +133,8 @@ TEST(ServeProcess, CliSubmitStatusSummaryCancelAgainstALiveServer) {
   EXPECT_NE(out.find("queued"), std::string::npos) << out;
   std::tie(code, out) = run_cli({"summary", "1", "--csv", "--server", serve.url()});
   EXPECT_EQ(code, 0);
-  EXPECT_EQ(out, "job_id,/magnets/counter_magnet/installed,/magnets/counter_magnet/angle_deg\r\n") << out;
+  EXPECT_EQ(out, "job_id,/magnets/counter_magnet/installed,/magnets/counter_magnet/angle_deg\r\n")
+      << out;
   // Without the token the server refuses; with it the cancel goes through.
   std::tie(code, out) = run_cli({"cancel", "1", "--server", serve.url()});
   EXPECT_NE(code, 0);
@@ -151,7 +154,8 @@ TEST(ServeProcess, SweepEndToEndWithRealWorkersGivesASummaryTable) {
   ServeProcess serve(dir.path().string(), {"--workers", "2", "--heartbeat-s", "0.5"});
   const std::string sweep_file = dir.file("tiny-sweep.json");
   std::ofstream(sweep_file) << tiny_sweep().dump();
-  auto [code, out] = run_cli({"submit", sweep_file, "--wait", "--poll-s", "0.5", "--server", serve.url()});
+  auto [code, out] =
+      run_cli({"submit", sweep_file, "--wait", "--poll-s", "0.5", "--server", serve.url()});
   ASSERT_EQ(code, 0) << out;
   ApiClient c(serve.url(), "");
   const json t = c.get("/summary?sweep=1").json();
@@ -165,7 +169,8 @@ TEST(ServeProcess, SweepEndToEndWithRealWorkersGivesASummaryTable) {
 TEST(ServeProcess, WorkerKilledMidJobIsRequeuedAndCompletesWithTheSameResult) {
   ASSERT_TRUE(have_worker_command()) << "magbrush --help lists no worker command";
   TempDir dir;
-  ServeProcess serve(dir.path().string(), {"--workers", "1", "--heartbeat-s", "0.2", "--lease-s", "5"});
+  ServeProcess serve(dir.path().string(),
+                     {"--workers", "1", "--heartbeat-s", "0.2", "--lease-s", "5"});
   ApiClient c(serve.url(), "");
   ASSERT_EQ(c.post("/jobs", tiny_spec()).status, 201);
   ASSERT_TRUE(eventually([&] { return c.get("/jobs/1").json()["state"] == "running"; }, 30.0));
@@ -194,16 +199,19 @@ TEST(ServeProcess, WorkerKilledMidJobIsRequeuedAndCompletesWithTheSameResult) {
 TEST(ServeProcess, ServerKilledMidSweepWithRealWorkersFinishesEveryJobOnce) {
   ASSERT_TRUE(have_worker_command()) << "magbrush --help lists no worker command";
   TempDir dir;
-  const std::vector<std::string> flags = {"--workers", "1", "--heartbeat-s", "0.3", "--lease-s", "3"};
+  const std::vector<std::string> flags = {"--workers", "1",         "--heartbeat-s",
+                                          "0.3",       "--lease-s", "3"};
   {
     ServeProcess serve(dir.path().string(), flags);
     ApiClient c(serve.url(), "");
     ASSERT_EQ(c.post("/sweeps", tiny_sweep()).status, 201);
     // Kill the server while the sweep is part done: one job finished, the next one running.
-    ASSERT_TRUE(eventually([&] {
-      const json n = c.get("/sweeps/1").json()["counts"];
-      return n["succeeded"] == 1 && n["running"] == 1;
-    }, 120.0));
+    ASSERT_TRUE(eventually(
+        [&] {
+          const json n = c.get("/sweeps/1").json()["counts"];
+          return n["succeeded"] == 1 && n["running"] == 1;
+        },
+        120.0));
     serve.process().kill_now(SIGKILL);  // its worker gets SIGTERM and drops its run
   }
   ServeProcess serve(dir.path().string(), flags);
@@ -221,7 +229,8 @@ TEST(ServeProcess, ServerKilledMidSweepWithRealWorkersFinishesEveryJobOnce) {
   EXPECT_LE(jobs[1]["attempts"].get<int>(), 2);
   EXPECT_EQ(jobs[2]["attempts"], 1);
   EXPECT_EQ(c.get("/summary?sweep=1").json()["rows"].size(), 3u);  // one row per job
-  for (int id = 1; id <= 3; ++id) EXPECT_EQ(c.get("/jobs/" + std::to_string(id) + "/result").status, 200);
+  for (int id = 1; id <= 3; ++id)
+    EXPECT_EQ(c.get("/jobs/" + std::to_string(id) + "/result").status, 200);
 }
 
 }  // namespace

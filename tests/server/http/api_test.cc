@@ -3,11 +3,11 @@
 // here (the worker protocol without running the engine); serve_test.cc runs real workers.
 #include "server/http/api.h"
 
+#include <gtest/gtest.h>
+
 #include <fstream>
 #include <set>
 #include <thread>
-
-#include <gtest/gtest.h>
 
 #include "jobs/job_runner.h"
 #include "jobs/temp_dir.h"
@@ -26,7 +26,8 @@ json load_example(const std::string& name) {
 
 class ApiTest : public ::testing::Test {
  protected:
-  void start(const std::string& token = "", std::size_t max_body = 1 << 20, std::size_t max_jobs = 1000) {
+  void start(const std::string& token = "", std::size_t max_body = 1 << 20,
+             std::size_t max_jobs = 1000) {
     queue_ = std::make_unique<Queue>(dir_.file("magbrush.db"));
     ApiOptions o;
     o.data_dir = dir_.file("data");
@@ -52,15 +53,19 @@ class ApiTest : public ::testing::Test {
   httplib::Result post(const std::string& path, const std::string& body, const std::string& token) {
     return client(token).Post(("/api/v1" + path).c_str(), body, "application/json");
   }
-  httplib::Result post(const std::string& path, const json& body) { return post(path, body.dump(), token_); }
+  httplib::Result post(const std::string& path, const json& body) {
+    return post(path, body.dump(), token_);
+  }
   httplib::Result get(const std::string& path) { return client().Get(("/api/v1" + path).c_str()); }
   static json body(const httplib::Result& r) { return json::parse(r->body); }
 
   // A sweep of n jobs over the run seed of the small scene: n distinct specs.
   static json seed_sweep(int n) {
-    return json{{"name", "seeds"},
-                {"base", load_example("small.json")},
-                {"axes", {{{"pointer", "/run/seed"}, {"range", {{"start", 1}, {"stop", n}, {"step", 1}}}}}}};
+    return json{
+        {"name", "seeds"},
+        {"base", load_example("small.json")},
+        {"axes",
+         {{{"pointer", "/run/seed"}, {"range", {{"start", 1}, {"stop", n}, {"step", 1}}}}}}};
   }
 
   TempDir dir_;
@@ -110,7 +115,9 @@ TEST_F(ApiTest, SweepSubmissionListsJobsWithTheirParametersAndCounts) {
   auto s = get("/sweeps/" + id);
   ASSERT_EQ(s->status, 200);
   EXPECT_EQ(body(s)["counts"]["queued"], 3);
-  EXPECT_EQ(body(s)["axes"], json::parse(R"(["/magnets/counter_magnet/installed", "/magnets/counter_magnet/angle_deg"])"));
+  EXPECT_EQ(
+      body(s)["axes"],
+      json::parse(R"(["/magnets/counter_magnet/installed", "/magnets/counter_magnet/angle_deg"])"));
   auto jobs = get("/jobs?sweep=" + id + "&state=queued");
   ASSERT_EQ(jobs->status, 200);
   ASSERT_EQ(body(jobs)["jobs"].size(), 3u);
@@ -144,7 +151,8 @@ TEST_F(ApiTest, BadInputGets4xxWithPointerAndLeavesTheDatabaseUnchanged) {
       {"/jobs", unknown.dump(), 422, "invalid_spec", "/run/speed_of_light"},
       {"/jobs", "[1, 2]", 422, "invalid_spec", ""},
       {"/sweeps", bad_axis.dump(), 422, "invalid_spec", "/axes/1/values/0"},
-      {"/sweeps", json{{"base", json::object()}, {"axes", json::array()}}.dump(), 422, "invalid_spec", "/axes"},
+      {"/sweeps", json{{"base", json::object()}, {"axes", json::array()}}.dump(), 422,
+       "invalid_spec", "/axes"},
       {"/sweeps", seed_sweep(101).dump(), 413, "sweep_too_large", "/axes/0/range"},
       {"/jobs", std::string(100 << 10, ' '), 413, "body_too_large", ""},
       {"/leases", "{}", 422, "invalid_request", "/worker"},
@@ -195,17 +203,20 @@ TEST_F(ApiTest, WorkerProtocolCarriesProgressUploadAndSummary) {
   const json lease = body(lease_r);
   const std::string base = "/leases/" + lease["lease"].get<std::string>();
   EXPECT_EQ(lease["spec"], queue_->job(lease["job_id"])->spec);
-  auto hb = post(base + "/heartbeat", json{{"fraction", 0.5}, {"phase", "statistics"}, {"simulated_time_s", 0.001}});
+  auto hb = post(base + "/heartbeat",
+                 json{{"fraction", 0.5}, {"phase", "statistics"}, {"simulated_time_s", 0.001}});
   ASSERT_EQ(hb->status, 200);
   EXPECT_FALSE(body(hb)["cancel"].get<bool>());
   EXPECT_EQ(body(get("/jobs/1"))["progress"], 0.5);
   EXPECT_EQ(body(get("/jobs/1"))["progress_detail"]["phase"], "statistics");
   // Completing before uploading is refused.
   EXPECT_EQ(post(base + "/complete", json{{"summary", json::object()}})->status, 409);
-  const std::string bytes = std::string("placeholder bytes\0\x01\x02", 20) + std::string(300000, 'x');
+  const std::string bytes =
+      std::string("placeholder bytes\0\x01\x02", 20) + std::string(300000, 'x');
   auto up = client().Put(("/api/v1" + base + "/result").c_str(), bytes, "application/x-hdf5");
   ASSERT_EQ(up->status, 200) << up->body;
-  auto done = post(base + "/complete", json{{"summary", {{"carriers_in_nip", 12.5}, {"contacts", 3}}}});
+  auto done =
+      post(base + "/complete", json{{"summary", {{"carriers_in_nip", 12.5}, {"contacts", 3}}}});
   ASSERT_EQ(done->status, 200) << done->body;
   const json job = body(get("/jobs/1"));
   EXPECT_EQ(job["state"], "succeeded");
@@ -224,13 +235,16 @@ TEST_F(ApiTest, WorkerProtocolCarriesProgressUploadAndSummary) {
   EXPECT_EQ(table["rows"][0][0], 1);
   EXPECT_EQ(table["rows"][0][1], 0);  // false, as SQL stores it
   auto csv = get("/summary?sweep=1&format=csv");
-  EXPECT_EQ(csv->body, "job_id,/magnets/counter_magnet/installed,/magnets/counter_magnet/angle_deg,"
-                       "carriers_in_nip,contacts\r\n1,0,0.0,12.5,3\r\n");
+  EXPECT_EQ(csv->body,
+            "job_id,/magnets/counter_magnet/installed,/magnets/counter_magnet/angle_deg,"
+            "carriers_in_nip,contacts\r\n1,0,0.0,12.5,3\r\n");
   EXPECT_EQ(get("/summary?sweep=1&format=xml")->status, 400);
   // A failure keeps its code and message.
   const json second = body(post("/leases", json{{"worker", "test-worker"}}));
   ASSERT_EQ(post("/leases/" + second["lease"].get<std::string>() + "/fail",
-                 json{{"code", "non_finite"}, {"message", "NaN in contact force at step 12"}})->status, 200);
+                 json{{"code", "non_finite"}, {"message", "NaN in contact force at step 12"}})
+                ->status,
+            200);
   const json failed = body(get("/jobs/" + std::to_string(second["job_id"].get<int>())));
   EXPECT_EQ(failed["state"], "failed");
   EXPECT_EQ(failed["error"]["code"], "non_finite");
@@ -241,7 +255,9 @@ TEST_F(ApiTest, ResubmittingASucceededSpecIsACacheHitUnlessRerun) {
   ASSERT_EQ(post("/jobs", load_example("small.json"))->status, 201);
   const json lease = body(post("/leases", json{{"worker", "w"}}));
   const std::string base = "/leases/" + lease["lease"].get<std::string>();
-  ASSERT_EQ(client().Put(("/api/v1" + base + "/result").c_str(), "bytes", "application/x-hdf5")->status, 200);
+  ASSERT_EQ(
+      client().Put(("/api/v1" + base + "/result").c_str(), "bytes", "application/x-hdf5")->status,
+      200);
   ASSERT_EQ(post(base + "/complete", json{{"summary", {{"m", 1.0}}}})->status, 200);
   // The same spec with numbers written differently.
   json again = load_example("small.json");
@@ -267,7 +283,9 @@ TEST_F(ApiTest, CancelOfRunningJobArrivesInTheHeartbeatReply) {
   EXPECT_EQ(body(get("/jobs/2"))["state"], "cancelled");
   const std::string base = "/leases/" + lease["lease"].get<std::string>();
   EXPECT_TRUE(body(post(base + "/heartbeat", json{{"fraction", 0.1}}))["cancel"].get<bool>());
-  ASSERT_EQ(post(base + "/fail", json{{"code", "cancelled"}, {"message", "cancelled on request"}})->status, 200);
+  ASSERT_EQ(post(base + "/fail", json{{"code", "cancelled"}, {"message", "cancelled on request"}})
+                ->status,
+            200);
   EXPECT_EQ(body(get("/jobs/1"))["state"], "cancelled");
   EXPECT_EQ(post("/jobs/1/cancel", json::object())->status, 200);  // cancelled stays cancelled
   EXPECT_EQ(body(get("/sweeps/1"))["finished"], true);

@@ -16,8 +16,8 @@
 #include <fstream>
 
 #include "jobs/temp_dir.h"
-#include "server/serve_process.h"
 #include "server/http/client.h"
+#include "server/serve_process.h"
 
 namespace magbrush {
 namespace {

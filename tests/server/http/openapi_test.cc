@@ -1,9 +1,9 @@
 // schemas/openapi.json documents exactly the routes the router registers, and the server
 // serves that same document.
+#include <gtest/gtest.h>
+
 #include <fstream>
 #include <set>
-
-#include <gtest/gtest.h>
 
 #include "jobs/job_runner.h"
 #include "jobs/temp_dir.h"
@@ -30,7 +30,8 @@ TEST(OpenApi, EveryRouteIsDocumentedAndEveryDocumentedRouteExists) {
   for (const auto& r : Api::routes()) routed.insert(lower(r.method) + " " + r.path);
   const json doc = openapi();
   for (auto p = doc["paths"].begin(); p != doc["paths"].end(); ++p) {
-    for (auto m = p.value().begin(); m != p.value().end(); ++m) documented.insert(m.key() + " " + p.key());
+    for (auto m = p.value().begin(); m != p.value().end(); ++m)
+      documented.insert(m.key() + " " + p.key());
   }
   EXPECT_EQ(routed, documented);
   EXPECT_EQ(routed.size(), Api::routes().size());  // no route registered twice
