@@ -3,7 +3,7 @@
 //   ResultWriter w(result_path, header);            // creates <result_path>.tmp-<pid>
 //   w.append_snapshot(step, t, particles);          // particles/carriers/...
 //   w.append_scalar("carriers_in_nip", step, t, n, "");   // observables/...
-//   write_sampled_field(w.fields(), ...);           // fields/... (other writers)
+//   write_sampled_field(w.fields(), ...);           // fields/... (io/field_grid_writer.h)
 //   w.write_checkpoint(c);                          // checkpoint/ (replaced each time)
 //   w.finish(summary);                              // parameters/summary, rename, XDMF sidecar
 //
