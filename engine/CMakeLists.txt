@@ -1,9 +1,11 @@
 # The DEM engine, as a few libraries so that each builds and tests on its own:
 #   magbrush_engine     core, particles, neighbours, contact/vdW/gravity/walls, integration, runs
-#   magbrush_magnetics  magnet field B(x) and induced dipoles (eqs 9-12)
+#   magbrush_magnetics  magnet field B(x) and induced dipoles (eqs 9-12); no HDF5, no cairo
 #   magbrush_electric   finite-difference electric potential (eqs 14-16)
-#   magbrush_io         HDF5 (H5MD) result files, XDMF sidecars, checkpoints
+#   magbrush_io         HDF5 (H5MD) result files, XDMF sidecars, checkpoints, field-map writer
 #   magbrush_render     PNG/SVG pictures through cairo (field maps, brush snapshots)
+#   magbrush_scene      the nip case built from a job spec (jobs/job_spec.h), its run driver,
+#                       statistics and summary: spec -> scene -> engine -> result
 # Sources are globbed per folder so that each new model is one new file and nothing else.
 set(CORE_DIRS core particles neighbors forces integrate diagnostics sim)
 set(ENGINE_SOURCES "")
@@ -28,10 +30,14 @@ function(magbrush_engine_module name dir)
   endif()
 endfunction()
 
-magbrush_engine_module(magbrush_io io hdf5::hdf5)
-magbrush_engine_module(magbrush_render render PkgConfig::CAIRO)
-magbrush_engine_module(magbrush_magnetics magnetics magbrush_io magbrush_render)
+magbrush_engine_module(magbrush_magnetics magnetics)
 magbrush_engine_module(magbrush_electric electric)
+magbrush_engine_module(magbrush_io io magbrush_magnetics hdf5::hdf5)
+magbrush_engine_module(magbrush_render render magbrush_magnetics PkgConfig::CAIRO)
+# The scene is built from a job spec: it links magbrush_jobspec (jobs/CMakeLists.txt; the
+# spec's structs come from the modules above), never the queue.
+magbrush_engine_module(magbrush_scene scene magbrush_jobspec magbrush_magnetics magbrush_electric
+  magbrush_io)
 
 # The batched contact law (pass 3 of the pair loop) vectorises on the SSE2 baseline only when
 # GCC may evaluate both sides of its selects, i.e. when it may assume that floating-point

@@ -11,7 +11,6 @@
 #include <limits>
 
 #include "core/error.h"
-#include "jobs/job_runner.h"
 
 namespace magbrush {
 namespace {
@@ -893,36 +892,6 @@ double CarrierSpec::max_diameter_m() const {
 
 std::int64_t RunSpec::total_steps() const {
   return static_cast<std::int64_t>(std::llround(duration_s / dt_s));
-}
-
-NipElectricOptions nip_electric_options(const JobSpec& spec) {
-  const RollGeometry roll = spec.geometry.roll_geometry();
-  const ElectricSpec& e = spec.electric;
-  NipElectricOptions o;
-  o.geometry.magnet_radius_m = roll.magnet_roll_radius_m;
-  o.geometry.development_radius_m = roll.development_roll_radius_m;
-  o.geometry.gap_m = roll.gap_m;
-  o.geometry.spacing_m = e.grid_spacing_m;
-  o.geometry.half_height_m = e.region_half_height_m;
-  o.geometry.x_margin_m = e.region_margin_m;
-  o.bias.offset_V = e.offset_V;
-  o.bias.amplitude_V = e.amplitude_V;
-  o.bias.frequency_Hz = e.frequency_Hz;
-  o.carrier_eps_r = spec.carriers.relative_permittivity;
-  o.mixing_rule = e.mixing_rule;
-  o.solver.relative_tolerance = e.tolerance;
-  o.solver.max_iterations = static_cast<int>(e.max_iterations);
-  return o;
-}
-
-FieldMapGrid field_map_grid(const FieldMapSpec& f) {
-  FieldMapGrid g;
-  g.x_min_m = f.x_min_m;
-  g.x_max_m = f.x_max_m;
-  g.y_min_m = f.y_min_m;
-  g.y_max_m = f.y_max_m;
-  g.spacing_m = f.spacing_m;
-  return g;
 }
 
 JobSpec parse_job_spec(const json& spec) {

@@ -12,8 +12,9 @@
 // step, ...): parse_job_spec throws Error(kInvalidInput) whose Where::pointer is the JSON
 // pointer of the offending field and whose message gives the value and the allowed range.
 //
-// canonical_job_spec (declared in jobs/job_runner.h) returns to_json(parse_job_spec(spec)):
-// every key present, every real-valued field a JSON double, so equal specs give equal text.
+// canonical_job_spec returns to_json(parse_job_spec(spec)): every key present, every
+// real-valued field a JSON double, so equal specs give equal text. What is built from a spec
+// (the scene, its magnets, field map and electric options) is engine/scene/scene_builder.h.
 #pragma once
 
 #include <cstdint>
@@ -21,10 +22,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "electric/nip_potential.h"
 #include "electric/permittivity.h"
 #include "magnetics/dipole_spec.h"
-#include "magnetics/field_map.h"
 #include "magnetics/magnet_config.h"
 #include "magnetics/roll_geometry.h"
 
@@ -164,12 +163,11 @@ JobSpec parse_job_spec(const nlohmann::json& spec);
 // The canonical JSON of a spec: every key present; parse_job_spec(to_json(s)) == s.
 nlohmann::json to_json(const JobSpec& spec);
 
-// The options of the nip potential solver (electric/nip_potential.h) that `spec` asks for:
-// roll geometry, grid, region, bias, carrier permittivity, mixing rule and solver settings.
-NipElectricOptions nip_electric_options(const JobSpec& spec);
-
-// The field-map rectangle of /outputs/field_map (magnetics/field_map.h).
-FieldMapGrid field_map_grid(const FieldMapSpec& field_map);
+// Validates a job spec and returns its canonical form: every default filled in, no unknown
+// keys, every number of a real-valued field stored as a double (so 0.1, 1e-1 and 0.10 give the
+// same canonical JSON, and so the same hash). Throws Error(kInvalidInput) whose Where::pointer
+// is the JSON pointer of the first offending field and whose message gives value and range.
+nlohmann::json canonical_job_spec(const nlohmann::json& spec);
 
 // The JSON Schema (2020-12) of a job spec, generated from the field tables.
 nlohmann::json job_spec_schema();

@@ -1,7 +1,7 @@
 // Canonical JSON and the spec hash: the key of the job cache.
 //
 // Two specs that mean the same job must give the same key, and a new engine version must not
-// reuse results of an older one. canonical_job_spec() (job_runner.h) already fills defaults and
+// reuse results of an older one. canonical_job_spec() (job_spec.h) already fills defaults and
 // stores every real-valued field as a double; canonical_dump() then fixes the text:
 //   - objects with their keys in byte order (nlohmann::json keeps them sorted), no spaces;
 //   - doubles in the shortest form that reads back to the same double (0.1, 1e-1 and 0.10 all

@@ -70,7 +70,7 @@ struct SweepJob {
 };
 
 // Turns a job spec into its canonical form or throws Error naming a pointer into the job spec;
-// the service passes canonical_job_spec (job_runner.h).
+// the service passes canonical_job_spec (job_spec.h).
 using JobValidator = std::function<nlohmann::json(const nlohmann::json&)>;
 
 // Expands the sweep into canonical job specs, in order (grid: last axis fastest). The base is

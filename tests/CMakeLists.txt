@@ -32,10 +32,12 @@ function(magbrush_test_exe name)
 endfunction()
 
 magbrush_test_exe(engine_tests DIRS engine
-  EXCLUDE engine/magnetics engine/electric engine/io engine/render LIBS magbrush_engine)
+  EXCLUDE engine/magnetics engine/electric engine/io engine/render engine/scene
+  LIBS magbrush_engine)
 magbrush_test_exe(io_tests DIRS engine/io LIBS magbrush_io)
 magbrush_test_exe(render_tests DIRS engine/render LIBS magbrush_render)
 magbrush_test_exe(magnetics_tests DIRS engine/magnetics LIBS magbrush_magnetics)
 magbrush_test_exe(electric_tests DIRS engine/electric LIBS magbrush_electric)
-magbrush_test_exe(jobs_tests DIRS jobs LIBS magbrush_jobs)
+magbrush_test_exe(scene_tests DIRS engine/scene LIBS magbrush_scene)
+magbrush_test_exe(jobs_tests DIRS jobs LIBS magbrush_queue)
 magbrush_test_exe(server_tests DIRS server LIBS magbrush_server)

@@ -1,4 +1,4 @@
-#include "jobs/block_average.h"
+#include "scene/block_average.h"
 
 #include <cmath>
 

@@ -1,13 +1,14 @@
-// The contract between the service and the engine: validate a job spec, run a job.
+// The contract between the service and the engine: run a job.
 //
-// The service (queue, server, workers) knows jobs only through these two functions; the
-// engine side implements them (jobs/job_spec.cc: canonical_job_spec; jobs/run_job.cc: run_job).
+// The service (queue, server, workers) knows jobs only through canonical_job_spec (the job
+// model, jobs/job_spec.h) and run_job (the scene's run driver, engine/scene/run_job.cc).
 #pragma once
 
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <string>
 
-#include <nlohmann/json.hpp>
+#include "jobs/job_spec.h"  // canonical_job_spec
 
 namespace magbrush {
 
@@ -21,12 +22,6 @@ struct JobProgress {
 
 // Called with progress; returns false to ask the run to stop (a cancel). May be empty.
 using ProgressCallback = std::function<bool(const JobProgress&)>;
-
-// Validates a job spec and returns its canonical form: every default filled in, no unknown
-// keys, every number of a real-valued field stored as a double (so 0.1, 1e-1 and 0.10 give the
-// same canonical JSON, and so the same hash). Throws Error(kInvalidInput) whose Where::pointer
-// is the JSON pointer of the first offending field and whose message gives value and range.
-nlohmann::json canonical_job_spec(const nlohmann::json& spec);
 
 // Runs one job from its canonical spec. Writes the HDF5 result to `result_path` (through a
 // temporary file renamed when complete: no file at `result_path` unless the run succeeded)

@@ -1,4 +1,4 @@
-#include "jobs/nip_scene.h"
+#include "scene/nip_scene.h"
 
 #include <algorithm>
 #include <cmath>
@@ -9,7 +9,7 @@
 #include "core/units.h"
 #include "core/vec_array.h"
 #include "forces/gravity.h"
-#include "magnetics/magnet_assembly.h"
+#include "scene/scene_builder.h"
 
 namespace magbrush {
 namespace {
@@ -87,22 +87,22 @@ NipScene::NipScene(const JobSpec& spec)
   vdw.cutoff_gap_m = c.vdw_cutoff_separation_m;
   vdw.enabled = c.hamaker_J > 0.0;
   const VoigtContact law(material);
-  contacts_ = &sim_->add(std::make_unique<ParticleContacts<VoigtContact>>(law, vdw, 0.04 * d_max));
+  contacts_ =
+      &sim_->add(std::make_unique<ParticleContacts<VoigtContact>>(law, vdw, contact_skin_m(c)));
   const double v_dev = spec_.motion.development_roll_speed_m_per_s;
-  std::vector<Wall> walls{
-      {"magnet_sleeve", CylinderWall{0.0, 0.0, rolls_.magnet_roll_radius_m, v_sleeve_}},
-      // Counter-rotating rolls: the development-roll surface at the nip (its -x side) moves
-      // along +y like the sleeve, which for a roll centred at +x is a clockwise turn.
-      {"development_roll",
-       CylinderWall{rolls_.development_roll_centre_m().x(), 0.0,
-                    rolls_.development_roll_radius_m,
-                    spec_.motion.counter_rotating ? -v_dev : v_dev}}};
+  std::vector<Wall> walls(2);
+  walls[kMagnetSleeveWall] = {"magnet_sleeve",
+                              CylinderWall{0.0, 0.0, rolls_.magnet_roll_radius_m, v_sleeve_}};
+  // Counter-rotating rolls: the development-roll surface at the nip (its -x side) moves along
+  // +y like the sleeve, which for a roll centred at +x is a clockwise turn.
+  walls[kDevelopmentRollWall] = {
+      "development_roll",
+      CylinderWall{rolls_.development_roll_centre_m().x(), 0.0, rolls_.development_roll_radius_m,
+                   spec_.motion.counter_rotating ? -v_dev : v_dev}};
   walls_ = &sim_->add(std::make_unique<WallContacts<VoigtContact>>(law, vdw, walls));
   walls_->check_initial_overlaps(sim_->particles());
   if (spec_.dipoles.relative_permeability > 1.0) {
-    auto field = make_sector_field(spec_.magnets, rolls_, g.sector_start_deg, g.sector_end_deg,
-                                   outer_radius_m_ - rolls_.magnet_roll_radius_m,
-                                   spec_.magnets.counter_magnet.installed);
+    auto field = spec_sector_field(spec_, outer_radius_m_ - rolls_.magnet_roll_radius_m);
     dipoles_ = &sim_->add(std::make_unique<InducedDipoleModel>(field, spec_.dipoles));
   }
   sim_->add(std::make_unique<Gravity>(Vec3(0.0, -9.81, 0.0)));
@@ -127,9 +127,9 @@ void NipScene::fill() {
     const double r = rolls_.magnet_roll_radius_m + 0.5 * d_max * 1.01 + layer * a;
     if (r > outer_radius_m_ - a) {
       throw Error(Code::kInvalidInput,
-                  std::to_string(c.count) + " carriers do not fit in the sector: " +
-                      std::to_string(placed) + " placed in layers up to " +
-                      std::to_string(r - rolls_.magnet_roll_radius_m) +
+                  std::to_string(c.count) +
+                      " carriers do not fit in the sector: " + std::to_string(placed) +
+                      " placed in layers up to " + std::to_string(r - rolls_.magnet_roll_radius_m) +
                       " m above the sleeve; reduce /carriers/count or widen the sector",
                   Where{.pointer = "/carriers/count"});
     }
@@ -204,7 +204,8 @@ NipScene::Placement NipScene::place_in_supply(std::size_t i) {
   if (where == Placement::kWaiting) {
     // The layer is full: above it, up to the outer radius (free_at keeps the spot clear of the
     // development roll).
-    if (search(width_deg, r0 + h - r_i, outer_radius_m_ - 2.0 * r_i, x)) where = Placement::kAboveLayer;
+    if (search(width_deg, r0 + h - r_i, outer_radius_m_ - 2.0 * r_i, x))
+      where = Placement::kAboveLayer;
   }
   if (where == Placement::kWaiting) return where;
   const double theta = angle_deg(x) * kDeg;
@@ -257,13 +258,10 @@ NipObservation NipScene::observe() const {
   for (const Vec3& x : p.position) {
     if (std::abs(angle_deg(x)) <= half) o.carriers_in_nip += 1.0;
   }
-  const WallLoad& dev = walls_->loads()[1];
+  const WallLoad& dev = walls_->loads()[kDevelopmentRollWall];
   o.dev_contacts = static_cast<double>(dev.contacts);
-  if (dev.contacts > 0) {
-    o.shear_per_contact_uN = 1e6 * dev.shear_sum_N / static_cast<double>(dev.contacts);
-    o.dev_drag_per_contact_uN =
-        1e6 * dev.shear_along_motion_sum_N / static_cast<double>(dev.contacts);
-  }
+  o.dev_shear_sum_N = dev.shear_sum_N;
+  o.dev_shear_along_motion_sum_N = dev.shear_along_motion_sum_N;
   o.dev_torque_N_m = dev.torque_z_N_m;
   return o;
 }

@@ -35,13 +35,14 @@
 
 namespace magbrush {
 
-// One row of the nip diagnostics.
+// One row of the nip diagnostics, in SI (formatted for output by scene/run_summary.h).
 struct NipObservation {
-  double carriers_in_nip = 0.0;         // carriers with |theta| <= nip half angle
-  double dev_contacts = 0.0;            // carriers touching the development roll
-  double shear_per_contact_uN = 0.0;    // sum |F_t| / contacts on the development roll (uN)
-  double dev_torque_N_m = 0.0;          // torque of the carriers on the development roll
-  double dev_drag_per_contact_uN = 0.0; // mean tangential force along the roll's motion (uN)
+  double carriers_in_nip = 0.0;  // carriers with |theta| <= nip half angle
+  double dev_contacts = 0.0;     // carriers touching the development roll
+  double dev_shear_sum_N = 0.0;  // sum of |F_t| over the development-roll contacts
+  // Sum of the tangential forces along the development roll's surface motion.
+  double dev_shear_along_motion_sum_N = 0.0;
+  double dev_torque_N_m = 0.0;  // torque of the carriers on the development roll
 };
 
 class NipScene {
@@ -73,7 +74,7 @@ class NipScene {
   std::int64_t placed_above_layer() const { return placed_above_layer_; }
   std::int64_t max_waiting() const { return max_waiting_; }
   // Polar angle (deg) of a point about the magnet-roll centre.
-  static double angle_deg(const Vec3& x) ;
+  static double angle_deg(const Vec3& x);
   double outer_radius_m() const { return outer_radius_m_; }
   // Copies the current moments into the particle store (for snapshots).
   void store_moments();
@@ -87,6 +88,10 @@ class NipScene {
   void restore(const Checkpoint& c);
 
  private:
+  // The walls, in the order NipScene adds them (indices into WallContacts::loads(), springs()).
+  static constexpr std::size_t kMagnetSleeveWall = 0;
+  static constexpr std::size_t kDevelopmentRollWall = 1;
+
   void fill();
   enum class Placement { kLayer, kAboveLayer, kWaiting };
   void recycle();

@@ -1,6 +1,6 @@
 // `magbrush field SPEC.json -o FIELD.h5 [--csv FILE] [--png FILE] [--svg FILE] [--no-counter]`:
 // the magnets' static field on the spec's field-map grid (/outputs/field_map, around the nip),
-// written to HDF5 (layout: engine/magnetics/field_grid.h) and optionally as CSV and pictures.
+// written to HDF5 (layout: engine/io/field_grid_writer.h) and optionally as CSV and pictures.
 // With the counter magnet installed (and no --no-counter) both configurations are written:
 // /fields/magnetic (the spec's magnets) and /fields/magnetic_without_counter, and the picture
 // has two panels, without and with the counter magnet, on one colour scale.
@@ -19,7 +19,9 @@
 #include "core/units.h"
 #include "io/hdf5_file.h"
 #include "jobs/job_spec.h"
-#include "magnetics/field_grid.h"
+#include "io/field_grid_writer.h"
+#include "render/field_picture.h"
+#include "scene/scene_builder.h"
 
 namespace magbrush {
 namespace {
@@ -88,16 +90,13 @@ void run_field(const FieldOptions& o) {
   const nlohmann::json spec = read_spec(o.spec_path);
   const JobSpec job = parse_job_spec(spec);
   const RollGeometry geometry = job.geometry.roll_geometry();
-  const FieldMapSpec& fm = job.outputs.field_map;
-  const FieldMapGrid box{fm.x_min_m, fm.x_max_m, fm.y_min_m, fm.y_max_m, fm.spacing_m};
   const bool installed = job.magnets.counter_magnet.installed;
   const std::string magnets_json = to_json(job.magnets).dump();
 
   std::vector<Case> cases;
   auto add = [&](const std::string& group, const std::string& title, bool counter) {
-    MagnetAssembly m = make_magnet_assembly(job.magnets, geometry, counter);
-    SampledField f = sample_field_on_grid(m, box);
-    cases.push_back({group, title, counter, std::move(m), std::move(f)});
+    SpecFieldMap map = spec_field_map(job, counter);
+    cases.push_back({group, title, counter, std::move(map.magnets), std::move(map.field)});
   };
   if (installed && !o.no_counter) {
     add("magnetic", "with counter magnet", true);

@@ -10,7 +10,7 @@
 
 #include "command_registry.h"
 #include "core/error.h"
-#include "jobs/job_runner.h"
+#include "scene/job_runner.h"
 
 namespace magbrush {
 namespace {

@@ -12,7 +12,6 @@
 
 #include "command_registry.h"
 #include "core/error.h"
-#include "jobs/job_runner.h"
 #include "jobs/job_spec.h"
 
 namespace magbrush {

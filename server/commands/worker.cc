@@ -7,7 +7,7 @@
 #include <cstdio>
 
 #include "command_registry.h"
-#include "jobs/job_runner.h"
+#include "scene/job_runner.h"
 #include "server/lib/client.h"
 #include "server/lib/worker.h"
 

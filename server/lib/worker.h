@@ -14,7 +14,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "jobs/job_runner.h"
+#include "scene/job_runner.h"
 
 namespace magbrush {
 

@@ -10,7 +10,6 @@
 #include <sstream>
 #include <string>
 
-#include "jobs/job_runner.h"
 #include "jobs/job_spec.h"
 
 namespace magbrush {

@@ -15,7 +15,6 @@
 #include <gtest/gtest.h>
 
 #include "core/error.h"
-#include "jobs/job_runner.h"
 
 namespace magbrush {
 namespace {
@@ -150,29 +149,6 @@ TEST(JobSpec, EnumsParseToTheirValues) {
       json::parse(R"({"dipoles": {"method": "external", "solver": "fixed_point"}})"));
   EXPECT_EQ(s.dipoles.method, DipoleMethod::kExternal);
   EXPECT_EQ(s.dipoles.solver, DipoleSolver::kFixedPoint);
-}
-
-TEST(JobSpec, ElectricAndFieldMapOptionsComeFromTheSpec) {
-  const JobSpec s = parse_job_spec(json::parse(R"({"geometry": {"gap_m": 4e-4},
-      "carriers": {"relative_permittivity": 12},
-      "electric": {"grid_spacing_m": 5e-6, "region_half_height_m": 2e-3, "frequency_Hz": 5000,
-                   "mixing_rule": "lichtenecker", "max_iterations": 777},
-      "outputs": {"field_map": {"x_min_m": 0.009, "spacing_m": 2e-5}}})"));
-  const NipElectricOptions e = nip_electric_options(s);
-  EXPECT_EQ(e.geometry.magnet_radius_m, 0.010);
-  EXPECT_EQ(e.geometry.development_radius_m, 0.008);
-  EXPECT_EQ(e.geometry.gap_m, 4e-4);
-  EXPECT_EQ(e.geometry.spacing_m, 5e-6);
-  EXPECT_EQ(e.geometry.half_height_m, 2e-3);
-  EXPECT_EQ(e.bias.offset_V, 300.0);
-  EXPECT_EQ(e.bias.frequency_Hz, 5000.0);
-  EXPECT_EQ(e.carrier_eps_r, 12.0);
-  EXPECT_EQ(e.mixing_rule, MixingRule::kLichtenecker);
-  EXPECT_EQ(e.solver.max_iterations, 777);
-  const FieldMapGrid g = field_map_grid(s.outputs.field_map);
-  EXPECT_EQ(g.x_min_m, 0.009);
-  EXPECT_EQ(g.x_max_m, 0.0136);
-  EXPECT_EQ(g.spacing_m, 2e-5);
 }
 
 TEST(JobSpecCorpus, ValidSpecsAreAccepted) {

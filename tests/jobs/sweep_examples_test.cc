@@ -5,7 +5,7 @@
 
 #include <gtest/gtest.h>
 
-#include "jobs/job_runner.h"
+#include "jobs/job_spec.h"
 #include "jobs/spec_hash.h"
 #include "jobs/sweep.h"
 

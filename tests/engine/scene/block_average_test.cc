@@ -1,9 +1,9 @@
-#include "jobs/block_average.h"
+#include "scene/block_average.h"
+
+#include <gtest/gtest.h>
 
 #include <cmath>
 #include <random>
-
-#include <gtest/gtest.h>
 
 namespace magbrush {
 namespace {

@@ -1,8 +1,8 @@
-#include "jobs/nip_scene.h"
-
-#include <cmath>
+#include "scene/nip_scene.h"
 
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 #include "core/units.h"
 
@@ -12,15 +12,18 @@ namespace {
 // A small, fast scene: 400 carriers on a +-12 deg sector, no electric solve.
 JobSpec small_spec(bool counter_magnet = true) {
   nlohmann::json j = {
-      {"geometry", {{"axial_length_m", 3e-4}, {"sector_start_deg", -12.0}, {"sector_end_deg", 12.0}}},
+      {"geometry",
+       {{"axial_length_m", 3e-4}, {"sector_start_deg", -12.0}, {"sector_end_deg", 12.0}}},
       {"magnets", {{"counter_magnet", {{"installed", counter_magnet}}}}},
       {"carriers", {{"count", 400}}},
       {"supply", {{"layer_thickness_m", 1.5e-4}}},
       {"dipoles", {{"cutoff_diameters", 2.5}}},
       {"electric", {{"enabled", false}}},
       {"run", {{"duration_s", 1e-4}, {"warmup_s", 0.0}, {"dt_s", 5e-8}}},
-      {"outputs", {{"snapshot_interval_s", 1e-4}, {"checkpoint_interval_s", 1e-4},
-                   {"field_map", {{"enabled", false}}}}}};
+      {"outputs",
+       {{"snapshot_interval_s", 1e-4},
+        {"checkpoint_interval_s", 1e-4},
+        {"field_map", {{"enabled", false}}}}}};
   return parse_job_spec(j);
 }
 
@@ -113,7 +116,8 @@ TEST(NipScene, RecycledCarriersLandAtFreeSpotsClearOfTheDevelopmentRoll) {
     EXPECT_LT(a, -1.0) << i;
     // 20 steps of motion at ~0.24 m/s move a carrier 0.24 um: allow that much.
     EXPECT_GT(std::hypot(p.position[i].x() - dev.x(), p.position[i].y() - dev.y()),
-              r_dev + p.radius[i] - 1e-6) << i;
+              r_dev + p.radius[i] - 1e-6)
+        << i;
     for (std::size_t k = 0; k < p.size(); ++k) {
       if (k == i) continue;
       Vec3 d = p.position[i] - p.position[k];

@@ -1,6 +1,7 @@
 // Resuming an interrupted run: `magbrush run` killed with SIGKILL after a checkpoint, then run
 // again on the same spec and output, continues from the checkpoint and writes the same result
 // as an uninterrupted run, bit for bit (the real executable, real HDF5 files, a real kill).
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -8,15 +9,13 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <regex>
 #include <sstream>
 #include <thread>
 
-#include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
-
 #include "io/result_reader.h"
-#include "temp_dir.h"
+#include "jobs/temp_dir.h"
 
 namespace magbrush {
 namespace {
@@ -25,15 +24,23 @@ namespace fs = std::filesystem;
 
 // 400 carriers on +-12 deg with the electric solve, 6,000 steps, a checkpoint every 1,000.
 nlohmann::json spec(int threads) {
-  return {{"geometry", {{"axial_length_m", 3e-4}, {"sector_start_deg", -12.0}, {"sector_end_deg", 12.0}}},
+  return {{"geometry",
+           {{"axial_length_m", 3e-4}, {"sector_start_deg", -12.0}, {"sector_end_deg", 12.0}}},
           {"carriers", {{"count", 400}}},
           {"supply", {{"layer_thickness_m", 1.5e-4}}},
           {"dipoles", {{"cutoff_diameters", 2.5}}},
           {"electric", {{"region_half_height_m", 1e-3}, {"solve_every", 200}}},
-          {"run", {{"duration_s", 3e-4}, {"warmup_s", 1e-4}, {"dt_s", 5e-8}, {"progress_interval_s", 0.02},
-                   {"threads", threads}}},
-          {"outputs", {{"snapshot_interval_s", 1e-4}, {"observables_interval_s", 1e-5},
-                       {"checkpoint_interval_s", 5e-5}, {"field_map", {{"enabled", false}}}}}};
+          {"run",
+           {{"duration_s", 3e-4},
+            {"warmup_s", 1e-4},
+            {"dt_s", 5e-8},
+            {"progress_interval_s", 0.02},
+            {"threads", threads}}},
+          {"outputs",
+           {{"snapshot_interval_s", 1e-4},
+            {"observables_interval_s", 1e-5},
+            {"checkpoint_interval_s", 5e-5},
+            {"field_map", {{"enabled", false}}}}}};
 }
 
 int run_to_end(const std::string& spec_path, const std::string& out, const std::string& log) {
@@ -113,7 +120,8 @@ void expect_resume_gives_the_same_result(int threads) {
     ASSERT_TRUE(a.file().contains(path)) << path;
     EXPECT_EQ(a.file().read_doubles(path), b.file().read_doubles(path)) << series;
     EXPECT_EQ(a.file().read_doubles("observables/" + series + "/step"),
-              b.file().read_doubles("observables/" + series + "/step")) << series;
+              b.file().read_doubles("observables/" + series + "/step"))
+        << series;
   }
 }
 

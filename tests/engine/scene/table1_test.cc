@@ -7,15 +7,15 @@
 // `magbrush run` calls), both at once on their own threads. The electric solve is switched off:
 // it does not act on the carriers. The test asks for the direction the paper found, each
 // difference larger than 3 combined standard errors of the block averages.
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <fstream>
 #include <future>
-
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "jobs/job_runner.h"
-#include "temp_dir.h"
+#include "jobs/temp_dir.h"
+#include "scene/job_runner.h"
 
 namespace magbrush {
 namespace {
@@ -37,7 +37,8 @@ nlohmann::json shortened_table1(const std::string& name) {
 
 // (a - b) / sqrt(se_a^2 + se_b^2) for the summary metric `name`.
 double separation(const nlohmann::json& a, const nlohmann::json& b, const std::string& name) {
-  const double se = std::hypot(a[name + "_stderr"].get<double>(), b[name + "_stderr"].get<double>());
+  const double se =
+      std::hypot(a[name + "_stderr"].get<double>(), b[name + "_stderr"].get<double>());
   return (a[name + "_mean"].get<double>() - b[name + "_mean"].get<double>()) / se;
 }
 
@@ -47,9 +48,8 @@ TEST(Table1Slow, CounterMagnetRaisesCarriersInTheNipAndShearPerContact) {
   const nlohmann::json without_spec = shortened_table1("table1-without.json");
   ASSERT_TRUE(with_spec["magnets"]["counter_magnet"]["installed"].get<bool>());
   ASSERT_FALSE(without_spec["magnets"]["counter_magnet"]["installed"].get<bool>());
-  auto with = std::async(std::launch::async, [&] {
-    return run_job(with_spec, dir.file("with.h5"), nullptr);
-  });
+  auto with = std::async(std::launch::async,
+                         [&] { return run_job(with_spec, dir.file("with.h5"), nullptr); });
   const nlohmann::json without = run_job(without_spec, dir.file("without.h5"), nullptr);
   const nlohmann::json installed = with.get();
   std::printf("carriers in nip: without %.1f +- %.1f, with %.1f +- %.1f\n",
