@@ -12,7 +12,7 @@ TEST(ElectricCoupling, SolvesWhenDueAndSamplesFromTheWarmUp) {
   const JobSpec spec = parse_job_spec(nlohmann::json::parse(R"({
       "geometry": {"axial_length_m": 3e-4, "sector_start_deg": -12, "sector_end_deg": 12},
       "carriers": {"count": 300}, "supply": {"layer_thickness_m": 1.5e-4},
-      "dipoles": {"relative_permeability": 1.0},
+      "dipoles": {"relative_permeability": 1.0, "cutoff_diameters": 2.5},
       "electric": {"grid_spacing_m": 4e-5, "region_half_height_m": 2e-3, "solve_every": 5},
       "run": {"duration_s": 1e-5, "warmup_s": 0, "dt_s": 5e-8},
       "outputs": {"field_map": {"enabled": false}}})"));

@@ -43,7 +43,7 @@ JobSpec small_spec() {
   return parse_job_spec(nlohmann::json::parse(R"({
       "geometry": {"axial_length_m": 3e-4, "sector_start_deg": -12, "sector_end_deg": 12},
       "carriers": {"count": 300}, "supply": {"layer_thickness_m": 1.5e-4},
-      "dipoles": {"relative_permeability": 1.0}, "electric": {"enabled": false},
+      "dipoles": {"relative_permeability": 1.0, "cutoff_diameters": 2.5}, "electric": {"enabled": false},
       "run": {"duration_s": 1e-5, "warmup_s": 0, "dt_s": 5e-8},
       "outputs": {"angle_bins": 12, "field_map": {"enabled": false}}})"));
 }

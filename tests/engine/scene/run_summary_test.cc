@@ -41,8 +41,8 @@ TEST(RunSummary, AveragesTheStatisticsAndSplitsTheSpeedProfileAtTheNipWindow) {
   EXPECT_EQ(j["carriers_in_nip_stderr"].get<double>(), nip.stderr_of_mean);
   EXPECT_EQ(j["shear_per_contact_uN_mean"].get<double>(),
             block_average(s.shear_per_contact_uN).mean);
-  EXPECT_EQ(j["development_roll_torque_N_m_mean"].get<double>(), -1e-6);
-  EXPECT_EQ(j["development_roll_drag_per_contact_uN_mean"].get<double>(), 0.5);
+  EXPECT_DOUBLE_EQ(j["development_roll_torque_N_m_mean"].get<double>(), -1e-6);
+  EXPECT_DOUBLE_EQ(j["development_roll_drag_per_contact_uN_mean"].get<double>(), 0.5);
   EXPECT_DOUBLE_EQ(j["brush_speed_ratio_nip_mean"].get<double>(), (0.5 + 1.0) / 2);
   EXPECT_DOUBLE_EQ(j["brush_speed_ratio_upstream_mean"].get<double>(), 0.8);
   EXPECT_EQ(j["statistics_samples"].get<std::int64_t>(), 40);
