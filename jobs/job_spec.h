@@ -23,6 +23,7 @@
 #include <nlohmann/json.hpp>
 
 #include "electric/permittivity.h"
+#include "jobs/canonical_spec.h"
 #include "magnetics/dipole_spec.h"
 #include "magnetics/magnet_config.h"
 #include "magnetics/roll_geometry.h"
@@ -162,12 +163,6 @@ JobSpec parse_job_spec(const nlohmann::json& spec);
 
 // The canonical JSON of a spec: every key present; parse_job_spec(to_json(s)) == s.
 nlohmann::json to_json(const JobSpec& spec);
-
-// Validates a job spec and returns its canonical form: every default filled in, no unknown
-// keys, every number of a real-valued field stored as a double (so 0.1, 1e-1 and 0.10 give the
-// same canonical JSON, and so the same hash). Throws Error(kInvalidInput) whose Where::pointer
-// is the JSON pointer of the first offending field and whose message gives value and range.
-nlohmann::json canonical_job_spec(const nlohmann::json& spec);
 
 // The JSON Schema (2020-12) of a job spec, generated from the field tables.
 nlohmann::json job_spec_schema();

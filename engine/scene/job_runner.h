@@ -1,14 +1,15 @@
 // The contract between the service and the engine: run a job.
 //
 // The service (queue, server, workers) knows jobs only through canonical_job_spec (the job
-// model, jobs/job_spec.h) and run_job (the scene's run driver, engine/scene/run_job.cc).
+// model, jobs/canonical_spec.h) and run_job (the scene's run driver, engine/scene/run_job.cc).
 #pragma once
 
 #include <functional>
-#include <nlohmann/json.hpp>
 #include <string>
 
-#include "jobs/job_spec.h"  // canonical_job_spec
+#include <nlohmann/json.hpp>
+
+#include "jobs/canonical_spec.h"
 
 namespace magbrush {
 

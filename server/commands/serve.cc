@@ -13,7 +13,7 @@
 
 #include "command_registry.h"
 #include "core/error.h"
-#include "jobs/job_spec.h"
+#include "jobs/canonical_spec.h"
 #include "jobs/queue.h"
 #include "server/lib/client.h"
 #include "server/lib/http_server.h"

@@ -18,7 +18,7 @@
 #include <thread>
 
 #include "bench_registry.h"
-#include "jobs/job_spec.h"
+#include "jobs/canonical_spec.h"
 #include "jobs/queue.h"
 #include "server/lib/http_server.h"
 

@@ -9,7 +9,7 @@
 
 #include <gtest/gtest.h>
 
-#include "jobs/job_spec.h"
+#include "jobs/canonical_spec.h"
 #include "jobs/temp_dir.h"
 #include "server/lib/http_server.h"
 
