@@ -13,17 +13,17 @@
 // step, ...): parse_job_spec throws Error(kInvalidInput) whose Where::pointer is the JSON
 // pointer of the offending field and whose message gives the value and the allowed range.
 //
-// canonical_job_spec (declared in jobs/job_runner.h) returns to_json(parse_job_spec(spec)):
-// every key present, every real-valued field a JSON double, so equal specs give equal text.
+// canonical_job_spec returns to_json(parse_job_spec(spec)): every key present, every
+// real-valued field a JSON double, so equal specs give equal text. What is built from a spec
+// (the scene, its magnets, field map and electric options) is engine/scene/scene_builder.h.
 #pragma once
 
 #include <cstdint>
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "electric/nip_potential.h"
 #include "electric/permittivity.h"
-#include "magnetics/field_map.h"
+#include "jobs/canonical_spec.h"
 #include "magnetics/induced_dipole.h"
 #include "magnetics/magnet_config.h"
 #include "magnetics/roll_geometry.h"
@@ -167,13 +167,6 @@ nlohmann::json to_json(const JobSpec& spec);
 // The canonical JSON of the /magnets section alone: to_json(s)["magnets"] == to_json(s.magnets)
 // (stored with field maps, so that a map names the magnets it was sampled from).
 nlohmann::json to_json(const MagnetConfig& magnets);
-
-// The options of the nip potential solver (electric/nip_potential.h) that `spec` asks for:
-// roll geometry, grid, region, bias, carrier permittivity, mixing rule and solver settings.
-NipElectricOptions nip_electric_options(const JobSpec& spec);
-
-// The field-map rectangle of /outputs/field_map (magnetics/field_map.h).
-FieldMapGrid field_map_grid(const FieldMapSpec& field_map);
 
 // The JSON Schema (2020-12) of a job spec, generated from the field tables.
 nlohmann::json job_spec_schema();

@@ -8,7 +8,6 @@
 
 #include "command_registry.h"
 #include "core/error.h"
-#include "jobs/job_runner.h"
 #include "jobs/job_spec.h"
 #include "jobs/json_input.h"
 

@@ -16,7 +16,6 @@ add_library(magbrush_fuzz_code STATIC
   ${src}/engine/core/error.cc
   ${CMAKE_BINARY_DIR}/generated/build_info.cc
   ${src}/engine/magnetics/magnet_config.cc
-  ${src}/engine/magnetics/dipole_spec.cc
   ${src}/engine/magnetics/magnet_assembly.cc
   ${src}/engine/magnetics/magnet_block.cc
   ${src}/engine/magnetics/induced_dipole.cc

@@ -1,0 +1,182 @@
+// run_job: one job from its canonical spec to its HDF5 result and summary
+// (scene/job_runner.h). A driver over the run's parts: the scene (scene/nip_scene.h), the
+// electric coupling, the observers, the checkpoint and the summary.
+#include <chrono>
+#include <cmath>
+
+#include "core/build_info.h"
+#include "core/error.h"
+#include "io/field_grid_writer.h"
+#include "io/result_writer.h"
+#include "scene/electric_coupling.h"
+#include "scene/job_runner.h"
+#include "scene/nip_scene.h"
+#include "scene/run_checkpoint.h"
+#include "scene/run_observers.h"
+#include "scene/run_summary.h"
+#include "scene/scene_builder.h"
+
+namespace magbrush {
+namespace {
+
+double wall_seconds() {
+  using namespace std::chrono;
+  return duration<double>(steady_clock::now().time_since_epoch()).count();
+}
+
+std::int64_t steps_of(double interval_s, double dt_s) {
+  return std::max<std::int64_t>(1, std::llround(interval_s / dt_s));
+}
+
+ResultHeader result_header(const JobSpec& spec, const nlohmann::json& canonical_spec,
+                           const Simulation& sim) {
+  ResultHeader header;
+  header.creator_version = version();
+  header.creator_git_revision = git_revision();
+  header.box = sim.box();
+  header.content.velocity = spec.outputs.snapshot_fields.velocity;
+  header.content.angular_velocity = spec.outputs.snapshot_fields.angular_velocity;
+  header.content.magnetic_moment = spec.outputs.snapshot_fields.magnetic_moment;
+  header.content.force = spec.outputs.snapshot_fields.force;
+  header.deflate_level = static_cast<int>(spec.outputs.deflate_level);
+  header.canonical_spec = canonical_spec;
+  header.write_xdmf = spec.outputs.xdmf;
+  return header;
+}
+
+// The writer of `result_path`: an interrupted run of the same spec left a partial file with a
+// checkpoint, which the run continues; otherwise a new file.
+std::unique_ptr<ResultWriter> open_result(const std::string& result_path,
+                                          const ResultHeader& header) {
+  std::unique_ptr<ResultWriter> writer = ResultWriter::resume(result_path);
+  if (writer) {
+    bool same_spec = false;
+    try {
+      same_spec = nlohmann::json::parse(writer->file().read_string("parameters/job_spec")) ==
+                  header.canonical_spec;
+    } catch (const std::exception&) {
+    }
+    if (!same_spec) writer.reset();  // another job's partial file: start afresh
+  }
+  if (!writer) writer = std::make_unique<ResultWriter>(result_path, header);
+  return writer;
+}
+
+}  // namespace
+
+nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& result_path,
+                       const ProgressCallback& progress) {
+  const JobSpec spec = parse_job_spec(canonical_spec);
+  const double wall0 = wall_seconds();
+  NipScene scene(spec);
+  Simulation& sim = scene.simulation();
+  const double setup_s = wall_seconds() - wall0;
+
+  std::unique_ptr<ResultWriter> writer_ptr =
+      open_result(result_path, result_header(spec, canonical_spec, sim));
+  ResultWriter& writer = *writer_ptr;
+  const bool resuming = writer.resumed_from().has_value();
+
+  try {
+    if (spec.outputs.field_map.enabled && !resuming) {
+      const SpecFieldMap map = spec_field_map(spec);
+      H5Group magnetic = writer.fields().create_group("magnetic");
+      write_sampled_field(magnetic, map.field, map.magnets, spec.magnets.counter_magnet.installed,
+                          to_json(spec.magnets).dump());
+    }
+    const double dt = spec.run.dt_s;
+    const std::int64_t total = spec.run.total_steps();
+    const std::int64_t warmup_steps = std::llround(spec.run.warmup_s / dt);
+    const std::int64_t every_obs = steps_of(spec.outputs.observables_interval_s, dt);
+    const std::int64_t every_snap = steps_of(spec.outputs.snapshot_interval_s, dt);
+    const std::int64_t every_checkpoint = steps_of(spec.outputs.checkpoint_interval_s, dt);
+
+    std::unique_ptr<ElectricCoupling> electric;
+    if (spec.electric.enabled) electric = std::make_unique<ElectricCoupling>(spec, warmup_steps);
+    const ElectricCoupling* potential_snapshots =
+        spec.outputs.potential_snapshots ? electric.get() : nullptr;
+    StatisticsObserver statistics(warmup_steps, static_cast<std::size_t>(spec.outputs.angle_bins));
+
+    double last_report = wall_seconds();
+    const double loop0 = last_report;
+    if (resuming) {
+      resume_run(*writer.resumed_from(), scene, statistics, electric.get());
+    } else {
+      if (electric) electric->solve(sim);
+      write_snapshot(writer, scene, potential_snapshots);
+    }
+    const std::int64_t first_step = sim.step_index();
+    while (sim.step_index() < total) {
+      scene.step();
+      const std::int64_t s = sim.step_index();
+      if (electric && electric->due(s)) electric->solve(sim);
+      if (s % every_obs == 0) {
+        const NipObservation o = scene.observe();
+        write_observation_row(writer, s, sim.time_s(), o);
+        if (statistics.collecting(s)) statistics.add(o, scene.speed_profile());
+      }
+      if (s % every_snap == 0) write_snapshot(writer, scene, potential_snapshots);
+      if (s % every_checkpoint == 0 && s < total) {
+        writer.write_checkpoint(run_checkpoint(scene, statistics, electric.get()));
+      }
+      const double now = wall_seconds();
+      if (progress && now - last_report >= spec.run.progress_interval_s) {
+        JobProgress jp;
+        jp.fraction = static_cast<double>(s) / static_cast<double>(total);
+        jp.simulated_time_s = sim.time_s();
+        jp.steps_per_s = static_cast<double>(s - first_step) / (now - loop0);
+        jp.phase = s < warmup_steps ? "warmup" : "statistics";
+        last_report = now;
+        if (!progress(jp)) {
+          throw Error(Code::kCancelled, "cancelled at " + std::to_string(sim.time_s()) + " s",
+                      Where{.step = s});
+        }
+      }
+    }
+    const double loop_s = wall_seconds() - loop0;
+
+    RunFigures f;
+    f.observables_every_steps = every_obs;
+    f.dt_s = dt;
+    f.nip_half_angle_deg = spec.outputs.nip_half_angle_deg;
+    f.bin_centres_deg = scene.bin_centres_deg();
+    if (electric) f.field = electric->fluctuation();
+    f.carriers = static_cast<std::int64_t>(sim.particles().size());
+    f.recycled_carriers = scene.recycled();
+    f.recycled_above_layer = scene.placed_above_layer();
+    f.supply_max_waiting = scene.max_waiting();
+    f.steps = sim.step_index();
+    f.resumed_from_step = first_step;
+    f.simulated_time_s = sim.time_s();
+    f.critical_time_step_s = sim.critical_time_step();
+    f.wall_time_s = wall_seconds() - wall0;
+    f.steps_per_s = static_cast<double>(total - first_step) / loop_s;
+    if (scene.dipoles()) {
+      f.dipole_iterations_per_solve = scene.dipoles()->stats().iterations_per_solve();
+    }
+    const nlohmann::json summary = run_summary(statistics.statistics(), f);
+
+    nlohmann::json timings = {{"setup_s", setup_s},
+                              {"loop_s", loop_s},
+                              {"electric_s", electric ? electric->seconds() : 0.0},
+                              {"integrate_s", sim.integrate_seconds()}};
+    for (const auto& t : sim.timings()) timings[t.model + "_s"] = t.seconds;
+    writer.write_engine({{"threads", spec.run.threads},
+                         {"dt_s", dt},
+                         {"critical_time_step_s", sim.critical_time_step()},
+                         {"contact_skin_m", contact_skin_m(spec.carriers)}},
+                        timings);
+    if (progress) {
+      JobProgress jp{1.0, sim.time_s(), static_cast<double>(total - first_step) / loop_s,
+                     "writing"};
+      progress(jp);
+    }
+    writer.finish(summary);
+    return summary;
+  } catch (const Error& e) {
+    if (e.code() != Code::kCancelled) writer.fail(e);
+    throw;
+  }
+}
+
+}  // namespace magbrush
