@@ -30,13 +30,13 @@
 // Thread safety: apply() is const but uses internal scratch buffers: one call at a time.
 #pragma once
 
-#include <cstddef>
-#include <cstdint>
-#include <vector>
+#include <omp.h>
 
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
-#include <omp.h>
+#include <cstddef>
+#include <cstdint>
+#include <vector>
 
 #include "core/vec.h"
 #include "neighbors/neighbor_list.h"

@@ -1,11 +1,10 @@
 #include "magnetics/induced_dipole.h"
 
+#include <Eigen/IterativeLinearSolvers>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <sstream>
-
-#include <Eigen/IterativeLinearSolvers>
 
 #include "core/error.h"
 #include "core/units.h"
@@ -119,8 +118,7 @@ void InducedDipoleModel::compute(const ParticleStore& p, ForceContext& ctx) {
   add_forces(p, ctx.box, ctx.force);
 }
 
-void InducedDipoleModel::solve_moments(const ParticleStore& p, const Box& box,
-                                       std::int64_t step) {
+void InducedDipoleModel::solve_moments(const ParticleStore& p, const Box& box, std::int64_t step) {
   if (p.size() == 0) return;
   sample_field(p);
   if (options_.method == DipoleMethod::kExternal) {
@@ -145,8 +143,7 @@ void InducedDipoleModel::solve_moments(const ParticleStore& p, const Box& box,
   last_solve_step_ = step;
 }
 
-void InducedDipoleModel::solve_sampled(const ParticleStore& p, const Box& box,
-                                       std::int64_t step) {
+void InducedDipoleModel::solve_sampled(const ParticleStore& p, const Box& box, std::int64_t step) {
   const std::size_t n = p.size();
   const double c = moment_factor(beta_);
   const bool warm = moment_ids_ == p.id && moments_.size() == n && solved_;
@@ -209,8 +206,7 @@ void InducedDipoleModel::solve_sampled(const ParticleStore& p, const Box& box,
               a = fixed_point(omega, y_, b_norm);
             }
             if (a.diverged) {
-              fail("fixed-point iteration diverged even under-relaxed (damping " + num(omega) +
-                       ")",
+              fail("fixed-point iteration diverged even under-relaxed (damping " + num(omega) + ")",
                    a, step);
             }
             damping_now_ = omega;
@@ -250,9 +246,9 @@ void InducedDipoleModel::solve_sampled(const ParticleStore& p, const Box& box,
   for (std::size_t i = 0; i < n; ++i) {
     moments_[i] = s[i] * Vec3(y_[3 * i], y_[3 * i + 1], y_[3 * i + 2]);
     if (!moments_[i].allFinite()) {
-      throw Error(Code::kNonFinite, "induced magnetic moment",
-                  Where{.step = step, .particle = static_cast<std::int64_t>(i),
-                        .model = "induced_dipole"});
+      throw Error(
+          Code::kNonFinite, "induced magnetic moment",
+          Where{.step = step, .particle = static_cast<std::int64_t>(i), .model = "induced_dipole"});
     }
   }
   moment_ids_ = p.id;
@@ -395,8 +391,7 @@ InducedDipoleModel::Attempt InducedDipoleModel::krylov(Eigen::VectorXd& y, bool 
       Eigen::BiCGSTAB<Sparse, Eigen::IdentityPreconditioner> solver;
       run(solver, s, false);
     } else {
-      Eigen::ConjugateGradient<Sparse, Eigen::Lower | Eigen::Upper,
-                               Eigen::IdentityPreconditioner>
+      Eigen::ConjugateGradient<Sparse, Eigen::Lower | Eigen::Upper, Eigen::IdentityPreconditioner>
           solver;
       run(solver, s, false);
     }
@@ -417,15 +412,14 @@ InducedDipoleModel::Attempt InducedDipoleModel::krylov(Eigen::VectorXd& y, bool 
   return a;
 }
 
-void InducedDipoleModel::fail(const std::string& what, const Attempt& a,
-                              std::int64_t step) const {
+void InducedDipoleModel::fail(const std::string& what, const Attempt& a, std::int64_t step) const {
   std::ostringstream m;
   m << "induced dipoles: " << what << ": relative residual " << num(a.residual) << " after "
-    << a.iterations << " iterations (tolerance " << num(options_.tolerance)
-    << "); solve size " << coupling_.size() << " particles, largest coupled cluster "
-    << coupling_.largest_cluster() << " particles, " << coupling_.coupled_pairs()
-    << " coupled pairs (mu_r " << num(options_.relative_permeability) << ", cutoff "
-    << num(options_.cutoff_diameters) << " diameters)";
+    << a.iterations << " iterations (tolerance " << num(options_.tolerance) << "); solve size "
+    << coupling_.size() << " particles, largest coupled cluster " << coupling_.largest_cluster()
+    << " particles, " << coupling_.coupled_pairs() << " coupled pairs (mu_r "
+    << num(options_.relative_permeability) << ", cutoff " << num(options_.cutoff_diameters)
+    << " diameters)";
   throw Error(Code::kDiverged, m.str(), Where{.step = step, .model = "induced_dipole"});
 }
 
@@ -518,9 +512,11 @@ void InducedDipoleModel::save_state(StateMap& out) const {
   out[k + "flags"] = {static_cast<double>(have_previous_), static_cast<double>(solved_),
                       static_cast<double>(use_krylov_fallback_), damping_now_,
                       static_cast<double>(last_solve_step_)};
-  out[k + "stats"] = {static_cast<double>(stats_.solves), static_cast<double>(stats_.iterations),
+  out[k + "stats"] = {static_cast<double>(stats_.solves),
+                      static_cast<double>(stats_.iterations),
                       static_cast<double>(stats_.divergences),
-                      static_cast<double>(stats_.last_iterations), stats_.last_residual,
+                      static_cast<double>(stats_.last_iterations),
+                      stats_.last_residual,
                       stats_.last_damping};
 }
 

@@ -109,14 +109,14 @@ struct InducedDipoleOptions {
 void validate(const InducedDipoleOptions& options);
 
 struct DipoleSolveStats {
-  std::int64_t solves = 0;           // moment solves so far (kMutual)
-  std::int64_t iterations = 0;       // operator products S y over all solves (the residual
-                                     // check of the guess included)
-  std::int64_t divergences = 0;      // fixed-point divergences detected (and recovered)
+  std::int64_t solves = 0;       // moment solves so far (kMutual)
+  std::int64_t iterations = 0;   // operator products S y over all solves (the residual
+                                 // check of the guess included)
+  std::int64_t divergences = 0;  // fixed-point divergences detected (and recovered)
   int last_iterations = 0;
-  double last_residual = 0.0;        // |b - S y| / |b| at the end of the last solve
-  double last_damping = 1.0;         // omega of the last fixed-point attempt
-  std::string last_solver;           // "fixed_point", "cg", "bicgstab", "external"
+  double last_residual = 0.0;  // |b - S y| / |b| at the end of the last solve
+  double last_damping = 1.0;   // omega of the last fixed-point attempt
+  std::string last_solver;     // "fixed_point", "cg", "bicgstab", "external"
   std::size_t last_coupled_pairs = 0;
   double iterations_per_solve() const {
     return solves > 0 ? static_cast<double>(iterations) / static_cast<double>(solves) : 0.0;
@@ -194,9 +194,9 @@ class InducedDipoleModel final : public ForceModel {
   Eigen::VectorXd y_previous_;            // the solution before the last (kLinear predictor)
   Eigen::VectorXd y_last_, y0_;           // scratch: last solution, initial guess
   bool have_previous_ = false;
-  bool geometry_current_ = false;         // coupling_ was built at the current positions
-  bool use_krylov_fallback_ = false;      // fixed point diverged earlier: go to Krylov
-  double damping_now_ = 1.0;              // fixed-point damping after under-relaxation
+  bool geometry_current_ = false;     // coupling_ was built at the current positions
+  bool use_krylov_fallback_ = false;  // fixed point diverged earlier: go to Krylov
+  double damping_now_ = 1.0;          // fixed-point damping after under-relaxation
   RowPartition force_partition_;
   std::int64_t force_partition_builds_ = -1;  // list build the partition was made for
   std::int64_t applies_ = 0;                  // operator applications in the current solve
