@@ -441,16 +441,17 @@ void InducedDipoleModel::add_forces(const ParticleStore& p, const Box& box,
     }
     return;
   }
-  if (force_partition_.parts() < 1 || list_->builds() != force_partition_builds_ ||
+  const int threads = omp_get_max_threads();
+  if (force_loop_.threads() != threads || list_->builds() != force_partition_builds_ ||
       force_sum_.size() != n) {
-    force_partition_.reset(list_->offsets(), omp_get_max_threads());
+    force_loop_.partition(list_->offsets().data(), n, threads, 1);
     force_partition_builds_ = list_->builds();
     force_sum_.resize(n);
   }
   const std::uint32_t* offsets = list_->offsets().data();
   const std::uint32_t* neighbors = list_->neighbors().data();
   const double scale = options_.cutoff_diameters;
-  auto row = [&](std::uint32_t i, std::vector<Vec3>& acc) {
+  auto row = [&](std::uint32_t i, Vec3Scatter& acc) {
     const Vec3& xi = p.position[i];
     const Vec3& mi = moments_[i];
     const double ri = p.radius[i];
@@ -463,11 +464,11 @@ void InducedDipoleModel::add_forces(const ParticleStore& p, const Box& box,
       if (d.squaredNorm() >= cut * cut) continue;  // the same pair set as the moment solve
       const Vec3 f = dipole_pair_force_N(mi, moments_[j], d);  // mutual part of eq. (9)
       fi += f;
-      acc[j] -= f;
+      acc.add(j, -f);
     }
-    acc[i] += fi;
+    acc.add(i, fi);
   };
-  for_each_pair_scatter(force_partition_, n, row, force_sum_.data());
+  scatter_rows(force_loop_, force_sum_.data(), row);
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     force[i] += sample_[i].grad_B_T_per_m * moments_[i] + force_sum_[i];
