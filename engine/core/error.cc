@@ -3,19 +3,30 @@
 #include <cmath>
 #include <sstream>
 
+#include "core/number_text.h"
+
 namespace magbrush {
 
 const char* code_name(Code code) {
   switch (code) {
-    case Code::kInvalidInput: return "invalid_input";
-    case Code::kNonFinite: return "non_finite";
-    case Code::kExcessiveOverlap: return "excessive_overlap";
-    case Code::kEnergyJump: return "energy_jump";
-    case Code::kLeftDomain: return "left_domain";
-    case Code::kDiverged: return "diverged";
-    case Code::kIo: return "io";
-    case Code::kInternal: return "internal";
-    case Code::kCancelled: return "cancelled";
+    case Code::kInvalidInput:
+      return "invalid_input";
+    case Code::kNonFinite:
+      return "non_finite";
+    case Code::kExcessiveOverlap:
+      return "excessive_overlap";
+    case Code::kEnergyJump:
+      return "energy_jump";
+    case Code::kLeftDomain:
+      return "left_domain";
+    case Code::kDiverged:
+      return "diverged";
+    case Code::kIo:
+      return "io";
+    case Code::kInternal:
+      return "internal";
+    case Code::kCancelled:
+      return "cancelled";
   }
   return "unknown";
 }
@@ -31,13 +42,6 @@ std::string format(Code code, const std::string& message, const Where& where) {
   s << ": " << message;
   return s.str();
 }
-
-std::string number(double v) {
-  std::ostringstream s;
-  s.precision(10);
-  s << v;
-  return s.str();
-}
 }  // namespace
 
 Error::Error(Code code, const std::string& message, Where where)
@@ -50,8 +54,8 @@ void require_range(const std::string& name, double value, double lo, double hi,
                    const std::string& pointer) {
   if (!(value >= lo && value <= hi)) {  // also rejects NaN
     throw Error(Code::kInvalidInput,
-                name + " = " + number(value) + " is outside the allowed range [" + number(lo) +
-                    ", " + number(hi) + "]",
+                name + " = " + number_text(value, 10) + " is outside the allowed range [" +
+                    number_text(lo, 10) + ", " + number_text(hi, 10) + "]",
                 Where{.pointer = pointer});
   }
 }
@@ -59,7 +63,7 @@ void require_range(const std::string& name, double value, double lo, double hi,
 void require_positive(const std::string& name, double value, const std::string& pointer) {
   if (!(value > 0.0) || !std::isfinite(value)) {
     throw Error(Code::kInvalidInput,
-                name + " = " + number(value) + " must be a finite number > 0",
+                name + " = " + number_text(value, 10) + " must be a finite number > 0",
                 Where{.pointer = pointer});
   }
 }

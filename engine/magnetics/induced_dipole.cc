@@ -5,8 +5,10 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <type_traits>
 
 #include "core/error.h"
+#include "core/number_text.h"
 #include "core/units.h"
 #include "core/vec_array.h"
 #include "magnetics/dipole_operator.h"
@@ -28,13 +30,6 @@ double beta_of(double mu_r) { return (mu_r - 1.0) / (mu_r + 2.0); }
 
 // (4 pi / mu_0) beta: m = that * r^3 * B, in A m^2 / (m^3 T).
 double moment_factor(double beta) { return 4.0 * kPi / kMu0_H_per_m * beta; }
-
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
 
 }  // namespace
 
@@ -83,33 +78,41 @@ void InducedDipoleModel::sample_field(const ParticleStore& p) {
   }
 }
 
+void InducedDipoleModel::set_external_moments(const ParticleStore& p) {
+  const double c = moment_factor(beta_);
+  moments_.resize(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const double r = p.radius[i];
+    moments_[i] = c * r * r * r * sample_[i].B_T;  // eq. (12) with B_i = B_ext(x_i)
+  }
+  moment_ids_ = p.id;
+}
+
+void InducedDipoleModel::update_list(const ParticleStore& p, const Box& box) {
+  if (!list_) {
+    double r_max = 0.0;
+    for (double r : p.radius) r_max = std::max(r_max, r);
+    list_.emplace(NeighborSettings{.radius_scale = options_.cutoff_diameters,
+                                   .extra_m = 0.0,
+                                   .skin_m = options_.skin_diameters * 2.0 * r_max});
+  }
+  list_->update(p, box);
+}
+
 void InducedDipoleModel::compute(const ParticleStore& p, ForceContext& ctx) {
   const std::size_t n = p.size();
   if (n == 0) return;
   geometry_current_ = false;
   sample_field(p);
   if (options_.method == DipoleMethod::kExternal) {
-    const double c = moment_factor(beta_);
-    moments_.resize(n);
-    for (std::size_t i = 0; i < n; ++i) {
-      const double r = p.radius[i];
-      moments_[i] = c * r * r * r * sample_[i].B_T;  // eq. (12) with B_i = B_ext(x_i)
-    }
-    moment_ids_ = p.id;
+    set_external_moments(p);
     stats_.last_solver = "external";
   } else {
     const bool same_particles = moment_ids_ == p.id;
     const bool due = !solved_ || !same_particles ||
                      ctx.step - last_solve_step_ >= options_.update_interval_steps ||
                      ctx.step < last_solve_step_;
-    if (!list_) {
-      double r_max = 0.0;
-      for (double r : p.radius) r_max = std::max(r_max, r);
-      list_.emplace(NeighborSettings{.radius_scale = options_.cutoff_diameters,
-                                     .extra_m = 0.0,
-                                     .skin_m = options_.skin_diameters * 2.0 * r_max});
-    }
-    list_->update(p, ctx.box);
+    update_list(p, ctx.box);
     if (due) {
       solve_sampled(p, ctx.box, ctx.step);
       last_solve_step_ = ctx.step;
@@ -122,23 +125,10 @@ void InducedDipoleModel::solve_moments(const ParticleStore& p, const Box& box, s
   if (p.size() == 0) return;
   sample_field(p);
   if (options_.method == DipoleMethod::kExternal) {
-    const double c = moment_factor(beta_);
-    moments_.resize(p.size());
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      const double r = p.radius[i];
-      moments_[i] = c * r * r * r * sample_[i].B_T;
-    }
-    moment_ids_ = p.id;
+    set_external_moments(p);
     return;
   }
-  if (!list_) {
-    double r_max = 0.0;
-    for (double r : p.radius) r_max = std::max(r_max, r);
-    list_.emplace(NeighborSettings{.radius_scale = options_.cutoff_diameters,
-                                   .extra_m = 0.0,
-                                   .skin_m = options_.skin_diameters * 2.0 * r_max});
-  }
-  list_->update(p, box);
+  update_list(p, box);
   solve_sampled(p, box, step);
   last_solve_step_ = step;
 }
@@ -196,7 +186,7 @@ void InducedDipoleModel::solve_sampled(const ParticleStore& p, const Box& box, s
         ++stats_.divergences;
         switch (options_.on_divergence) {
           case DivergencePolicy::kError:
-            fail("fixed-point iteration diverged (damping " + num(omega) + ")", a, step);
+            fail("fixed-point iteration diverged (damping " + number_text(omega) + ")", a, step);
           case DivergencePolicy::kUnderRelax:
             for (int t = 0; t < kUnderRelaxAttempts && a.diverged; ++t) {
               // The divergent mode has S-eigenvalue sigma = (1 + g) / omega; the iteration
@@ -206,7 +196,8 @@ void InducedDipoleModel::solve_sampled(const ParticleStore& p, const Box& box, s
               a = fixed_point(omega, y_, b_norm);
             }
             if (a.diverged) {
-              fail("fixed-point iteration diverged even under-relaxed (damping " + num(omega) + ")",
+              fail("fixed-point iteration diverged even under-relaxed (damping " +
+                       number_text(omega) + ")",
                    a, step);
             }
             damping_now_ = omega;
@@ -221,7 +212,7 @@ void InducedDipoleModel::solve_sampled(const ParticleStore& p, const Box& box, s
       stats_.last_damping = omega;
       if (!a.converged && !a.diverged && stats_.last_solver == "fixed_point") {
         fail("fixed-point iteration did not converge within max_iterations = " +
-                 std::to_string(options_.max_iterations) + " (damping " + num(omega) + ")",
+                 std::to_string(options_.max_iterations) + " (damping " + number_text(omega) + ")",
              a, step);
       }
     } else {
@@ -384,29 +375,23 @@ InducedDipoleModel::Attempt InducedDipoleModel::krylov(Eigen::VectorXd& y, bool 
     // the initial residual; BiCGSTAB uses two products per iteration.
     applies_ += (bicgstab ? 2 : 1) * (solver.iterations() + 1) + 1;
   };
-  using Sparse = Eigen::SparseMatrix<double, Eigen::RowMajor>;
+  // Eigen's CG or BiCGSTAB on `matrix` (the assembled S, or the matrix-free operator).
+  auto solve = [&](const auto& matrix, bool counted) {
+    using Matrix = std::decay_t<decltype(matrix)>;
+    if (bicgstab) {
+      Eigen::BiCGSTAB<Matrix, Eigen::IdentityPreconditioner> solver;
+      run(solver, matrix, counted);
+    } else {
+      Eigen::ConjugateGradient<Matrix, Eigen::Lower | Eigen::Upper, Eigen::IdentityPreconditioner>
+          solver;
+      run(solver, matrix, counted);
+    }
+  };
   if (options_.assemble_matrix) {
-    const Sparse s = coupling_.assemble();
-    if (bicgstab) {
-      Eigen::BiCGSTAB<Sparse, Eigen::IdentityPreconditioner> solver;
-      run(solver, s, false);
-    } else {
-      Eigen::ConjugateGradient<Sparse, Eigen::Lower | Eigen::Upper, Eigen::IdentityPreconditioner>
-          solver;
-      run(solver, s, false);
-    }
+    solve(coupling_.assemble(), false);
   } else {
-    const DipoleOperator op(coupling_);
     const std::int64_t before = coupling_.applications();
-    if (bicgstab) {
-      Eigen::BiCGSTAB<DipoleOperator, Eigen::IdentityPreconditioner> solver;
-      run(solver, op, true);
-    } else {
-      Eigen::ConjugateGradient<DipoleOperator, Eigen::Lower | Eigen::Upper,
-                               Eigen::IdentityPreconditioner>
-          solver;
-      run(solver, op, true);
-    }
+    solve(DipoleOperator(coupling_), true);
     applies_ += coupling_.applications() - before;
   }
   return a;
@@ -414,12 +399,12 @@ InducedDipoleModel::Attempt InducedDipoleModel::krylov(Eigen::VectorXd& y, bool 
 
 void InducedDipoleModel::fail(const std::string& what, const Attempt& a, std::int64_t step) const {
   std::ostringstream m;
-  m << "induced dipoles: " << what << ": relative residual " << num(a.residual) << " after "
-    << a.iterations << " iterations (tolerance " << num(options_.tolerance) << "); solve size "
-    << coupling_.size() << " particles, largest coupled cluster " << coupling_.largest_cluster()
-    << " particles, " << coupling_.coupled_pairs() << " coupled pairs (mu_r "
-    << num(options_.relative_permeability) << ", cutoff " << num(options_.cutoff_diameters)
-    << " diameters)";
+  m << "induced dipoles: " << what << ": relative residual " << number_text(a.residual) << " after "
+    << a.iterations << " iterations (tolerance " << number_text(options_.tolerance)
+    << "); solve size " << coupling_.size() << " particles, largest coupled cluster "
+    << coupling_.largest_cluster() << " particles, " << coupling_.coupled_pairs()
+    << " coupled pairs (mu_r " << number_text(options_.relative_permeability) << ", cutoff "
+    << number_text(options_.cutoff_diameters) << " diameters)";
   throw Error(Code::kDiverged, m.str(), Where{.step = step, .model = "induced_dipole"});
 }
 

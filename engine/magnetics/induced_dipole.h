@@ -173,6 +173,10 @@ class InducedDipoleModel final : public ForceModel {
     double growth = 1.0;    // last residual ratio
   };
   void sample_field(const ParticleStore& p);
+  // eq. (12) with B_i = B_ext(x_i) (method kExternal), from sample_.
+  void set_external_moments(const ParticleStore& p);
+  // Builds the dipole neighbour list on first use, then keeps it up to date.
+  void update_list(const ParticleStore& p, const Box& box);
   void solve_sampled(const ParticleStore& p, const Box& box, std::int64_t step);
   // Adds eq. (9) forces of the current moments at the current positions (sample_ current).
   void add_forces(const ParticleStore& p, const Box& box, std::vector<Vec3>& force);
