@@ -5,34 +5,16 @@
 // tangential spring per listed pair; springs follow their pairs across rebuilds through
 // NeighborList::previous_slot(). A pair's spring is reset when it separates.
 //
-// Optionally (near_skin_m < skin_m) the pair loop runs over a near list instead: the listed
-// pairs within a much smaller skin, filtered from the neighbour list (no cell search) whenever
-// some particle moved more than near_skin / 2 since the filter. In a slow, dense packing most
-// listed pairs outside contact are then left out at almost no cost (the filter runs every few
-// hundred steps). The near list is complete as long as the neighbour list, at each filter, has
-// moved less than (skin - near_skin) / 2 since its build: otherwise it is rebuilt first. A pair
-// left out has a gap of at least near_skin at the filter, so it cannot touch before the next
-// filter, and its spring is zero. With near_skin_m >= skin_m the near list is the whole list.
+// Near list (near_skin_m < skin_m): the pair loop runs over the listed pairs within the much
+// smaller near skin, filtered from the neighbour list (no cell search) whenever some particle
+// moved more than near_skin / 2 since the filter; the neighbour list is rebuilt first when it
+// moved more than (skin - near_skin) / 2 since its build, so no pair that can touch before the
+// next filter is left out. With near_skin_m >= skin_m the near list is the whole list.
 //
-// The pair loop (one code path, with or without van der Waals) works on blocks of 64
-// particles in two passes per block: (1) a SIMD pass over every near pair of the block, flat
-// across rows, in two loops through an L1 buffer: the geometry (positions, radii, velocities
-// and spins read from the particle arrays, the minimum image taken branch-free), then the
-// contact law and the attraction with the contact as a mask (a pair apart gets zero force and
-// a reset spring; no branch, so no misprediction on pairs not touching); the springs are read
-// and written in place, as arrays parallel to the list. On an x86-64 baseline build the pass
-// exists twice, compiled for SSE2 and written for AVX2 (whole particle records loaded and
-// transposed into lanes), picked by the CPU at run time; both run the same arithmetic per
-// lane (templates on a lane type), so the results are the same. (2) Forces and torques are
-// scattered in pair order, those of a row's own particle summed in registers.
-//
-// Threads own contiguous row ranges, balanced by near pairs at each filter. A thread writes
-// the forces of its own rows directly; a contribution to a partner owned by a later thread
-// (pairs straddling a range boundary: a thin layer, since particles are kept in spatial order)
-// is deferred and, after a barrier, added by the partner's thread, from the earlier threads in
-// thread order. So no per-thread force arrays and no reduction pass are needed, and a run is
-// bit-identical for a given thread count (the order of the floating-point sums, and so the
-// last bits, differs between counts).
+// The pair pass runs branch-free in SIMD lanes over blocks of 64 rows (SSE2 on the x86-64
+// baseline, AVX2 picked at run time where the CPU has it: the same bits), on the parallel pair
+// loop of neighbors/pair_loop.h: a run is bit-identical for a given thread count. How the pass
+// works and what it costs: docs/performance.md, "Contact benchmark".
 #pragma once
 
 #include <limits>

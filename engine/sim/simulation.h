@@ -2,7 +2,7 @@
 // with velocity Verlet (integrate/velocity_verlet.h) under a StabilityMonitor.
 //
 //   Simulation sim(std::move(particles), box, settings);
-//   sim.add_model(std::make_unique<Gravity>(g));
+//   sim.add(std::make_unique<Gravity>(g));  // returns the Gravity&
 //   sim.setup();     // validates dt against the critical time step, computes initial forces
 //   sim.run(steps);  // throws Error when the run goes unstable: no silent garbage
 //
@@ -60,7 +60,7 @@ class Simulation {
   double critical_time_step() const;
 
   // Validates the time step and computes the forces of the initial state. Call once before
-  // step()/run(); add_model after setup is not allowed.
+  // step()/run(); add() after setup is not allowed.
   void setup();
 
   void step();
