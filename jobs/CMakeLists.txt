@@ -4,7 +4,7 @@ if(JOBS_SOURCES)
   add_library(magbrush_jobs STATIC ${JOBS_SOURCES})
   target_include_directories(magbrush_jobs PUBLIC ${CMAKE_SOURCE_DIR})
   target_link_libraries(magbrush_jobs PUBLIC magbrush_magnetics magbrush_electric magbrush_io
-    SQLite::SQLite3)
+    SQLite::SQLite3 PRIVATE OpenSSL::Crypto)
 else()
   add_library(magbrush_jobs INTERFACE)
   target_link_libraries(magbrush_jobs INTERFACE magbrush_magnetics magbrush_electric)

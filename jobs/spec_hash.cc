@@ -1,10 +1,28 @@
 #include "jobs/spec_hash.h"
 
+#include <openssl/evp.h>
+
 #include "core/build_info.h"
-#include "jobs/sha256.h"
+#include "core/error.h"
 
 namespace magbrush {
 namespace {
+
+// Lower-case hex SHA-256 of `text` (OpenSSL's EVP digest).
+std::string sha256_hex(const std::string& text) {
+  unsigned char digest[EVP_MAX_MD_SIZE];
+  unsigned int size = 0;
+  if (EVP_Digest(text.data(), text.size(), digest, &size, EVP_sha256(), nullptr) != 1) {
+    throw Error(Code::kInternal, "spec hash: OpenSSL's SHA-256 digest failed");
+  }
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string hex(2 * size, '0');
+  for (unsigned int k = 0; k < size; ++k) {
+    hex[2 * k] = kHex[digest[k] >> 4];
+    hex[2 * k + 1] = kHex[digest[k] & 0xf];
+  }
+  return hex;
+}
 
 // Copy with every -0.0 turned into 0.0 (the one double whose shortest text differs from an
 // equal double's).
