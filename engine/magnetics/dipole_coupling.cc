@@ -124,8 +124,8 @@ void DipoleCoupling::row_product(std::uint32_t i, std::uint32_t k0, std::uint32_
   const double* s = scale_.data();
   const double bsi = beta_ * s[i];
   double a0 = 0.0, a1 = 0.0, a2 = 0.0;
-  for (std::uint32_t q = k0; q < k1; ++q) {
-    // K_ij v = c (3 n (n . v) - v): K_ij x_j to row i, K_ij x_i to row j.
+  acc.add_pairs(col_.data(), k0, k1, [&](std::uint32_t q) {
+    // K_ij v = c (3 n (n . v) - v): K_ij x_j to row i (here), K_ij x_i to row j (returned).
     const std::uint32_t j = col_[q];
     const double nx = nx_[q], ny = ny_[q], nz = nz_[q], ir = inv_r_[q];
     const double c = bsi * s[j] * (ir * ir * ir);  // beta s_i s_j / r^3
@@ -135,9 +135,9 @@ void DipoleCoupling::row_product(std::uint32_t i, std::uint32_t k0, std::uint32_
     a1 += pj * ny - c * xj1;
     a2 += pj * nz - c * xj2;
     const double pi = 3.0 * c * (nx * xi0 + ny * xi1 + nz * xi2);
-    acc.add(j, Vec3(pi * nx - c * xi0, pi * ny - c * xi1, pi * nz - c * xi2));
-  }
-  acc.add(i, Vec3(a0, a1, a2));
+    return Vec3(pi * nx - c * xi0, pi * ny - c * xi1, pi * nz - c * xi2);
+  });
+  acc.add_own(i, Vec3(a0, a1, a2));
 }
 
 void DipoleCoupling::finish_product(const double* x, double* y) const {
@@ -164,7 +164,7 @@ void DipoleCoupling::pair_forces(const std::vector<Vec3>& m, std::vector<Vec3>& 
   auto row = [&](std::uint32_t i, Vec3Scatter& acc) {
     const double mi0 = m[i].x(), mi1 = m[i].y(), mi2 = m[i].z();
     double f0 = 0.0, f1 = 0.0, f2 = 0.0;
-    for (std::uint32_t q = offsets_[i]; q < row_end_[i]; ++q) {
+    acc.add_pairs(col_.data(), offsets_[i], row_end_[i], [&](std::uint32_t q) {
       const std::uint32_t j = col_[q];
       const double nx = nx_[q], ny = ny_[q], nz = nz_[q], ir = inv_r_[q];
       const double mj0 = m[j].x(), mj1 = m[j].y(), mj2 = m[j].z();
@@ -182,9 +182,9 @@ void DipoleCoupling::pair_forces(const std::vector<Vec3>& m, std::vector<Vec3>& 
       f0 += g0;
       f1 += g1;
       f2 += g2;
-      acc.add(j, Vec3(-g0, -g1, -g2));
-    }
-    acc.add(i, Vec3(f0, f1, f2));
+      return Vec3(-g0, -g1, -g2);
+    });
+    acc.add_own(i, Vec3(f0, f1, f2));
   };
   scatter_rows(loop_, out.data(), row);
 }

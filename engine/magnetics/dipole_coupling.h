@@ -52,17 +52,25 @@ struct Vec3Contribution {
   Vec3 v;
 };
 
-// What a row adds to: out[k] directly when the running thread owns k (k < stop), else deferred.
+// What a row adds to: out[k] directly when the running thread owns k (k < stop), else deferred
+// to k's thread.
 class Vec3Scatter {
  public:
   Vec3Scatter(Vec3* out, std::size_t stop, std::vector<Vec3Contribution>& deferred)
       : out_(out), stop_(stop), deferred_(deferred) {}
-  void add(std::uint32_t k, const Vec3& v) {
-    if (k < stop_) {
-      out_[k] += v;
-    } else {
-      deferred_.push_back({k, v});
-    }
+  // Adds v to the row's own particle i (always owned).
+  void add_own(std::uint32_t i, const Vec3& v) { out_[i] += v; }
+  // For the pairs q in [k0, k1) of a row, partners col[q] ascending (as in NeighborList), adds
+  // pair(q) to particle col[q] in pair order. The partners owned by later threads are a suffix
+  // of the row, so the loop over the others has no test.
+  template <class PairFn>
+  [[gnu::always_inline]] void add_pairs(const std::uint32_t* col, std::uint32_t k0,
+                                        std::uint32_t k1, PairFn&& pair) {
+    std::uint32_t owned = k1;
+    while (owned > k0 && col[owned - 1] >= stop_) --owned;
+    Vec3* out = out_;
+    for (std::uint32_t q = k0; q < owned; ++q) out[col[q]] += pair(q);
+    for (std::uint32_t q = owned; q < k1; ++q) deferred_.push_back({col[q], pair(q)});
   }
 
  private:

@@ -441,17 +441,17 @@ void InducedDipoleModel::add_forces(const ParticleStore& p, const Box& box,
     const Vec3& mi = moments_[i];
     const double ri = p.radius[i];
     Vec3 fi = Vec3::Zero();
-    for (std::uint32_t s = offsets[i]; s < offsets[i + 1]; ++s) {
+    acc.add_pairs(neighbors, offsets[i], offsets[i + 1], [&](std::uint32_t s) -> Vec3 {
       const std::uint32_t j = neighbors[s];
       Vec3 d = xi - p.position[j];
       box.minimum_image(d);
       const double cut = scale * (ri + p.radius[j]);
-      if (d.squaredNorm() >= cut * cut) continue;  // the same pair set as the moment solve
+      if (d.squaredNorm() >= cut * cut) return Vec3::Zero();   // the pair set of the solve
       const Vec3 f = dipole_pair_force_N(mi, moments_[j], d);  // mutual part of eq. (9)
       fi += f;
-      acc.add(j, -f);
-    }
-    acc.add(i, fi);
+      return -f;
+    });
+    acc.add_own(i, fi);
   };
   scatter_rows(force_loop_, force_sum_.data(), row);
 #pragma omp parallel for schedule(static)
