@@ -516,6 +516,26 @@ void ParticleContacts<Law>::filter_near_list(const ParticleStore& p, const Box& 
   ++near_builds_;
 }
 
+// Row ranges of the threads: contiguous, block-aligned, with about equal numbers of listed pairs.
+template <class Law>
+void ParticleContacts<Law>::partition(int threads) {
+  constexpr std::size_t kBlockRows = 64;
+  const auto& off = near_offsets_;
+  const std::size_t n = off.empty() ? 0 : off.size() - 1;
+  row_begin_.assign(static_cast<std::size_t>(threads) + 1, n);
+  row_begin_[0] = 0;
+  const double total = n > 0 ? static_cast<double>(off[n]) + static_cast<double>(n) : 0.0;
+  std::size_t t = 1;
+  for (std::size_t i = 0; i < n && t < static_cast<std::size_t>(threads); i += kBlockRows) {
+    // Cost of rows [0, i): their pairs plus one per row.
+    const double done = static_cast<double>(off[i]) + static_cast<double>(i);
+    while (t < static_cast<std::size_t>(threads) && done >= total * t / threads)
+      row_begin_[t++] = i;
+  }
+  partition_build_ = near_builds_;
+  partition_threads_ = threads;
+}
+
 template <class Law>
 void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   const std::size_t n = p.size();
@@ -546,17 +566,16 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
     const double limit = near_on ? 0.5 * near_skin_m_ : list_.rebuild_distance_m();
     if (max_d2 > limit * limit || list_.stale()) filter_near_list(p, box);
   }
+  if (partition_build_ != near_builds_ || partition_threads_ != threads) partition(threads);
+  if (static_cast<int>(scratch_.size()) != threads) scratch_.assign(threads, {});
+
   constexpr std::size_t kBlockRows = 64;
-  if (partition_build_ != near_builds_ || loop_.threads() != threads) {
-    loop_.partition(near_offsets_.data(), near_offsets_.size() - 1, threads, kBlockRows);
-    partition_build_ = near_builds_;
-  }
-  if (static_cast<int>(results_.size()) != threads) results_.assign(threads, {});
   const double dt = ctx.dt_s;
   const Law law = law_;
   const VanDerWaals vdw = vdw_;
   const bool vdw_on = vdw.reach_m() > 0.0;
   const bool avx2 = use_avx2();
+  std::int64_t contacts = 0;
 
   in.sph = spheres_.data();
   in.vel = p.velocity.data()->data();
@@ -567,37 +586,39 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   in.sx = near_sx_.data();
   in.sy = near_sy_.data();
   in.sz = near_sz_.data();
+  const PaddedSphere* __restrict sph = spheres_.data();
+  Vec3* __restrict force = ctx.force.data();
+  Vec3* __restrict torque = ctx.torque.data();
+  const std::uint32_t* __restrict off = near_offsets_.data();
+  const std::uint32_t* __restrict nbr = near_partner_.data();
   worst_.assign(threads, StabilityReport{});
-  contacts_.assign(threads, 0);
+  StabilityReport* __restrict worst = worst_.data();
 
-  auto rows = [&](int t, std::size_t row_start, std::size_t row_stop,
-                  std::vector<Deferred>& deferred) {
-    const PaddedSphere* __restrict sph = spheres_.data();
-    Vec3* __restrict force = ctx.force.data();
-    Vec3* __restrict torque = ctx.torque.data();
-    const std::uint32_t* __restrict off = near_offsets_.data();
-    const std::uint32_t* __restrict nbr = near_partner_.data();
-    PairResults& out = results_[t];
-    std::int64_t contacts = 0;
+#pragma omp parallel num_threads(threads) reduction(+ : contacts) if (threads > 1)
+  {
+    const int t = omp_get_thread_num();
+    Scratch& b = scratch_[t];
+    b.deferred.clear();
+    const std::size_t row_stop = row_begin_[t + 1];
     double my_ratio = 0.0;
     std::int64_t my_particle = -1;
-    for (std::size_t i0 = row_start; i0 < row_stop; i0 += kBlockRows) {
+    for (std::size_t i0 = row_begin_[t]; i0 < row_stop; i0 += kBlockRows) {
       const std::size_t i1 = std::min(row_stop, i0 + kBlockRows);
       const std::uint32_t s0 = off[i0], s1 = off[i1];
-      out.reserve(s1 - s0);
+      b.out.reserve(s1 - s0);
 
       // Pass 1: the law over every listed pair of the block, lane-parallel.
-      contacts += vdw_on ? pair_pass_dispatch<true>(avx2, law, vdw, dt, in, s0, s1, out)
-                         : pair_pass_dispatch<false>(avx2, law, vdw, dt, in, s0, s1, out);
+      contacts += vdw_on ? pair_pass_dispatch<true>(avx2, law, vdw, dt, in, s0, s1, b.out)
+                         : pair_pass_dispatch<false>(avx2, law, vdw, dt, in, s0, s1, b.out);
 
       // Pass 2: forces and torques scattered in pair order.
-      const double* __restrict c_fx = out.fx.data();
-      const double* __restrict c_fy = out.fy.data();
-      const double* __restrict c_fz = out.fz.data();
-      const double* __restrict c_tx = out.tx.data();
-      const double* __restrict c_ty = out.ty.data();
-      const double* __restrict c_tz = out.tz.data();
-      const double* __restrict c_ov = out.overlap.data();
+      const double* __restrict c_fx = b.out.fx.data();
+      const double* __restrict c_fy = b.out.fy.data();
+      const double* __restrict c_fz = b.out.fz.data();
+      const double* __restrict c_tx = b.out.tx.data();
+      const double* __restrict c_ty = b.out.ty.data();
+      const double* __restrict c_tz = b.out.tz.data();
+      const double* __restrict c_ov = b.out.overlap.data();
       for (std::size_t i = i0; i < i1; ++i) {
         const double r_i = sph[i].r;
         double fix = 0.0, fiy = 0.0, fiz = 0.0, tix = 0.0, tiy = 0.0, tiz = 0.0;
@@ -629,7 +650,7 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
             tj.y() -= r_j * cy;
             tj.z() -= r_j * cz;
           } else {
-            deferred.push_back({j, -fx, -fy, -fz, -r_j * cx, -r_j * cy, -r_j * cz});
+            b.deferred.push_back({j, -fx, -fy, -fz, -r_j * cx, -r_j * cy, -r_j * cz});
           }
         }
         force[i].x() += fix;
@@ -640,18 +661,22 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
         torque[i].z() += tiz;
       }
     }
-    worst_[t] = {my_ratio, my_particle};
-    contacts_[t] = contacts;
-  };
-  // Contributions across range boundaries, each added by the thread owning its particle (so
-  // that the particle's cache lines stay with that thread).
-  auto add = [&](const Deferred& d) {
-    ctx.force[d.j] += Vec3(d.fx, d.fy, d.fz);
-    ctx.torque[d.j] += Vec3(d.tx, d.ty, d.tz);
-  };
-  loop_.run(rows, add);
-  std::int64_t contacts = 0;
-  for (std::int64_t c : contacts_) contacts += c;
+    worst[t] = {my_ratio, my_particle};
+    // Contributions across range boundaries, each added by the thread owning its particle
+    // (so that the particle's cache lines stay with that thread), from the earlier threads in
+    // thread order (deterministic for a thread count).
+    if (threads > 1) {
+#pragma omp barrier
+      const std::size_t row_start = row_begin_[t];
+      for (int u = 0; u < t; ++u) {
+        for (const Deferred& d : scratch_[u].deferred) {
+          if (d.j < row_start || d.j >= row_stop) continue;
+          force[d.j] += Vec3(d.fx, d.fy, d.fz);
+          torque[d.j] += Vec3(d.tx, d.ty, d.tz);
+        }
+      }
+    }
+  }
   // The worst overlap; ties resolved by the lower thread (and so the lower particle index).
   StabilityReport w;
   for (const StabilityReport& r : worst_) {

@@ -12,9 +12,10 @@
 // next filter is left out. With near_skin_m >= skin_m the near list is the whole list.
 //
 // The pair pass runs branch-free in SIMD lanes over blocks of 64 rows (SSE2 on the x86-64
-// baseline, AVX2 picked at run time where the CPU has it: the same bits), on the parallel pair
-// loop of neighbors/pair_loop.h: a run is bit-identical for a given thread count. How the pass
-// works and what it costs: docs/performance.md, "Contact benchmark".
+// baseline, AVX2 picked at run time where the CPU has it: the same bits). Threads own row
+// ranges; forces across a range boundary are deferred and added by the owning thread after a
+// barrier, so a run is bit-identical for a given thread count. How the pass works and what it
+// costs: docs/performance.md, "Contact benchmark".
 #pragma once
 
 #include <limits>
@@ -24,7 +25,6 @@
 #include "forces/force_model.h"
 #include "forces/van_der_waals.h"
 #include "neighbors/neighbor_list.h"
-#include "neighbors/pair_loop.h"
 
 namespace magbrush {
 
@@ -89,18 +89,23 @@ class ParticleContacts final : public ForceModel {
   std::vector<Vec3> near_reference_;
   void filter_near_list(const ParticleStore& p, const Box& box);
   std::vector<PaddedSphere> spheres_;
+  // Rows [row_begin_[t], row_begin_[t + 1]) belong to thread t (recomputed at list builds).
+  std::vector<std::size_t> row_begin_;
+  std::int64_t partition_build_ = -1;  // near_builds_ at the last partition
+  int partition_threads_ = 0;
   // A force and torque on a partner owned by a later thread, added after the loop.
   struct Deferred {
     std::uint32_t j;
     double fx, fy, fz, tx, ty, tz;
   };
-  // Rows owned per thread, balanced by near pairs (re-split at each filter).
-  PairLoop<Deferred> loop_;
-  std::int64_t partition_build_ = -1;  // near_builds_ at the last partition
-  // Per thread: the results of one block's pairs, the contacts and the worst overlap.
-  std::vector<PairResults> results_;
-  std::vector<std::int64_t> contacts_;
-  std::vector<StabilityReport> worst_;
+  // Per-thread scratch: the results of one block's pairs and the deferred contributions.
+  struct Scratch {
+    PairResults out;
+    std::vector<Deferred> deferred;
+  };
+  std::vector<Scratch> scratch_;
+  std::vector<StabilityReport> worst_;  // per thread
+  void partition(int threads);
   ContactStatistics stats_;
   StabilityReport stability_;
   double reference_overlap_ratio_ = 0.05;

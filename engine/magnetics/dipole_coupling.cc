@@ -9,6 +9,22 @@
 
 namespace magbrush {
 
+void RowPartition::reset(const std::vector<std::uint32_t>& offsets, int parts) {
+  const std::size_t n = offsets.empty() ? 0 : offsets.size() - 1;
+  parts = std::max(1, parts);
+  const double total = n == 0 ? 0.0 : static_cast<double>(offsets[n]);
+  begin_.assign(parts + 1, 0);
+  for (int q = 1; q < parts; ++q) {
+    const auto target = static_cast<std::uint32_t>(total * q / parts);
+    const auto it = std::lower_bound(offsets.begin(), offsets.begin() + n, target);
+    begin_[q] = static_cast<std::uint32_t>(it - offsets.begin());
+  }
+  begin_[parts] = static_cast<std::uint32_t>(n);
+  for (int q = 1; q <= parts; ++q) begin_[q] = std::max(begin_[q], begin_[q - 1]);
+  buffers_.resize(parts);
+  for (auto& b : buffers_) b.resize(n);
+}
+
 namespace {
 
 // Pairs per block of the pair loops: their per-pair results sit in buffers on the stack.
@@ -41,7 +57,7 @@ void DipoleCoupling::build_impl(const ParticleStore& p, const Box& box, const Ne
   for (auto* v : {&nx_, &ny_, &nz_, &inv_r_}) v->resize(slots);
   col_.resize(slots);
   row_end_.resize(n);
-  loop_.partition(offsets_, n, omp_get_max_threads(), 1);
+  partition_.reset(list.offsets(), omp_get_max_threads());
   sum_.resize(n);
   // Minimum image without branches: subtract the period when d > half of it, add it when
   // d < -half (as Box::minimum_image; an infinite half period on open axes).
@@ -53,7 +69,7 @@ void DipoleCoupling::build_impl(const ParticleStore& p, const Box& box, const Ne
   const std::uint32_t* listed = list.neighbors().data();
   const Vec3* pos = p.position.data();
   const double* rad = p.radius.data();
-  auto row = [&](std::uint32_t i, Vec3Scatter& acc) {
+  auto row = [&](std::uint32_t i, std::vector<Vec3>& acc) {
     const double xi[3] = {pos[i].x(), pos[i].y(), pos[i].z()};
     const double ri = rad[i];
     // The pairs within the cutoff are packed at the front of the row's slots, a block of
@@ -110,7 +126,7 @@ void DipoleCoupling::build_impl(const ParticleStore& p, const Box& box, const Ne
     row_end_[i] = k;
     if constexpr (kApply) row_product(i, offsets_[i], k, x, acc);
   };
-  scatter_rows(loop_, sum_.data(), row);  // sums zeros without kApply
+  for_each_pair_scatter(partition_, n, row, sum_.data());  // sums zeros without kApply
   if constexpr (kApply) finish_product(x, y);
   std::size_t coupled = 0;
   for (std::size_t i = 0; i < n; ++i) coupled += row_end_[i] - offsets_[i];
@@ -119,13 +135,13 @@ void DipoleCoupling::build_impl(const ParticleStore& p, const Box& box, const Ne
 }
 
 void DipoleCoupling::row_product(std::uint32_t i, std::uint32_t k0, std::uint32_t k1,
-                                 const double* x, Vec3Scatter& acc) const {
+                                 const double* x, std::vector<Vec3>& acc) const {
   const double xi0 = x[3 * i], xi1 = x[3 * i + 1], xi2 = x[3 * i + 2];
   const double* s = scale_.data();
   const double bsi = beta_ * s[i];
   double a0 = 0.0, a1 = 0.0, a2 = 0.0;
-  acc.add_pairs(col_.data(), k0, k1, [&](std::uint32_t q) {
-    // K_ij v = c (3 n (n . v) - v): K_ij x_j to row i (here), K_ij x_i to row j (returned).
+  for (std::uint32_t q = k0; q < k1; ++q) {
+    // K_ij v = c (3 n (n . v) - v): K_ij x_j to row i, K_ij x_i to row j.
     const std::uint32_t j = col_[q];
     const double nx = nx_[q], ny = ny_[q], nz = nz_[q], ir = inv_r_[q];
     const double c = bsi * s[j] * (ir * ir * ir);  // beta s_i s_j / r^3
@@ -135,9 +151,12 @@ void DipoleCoupling::row_product(std::uint32_t i, std::uint32_t k0, std::uint32_
     a1 += pj * ny - c * xj1;
     a2 += pj * nz - c * xj2;
     const double pi = 3.0 * c * (nx * xi0 + ny * xi1 + nz * xi2);
-    return Vec3(pi * nx - c * xi0, pi * ny - c * xi1, pi * nz - c * xi2);
-  });
-  acc.add_own(i, Vec3(a0, a1, a2));
+    Vec3& aj = acc[j];
+    aj.x() += pi * nx - c * xi0;
+    aj.y() += pi * ny - c * xi1;
+    aj.z() += pi * nz - c * xi2;
+  }
+  acc[i] += Vec3(a0, a1, a2);
 }
 
 void DipoleCoupling::finish_product(const double* x, double* y) const {
@@ -151,20 +170,20 @@ void DipoleCoupling::finish_product(const double* x, double* y) const {
 void DipoleCoupling::apply(const double* x, double* y) const {
   const std::size_t n = size();
   ++applications_;
-  auto row = [&](std::uint32_t i, Vec3Scatter& acc) {
+  auto row = [&](std::uint32_t i, std::vector<Vec3>& acc) {
     row_product(i, offsets_[i], row_end_[i], x, acc);
   };
-  scatter_rows(loop_, sum_.data(), row);
+  for_each_pair_scatter(partition_, n, row, sum_.data());
   finish_product(x, y);
 }
 
 void DipoleCoupling::pair_forces(const std::vector<Vec3>& m, std::vector<Vec3>& out) const {
   const std::size_t n = size();
   out.resize(n);
-  auto row = [&](std::uint32_t i, Vec3Scatter& acc) {
+  auto row = [&](std::uint32_t i, std::vector<Vec3>& acc) {
     const double mi0 = m[i].x(), mi1 = m[i].y(), mi2 = m[i].z();
     double f0 = 0.0, f1 = 0.0, f2 = 0.0;
-    acc.add_pairs(col_.data(), offsets_[i], row_end_[i], [&](std::uint32_t q) {
+    for (std::uint32_t q = offsets_[i]; q < row_end_[i]; ++q) {
       const std::uint32_t j = col_[q];
       const double nx = nx_[q], ny = ny_[q], nz = nz_[q], ir = inv_r_[q];
       const double mj0 = m[j].x(), mj1 = m[j].y(), mj2 = m[j].z();
@@ -182,11 +201,14 @@ void DipoleCoupling::pair_forces(const std::vector<Vec3>& m, std::vector<Vec3>& 
       f0 += g0;
       f1 += g1;
       f2 += g2;
-      return Vec3(-g0, -g1, -g2);
-    });
-    acc.add_own(i, Vec3(f0, f1, f2));
+      Vec3& aj = acc[j];
+      aj.x() -= g0;
+      aj.y() -= g1;
+      aj.z() -= g2;
+    }
+    acc[i] += Vec3(f0, f1, f2);
   };
-  scatter_rows(loop_, out.data(), row);
+  for_each_pair_scatter(partition_, n, row, out.data());
 }
 
 std::size_t DipoleCoupling::largest_cluster() const {

@@ -21,11 +21,11 @@
 // the skin, are left out by a cutoff test without branches, so a larger skin costs little);
 // K_ij x = c (3 n (n . x) - x), c = beta s_i s_j / r^3. The same geometry gives the pair forces
 // at the positions of the solve without another square root. apply() runs the half list once:
-// each pair adds K_ij x_j to row i and K_ij x_i to row j, on the parallel pair loop of
-// neighbors/pair_loop.h (rows owned per thread: bit-identical for a fixed thread count). build()
-// works on blocks of a row's slots: distances and the cutoff test in one loop, then the square
-// roots and divisions of the block's coupled pairs in another that vectorises (two pairs per SSE2
-// instruction).
+// each pair adds K_ij x_j to row i and K_ij x_i to row j, rows split into fixed partitions of
+// about equal pair counts, one scatter buffer per partition, summed in partition order: the
+// result is bit-identical for a fixed thread count. build() works on blocks of a row's slots:
+// distances and the cutoff test in one loop, then the square roots and divisions of the
+// block's coupled pairs in another that vectorises (two pairs per SSE2 instruction).
 //
 // Thread safety: apply() is const but uses internal scratch buffers: one call at a time.
 #pragma once
@@ -40,56 +40,56 @@
 
 #include "core/vec.h"
 #include "neighbors/neighbor_list.h"
-#include "neighbors/pair_loop.h"
 #include "particles/box.h"
 #include "particles/particle_store.h"
 
 namespace magbrush {
 
-// One contribution v to particle j, deferred by the pair loop to j's thread.
-struct Vec3Contribution {
-  std::uint32_t j;
-  Vec3 v;
-};
-
-// What a row adds to: out[k] directly when the running thread owns k (k < stop), else deferred
-// to k's thread.
-class Vec3Scatter {
+// Rows of a half list split into `parts` contiguous ranges with about equal pair counts, and
+// one Vec3 scatter buffer per range. for_each_pair_scatter() below uses it.
+//
+// Why this is not the contact pass's loop (forces/particle_contacts.cc: rows owned per thread,
+// contributions to a later thread's particles deferred and added by it after a barrier, no
+// per-thread buffers): one template for both was built and measured. The contacts kept their
+// speed (620 against 624 instructions per particle-step), but the dipole products and forces
+// took 5.5 % more instructions per carrier-step (7.7 % with a test per partner; the products
+// +8.6 %, the forces +10 %): the owner test and the deferral cost more per pair than the zeroing
+// and the summing pass over the buffers here cost per particle (docs/performance.md).
+class RowPartition {
  public:
-  Vec3Scatter(Vec3* out, std::size_t stop, std::vector<Vec3Contribution>& deferred)
-      : out_(out), stop_(stop), deferred_(deferred) {}
-  // Adds v to the row's own particle i (always owned).
-  void add_own(std::uint32_t i, const Vec3& v) { out_[i] += v; }
-  // For the pairs q in [k0, k1) of a row, partners col[q] ascending (as in NeighborList), adds
-  // pair(q) to particle col[q] in pair order. The partners owned by later threads are a suffix
-  // of the row, so the loop over the others has no test.
-  template <class PairFn>
-  [[gnu::always_inline]] void add_pairs(const std::uint32_t* col, std::uint32_t k0,
-                                        std::uint32_t k1, PairFn&& pair) {
-    std::uint32_t owned = k1;
-    while (owned > k0 && col[owned - 1] >= stop_) --owned;
-    Vec3* out = out_;
-    for (std::uint32_t q = k0; q < owned; ++q) out[col[q]] += pair(q);
-    for (std::uint32_t q = owned; q < k1; ++q) deferred_.push_back({col[q], pair(q)});
-  }
+  void reset(const std::vector<std::uint32_t>& offsets, int parts);
+  int parts() const { return static_cast<int>(begin_.size()) - 1; }
+  std::uint32_t begin(int part) const { return begin_[part]; }
+  std::uint32_t end(int part) const { return begin_[part + 1]; }
+  std::vector<Vec3>& buffer(int part) { return buffers_[part]; }
 
  private:
-  Vec3* out_;
-  std::size_t stop_;
-  std::vector<Vec3Contribution>& deferred_;
+  std::vector<std::uint32_t> begin_;
+  std::vector<std::vector<Vec3>> buffers_;
 };
 
-// out[k] = the sum of what row_fn(i, acc) adds for every row i, with acc a Vec3Scatter, over the
-// threads of `loop` (neighbors/pair_loop.h: bit-identical for a fixed thread count).
+// Runs row_fn(i, acc) for every row i, where acc is the buffer of i's partition (indexed by
+// particle) to which row_fn adds the contributions of i's pairs to both ends; then
+// out[k] = sum over partitions, in partition order, of their buffers at k. OpenMP over
+// partitions; the result depends on the partition count, not on the threads that ran it.
 template <class RowFn>
-void scatter_rows(PairLoop<Vec3Contribution>& loop, Vec3* out, RowFn&& row_fn) {
-  auto rows = [&](int, std::size_t begin, std::size_t end,
-                  std::vector<Vec3Contribution>& deferred) {
-    for (std::size_t k = begin; k < end; ++k) out[k].setZero();
-    Vec3Scatter acc(out, end, deferred);
-    for (std::size_t i = begin; i < end; ++i) row_fn(static_cast<std::uint32_t>(i), acc);
-  };
-  loop.run(rows, [&](const Vec3Contribution& c) { out[c.j] += c.v; });
+void for_each_pair_scatter(RowPartition& part, std::size_t n, RowFn&& row_fn, Vec3* out) {
+  const int parts = part.parts();
+#pragma omp parallel
+  {
+    const int team = omp_get_num_threads();
+    for (int q = omp_get_thread_num(); q < parts; q += team) {
+      std::vector<Vec3>& acc = part.buffer(q);
+      for (std::size_t k = part.begin(q); k < n; ++k) acc[k].setZero();
+      for (std::uint32_t i = part.begin(q); i < part.end(q); ++i) row_fn(i, acc);
+    }
+  }
+#pragma omp parallel for schedule(static)
+  for (std::size_t k = 0; k < n; ++k) {
+    Vec3 s = Vec3::Zero();
+    for (int q = 0; q < parts && part.begin(q) <= k; ++q) s += part.buffer(q)[k];
+    out[k] = s;
+  }
 }
 
 class DipoleCoupling {
@@ -132,7 +132,7 @@ class DipoleCoupling {
   // Adds the part of K x from row i's coupled pairs k in [k0, k1): K_ij x_j to acc[i] and
   // K_ij x_i to acc[j].
   void row_product(std::uint32_t i, std::uint32_t k0, std::uint32_t k1, const double* x,
-                   Vec3Scatter& acc) const;
+                   std::vector<Vec3>& acc) const;
   // y = x - sum_, the last step of a product.
   void finish_product(const double* x, double* y) const;
 
@@ -145,7 +145,7 @@ class DipoleCoupling {
   double beta_ = 0.0;
   std::vector<double> scale_;
   std::size_t coupled_pairs_ = 0;
-  mutable PairLoop<Vec3Contribution> loop_;
+  mutable RowPartition partition_;
   mutable std::vector<Vec3> sum_;
   mutable std::int64_t applications_ = 0;
 };

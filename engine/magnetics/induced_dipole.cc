@@ -426,34 +426,33 @@ void InducedDipoleModel::add_forces(const ParticleStore& p, const Box& box,
     }
     return;
   }
-  const int threads = omp_get_max_threads();
-  if (force_loop_.threads() != threads || list_->builds() != force_partition_builds_ ||
+  if (force_partition_.parts() < 1 || list_->builds() != force_partition_builds_ ||
       force_sum_.size() != n) {
-    force_loop_.partition(list_->offsets().data(), n, threads, 1);
+    force_partition_.reset(list_->offsets(), omp_get_max_threads());
     force_partition_builds_ = list_->builds();
     force_sum_.resize(n);
   }
   const std::uint32_t* offsets = list_->offsets().data();
   const std::uint32_t* neighbors = list_->neighbors().data();
   const double scale = options_.cutoff_diameters;
-  auto row = [&](std::uint32_t i, Vec3Scatter& acc) {
+  auto row = [&](std::uint32_t i, std::vector<Vec3>& acc) {
     const Vec3& xi = p.position[i];
     const Vec3& mi = moments_[i];
     const double ri = p.radius[i];
     Vec3 fi = Vec3::Zero();
-    acc.add_pairs(neighbors, offsets[i], offsets[i + 1], [&](std::uint32_t s) -> Vec3 {
+    for (std::uint32_t s = offsets[i]; s < offsets[i + 1]; ++s) {
       const std::uint32_t j = neighbors[s];
       Vec3 d = xi - p.position[j];
       box.minimum_image(d);
       const double cut = scale * (ri + p.radius[j]);
-      if (d.squaredNorm() >= cut * cut) return Vec3::Zero();   // the pair set of the solve
+      if (d.squaredNorm() >= cut * cut) continue;  // the same pair set as the moment solve
       const Vec3 f = dipole_pair_force_N(mi, moments_[j], d);  // mutual part of eq. (9)
       fi += f;
-      return -f;
-    });
-    acc.add_own(i, fi);
+      acc[j] -= f;
+    }
+    acc[i] += fi;
   };
-  scatter_rows(force_loop_, force_sum_.data(), row);
+  for_each_pair_scatter(force_partition_, n, row, force_sum_.data());
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     force[i] += sample_[i].grad_B_T_per_m * moments_[i] + force_sum_[i];

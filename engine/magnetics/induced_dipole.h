@@ -40,8 +40,8 @@
 // Error(kDiverged) naming the step, the solve size, the largest coupled cluster and the
 // residual.
 //
-// Determinism: OpenMP over particles with rows owned per thread (neighbors/pair_loop.h):
-// results are bit-identical for a fixed thread count.
+// Determinism: OpenMP over particles with fixed row partitions (dipole_coupling.h): results
+// are bit-identical for a fixed thread count.
 //
 // The model keeps the moments as its own state (moments()); ParticleStore::magnetic_moment is
 // not written because compute() receives the store as const.
@@ -201,7 +201,7 @@ class InducedDipoleModel final : public ForceModel {
   bool geometry_current_ = false;     // coupling_ was built at the current positions
   bool use_krylov_fallback_ = false;  // fixed point diverged earlier: go to Krylov
   double damping_now_ = 1.0;          // fixed-point damping after under-relaxation
-  PairLoop<Vec3Contribution> force_loop_;
+  RowPartition force_partition_;
   std::int64_t force_partition_builds_ = -1;  // list build the partition was made for
   std::int64_t applies_ = 0;                  // operator applications in the current solve
   std::vector<Vec3> force_sum_;
