@@ -11,7 +11,7 @@ list(REMOVE_ITEM JOBSPEC_SOURCES ${QUEUE_SOURCES})
 add_library(magbrush_jobspec STATIC ${JOBSPEC_SOURCES})
 target_include_directories(magbrush_jobspec PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(magbrush_jobspec PUBLIC magbrush_magnetics magbrush_electric
-  nlohmann_json::nlohmann_json)
+  nlohmann_json::nlohmann_json PRIVATE OpenSSL::Crypto)
 
 add_library(magbrush_queue STATIC ${QUEUE_SOURCES})
 target_link_libraries(magbrush_queue PUBLIC magbrush_jobspec SQLite::SQLite3)
