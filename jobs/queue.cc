@@ -126,9 +126,15 @@ json parse_or_null(const std::string& text) {
 
 void bind_value(Stmt& s, int index, const json& v) {
   switch (v.type()) {
-    case json::value_t::null: s.bind_null(index); break;
-    case json::value_t::boolean: s.bind(index, std::int64_t(v.get<bool>() ? 1 : 0)); break;
-    case json::value_t::number_integer: s.bind(index, v.get<std::int64_t>()); break;
+    case json::value_t::null:
+      s.bind_null(index);
+      break;
+    case json::value_t::boolean:
+      s.bind(index, std::int64_t(v.get<bool>() ? 1 : 0));
+      break;
+    case json::value_t::number_integer:
+      s.bind(index, v.get<std::int64_t>());
+      break;
     case json::value_t::number_unsigned: {
       const auto u = v.get<std::uint64_t>();
       if (u <= std::uint64_t(INT64_MAX)) {
@@ -138,18 +144,28 @@ void bind_value(Stmt& s, int index, const json& v) {
       }
       break;
     }
-    case json::value_t::number_float: s.bind(index, v.get<double>()); break;
-    case json::value_t::string: s.bind(index, v.get<std::string>()); break;
-    default: s.bind(index, dump_json(v)); break;
+    case json::value_t::number_float:
+      s.bind(index, v.get<double>());
+      break;
+    case json::value_t::string:
+      s.bind(index, v.get<std::string>());
+      break;
+    default:
+      s.bind(index, dump_json(v));
+      break;
   }
 }
 
 json column_value(const Stmt& s, int index) {
   switch (s.column_type(index)) {
-    case SQLITE_INTEGER: return s.int64(index);
-    case SQLITE_FLOAT: return s.real(index);
-    case SQLITE_NULL: return json();
-    default: return s.text(index);
+    case SQLITE_INTEGER:
+      return s.int64(index);
+    case SQLITE_FLOAT:
+      return s.real(index);
+    case SQLITE_NULL:
+      return json();
+    default:
+      return s.text(index);
   }
 }
 
@@ -157,11 +173,16 @@ json column_value(const Stmt& s, int index) {
 
 const char* state_name(JobState state) {
   switch (state) {
-    case JobState::kQueued: return "queued";
-    case JobState::kRunning: return "running";
-    case JobState::kSucceeded: return "succeeded";
-    case JobState::kFailed: return "failed";
-    case JobState::kCancelled: return "cancelled";
+    case JobState::kQueued:
+      return "queued";
+    case JobState::kRunning:
+      return "running";
+    case JobState::kSucceeded:
+      return "succeeded";
+    case JobState::kFailed:
+      return "failed";
+    case JobState::kCancelled:
+      return "cancelled";
   }
   return "unknown";
 }
@@ -180,8 +201,8 @@ bool is_finished(JobState state) {
 
 Queue::Queue(const std::string& path, QueueOptions options) : options_(std::move(options)) {
   if (options_.max_attempts < 1) {
-    throw Error(Code::kInvalidInput, "max_attempts must be at least 1, got " +
-                                         std::to_string(options_.max_attempts));
+    throw Error(Code::kInvalidInput,
+                "max_attempts must be at least 1, got " + std::to_string(options_.max_attempts));
   }
   require_positive("lease_s", options_.lease_s);
   db_ = std::make_unique<Db>(path, options_.busy_timeout_ms);
@@ -259,8 +280,9 @@ void Queue::ensure_summary_column(const std::string& name) {
   for (const auto& c : summary_columns_) {
     if (c == name) return;
     if (lower(c) == l) {
-      throw Error(Code::kInvalidInput, "summary column \"" + name + "\" differs only in case from \"" +
-                                           c + "\" (SQL names ignore case)");
+      throw Error(Code::kInvalidInput, "summary column \"" + name +
+                                           "\" differs only in case from \"" + c +
+                                           "\" (SQL names ignore case)");
     }
   }
   // Untyped column: numbers stay numbers, strings strings (SQLite's dynamic typing).
@@ -271,9 +293,11 @@ void Queue::ensure_summary_column(const std::string& name) {
 void Queue::insert_summary_row(std::int64_t job_id, std::int64_t sweep_id, const json& params,
                                const json& summary) {
   std::vector<std::pair<std::string, const json*>> values;
-  for (auto it = params.begin(); it != params.end(); ++it) values.emplace_back(it.key(), &it.value());
+  for (auto it = params.begin(); it != params.end(); ++it)
+    values.emplace_back(it.key(), &it.value());
   if (summary.is_object()) {
-    for (auto it = summary.begin(); it != summary.end(); ++it) values.emplace_back(it.key(), &it.value());
+    for (auto it = summary.begin(); it != summary.end(); ++it)
+      values.emplace_back(it.key(), &it.value());
   }
   std::string sql = "INSERT OR REPLACE INTO summaries (job_id, sweep_id";
   std::string marks = "?, ?";
@@ -321,13 +345,14 @@ SubmitOutcome Queue::insert_job(const json& spec, const std::string& hash, const
     out.state = JobState::kSucceeded;
     out.cache_hit = true;
     out.cache_source_job = source;
-    out.cache_note = "cache hit: job " + std::to_string(source) +
-                     " already succeeded with the same spec hash";
+    out.cache_note =
+        "cache hit: job " + std::to_string(source) + " already succeeded with the same spec hash";
   } else if (rerun) {
     out.cache_note = "not cached: rerun requested";
   } else if (twin) {
-    out.cache_note = "not cached yet: job " + std::to_string(twin) + " with the same spec hash is " +
-                     state_name(twin_state) + "; this job reuses its result when it succeeds";
+    out.cache_note = "not cached yet: job " + std::to_string(twin) +
+                     " with the same spec hash is " + state_name(twin_state) +
+                     "; this job reuses its result when it succeeds";
   } else {
     out.cache_note = "not cached: no job with this spec hash has succeeded";
   }
@@ -355,7 +380,8 @@ SubmitOutcome Queue::insert_job(const json& spec, const std::string& hash, const
   }
   ins.run();
   out.job_id = db_->last_insert_rowid();
-  if (out.cache_hit) insert_summary_row(out.job_id, sweep_id, params, parse_or_null(source_summary));
+  if (out.cache_hit)
+    insert_summary_row(out.job_id, sweep_id, params, parse_or_null(source_summary));
   return out;
 }
 
@@ -521,7 +547,8 @@ int Queue::end_leases(const std::string* owner, const std::string& why) {
       s.bind(1, now());
     }
     while (s.step()) {
-      expired.emplace_back(s.int64(0), int(s.int64(1)), int(s.int64(2)), s.int64(3) != 0, s.text(4));
+      expired.emplace_back(s.int64(0), int(s.int64(1)), int(s.int64(2)), s.int64(3) != 0,
+                           s.text(4));
     }
     s.reset();
   }
@@ -638,9 +665,11 @@ std::optional<std::int64_t> Queue::lease_job(const std::string& token) {
   return id;
 }
 
-bool Queue::complete(const std::string& token, const std::string& result_path, const json& summary) {
+bool Queue::complete(const std::string& token, const std::string& result_path,
+                     const json& summary) {
   if (!summary.is_object()) {
-    throw Error(Code::kInvalidInput, std::string("summary must be an object, got ") + summary.type_name(),
+    throw Error(Code::kInvalidInput,
+                std::string("summary must be an object, got ") + summary.type_name(),
                 Where{-1, -1, "", "/summary"});
   }
   for (auto it = summary.begin(); it != summary.end(); ++it) {
@@ -652,7 +681,8 @@ bool Queue::complete(const std::string& token, const std::string& result_path, c
                   Where{-1, -1, "", "/summary"});
     }
     if (it.value().is_object() || it.value().is_array()) {
-      throw Error(Code::kInvalidInput, "metric \"" + it.key() + "\" must be a number, string, bool or null",
+      throw Error(Code::kInvalidInput,
+                  "metric \"" + it.key() + "\" must be a number, string, bool or null",
                   Where{-1, -1, "", "/summary/" + it.key()});
     }
   }
@@ -684,7 +714,8 @@ bool Queue::complete(const std::string& token, const std::string& result_path, c
     Stmt& q = db_->cached(
         "SELECT id, sweep_id, params FROM jobs WHERE spec_hash = ? AND state = 0 AND rerun = 0");
     q.bind(1, hash);
-    while (q.step()) twins.emplace_back(q.int64(0), q.is_null(1) ? 0 : q.int64(1), parse_or_null(q.text(2)));
+    while (q.step())
+      twins.emplace_back(q.int64(0), q.is_null(1) ? 0 : q.int64(1), parse_or_null(q.text(2)));
     q.reset();
   }
   for (const auto& [twin, twin_sweep, twin_params] : twins) {
@@ -763,8 +794,9 @@ std::optional<std::int64_t> Queue::cancel_sweep(std::int64_t id) {
 SummaryTable Queue::summary_table(std::int64_t sweep_id) {
   std::lock_guard lock(mutex_);
   SummaryTable table;
-  Stmt s(*db_, "SELECT * FROM summaries WHERE (?1 = 0 AND sweep_id IS NULL) OR sweep_id = ?1 "
-               "ORDER BY job_id");
+  Stmt s(*db_,
+         "SELECT * FROM summaries WHERE (?1 = 0 AND sweep_id IS NULL) OR sweep_id = ?1 "
+         "ORDER BY job_id");
   s.bind(1, sweep_id);
   std::vector<std::vector<json>> all;
   while (s.step()) {
@@ -792,7 +824,8 @@ SummaryTable Queue::summary_table(std::int64_t sweep_id) {
   for (int c = 2; c < n; ++c) {
     const std::string name = s.column_name(c);
     if (name.empty() || name[0] == '/') continue;
-    const bool used = std::any_of(all.begin(), all.end(), [&](const auto& row) { return !row[c].is_null(); });
+    const bool used =
+        std::any_of(all.begin(), all.end(), [&](const auto& row) { return !row[c].is_null(); });
     if (used) keep.push_back(c);
   }
   for (int c : keep) table.columns.push_back(s.column_name(c));

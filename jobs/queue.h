@@ -31,11 +31,10 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "jobs/sqlite.h"
 #include "jobs/sweep.h"
@@ -77,13 +76,13 @@ struct JobRecord {
   int max_attempts = 0;
   std::string lease_owner;
   double lease_expires_at_s = 0.0;
-  double progress = 0.0;  // 0..1
+  double progress = 0.0;           // 0..1
   nlohmann::json progress_detail;  // {simulated_time_s, steps_per_s, phase} or null
   bool cancel_requested = false;
   std::string error_code;  // code_name() of the Error, or a service code ("lease_expired")
   std::string error_message;
   std::string result_path;
-  nlohmann::json summary;  // null until succeeded
+  nlohmann::json summary;             // null until succeeded
   std::int64_t cache_source_job = 0;  // the job whose result this one reuses, 0 if none
   std::string cache_note;
   double created_at_s = 0.0, started_at_s = 0.0, finished_at_s = 0.0;  // 0: not yet
@@ -105,7 +104,7 @@ struct SweepRecord {
   std::vector<std::string> axes;  // pointers, in order
   std::int64_t job_count = 0;
   std::int64_t counts[kJobStateCount] = {};  // by JobState
-  double progress = 0.0;  // 0..1: finished jobs count 1, running ones their progress
+  double progress = 0.0;        // 0..1: finished jobs count 1, running ones their progress
   std::optional<double> eta_s;  // from the rate of finished runs; none before the first
   double created_at_s = 0.0;
 };
@@ -121,14 +120,14 @@ struct Lease {
 enum class HeartbeatReply { kContinue, kCancel, kLost };
 
 struct SummaryTable {
-  std::vector<std::string> columns;              // job_id, params..., metrics...
+  std::vector<std::string> columns;               // job_id, params..., metrics...
   std::vector<std::vector<nlohmann::json>> rows;  // one per succeeded job, by job id
 };
 
 struct QueueStats {
   std::int64_t jobs_by_state[kJobStateCount] = {};
-  std::int64_t workers_seen = 0;               // workers seen in the last 2 lease lengths
-  std::vector<double> run_durations_s;          // of jobs that ran and succeeded
+  std::int64_t workers_seen = 0;        // workers seen in the last 2 lease lengths
+  std::vector<double> run_durations_s;  // of jobs that ran and succeeded
   std::int64_t sweeps = 0;
 };
 
@@ -163,8 +162,7 @@ class Queue {
   std::optional<Lease> claim(const std::string& owner);
   // Extends the lease and stores the progress. kCancel when a cancel was requested, kLost when
   // the token no longer holds the job (it expired and went to someone else, or finished).
-  HeartbeatReply heartbeat(const std::string& token, double fraction,
-                           const nlohmann::json& detail);
+  HeartbeatReply heartbeat(const std::string& token, double fraction, const nlohmann::json& detail);
   // The job of a live lease, or nullopt.
   std::optional<std::int64_t> lease_job(const std::string& token);
   // Ends the lease with success: stores result path and summary (flat object name -> value,
@@ -198,10 +196,10 @@ class Queue {
   void migrate();
   JobRecord read_job(Stmt& s);
   SubmitOutcome insert_job(const nlohmann::json& spec, const std::string& hash,
-                           const nlohmann::json& params, std::int64_t sweep_id,
-                           std::int64_t index, bool rerun);
-  void insert_summary_row(std::int64_t job_id, std::int64_t sweep_id,
-                          const nlohmann::json& params, const nlohmann::json& summary);
+                           const nlohmann::json& params, std::int64_t sweep_id, std::int64_t index,
+                           bool rerun);
+  void insert_summary_row(std::int64_t job_id, std::int64_t sweep_id, const nlohmann::json& params,
+                          const nlohmann::json& summary);
   void ensure_summary_column(const std::string& name);
   int end_leases(const std::string* owner, const std::string& why);
   void touch_worker(const std::string& owner, bool claimed);

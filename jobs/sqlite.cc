@@ -8,15 +8,17 @@ namespace magbrush {
 namespace {
 
 [[noreturn]] void fail(sqlite3* db, const std::string& what, const std::string& sql) {
-  throw Error(Code::kIo, what + ": " + (db ? sqlite3_errmsg(db) : "out of memory") +
-                             (sql.empty() ? "" : " (in: " + sql.substr(0, 200) + ")"),
+  throw Error(Code::kIo,
+              what + ": " + (db ? sqlite3_errmsg(db) : "out of memory") +
+                  (sql.empty() ? "" : " (in: " + sql.substr(0, 200) + ")"),
               Where{-1, -1, "sqlite", ""});
 }
 
 }  // namespace
 
 Stmt::Stmt(Db& db, const std::string& sql) : db_(db), sql_(sql) {
-  if (sqlite3_prepare_v2(db_.handle(), sql.c_str(), int(sql.size()), &stmt_, nullptr) != SQLITE_OK) {
+  if (sqlite3_prepare_v2(db_.handle(), sql.c_str(), int(sql.size()), &stmt_, nullptr) !=
+      SQLITE_OK) {
     fail(db_.handle(), "preparing a statement", sql);
   }
 }
@@ -34,7 +36,8 @@ Stmt& Stmt::bind(int index, double value) {
 }
 
 Stmt& Stmt::bind(int index, const std::string& value) {
-  if (sqlite3_bind_text(stmt_, index, value.data(), int(value.size()), SQLITE_TRANSIENT) != SQLITE_OK) {
+  if (sqlite3_bind_text(stmt_, index, value.data(), int(value.size()), SQLITE_TRANSIENT) !=
+      SQLITE_OK) {
     fail(db_.handle(), "binding", sql_);
   }
   return *this;

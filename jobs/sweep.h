@@ -20,10 +20,9 @@
 
 #include <cstddef>
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "core/error.h"
 
@@ -34,9 +33,9 @@ inline constexpr std::size_t kDefaultMaxSweepJobs = 10000;
 enum class SweepMode { kGrid, kZip };
 
 struct SweepAxis {
-  std::string pointer;                // JSON pointer into the job spec
+  std::string pointer;                 // JSON pointer into the job spec
   std::vector<nlohmann::json> values;  // the list, or the range expanded
-  bool from_range = false;            // values came from {start, stop, step}
+  bool from_range = false;             // values came from {start, stop, step}
 };
 
 struct SweepSpec {

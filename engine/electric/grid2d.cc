@@ -11,9 +11,9 @@ namespace magbrush {
 void GridLayout::validate() const {
   require_positive("grid spacing_m", spacing_m);
   if (nx < 2 || ny < 2) {
-    throw Error(Code::kInvalidInput, "grid has " + std::to_string(nx) + " x " +
-                                         std::to_string(ny) +
-                                         " cells; at least 2 x 2 are required",
+    throw Error(Code::kInvalidInput,
+                "grid has " + std::to_string(nx) + " x " + std::to_string(ny) +
+                    " cells; at least 2 x 2 are required",
                 Where{.model = "electric"});
   }
   if (!std::isfinite(x_min_m) || !std::isfinite(y_min_m)) {

@@ -26,10 +26,10 @@ struct Rectangle {
 };
 
 struct NipGeometry {
-  double magnet_radius_m = 10e-3;       // magnet-roll sleeve (diameter 20 mm)
-  double development_radius_m = 8e-3;   // development roll (diameter 16 mm)
-  double gap_m = 0.3e-3;                // surface-to-surface distance at the nip
-  double spacing_m = 10e-6;             // grid spacing h (a 50 um carrier spans 5 cells)
+  double magnet_radius_m = 10e-3;      // magnet-roll sleeve (diameter 20 mm)
+  double development_radius_m = 8e-3;  // development roll (diameter 16 mm)
+  double gap_m = 0.3e-3;               // surface-to-surface distance at the nip
+  double spacing_m = 10e-6;            // grid spacing h (a 50 um carrier spans 5 cells)
   // Default region: y in [-half_height, half_height] and x from the magnet surface to the
   // development surface at y = +-half_height, widened by x_margin_m on both sides, so that the
   // rectangle holds the whole gap over its height. half_height_m = 3 mm spans +-17 deg about
@@ -38,9 +38,7 @@ struct NipGeometry {
   double x_margin_m = 0.1e-3;
   std::optional<Rectangle> region;  // overrides the default region
 
-  double development_centre_x_m() const {
-    return magnet_radius_m + gap_m + development_radius_m;
-  }
+  double development_centre_x_m() const { return magnet_radius_m + gap_m + development_radius_m; }
   // The explicit region, or the default one.
   Rectangle resolved_region() const;
   // Throws Error(kInvalidInput) on non-positive radii, gap or spacing, a default region taller

@@ -12,9 +12,12 @@ namespace magbrush {
 
 const char* mixing_rule_name(MixingRule rule) {
   switch (rule) {
-    case MixingRule::kMaxwellGarnett: return "maxwell_garnett";
-    case MixingRule::kLichtenecker: return "lichtenecker";
-    case MixingRule::kBruggeman: return "bruggeman";
+    case MixingRule::kMaxwellGarnett:
+      return "maxwell_garnett";
+    case MixingRule::kLichtenecker:
+      return "lichtenecker";
+    case MixingRule::kBruggeman:
+      return "bruggeman";
   }
   return "unknown";
 }
@@ -180,7 +183,8 @@ Grid2D carrier_volume_fraction(const GridLayout& g, const std::vector<Vec3>& cen
     for (int b = 0; b < nj; ++b) {
       const double y = g.y_min_m + (j0 + b) * h - cy;
       for (int a = 0; a < ni; ++a) {
-        w[static_cast<std::size_t>(b) * ni + a] = corner_volume(g.x_min_m + (i0 + a) * h - cx, y, r);
+        w[static_cast<std::size_t>(b) * ni + a] =
+            corner_volume(g.x_min_m + (i0 + a) * h - cx, y, r);
       }
     }
     pieces[k].reserve(static_cast<std::size_t>(ni - 1) * (nj - 1));
@@ -221,8 +225,8 @@ Grid2D disc_permittivity(const GridLayout& g, double cx, double cy, double r, do
   for (int j = j0; j <= j1; ++j) {
     for (int i = i0; i <= i1; ++i) {
       const double x0 = g.x_min_m + i * h, y0 = g.y_min_m + j * h;
-      const double f = std::min(disc_rectangle_area_m2(cx, cy, r, x0, x0 + h, y0, y0 + h) /
-                                    (h * h), 1.0);
+      const double f =
+          std::min(disc_rectangle_area_m2(cx, cy, r, x0, x0 + h, y0, y0 + h) / (h * h), 1.0);
       eps(i, j) = mix_permittivity(f, eps_r_disc, rule);
     }
   }

@@ -48,8 +48,8 @@ double mix_permittivity(double fraction, double eps_r_particle, MixingRule rule)
 
 // Volume (m^3) of the sphere (centre cx, cy, radius r) above the square [x0, x1] x [y0, y1],
 // i.e. the integral of its chord length 2 sqrt(r^2 - (x-cx)^2 - (y-cy)^2) over the square.
-double sphere_column_volume_m3(double cx_m, double cy_m, double radius_m, double x0_m,
-                               double x1_m, double y0_m, double y1_m);
+double sphere_column_volume_m3(double cx_m, double cy_m, double radius_m, double x0_m, double x1_m,
+                               double y0_m, double y1_m);
 
 // Area (m^2) of the disc (centre cx, cy, radius r) inside the rectangle [x0, x1] x [y0, y1].
 double disc_rectangle_area_m2(double cx_m, double cy_m, double radius_m, double x0_m, double x1_m,

@@ -37,10 +37,10 @@ struct SurfaceFieldSample {
 // Without carriers g = 1 everywhere. Samples with |V| <= 1e-6 max |V| (no field to normalise)
 // are skipped and counted.
 struct FieldFluctuation {
-  double relative_std = 0.0;    // standard deviation of g over all times and surface points
+  double relative_std = 0.0;      // standard deviation of g over all times and surface points
   double mean_enhancement = 0.0;  // mean of g (> 1: carriers raise the field)
-  double time_std = 0.0;        // mean over surface points of the standard deviation over time
-  double surface_std = 0.0;     // standard deviation over surface points of the time mean
+  double time_std = 0.0;          // mean over surface points of the standard deviation over time
+  double surface_std = 0.0;       // standard deviation over surface points of the time mean
   std::size_t samples_used = 0;
   std::size_t samples_skipped = 0;
 };

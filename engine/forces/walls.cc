@@ -1,9 +1,9 @@
 #include "forces/walls.h"
 
+#include <omp.h>
+
 #include <algorithm>
 #include <cmath>
-
-#include <omp.h>
 
 #include "core/error.h"
 #include "forces/linear_contact.h"
@@ -76,7 +76,11 @@ WallGeometry geometry(const PreparedWall& w, const Vec3& x, double r) {
   const Vec3 n(dx / dist, dy / dist, 0.0);
   const Vec3 e_theta(-n.y(), n.x(), 0.0);  // counter-clockwise tangent
   const double r_across = r * w.radius / (r + w.radius);
-  return {n, dist - w.radius - r, std::sqrt(r_across * r), w.speed * e_theta, w.radius * n,
+  return {n,
+          dist - w.radius - r,
+          std::sqrt(r_across * r),
+          w.speed * e_theta,
+          w.radius * n,
           w.motion_sign * e_theta};
 }
 
@@ -269,7 +273,8 @@ double WallContacts<Law>::critical_time_step(const ParticleStore& p) const {
   const double kt = law_.tangential_stiffness(r, overlap);
   const double ct = law_.tangential_damping(r, m, overlap);
   const double m_t = 2.0 / 7.0 * m;  // contact point of a sphere against a fixed wall
-  dt = std::min(dt, damped_critical_time_step(std::sqrt(kt / m_t), ct / (2.0 * std::sqrt(kt * m_t))));
+  dt = std::min(dt,
+                damped_critical_time_step(std::sqrt(kt / m_t), ct / (2.0 * std::sqrt(kt * m_t))));
   return dt;
 }
 

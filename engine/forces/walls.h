@@ -25,8 +25,8 @@ namespace magbrush {
 
 struct PlaneWall {
   Vec3 point_m = Vec3::Zero();
-  Vec3 normal = Vec3::UnitY();             // unit, pointing into the particles' side
-  Vec3 velocity_m_per_s = Vec3::Zero();    // in-plane surface velocity
+  Vec3 normal = Vec3::UnitY();           // unit, pointing into the particles' side
+  Vec3 velocity_m_per_s = Vec3::Zero();  // in-plane surface velocity
 };
 
 // The outside of a cylinder, axis parallel to z through (center_x_m, center_y_m).
@@ -45,11 +45,11 @@ struct Wall {
 
 // What the particles did to one wall during the last compute().
 struct WallLoad {
-  Vec3 force_N = Vec3::Zero();      // total force of the particles on the wall
-  double torque_z_N_m = 0.0;        // about the cylinder axis (z), or about the origin for planes
-  std::int64_t contacts = 0;        // particles in contact
-  double shear_sum_N = 0.0;         // sum over contacts of |F_t| (tangential contact force)
-  double normal_sum_N = 0.0;        // sum over contacts of the normal contact force
+  Vec3 force_N = Vec3::Zero();  // total force of the particles on the wall
+  double torque_z_N_m = 0.0;    // about the cylinder axis (z), or about the origin for planes
+  std::int64_t contacts = 0;    // particles in contact
+  double shear_sum_N = 0.0;     // sum over contacts of |F_t| (tangential contact force)
+  double normal_sum_N = 0.0;    // sum over contacts of the normal contact force
   // Sum over contacts of F_t along the wall's direction of motion (cylinders: e_theta in the
   // turning sense; planes: along the wall velocity); the sign says who drags whom.
   double shear_along_motion_sum_N = 0.0;

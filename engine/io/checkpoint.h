@@ -19,8 +19,8 @@
 namespace magbrush {
 
 struct Checkpoint {
-  std::int64_t step = 0;   // the next step to run
-  double time_s = 0.0;     // simulated time at `step`
+  std::int64_t step = 0;  // the next step to run
+  double time_s = 0.0;    // simulated time at `step`
   std::vector<std::int64_t> id;
   std::vector<Vec3> position_m;
   std::vector<Vec3> velocity_m_per_s;
@@ -32,7 +32,7 @@ struct Checkpoint {
   std::vector<std::int64_t> contact_pairs;
   std::vector<Vec3> contact_tangential_m;
   std::string rng_state;  // textual state of the random engine (operator<< of std engines)
-  StateMap extra;  // any further state, by name (core/state_map.h)
+  StateMap extra;         // any further state, by name (core/state_map.h)
 
   bool operator==(const Checkpoint&) const = default;
 };

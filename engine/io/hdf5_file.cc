@@ -165,8 +165,7 @@ void H5Object::set_attribute(const std::string& name, const std::string& value) 
 void H5Object::set_attribute(const std::string& name, std::span<const double> values) {
   const hsize_t n = values.size();
   H5Id space(H5Screate_simple(1, &n, nullptr), H5Sclose);
-  if (!write_attribute(id(), name, H5T_IEEE_F64LE, space.get(), H5T_NATIVE_DOUBLE,
-                       values.data())) {
+  if (!write_attribute(id(), name, H5T_IEEE_F64LE, space.get(), H5T_NATIVE_DOUBLE, values.data())) {
     fail("cannot write attribute '" + name + "' of", "");
   }
 }
@@ -174,8 +173,7 @@ void H5Object::set_attribute(const std::string& name, std::span<const double> va
 void H5Object::set_attribute(const std::string& name, std::span<const std::int64_t> values) {
   const hsize_t n = values.size();
   H5Id space(H5Screate_simple(1, &n, nullptr), H5Sclose);
-  if (!write_attribute(id(), name, H5T_STD_I64LE, space.get(), H5T_NATIVE_INT64,
-                       values.data())) {
+  if (!write_attribute(id(), name, H5T_STD_I64LE, space.get(), H5T_NATIVE_INT64, values.data())) {
     fail("cannot write attribute '" + name + "' of", "");
   }
 }
@@ -338,12 +336,10 @@ std::vector<double> H5Dataset::read_row_doubles(hsize_t row) const {
   H5Id file_space(H5Dget_space(id()), H5Sclose);
   H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(),
                       nullptr);
-  H5Id mem_space(H5Screate_simple(static_cast<int>(count.size()), count.data(), nullptr),
-                 H5Sclose);
+  H5Id mem_space(H5Screate_simple(static_cast<int>(count.size()), count.data(), nullptr), H5Sclose);
   std::vector<double> v(product(count));
-  if (!v.empty() &&
-      H5Dread(id(), H5T_NATIVE_DOUBLE, mem_space.get(), file_space.get(), H5P_DEFAULT,
-              v.data()) < 0) {
+  if (!v.empty() && H5Dread(id(), H5T_NATIVE_DOUBLE, mem_space.get(), file_space.get(), H5P_DEFAULT,
+                            v.data()) < 0) {
     fail("cannot read row " + std::to_string(row) + " of", "");
   }
   return v;
@@ -378,8 +374,7 @@ void H5Dataset::append_raw(const void* data, hid_t mem_type, std::size_t count, 
   block[0] = rows;
   H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, block.data(),
                       nullptr);
-  H5Id mem_space(H5Screate_simple(static_cast<int>(block.size()), block.data(), nullptr),
-                 H5Sclose);
+  H5Id mem_space(H5Screate_simple(static_cast<int>(block.size()), block.data(), nullptr), H5Sclose);
   if (H5Dwrite(id(), mem_type, mem_space.get(), file_space.get(), H5P_DEFAULT, data) < 0) {
     fail("cannot append rows to", "");
   }
@@ -436,8 +431,8 @@ bool H5Group::contains(const std::string& name) const {
   std::size_t pos = 0;
   while (pos <= name.size()) {
     const std::size_t next = name.find('/', pos);
-    const std::string part = name.substr(pos, next == std::string::npos ? std::string::npos
-                                                                         : next - pos);
+    const std::string part =
+        name.substr(pos, next == std::string::npos ? std::string::npos : next - pos);
     if (!part.empty()) {
       prefix += (prefix.empty() ? "" : "/") + part;
       const htri_t r = H5Lexists(id(), prefix.c_str(), H5P_DEFAULT);
@@ -491,13 +486,13 @@ H5Dataset H5Group::write_raw(const std::string& name, const void* data, std::siz
              std::to_string(product(shape)) + ":",
          name);
   }
-  H5Id space(shape.empty() ? H5Screate(H5S_SCALAR)
-                           : H5Screate_simple(static_cast<int>(shape.size()), shape.data(),
-                                              nullptr),
+  H5Id space(shape.empty()
+                 ? H5Screate(H5S_SCALAR)
+                 : H5Screate_simple(static_cast<int>(shape.size()), shape.data(), nullptr),
              H5Sclose);
   H5Id dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
-  const bool chunked = !shape.empty() && count > 0 &&
-                       (!options.chunk.empty() || options.deflate_level > 0);
+  const bool chunked =
+      !shape.empty() && count > 0 && (!options.chunk.empty() || options.deflate_level > 0);
   if (chunked) {
     std::vector<hsize_t> chunk =
         options.chunk.empty() ? default_chunk(shape, H5Tget_size(file_type)) : options.chunk;
@@ -513,9 +508,9 @@ H5Dataset H5Group::write_raw(const std::string& name, const void* data, std::siz
       H5Pset_deflate(dcpl.get(), static_cast<unsigned>(std::min(options.deflate_level, 9)));
     }
   }
-  H5Id d(H5Dcreate2(id(), name.c_str(), file_type, space.get(), H5P_DEFAULT, dcpl.get(),
-                    H5P_DEFAULT),
-         H5Dclose);
+  H5Id d(
+      H5Dcreate2(id(), name.c_str(), file_type, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
+      H5Dclose);
   if (!d.valid()) fail("cannot create dataset", name);
   if (count > 0 && H5Dwrite(d.get(), mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0) {
     fail("cannot write dataset", name);
@@ -531,8 +526,7 @@ H5Dataset H5Group::write(const std::string& name, std::span<const double> data,
 
 H5Dataset H5Group::write(const std::string& name, std::span<const std::int64_t> data,
                          const std::vector<hsize_t>& shape, const DatasetOptions& options) {
-  return write_raw(name, data.data(), data.size(), H5T_NATIVE_INT64, H5T_STD_I64LE, shape,
-                   options);
+  return write_raw(name, data.data(), data.size(), H5T_NATIVE_INT64, H5T_STD_I64LE, shape, options);
 }
 
 H5Dataset H5Group::write_scalar(const std::string& name, double value) {
@@ -559,8 +553,8 @@ H5Dataset H5Group::write_string(const std::string& name, const std::string& valu
 }
 
 H5Dataset H5Group::create_extendable(const std::string& name, ElementType type,
-                                     const std::vector<hsize_t>& inner_shape,
-                                     hsize_t chunk_rows, int deflate_level) {
+                                     const std::vector<hsize_t>& inner_shape, hsize_t chunk_rows,
+                                     int deflate_level) {
   quiet_hdf5();
   std::vector<hsize_t> dims{0}, maxdims{H5S_UNLIMITED}, chunk{std::max<hsize_t>(chunk_rows, 1)};
   for (hsize_t n : inner_shape) {
@@ -577,9 +571,9 @@ H5Dataset H5Group::create_extendable(const std::string& name, ElementType type,
     H5Pset_deflate(dcpl.get(), static_cast<unsigned>(std::min(deflate_level, 9)));
   }
   const hid_t file_type = type == ElementType::kDouble ? H5T_IEEE_F64LE : H5T_STD_I64LE;
-  H5Id d(H5Dcreate2(id(), name.c_str(), file_type, space.get(), H5P_DEFAULT, dcpl.get(),
-                    H5P_DEFAULT),
-         H5Dclose);
+  H5Id d(
+      H5Dcreate2(id(), name.c_str(), file_type, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
+      H5Dclose);
   if (!d.valid()) fail("cannot create extendable dataset", name);
   return H5Dataset(std::move(d), file_, child_path(name));
 }

@@ -77,8 +77,8 @@ class H5Object {
   void set_attribute(const std::string& name, const char* value) {
     set_attribute(name, std::string(value));
   }
-  void set_attribute(const std::string& name, std::span<const double> values);        // 1-D
-  void set_attribute(const std::string& name, std::span<const std::int64_t> values);  // 1-D
+  void set_attribute(const std::string& name, std::span<const double> values);          // 1-D
+  void set_attribute(const std::string& name, std::span<const std::int64_t> values);    // 1-D
   void set_attribute(const std::string& name, const std::vector<std::string>& values);  // 1-D
   // The `units` attribute (H5MD and this project: SI unit string such as "m s-1").
   void set_units(const std::string& units) { set_attribute("units", units); }
@@ -176,8 +176,8 @@ class H5Group : public H5Object {
   using H5Object::H5Object;
 
  private:
-  H5Dataset write_raw(const std::string& name, const void* data, std::size_t count,
-                      hid_t mem_type, hid_t file_type, const std::vector<hsize_t>& shape,
+  H5Dataset write_raw(const std::string& name, const void* data, std::size_t count, hid_t mem_type,
+                      hid_t file_type, const std::vector<hsize_t>& shape,
                       const DatasetOptions& options);
 };
 

@@ -73,7 +73,7 @@ std::optional<PotentialView> ResultReader::potential_near(double time_s) const {
   PotentialView p;
   p.step = g.read_int64s("step").at(best);
   p.time_s = times[best];
-  p.grid = {g.attribute_int64("nx"),      g.attribute_int64("ny"),
+  p.grid = {g.attribute_int64("nx"),       g.attribute_int64("ny"),
             g.attribute_double("x_min_m"), g.attribute_double("y_min_m"),
             g.attribute_double("dx_m"),    g.attribute_double("dy_m")};
   p.potential_V = g.open_dataset("value").read_row_doubles(best);

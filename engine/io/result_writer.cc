@@ -173,8 +173,9 @@ void ResultWriter::append_snapshot(std::int64_t step, double time_s, const Parti
   const int z = header_.deflate_level;
   using T = H5Group::ElementType;
   auto vec = [&](const char* name, const std::vector<Vec3>& v, const char* units) {
-    if (v.size() != N) misuse(std::string(name) + " has " + std::to_string(v.size()) +
-                              " entries for " + std::to_string(N) + " particles");
+    if (v.size() != N)
+      misuse(std::string(name) + " has " + std::to_string(v.size()) + " entries for " +
+             std::to_string(N) + " particles");
     H5Group g = series(std::string("particles/carriers/") + name, T::kDouble, {N, 3}, units, z);
     g.open_dataset("value").append(flat(v), 1);
     append_time(g, step, time_s);
@@ -212,8 +213,8 @@ void ResultWriter::append_scalar(const std::string& name, std::int64_t step, dou
 void ResultWriter::append_vector(const std::string& name, std::int64_t step, double time_s,
                                  std::span<const double> values, const std::string& units) {
   if (done_) misuse("append_vector after finish/fail");
-  H5Group g = series("observables/" + name, H5Group::ElementType::kDouble, {values.size()},
-                     units, 0);
+  H5Group g =
+      series("observables/" + name, H5Group::ElementType::kDouble, {values.size()}, units, 0);
   g.open_dataset("value").append(values, 1);  // throws when the length changed
   append_time(g, step, time_s);
 }

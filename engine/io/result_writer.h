@@ -21,11 +21,10 @@
 
 #include <cstdint>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <span>
 #include <string>
-
-#include <nlohmann/json.hpp>
 
 #include "core/error.h"
 #include "io/checkpoint.h"
@@ -44,14 +43,14 @@ struct SnapshotContent {
 };
 
 struct ResultHeader {
-  std::string creator_version;         // magbrush version (h5md/creator)
+  std::string creator_version;  // magbrush version (h5md/creator)
   std::string creator_git_revision;
-  std::string author = "magbrush";     // h5md/author name
-  Box box;                              // the simulation box (particles/carriers/box)
+  std::string author = "magbrush";  // h5md/author name
+  Box box;                          // the simulation box (particles/carriers/box)
   SnapshotContent content;
-  int deflate_level = 4;                // gzip level of particle datasets, 0 = none
-  nlohmann::json canonical_spec;        // stored as parameters/job_spec (JSON text)
-  bool write_xdmf = true;               // finish() writes <stem>.xdmf next to the result
+  int deflate_level = 4;          // gzip level of particle datasets, 0 = none
+  nlohmann::json canonical_spec;  // stored as parameters/job_spec (JSON text)
+  bool write_xdmf = true;         // finish() writes <stem>.xdmf next to the result
 };
 
 // A rectilinear 2D grid in the cross-section (x, y): value (i, j) at

@@ -31,8 +31,8 @@ std::string row_item(const std::string& h5, const std::string& path,
   }
   std::ostringstream s;
   s << "<DataItem ItemType=\"HyperSlab\" Dimensions=\"" << row.str() << "\">\n"
-    << "  <DataItem Dimensions=\"3 " << dims.size() << "\" Format=\"XML\">" << start.str()
-    << " " << stride.str() << " " << count.str() << "</DataItem>\n"
+    << "  <DataItem Dimensions=\"3 " << dims.size() << "\" Format=\"XML\">" << start.str() << " "
+    << stride.str() << " " << count.str() << "</DataItem>\n"
     << "  <DataItem Dimensions=\"" << all.str() << "\" NumberType=\"" << number_type
     << "\" Precision=\"8\" Format=\"HDF\">" << h5 << ":" << path << "</DataItem>\n"
     << "</DataItem>\n";
@@ -81,8 +81,8 @@ void potential(const H5File& f, const std::string& h5, std::ostringstream& out) 
     // XDMF orders 2D CoRectMesh dimensions and origins slowest first: (y, x).
     out << "   <Grid Name=\"potential_" << k << "\" GridType=\"Uniform\">\n"
         << "    <Time Value=\"" << num(times[k]) << "\"/>\n"
-        << "    <Topology TopologyType=\"2DCoRectMesh\" Dimensions=\"" << dims[1] << " "
-        << dims[2] << "\"/>\n"
+        << "    <Topology TopologyType=\"2DCoRectMesh\" Dimensions=\"" << dims[1] << " " << dims[2]
+        << "\"/>\n"
         << "    <Geometry GeometryType=\"ORIGIN_DXDY\">\n"
         << "     <DataItem Dimensions=\"2\" Format=\"XML\">" << num(g.attribute_double("y_min_m"))
         << " " << num(g.attribute_double("x_min_m")) << "</DataItem>\n"

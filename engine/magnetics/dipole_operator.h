@@ -11,11 +11,10 @@
 // The diagonal of S is exactly 1, so the identity preconditioner is the Jacobi preconditioner.
 #pragma once
 
-#include <type_traits>
-
 #include <Eigen/Core>
 #include <Eigen/IterativeLinearSolvers>
 #include <Eigen/SparseCore>
+#include <type_traits>
 
 #include "magnetics/dipole_coupling.h"
 
@@ -66,8 +65,7 @@ class DipoleOperator : public Eigen::EigenBase<DipoleOperator> {
 
 namespace Eigen::internal {
 template <typename Rhs>
-struct generic_product_impl<magbrush::DipoleOperator, Rhs, SparseShape, DenseShape,
-                            GemvProduct>
+struct generic_product_impl<magbrush::DipoleOperator, Rhs, SparseShape, DenseShape, GemvProduct>
     : generic_product_impl_base<magbrush::DipoleOperator, Rhs,
                                 generic_product_impl<magbrush::DipoleOperator, Rhs>> {
   using Scalar = typename Product<magbrush::DipoleOperator, Rhs>::Scalar;

@@ -42,14 +42,12 @@ inline Vec3 dipole_field_T(const Vec3& m_j_A_m2, const Vec3& r_ij_m) {
 }
 
 // Pair energy of two fixed dipoles, J.
-inline double dipole_pair_energy_J(const Vec3& m_i_A_m2, const Vec3& m_j_A_m2,
-                                   const Vec3& r_ij_m) {
+inline double dipole_pair_energy_J(const Vec3& m_i_A_m2, const Vec3& m_j_A_m2, const Vec3& r_ij_m) {
   return -m_i_A_m2.dot(dipole_field_T(m_j_A_m2, r_ij_m));
 }
 
 // Force on dipole i from dipole j, N (see the header comment).
-inline Vec3 dipole_pair_force_N(const Vec3& m_i_A_m2, const Vec3& m_j_A_m2,
-                                const Vec3& r_ij_m) {
+inline Vec3 dipole_pair_force_N(const Vec3& m_i_A_m2, const Vec3& m_j_A_m2, const Vec3& r_ij_m) {
   const double r2 = r_ij_m.squaredNorm();
   const double inv_r = 1.0 / std::sqrt(r2);
   const Vec3 n = r_ij_m * inv_r;

@@ -25,8 +25,8 @@
 namespace magbrush {
 
 struct FieldSample {
-  Vec3 B_T = Vec3::Zero();               // flux density
-  Mat3 grad_B_T_per_m = Mat3::Zero();    // grad_B(a, b) = dB_a / dx_b
+  Vec3 B_T = Vec3::Zero();             // flux density
+  Mat3 grad_B_T_per_m = Mat3::Zero();  // grad_B(a, b) = dB_a / dx_b
 };
 
 class ExternalField {

@@ -27,7 +27,8 @@ FieldMap::FieldMap(std::shared_ptr<const MagnetAssembly> source, const FieldMapG
   if (!source_) throw Error(Code::kInternal, "FieldMap needs a source field");
   require_positive("field map spacing_m", grid.spacing_m);
   if (!(grid.x_max_m > grid.x_min_m) || !(grid.y_max_m > grid.y_min_m))
-    throw Error(Code::kInvalidInput, "field map box is empty: need x_max_m > x_min_m and y_max_m > y_min_m");
+    throw Error(Code::kInvalidInput,
+                "field map box is empty: need x_max_m > x_min_m and y_max_m > y_min_m");
   require_range("field map taylor_order", taylor_order, 1, 6);
   const double h = grid.spacing_m;
   nx_ = static_cast<long>(std::floor((grid.x_max_m - grid.x_min_m) / h)) + 1;
@@ -184,9 +185,11 @@ std::shared_ptr<const FieldMap> make_sector_field(const MagnetConfig& config,
                                                   double thickness_m, bool include_counter) {
   constexpr double kSpacing_m = 5e-5;
   constexpr int kOrder = 4;
-  auto exact = std::make_shared<MagnetAssembly>(make_magnet_assembly(config, geometry, include_counter));
+  auto exact =
+      std::make_shared<MagnetAssembly>(make_magnet_assembly(config, geometry, include_counter));
   return std::make_shared<FieldMap>(
-      exact, annulus_grid(geometry, thickness_m, sector_start_deg - 2, sector_end_deg + 2, kSpacing_m),
+      exact,
+      annulus_grid(geometry, thickness_m, sector_start_deg - 2, sector_end_deg + 2, kSpacing_m),
       FieldInterpolation::kTaylor, kOrder);
 }
 

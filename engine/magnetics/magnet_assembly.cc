@@ -93,10 +93,9 @@ std::vector<MagnetBlock> make_magnet_blocks(const MagnetConfig& config,
   std::vector<MagnetBlock> blocks;
   const Vec3 cm = geometry.magnet_roll_centre_m();
   for (const PoleConfig& p : config.magnet_roll.poles) {
-    blocks.push_back(MagnetBlock::on_roll(p.name, Vec2(cm.x(), cm.y()), p.angle_deg * kPi / 180.0,
-                                          p.outer_radius_m, p.width_m, p.height_m,
-                                          p.shape == BlockShape::kWedge, p.remanence_T,
-                                          p.polarity == Polarity::kNorth));
+    blocks.push_back(MagnetBlock::on_roll(
+        p.name, Vec2(cm.x(), cm.y()), p.angle_deg * kPi / 180.0, p.outer_radius_m, p.width_m,
+        p.height_m, p.shape == BlockShape::kWedge, p.remanence_T, p.polarity == Polarity::kNorth));
   }
   const CounterMagnetConfig& c = config.counter_magnet;
   if (include_counter && c.installed) {
@@ -104,11 +103,11 @@ std::vector<MagnetBlock> make_magnet_blocks(const MagnetConfig& config,
     // (+y): the block axis points along (-cos theta_c, sin theta_c), i.e. angle pi - theta_c.
     const Vec3 cd = geometry.development_roll_centre_m();
     const double theta = c.angle_deg * kPi / 180.0;
-    blocks.push_back(MagnetBlock::on_roll(
-        "counter", Vec2(cd.x(), cd.y()), kPi - theta,
-        geometry.development_roll_radius_m - c.depth_below_surface_m, c.width_m, c.height_m,
-        c.shape == BlockShape::kWedge, config.counter_remanence_T(),
-        c.polarity == Polarity::kNorth));
+    blocks.push_back(
+        MagnetBlock::on_roll("counter", Vec2(cd.x(), cd.y()), kPi - theta,
+                             geometry.development_roll_radius_m - c.depth_below_surface_m,
+                             c.width_m, c.height_m, c.shape == BlockShape::kWedge,
+                             config.counter_remanence_T(), c.polarity == Polarity::kNorth));
   }
   return blocks;
 }

@@ -24,18 +24,17 @@ MagnetBlock::MagnetBlock(std::string name, std::vector<Vec2> vertices_m,
 }
 
 MagnetBlock MagnetBlock::on_roll(std::string name, const Vec2& roll_centre_m, double angle_rad,
-                                 double outer_radius_m, double width_m, double height_m,
-                                 bool wedge, double remanence_T, bool outward) {
+                                 double outer_radius_m, double width_m, double height_m, bool wedge,
+                                 double remanence_T, bool outward) {
   const Vec2 u(std::cos(angle_rad), std::sin(angle_rad));  // axis, away from the roll centre
-  const Vec2 v(-u.y(), u.x());                              // tangential, counter-clockwise
+  const Vec2 v(-u.y(), u.x());                             // tangential, counter-clockwise
   const double r_in = outer_radius_m - height_m;
   const double half_out = 0.5 * width_m;
   const double half_in = wedge ? half_out * r_in / outer_radius_m : half_out;
   // Counter-clockwise: inner-right, outer-right, outer-left, inner-left (seen from outside).
-  std::vector<Vec2> p = {roll_centre_m + r_in * u - half_in * v,
-                         roll_centre_m + outer_radius_m * u - half_out * v,
-                         roll_centre_m + outer_radius_m * u + half_out * v,
-                         roll_centre_m + r_in * u + half_in * v};
+  std::vector<Vec2> p = {
+      roll_centre_m + r_in * u - half_in * v, roll_centre_m + outer_radius_m * u - half_out * v,
+      roll_centre_m + outer_radius_m * u + half_out * v, roll_centre_m + r_in * u + half_in * v};
   return MagnetBlock(std::move(name), std::move(p), outward ? u : Vec2(-u), remanence_T);
 }
 

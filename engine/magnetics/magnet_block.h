@@ -29,11 +29,10 @@
 // B = (mu_0 / 2 pi r^2) [2 (m' . r_hat) r_hat - m'] (two line charges +-lambda a distance d apart).
 #pragma once
 
+#include <Eigen/Core>
 #include <complex>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace magbrush {
 

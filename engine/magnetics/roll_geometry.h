@@ -15,9 +15,9 @@
 namespace magbrush {
 
 struct RollGeometry {
-  double magnet_roll_radius_m = 0.010;        // sleeve radius of the magnet roll
-  double development_roll_radius_m = 0.008;   // radius of the development roll
-  double gap_m = 3.0e-4;                      // closest sleeve-to-roll distance at the nip
+  double magnet_roll_radius_m = 0.010;       // sleeve radius of the magnet roll
+  double development_roll_radius_m = 0.008;  // radius of the development roll
+  double gap_m = 3.0e-4;                     // closest sleeve-to-roll distance at the nip
 
   Vec3 magnet_roll_centre_m() const { return Vec3::Zero(); }
   Vec3 development_roll_centre_m() const {

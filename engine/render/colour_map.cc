@@ -29,10 +29,9 @@ Rgb colour_at(ColourMap map, double t) {
   switch (map) {
     case ColourMap::kViridis: {
       // viridis sampled at t = 0, 0.1, ..., 1
-      static const std::array<Rgb, 11> a = {hex(0x440154), hex(0x482475), hex(0x414487),
-                                            hex(0x355f8d), hex(0x2a788e), hex(0x21918c),
-                                            hex(0x22a884), hex(0x44bf70), hex(0x7ad151),
-                                            hex(0xbddf26), hex(0xfde725)};
+      static const std::array<Rgb, 11> a = {
+          hex(0x440154), hex(0x482475), hex(0x414487), hex(0x355f8d), hex(0x2a788e), hex(0x21918c),
+          hex(0x22a884), hex(0x44bf70), hex(0x7ad151), hex(0xbddf26), hex(0xfde725)};
       return interpolate(a, t);
     }
     case ColourMap::kRainbow: {

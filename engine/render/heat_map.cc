@@ -19,7 +19,7 @@ namespace {
 constexpr double kLeft = 64, kRight = 16, kTop = 34, kBottom = 48;  // panel margins, px
 constexpr double kBarGap = 14, kBarWidth = 18, kBarLabels = 70;     // colour bar, px
 
-struct Frame {  // data (m) -> device (px) for one panel
+struct Frame {            // data (m) -> device (px) for one panel
   double x0, x1, y0, y1;  // data extent
   double left, top, width, height;
   double px(double x) const { return left + (x - x0) / (x1 - x0) * width; }
@@ -54,7 +54,8 @@ void draw_heat(cairo_t* cr, const HeatMapPanel& p, const Frame& f, const FigureS
   unsigned char* data = cairo_image_surface_get_data(img);
   cairo_surface_flush(img);
   for (int j = 0; j < ny; ++j) {
-    auto* row = reinterpret_cast<std::uint32_t*>(data + static_cast<std::size_t>(ny - 1 - j) * stride);
+    auto* row =
+        reinterpret_cast<std::uint32_t*>(data + static_cast<std::size_t>(ny - 1 - j) * stride);
     for (int i = 0; i < nx; ++i) {
       const double v = g.at(i, j);
       if (std::isnan(v)) {
@@ -62,7 +63,9 @@ void draw_heat(cairo_t* cr, const HeatMapPanel& p, const Frame& f, const FigureS
         continue;
       }
       const Rgb c = colour_at(st.colour_map, (v - vmin) / (vmax - vmin));
-      auto byte = [](double u) { return static_cast<std::uint32_t>(std::lround(std::clamp(u, 0.0, 1.0) * 255)); };
+      auto byte = [](double u) {
+        return static_cast<std::uint32_t>(std::lround(std::clamp(u, 0.0, 1.0) * 255));
+      };
       row[i] = 0xff000000u | (byte(c.r) << 16) | (byte(c.g) << 8) | byte(c.b);
     }
   }
@@ -74,7 +77,7 @@ void draw_heat(cairo_t* cr, const HeatMapPanel& p, const Frame& f, const FigureS
   cairo_rectangle(cr, f.left, f.top, f.width, f.height);
   cairo_clip(cr);
   cairo_translate(cr, f.px(g.x.front() - 0.5 * dx), f.py(g.y.back() + 0.5 * dy));
-  cairo_scale(cr, dx * f.scale() , dy * f.height / (f.y1 - f.y0));
+  cairo_scale(cr, dx * f.scale(), dy * f.height / (f.y1 - f.y0));
   cairo_set_source_surface(cr, img, 0, 0);
   cairo_pattern_set_filter(cairo_get_source(cr), CAIRO_FILTER_GOOD);
   cairo_paint(cr);
@@ -122,7 +125,8 @@ void draw_overlays(cairo_t* cr, const HeatMapPanel& p, const Frame& f) {
   }
   for (const CircleOverlay& c : p.circles) {
     cairo_new_path(cr);
-    cairo_arc(cr, f.px(c.centre_m[0]), f.py(c.centre_m[1]), c.radius_m * f.scale(), 0, 2 * std::numbers::pi);
+    cairo_arc(cr, f.px(c.centre_m[0]), f.py(c.centre_m[1]), c.radius_m * f.scale(), 0,
+              2 * std::numbers::pi);
     set_colour(cr, c.stroke);
     cairo_set_line_width(cr, c.line_width_px);
     if (c.dashed) {
@@ -216,7 +220,8 @@ void draw_colour_bar(cairo_t* cr, double left, double top, double height, const 
 }
 
 bool ends_with(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 }  // namespace
@@ -292,8 +297,14 @@ void render_heat_maps(const std::vector<HeatMapPanel>& panels, const FigureStyle
   }
   for (std::size_t k = 0; k < panels.size(); ++k) {
     const HeatMapPanel& p = panels[k];
-    Frame f{p.grid.x.front(), p.grid.x.back(), p.grid.y.front(), p.grid.y.back(),
-            k * panel_w + kLeft, title_h + kTop, w, 0};
+    Frame f{p.grid.x.front(),
+            p.grid.x.back(),
+            p.grid.y.front(),
+            p.grid.y.back(),
+            k * panel_w + kLeft,
+            title_h + kTop,
+            w,
+            0};
     f.height = w * (f.y1 - f.y0) / (f.x1 - f.x0);
     set_colour(cr, st.background);
     cairo_rectangle(cr, f.left, f.top, f.width, f.height);

@@ -74,10 +74,10 @@ struct FigureStyle {
   // Colour scale limits in grid units; NaN: the min / max over all panels.
   double value_min = std::numeric_limits<double>::quiet_NaN();
   double value_max = std::numeric_limits<double>::quiet_NaN();
-  double value_scale = 1.0;       // colour-bar tick labels show value * value_scale
-  std::string colour_bar_label;   // e.g. "|B| (mT)"
-  std::string title;              // figure title above the panels (optional)
-  int panel_width_px = 520;       // plot area width of each panel; height from the aspect
+  double value_scale = 1.0;      // colour-bar tick labels show value * value_scale
+  std::string colour_bar_label;  // e.g. "|B| (mT)"
+  std::string title;             // figure title above the panels (optional)
+  int panel_width_px = 520;      // plot area width of each panel; height from the aspect
   Rgba background{0.85, 0.85, 0.85, 1};
 };
 

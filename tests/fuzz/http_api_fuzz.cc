@@ -21,7 +21,7 @@
 
 #include "fuzz_check.h"
 #include "fuzz_request.h"
-#include "jobs/job_runner.h"
+#include "jobs/canonical_spec.h"
 #include "jobs/queue.h"
 #include "server/lib/api.h"
 

@@ -6,7 +6,7 @@
 #include <string_view>
 
 #include "fuzz_check.h"
-#include "jobs/job_runner.h"
+#include "jobs/canonical_spec.h"
 #include "jobs/json_input.h"
 #include "jobs/sweep.h"
 

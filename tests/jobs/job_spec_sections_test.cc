@@ -6,7 +6,7 @@
 #include <string>
 
 #include "core/error.h"
-#include "jobs/job_runner.h"
+#include "jobs/canonical_spec.h"
 #include "jobs/job_spec.h"
 #include "jobs/spec_hash.h"
 #include "magnetics/magnet_assembly.h"

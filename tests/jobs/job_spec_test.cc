@@ -1,5 +1,7 @@
 #include "jobs/job_spec.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -11,8 +13,6 @@
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "core/error.h"
 
@@ -223,11 +223,21 @@ TEST(JobSpecSchema, EverySchemaPropertyIsACanonicalKeyWithTheSameDefault) {
     // A pole given in a spec takes PoleConfig's defaults; the default poles differ (N2 is
     // narrower), so array items are compared by type only.
     const bool array_item = ptr.find("/poles/0/") != std::string::npos;
-    if (s.contains("default") && !array_item) { EXPECT_EQ(s["default"], v); }
-    if (v.is_number_float()) { EXPECT_EQ(s["type"], "number"); }
-    if (v.is_number_integer()) { EXPECT_EQ(s["type"], "integer"); }
-    if (v.is_boolean()) { EXPECT_EQ(s["type"], "boolean"); }
-    if (v.is_string()) { EXPECT_EQ(s["type"], "string"); }
+    if (s.contains("default") && !array_item) {
+      EXPECT_EQ(s["default"], v);
+    }
+    if (v.is_number_float()) {
+      EXPECT_EQ(s["type"], "number");
+    }
+    if (v.is_number_integer()) {
+      EXPECT_EQ(s["type"], "integer");
+    }
+    if (v.is_boolean()) {
+      EXPECT_EQ(s["type"], "boolean");
+    }
+    if (v.is_string()) {
+      EXPECT_EQ(s["type"], "string");
+    }
   }
   for (const auto& [ptr, s] : schema) {
     EXPECT_TRUE(defaults.count(ptr)) << ptr << " is in the schema but not in the C++ defaults";
@@ -281,11 +291,23 @@ TEST(JobSpecSchema, ParserRefusesEveryValueTheSchemaRefuses) {
 
 TEST(JobSpecSchema, SchemaUsesOnlyDraft2020Keywords) {
   // ajv in strict mode refuses unknown keywords; keep to the standard vocabulary.
-  const std::set<std::string> allowed = {
-      "$schema", "$id",     "title",           "description",      "type",
-      "properties", "additionalProperties", "required", "items", "minItems",
-      "minimum",  "maximum", "exclusiveMinimum", "exclusiveMaximum", "enum",
-      "default",  "minLength"};
+  const std::set<std::string> allowed = {"$schema",
+                                         "$id",
+                                         "title",
+                                         "description",
+                                         "type",
+                                         "properties",
+                                         "additionalProperties",
+                                         "required",
+                                         "items",
+                                         "minItems",
+                                         "minimum",
+                                         "maximum",
+                                         "exclusiveMinimum",
+                                         "exclusiveMaximum",
+                                         "enum",
+                                         "default",
+                                         "minLength"};
   std::function<void(const json&, const std::string&)> walk = [&](const json& s,
                                                                   const std::string& ptr) {
     for (const auto& [k, v] : s.items()) {

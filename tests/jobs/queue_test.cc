@@ -1,10 +1,10 @@
 #include "jobs/queue.h"
 
+#include <gtest/gtest.h>
+
 #include <atomic>
 #include <set>
 #include <thread>
-
-#include <gtest/gtest.h>
 
 #include "jobs/spec_hash.h"
 #include "temp_dir.h"
@@ -202,10 +202,12 @@ TEST(Queue, SummaryRowsHaveParameterAndMetricColumnsForPlainSql) {
   ASSERT_EQ(outcomes.size(), 2u);
   for (int i = 0; i < 2; ++i) {
     auto lease = q.claim("w");
-    ASSERT_TRUE(q.complete(lease->token, "r.h5", json{{"carriers_in_nip", 10.0 * (i + 1)}, {"ok", true}}));
+    ASSERT_TRUE(
+        q.complete(lease->token, "r.h5", json{{"carriers_in_nip", 10.0 * (i + 1)}, {"ok", true}}));
   }
   const SummaryTable t = q.summary_table(sweep_id);
-  EXPECT_EQ(t.columns, (std::vector<std::string>{"job_id", "/m/angle_deg", "/k", "carriers_in_nip", "ok"}));
+  EXPECT_EQ(t.columns,
+            (std::vector<std::string>{"job_id", "/m/angle_deg", "/k", "carriers_in_nip", "ok"}));
   ASSERT_EQ(t.rows.size(), 2u);
   EXPECT_EQ(t.rows[1][1], 5.0);
   EXPECT_EQ(t.rows[1][2], "a");
@@ -247,7 +249,10 @@ TEST(Queue, ConnectionsRacingForLeasesNeverShareAJob) {
   // Four connections to one file, two threads each: BEGIN IMMEDIATE serialises the claims
   // across connections, the mutex within one.
   TempDir dir;
-  { Queue setup(dir.file("q.db")); for (int i = 0; i < 200; ++i) setup.submit_job(spec(i), false); }
+  {
+    Queue setup(dir.file("q.db"));
+    for (int i = 0; i < 200; ++i) setup.submit_job(spec(i), false);
+  }
   std::vector<std::unique_ptr<Queue>> queues;
   for (int i = 0; i < 4; ++i) queues.push_back(std::make_unique<Queue>(dir.file("q.db")));
   std::vector<std::vector<std::int64_t>> claimed(8);

@@ -5,7 +5,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "jobs/job_runner.h"
+#include "jobs/canonical_spec.h"
 
 namespace magbrush {
 namespace {

@@ -3,10 +3,10 @@
 // the parser and the schema agree: valid/ both accept; invalid/ both refuse (here at the JSON
 // pointer listed in expected_pointers.json); parser_only/ holds rules a JSON Schema cannot
 // state, which the schema accepts and the parser refuses.
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <fstream>
-
-#include <gtest/gtest.h>
 
 #include "jobs/sweep.h"
 

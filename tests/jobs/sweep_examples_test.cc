@@ -1,9 +1,9 @@
 // The sweep examples in schemas/examples/ expanded with the real job-spec parser
 // (canonical_job_spec), and the pointer rewriting of its errors.
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <fstream>
-
-#include <gtest/gtest.h>
 
 #include "jobs/job_spec.h"
 #include "jobs/spec_hash.h"
@@ -42,7 +42,8 @@ TEST(SweepExamples, SweepBasesAreTheExampleJobSpecsTheyVary) {
 TEST(SweepExamples, AngleSweepMatchesThePerPointExampleSpecs) {
   // The range -10..10 by 5 gives the same canonical specs (and hashes) as angle-*.json.
   const auto jobs = expand_sweep(parse_sweep_spec(load("angle-sweep.json")), canonical_job_spec);
-  const char* names[] = {"angle-m10.json", "angle-m05.json", "angle-0.json", "angle-p05.json", "angle-p10.json"};
+  const char* names[] = {"angle-m10.json", "angle-m05.json", "angle-0.json", "angle-p05.json",
+                         "angle-p10.json"};
   ASSERT_EQ(jobs.size(), 5u);
   for (int i = 0; i < 5; ++i) {
     EXPECT_EQ(spec_hash(jobs[i].spec), spec_hash(canonical_job_spec(load(names[i])))) << names[i];
@@ -50,7 +51,8 @@ TEST(SweepExamples, AngleSweepMatchesThePerPointExampleSpecs) {
 }
 
 TEST(SweepExamples, CoercivitySweepMatchesThePerPointExampleSpecs) {
-  const auto jobs = expand_sweep(parse_sweep_spec(load("coercivity-sweep.json")), canonical_job_spec);
+  const auto jobs =
+      expand_sweep(parse_sweep_spec(load("coercivity-sweep.json")), canonical_job_spec);
   const char* names[] = {"coercivity-0.15.json", "coercivity-0.30.json", "coercivity-0.45.json",
                          "coercivity-0.62.json", "coercivity-0.78.json"};
   ASSERT_EQ(jobs.size(), 5u);

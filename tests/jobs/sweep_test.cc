@@ -109,15 +109,19 @@ TEST(SweepSpec, StructuralErrorsNameThePointer) {
   };
   EXPECT_EQ(at(R"({"axes": [{"pointer": "/a", "values": [1]}]})"), "");
   EXPECT_EQ(at(R"({"base": 3, "axes": [{"pointer": "/a", "values": [1]}]})"), "/base");
-  EXPECT_EQ(at(R"({"base": {}, "axes": [{"pointer": "/a", "values": [1]}], "colour": 1})"), "/colour");
-  EXPECT_EQ(at(R"({"base": {}, "mode": "diagonal", "axes": [{"pointer": "/a", "values": [1]}]})"), "/mode");
+  EXPECT_EQ(at(R"({"base": {}, "axes": [{"pointer": "/a", "values": [1]}], "colour": 1})"),
+            "/colour");
+  EXPECT_EQ(at(R"({"base": {}, "mode": "diagonal", "axes": [{"pointer": "/a", "values": [1]}]})"),
+            "/mode");
   EXPECT_EQ(at(R"({"base": {}, "axes": []})"), "/axes");
   EXPECT_EQ(at(R"({"base": {}, "axes": [{"pointer": "a", "values": [1]}]})"), "/axes/0/pointer");
   EXPECT_EQ(at(R"({"base": {}, "axes": [{"pointer": "/a", "values": []}]})"), "/axes/0/values");
   EXPECT_EQ(at(R"({"base": {}, "axes": [{"pointer": "/a"}]})"), "/axes/0");
-  EXPECT_EQ(at(R"({"base": {}, "axes": [{"pointer": "/a", "values": [1], "range": {}}]})"), "/axes/0");
-  EXPECT_EQ(at(R"({"base": {}, "axes": [{"pointer": "/a", "values": [1]}, {"pointer": "/a/b", "values": [1]}]})"),
-            "/axes/1/pointer");
+  EXPECT_EQ(at(R"({"base": {}, "axes": [{"pointer": "/a", "values": [1], "range": {}}]})"),
+            "/axes/0");
+  EXPECT_EQ(
+      at(R"({"base": {}, "axes": [{"pointer": "/a", "values": [1]}, {"pointer": "/a/b", "values": [1]}]})"),
+      "/axes/1/pointer");
   EXPECT_EQ(at(R"({"base": {}, "axes": [{"pointer": "/a", "range": {"start": 0, "stop": 1}}]})"),
             "/axes/0/range");
 }
@@ -130,7 +134,8 @@ json picky(const json& spec) {
       throw Error(Code::kInvalidInput, "angle out of range", Where{-1, -1, "", "/m/angle_deg"});
     }
   }
-  if (spec.contains("bogus")) throw Error(Code::kInvalidInput, "unknown", Where{-1, -1, "", "/bogus"});
+  if (spec.contains("bogus"))
+    throw Error(Code::kInvalidInput, "unknown", Where{-1, -1, "", "/bogus"});
   return spec;
 }
 
@@ -144,7 +149,8 @@ TEST(SweepSpec, ValidatorErrorsPointIntoTheSweep) {
     EXPECT_EQ(e.where().pointer, "/axes/0/values/2");
     EXPECT_NE(e.message().find("/m/angle_deg = 95"), std::string::npos) << e.message();
   }
-  spec["axes"][0] = json::parse(R"({"pointer": "/m/angle_deg", "range": {"start": 0, "stop": 100, "step": 50}})");
+  spec["axes"][0] =
+      json::parse(R"({"pointer": "/m/angle_deg", "range": {"start": 0, "stop": 100, "step": 50}})");
   EXPECT_EQ(pointer_of([&] { expand_sweep(parse_sweep_spec(spec), picky); }), "/axes/0/range");
   spec["base"]["bogus"] = 1;
   EXPECT_EQ(pointer_of([&] { expand_sweep(parse_sweep_spec(spec), picky); }), "/base/bogus");

@@ -10,7 +10,8 @@ namespace magbrush::testing {
 class TempDir {
  public:
   TempDir() {
-    std::string pattern = (std::filesystem::temp_directory_path() / "magbrush-test-XXXXXX").string();
+    std::string pattern =
+        (std::filesystem::temp_directory_path() / "magbrush-test-XXXXXX").string();
     if (!mkdtemp(pattern.data())) throw std::runtime_error("mkdtemp failed");
     path_ = pattern;
   }

@@ -8,7 +8,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "jobs/job_runner.h"
+#include "jobs/canonical_spec.h"
 #include "jobs/json_input.h"
 #include "jobs/sweep.h"
 #include "jobs/temp_dir.h"

@@ -1,13 +1,13 @@
 #include "electric/nip_potential.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <functional>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "core/error.h"
 #include "core/units.h"
@@ -61,8 +61,8 @@ TEST(NipPotential, NoCarrierPotentialIsSymmetricAboutTheLineOfCentres) {
   // The nip and the default region are symmetric under y -> -y, and the grid has cell
   // centres at +-y (600 cells over 6 mm); so must be phi, up to the solver's error: the MIC(0)
   // ordering is not symmetric. With a relative residual of 1e-11 the measured asymmetry is
-  // 1.4e-6 V (1.4e-9 of the bias; 2e-3 V at the default 1e-8); allow 1e-5 V on the potential and 1e-7 relative on the
-  // surface field.
+  // 1.4e-6 V (1.4e-9 of the bias; 2e-3 V at the default 1e-8); allow 1e-5 V on the potential and
+  // 1e-7 relative on the surface field.
   NipElectricOptions o;
   o.solver.relative_tolerance = 1e-11;
   NipPotential nip(o);
@@ -105,8 +105,7 @@ TEST(NipPotential, NipFieldMatchesBipolarSolutionWithExactSides) {
   const double x_mid = geo.magnet_radius_m + 0.5 * geo.gap_m;
   const double e_mid = solver.field_x_V_per_m().interpolate(x_mid, 0.0);
   const double e_mid_exact = b.field_x_on_axis(x_mid);
-  const double e_surf =
-      normal_field_on_circle(solver, kDevelopmentRollElectrode, {kPi})[0];
+  const double e_surf = normal_field_on_circle(solver, kDevelopmentRollElectrode, {kPi})[0];
   const double e_surf_exact = -b.field_x_on_axis(b.d - b.r2);  // n = -x on the development roll
   std::printf("gap centre E_x %.6e exact %.6e (rel %.2e); surface E_n %.6e exact %.6e (rel %.2e)\n",
               e_mid, e_mid_exact, e_mid / e_mid_exact - 1, e_surf, e_surf_exact,
@@ -250,10 +249,9 @@ TEST(FieldFluctuation, SyntheticSeriesGivesHandComputedSpreads) {
   // surface_std = std of (1.2, 0.8) = 0.2. A third sample at 0 V is skipped.
   // Exact arithmetic up to rounding: 1e-12.
   const std::vector<double> ref = {1.0, 2.0};
-  const std::vector<SurfaceFieldSample> series = {
-      {0.0, 10.0, {10.0 * 1.0 * 1.1, 10.0 * 2.0 * 0.9}},
-      {1.0, -5.0, {-5.0 * 1.0 * 1.3, -5.0 * 2.0 * 0.7}},
-      {2.0, 0.0, {0.0, 0.0}}};
+  const std::vector<SurfaceFieldSample> series = {{0.0, 10.0, {10.0 * 1.0 * 1.1, 10.0 * 2.0 * 0.9}},
+                                                  {1.0, -5.0, {-5.0 * 1.0 * 1.3, -5.0 * 2.0 * 0.7}},
+                                                  {2.0, 0.0, {0.0, 0.0}}};
   const FieldFluctuation f = field_fluctuation(series, ref);
   EXPECT_EQ(f.samples_used, 2u);
   EXPECT_EQ(f.samples_skipped, 1u);
@@ -314,31 +312,41 @@ void expect_invalid(const std::function<void()>& f, const std::string& needle) {
 }
 
 TEST(NipPotential, BadInputThrowsWithClearMessage) {
-  expect_invalid([] {
-    NipElectricOptions o;
-    o.geometry.spacing_m = 0.0;
-    NipPotential nip(o);
-  }, "spacing_m");
-  expect_invalid([] {
-    NipElectricOptions o;
-    o.geometry.spacing_m = -1e-6;
-    NipPotential nip(o);
-  }, "spacing_m");
-  expect_invalid([] {
-    NipElectricOptions o;
-    o.carrier_eps_r = 0.5;
-    NipPotential nip(o);
-  }, "eps_r");
-  expect_invalid([] {
-    NipElectricOptions o;
-    o.geometry.region = Rectangle{10.2e-3, 11e-3, -1e-3, 1e-3};  // starts inside the gap
-    NipPotential nip(o);
-  }, "does not contain the nip gap");
-  expect_invalid([] {
-    NipElectricOptions o;
-    o.geometry.spacing_m = 0.1e-3;  // 3 cells across the gap
-    NipPotential nip(o);
-  }, "fewer than 4 cells");
+  expect_invalid(
+      [] {
+        NipElectricOptions o;
+        o.geometry.spacing_m = 0.0;
+        NipPotential nip(o);
+      },
+      "spacing_m");
+  expect_invalid(
+      [] {
+        NipElectricOptions o;
+        o.geometry.spacing_m = -1e-6;
+        NipPotential nip(o);
+      },
+      "spacing_m");
+  expect_invalid(
+      [] {
+        NipElectricOptions o;
+        o.carrier_eps_r = 0.5;
+        NipPotential nip(o);
+      },
+      "eps_r");
+  expect_invalid(
+      [] {
+        NipElectricOptions o;
+        o.geometry.region = Rectangle{10.2e-3, 11e-3, -1e-3, 1e-3};  // starts inside the gap
+        NipPotential nip(o);
+      },
+      "does not contain the nip gap");
+  expect_invalid(
+      [] {
+        NipElectricOptions o;
+        o.geometry.spacing_m = 0.1e-3;  // 3 cells across the gap
+        NipPotential nip(o);
+      },
+      "fewer than 4 cells");
   // eps_r < 1 in the permittivity grid handed to the solver.
   NipElectricOptions o;
   PoissonSolver solver(nip_poisson_geometry(o.geometry, 1.0));
@@ -347,11 +355,13 @@ TEST(NipPotential, BadInputThrowsWithClearMessage) {
   expect_invalid([&] { solver.solve(Grid2D(GridLayout::covering(0, 1e-3, 0, 1e-3, 1e-5))); },
                  "layout");
   // Free cells no Dirichlet boundary reaches: a rectangle with Neumann sides and no electrode.
-  expect_invalid([] {
-    PoissonGeometry g;
-    g.grid = GridLayout::covering(0, 1e-3, 0, 1e-3, 1e-4);
-    PoissonSolver s(g);
-  }, "not connected");
+  expect_invalid(
+      [] {
+        PoissonGeometry g;
+        g.grid = GridLayout::covering(0, 1e-3, 0, 1e-3, 1e-4);
+        PoissonSolver s(g);
+      },
+      "not connected");
 }
 
 TEST(NipPotential, SolverThatCannotConvergeThrowsDiverged) {

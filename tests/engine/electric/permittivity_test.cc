@@ -1,10 +1,10 @@
 #include "electric/permittivity.h"
 
-#include <cmath>
-#include <vector>
-
 #include <gtest/gtest.h>
 #include <omp.h>
+
+#include <cmath>
+#include <vector>
 
 #include "core/error.h"
 #include "core/units.h"
@@ -37,8 +37,8 @@ TEST(Permittivity, SphereColumnVolumeMatchesQuadrature) {
   const double r = 25e-6;
   struct Box {
     double x0, x1, y0, y1;
-  } boxes[] = {{0, 10e-6, 0, 10e-6},          {15e-6, 25e-6, 15e-6, 25e-6},
-               {-5e-6, 5e-6, 20e-6, 30e-6},   {-30e-6, 30e-6, -30e-6, 30e-6},
+  } boxes[] = {{0, 10e-6, 0, 10e-6},           {15e-6, 25e-6, 15e-6, 25e-6},
+               {-5e-6, 5e-6, 20e-6, 30e-6},    {-30e-6, 30e-6, -30e-6, 30e-6},
                {-12e-6, 3e-6, -24e-6, -14e-6}, {20e-6, 30e-6, -5e-6, 5e-6}};
   for (const Box& b : boxes) {
     const double exact = sphere_column_volume_m3(0.0, 0.0, r, b.x0, b.x1, b.y0, b.y1);
@@ -54,8 +54,8 @@ TEST(Permittivity, CarrierFractionsSumToSphereVolumes) {
   // Summed over all cells, fraction * cell volume = total sphere volume, whatever the cut;
   // closed form per cell, so only rounding (relative 1e-12 allowed).
   GridLayout g = GridLayout::covering(0.0, 1e-3, 0.0, 1e-3, 10e-6);
-  const std::vector<Vec3> c = {{0.2137e-3, 0.3311e-3, 0.1e-3}, {0.5e-3, 0.5e-3, 0.3e-3},
-                               {0.7003e-3, 0.1999e-3, 0.0}};
+  const std::vector<Vec3> c = {
+      {0.2137e-3, 0.3311e-3, 0.1e-3}, {0.5e-3, 0.5e-3, 0.3e-3}, {0.7003e-3, 0.1999e-3, 0.0}};
   const std::vector<double> r = {25e-6, 17.5e-6, 25e-6};
   const double slab = 0.5e-3;
   const Grid2D f = carrier_volume_fraction(g, c, r, slab);
@@ -106,10 +106,10 @@ TEST(Permittivity, BadCarrierInputThrowsNamingTheProblem) {
     EXPECT_EQ(e.code(), Code::kInvalidInput);
     EXPECT_NE(std::string(e.what()).find("slab"), std::string::npos) << e.what();
   }
-  EXPECT_THROW(carrier_volume_fraction(g, c, {}, 0.5e-3), Error);          // size mismatch
-  EXPECT_THROW(carrier_volume_fraction(g, c, {-1e-6}, 0.5e-3), Error);     // radius
-  EXPECT_THROW(carrier_volume_fraction(g, c, {25e-6}, 0.0), Error);        // slab length
-  EXPECT_THROW(carrier_permittivity(g, c, {25e-6}, 0.5e-3, 0.5), Error);   // eps_r < 1
+  EXPECT_THROW(carrier_volume_fraction(g, c, {}, 0.5e-3), Error);         // size mismatch
+  EXPECT_THROW(carrier_volume_fraction(g, c, {-1e-6}, 0.5e-3), Error);    // radius
+  EXPECT_THROW(carrier_volume_fraction(g, c, {25e-6}, 0.0), Error);       // slab length
+  EXPECT_THROW(carrier_permittivity(g, c, {25e-6}, 0.5e-3, 0.5), Error);  // eps_r < 1
   EXPECT_THROW(parse_mixing_rule("average"), Error);
 }
 

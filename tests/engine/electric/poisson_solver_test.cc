@@ -1,9 +1,9 @@
 #include "electric/poisson_solver.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "core/error.h"
 #include "electric/permittivity.h"
@@ -80,8 +80,8 @@ TEST(PoissonSolver, ConcentricCylindersConvergeAtSecondOrder) {
   for (int k = 0; k < 2; ++k) {
     const double order_max = std::log2(e[k].max_V / e[k + 1].max_V);
     const double order_rms = std::log2(e[k].rms_V / e[k + 1].rms_V);
-    std::printf("h = %g m: max error %.3e V, rms %.3e V; order max %.2f rms %.2f\n",
-                h0 / (1 << k), e[k].max_V, e[k].rms_V, order_max, order_rms);
+    std::printf("h = %g m: max error %.3e V, rms %.3e V; order max %.2f rms %.2f\n", h0 / (1 << k),
+                e[k].max_V, e[k].rms_V, order_max, order_rms);
     EXPECT_GT(order_max, 1.8);
     EXPECT_GT(order_rms, 1.8);
   }
@@ -134,9 +134,10 @@ TEST(PoissonSolver, DielectricCylinderInteriorFieldIsTwoOverEpsPlusOne) {
   // least 1.6x when h halves (first order).
   const InteriorError coarse = dielectric_cylinder_error(50e-6);
   const InteriorError fine = dielectric_cylinder_error(25e-6);
-  std::printf("dielectric cylinder: max |Ex - E_in|/E_in %.3e (a/h = 20), %.3e (a/h = 40); "
-              "max |Ey|/E_in %.3e\n",
-              coarse.ex_rel, fine.ex_rel, fine.ey_rel);
+  std::printf(
+      "dielectric cylinder: max |Ex - E_in|/E_in %.3e (a/h = 20), %.3e (a/h = 40); "
+      "max |Ey|/E_in %.3e\n",
+      coarse.ex_rel, fine.ex_rel, fine.ey_rel);
   EXPECT_LT(fine.ex_rel, 0.02);
   EXPECT_LT(fine.ey_rel, 0.02);
   EXPECT_GT(coarse.ex_rel / fine.ex_rel, 1.6);

@@ -1,7 +1,7 @@
 // Two-body contact tests against closed-form solutions.
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 #include "core/units.h"
 #include "forces/gravity.h"
@@ -14,8 +14,8 @@
 namespace magbrush {
 namespace {
 
-constexpr double kR = 25e-6;       // m
-constexpr double kRho = 5000.0;    // kg/m^3
+constexpr double kR = 25e-6;     // m
+constexpr double kRho = 5000.0;  // kg/m^3
 const VanDerWaalsParams kNoVdw{.enabled = false};
 
 Box open_box() {
@@ -119,14 +119,14 @@ void expect_resting_overlap(bool with_vdw) {
   vdw.enabled = with_vdw;
   const double pull = with_vdw ? vdw.hamaker_J * kR / (6.0 * vdw.min_gap_m * vdw.min_gap_m) : 0.0;
   const double nu = mat.poisson_ratio;
-  const double expected = std::pow(3.0 * (weight + pull) * (1.0 - nu * nu) /
-                                       (2.0 * mat.young_modulus_Pa * std::sqrt(kR)),
-                                   2.0 / 3.0);
+  const double expected = std::pow(
+      3.0 * (weight + pull) * (1.0 - nu * nu) / (2.0 * mat.young_modulus_Pa * std::sqrt(kR)),
+      2.0 / 3.0);
   SimulationSettings s;
   s.dt_s = 2e-9;
   Simulation sim(std::move(p), open_box(), s);
-  sim.add(std::make_unique<WallContacts<VoigtContact>>(
-      VoigtContact(mat), vdw, std::vector<Wall>{{"floor", PlaneWall{}}}));
+  sim.add(std::make_unique<WallContacts<VoigtContact>>(VoigtContact(mat), vdw,
+                                                       std::vector<Wall>{{"floor", PlaneWall{}}}));
   sim.add(std::make_unique<Gravity>(Vec3(0, -g, 0)));
   sim.setup();
   sim.run(100000);  // 0.2 ms, many contact periods of critical damping
@@ -179,7 +179,6 @@ TEST(Collision, SlidingOnMovingWallFrictionThenRolling) {
   const double v_contact = q.velocity[0].x() + q.angular_velocity[0].z() * kR;
   EXPECT_NEAR(v_contact, U, 5e-3 * U);
 }
-
 
 // Head-on collision of two equal spheres under the paper's law, eqs (3)-(8), with the dashpot
 // scaled by damping_ratio zeta.

@@ -1,8 +1,8 @@
 #include "forces/van_der_waals.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 #include "forces/gravity.h"
 #include "forces/particle_contacts.h"
@@ -47,8 +47,8 @@ double final_gap_under_pull(double pull_fraction) {
   SimulationSettings s;
   s.dt_s = 2e-9;
   Simulation sim(std::move(p), box, s);
-  sim.add(std::make_unique<WallContacts<VoigtContact>>(
-      VoigtContact(VoigtMaterial{}), vdw, std::vector<Wall>{{"floor", PlaneWall{}}}));
+  sim.add(std::make_unique<WallContacts<VoigtContact>>(VoigtContact(VoigtMaterial{}), vdw,
+                                                       std::vector<Wall>{{"floor", PlaneWall{}}}));
   sim.add(std::make_unique<Gravity>(Vec3(0, g_up, 0)));
   sim.setup();
   sim.run(20000);
@@ -56,8 +56,8 @@ double final_gap_under_pull(double pull_fraction) {
 }
 
 TEST(VanDerWaals, PullOffForceFromWallIsTheContactAttraction) {
-  EXPECT_LT(final_gap_under_pull(0.97), 0.0);    // still in contact (overlap)
-  EXPECT_GT(final_gap_under_pull(1.03), 1e-7);   // detached beyond the cutoff gap
+  EXPECT_LT(final_gap_under_pull(0.97), 0.0);   // still in contact (overlap)
+  EXPECT_GT(final_gap_under_pull(1.03), 1e-7);  // detached beyond the cutoff gap
 }
 
 }  // namespace

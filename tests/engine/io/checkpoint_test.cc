@@ -1,14 +1,12 @@
 #include "io/checkpoint.h"
 
-#include <unistd.h>
-
+#include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <random>
 #include <sstream>
-
-#include <gtest/gtest.h>
 
 #include "core/error.h"
 #include "io/result_writer.h"

@@ -1,13 +1,12 @@
 #include "io/hdf5_file.h"
 
+#include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "core/error.h"
 
@@ -114,8 +113,8 @@ TEST_F(Hdf5File, ExtendableDatasetGrowsByAppendedRows) {
     H5File f = H5File::create(path("e.h5"));
     H5Dataset d = f.create_extendable("pos", H5Group::ElementType::kDouble, {2, 3}, 4);
     EXPECT_EQ(d.shape(), (std::vector<hsize_t>{0, 2, 3}));
-    const std::vector<double> a = {1, 2, 3, 4, 5, 6}, b = {7, 8, 9, 10, 11, 12, 13, 14, 15,
-                                                           16, 17, 18};
+    const std::vector<double> a = {1, 2, 3, 4, 5, 6},
+                              b = {7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18};
     d.append(a, 1);
     d.append(b, 2);
     H5Dataset s = f.create_extendable("step", H5Group::ElementType::kInt64, {});

@@ -1,5 +1,6 @@
 #include "io/result_reader.h"
 
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -7,8 +8,6 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
-
-#include <gtest/gtest.h>
 
 #include "core/error.h"
 #include "io/result_writer.h"
@@ -52,8 +51,8 @@ class ResultReaderTest : public ::testing::Test {
       w.append_snapshot(100 * k, 1e-6 * k, p);
     }
     if (with_potential) {
-      Grid2DInfo g{.nx = 40, .ny = 50, .x_min_m = 0.0099, .y_min_m = -0.002, .dx_m = 1e-5,
-                   .dy_m = 8e-5};
+      Grid2DInfo g{
+          .nx = 40, .ny = 50, .x_min_m = 0.0099, .y_min_m = -0.002, .dx_m = 1e-5, .dy_m = 8e-5};
       std::vector<double> phi(40 * 50);
       for (int j = 0; j < 50; ++j) {
         for (int i = 0; i < 40; ++i) phi[j * 40 + i] = 1300.0 * i / 39.0;  // 0 V .. 1300 V

@@ -1,5 +1,6 @@
 #include "io/result_writer.h"
 
+#include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <cstdlib>
@@ -8,8 +9,6 @@
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "core/error.h"
 #include "io/xdmf.h"
@@ -101,21 +100,19 @@ TEST_F(ResultWriterTest, WritesH5mdLayoutThatReadsBack) {
   EXPECT_EQ(c.open_dataset("velocity/value").attribute_string("units"), "m s-1");
   EXPECT_EQ(c.open_dataset("position/time").attribute_string("units"), "s");
   const std::vector<double> v = c.read_doubles("velocity/value");  // [T][N][3]
-  EXPECT_EQ(v[(2 * 3 + 1) * 3 + 0], 200.0);  // snapshot 2, particle 1, x
+  EXPECT_EQ(v[(2 * 3 + 1) * 3 + 0], 200.0);                        // snapshot 2, particle 1, x
   EXPECT_EQ(v[(2 * 3 + 1) * 3 + 1], 1.0);
   EXPECT_EQ(c.read_doubles("radius/value"), std::vector<double>(9, 2.5e-5));
-  EXPECT_EQ(c.read_int64s("id/value"), (std::vector<std::int64_t>{10, 11, 12, 10, 11, 12, 10,
-                                                                   11, 12}));
+  EXPECT_EQ(c.read_int64s("id/value"),
+            (std::vector<std::int64_t>{10, 11, 12, 10, 11, 12, 10, 11, 12}));
   EXPECT_TRUE(c.contains("magnetic_moment/value"));
   EXPECT_FALSE(c.contains("force"));  // not asked for
 
   const H5Group o = f.open_group("observables");
   EXPECT_EQ(o.read_doubles("carriers_in_nip/value"), (std::vector<double>{0.0, 1.0, 2.0}));
-  EXPECT_EQ(o.open_dataset("brush_velocity_profile/value").shape(),
-            (std::vector<hsize_t>{3, 3}));
+  EXPECT_EQ(o.open_dataset("brush_velocity_profile/value").shape(), (std::vector<hsize_t>{3, 3}));
 
-  EXPECT_EQ(nlohmann::json::parse(f.read_string("parameters/job_spec")),
-            header().canonical_spec);
+  EXPECT_EQ(nlohmann::json::parse(f.read_string("parameters/job_spec")), header().canonical_spec);
   const H5Group s = f.open_group("parameters/summary");
   EXPECT_EQ(s.attribute_double("carriers_in_nip_mean"), 1.0);
   EXPECT_EQ(s.attribute_int64("steps"), 200);

@@ -1,9 +1,9 @@
 #include "magnetics/dipole_pair.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
-
-#include <gtest/gtest.h>
 
 namespace magbrush {
 namespace {
@@ -59,8 +59,8 @@ TEST(DipolePair, ForceIsMinusEnergyGradientForRandomPairs) {
     for (int k = 0; k < 3; ++k) {
       Vec3 e = Vec3::Zero();
       e[k] = h;
-      numeric[k] = -(dipole_pair_energy_J(mi, mj, r + e) - dipole_pair_energy_J(mi, mj, r - e)) /
-                   (2.0 * h);
+      numeric[k] =
+          -(dipole_pair_energy_J(mi, mj, r + e) - dipole_pair_energy_J(mi, mj, r - e)) / (2.0 * h);
     }
     EXPECT_LT((numeric - f).norm(), 1e-7 * f.norm()) << "trial " << trial;
   }

@@ -1,11 +1,11 @@
 // The tabulated field (FieldMap) against the closed form it is built from.
 #include "magnetics/field_map.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <memory>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "core/error.h"
 #include "core/units.h"
@@ -102,7 +102,8 @@ TEST(FieldMap, TaylorTableIsMaxwellExactAndSelfConsistent) {
       e[b] = step;
       j.col(b) = (map.sample(x + e).B_T - map.sample(x - e).B_T) / (2 * step);
     }
-    EXPECT_LT((j - m.grad_B_T_per_m).norm(), 1e-5 * (m.grad_B_T_per_m.norm() + m.B_T.norm() / 1e-3));
+    EXPECT_LT((j - m.grad_B_T_per_m).norm(),
+              1e-5 * (m.grad_B_T_per_m.norm() + m.B_T.norm() / 1e-3));
   }
 }
 
@@ -122,9 +123,9 @@ TEST(FieldMap, BilinearTableMatchesClosedFormWithinStatedError) {
 TEST(FieldMap, OutsideGridAndNearMagnetsUsesClosedForm) {
   const NipScene s;
   const FieldMap map(s.src, s.grid(5e-5));
-  for (const Vec3& x : {Vec3(0, 0.0105, 0),                                      // 90 deg: off the grid
-                        Vec3(8.9e-3, 0.0, 0),                                    // 0.1 mm from N2
-                        Vec3(std::nan(""), 0, 0)}) {                             // NaN: no crash
+  for (const Vec3& x : {Vec3(0, 0.0105, 0),           // 90 deg: off the grid
+                        Vec3(8.9e-3, 0.0, 0),         // 0.1 mm from N2
+                        Vec3(std::nan(""), 0, 0)}) {  // NaN: no crash
     const FieldSample a = s.src->sample(x), b = map.sample(x);
     if (std::isnan(x.x())) continue;
     EXPECT_EQ(a.B_T, b.B_T);

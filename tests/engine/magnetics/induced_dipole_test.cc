@@ -1,11 +1,11 @@
 #include "magnetics/induced_dipole.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdio>
 #include <random>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "core/error.h"
 #include "core/units.h"
@@ -14,8 +14,8 @@
 namespace magbrush {
 namespace {
 
-constexpr double kRadius_m = 2.5e-5;   // carriers of 50 um diameter
-constexpr double kDensity = 5000.0;    // kg/m^3
+constexpr double kRadius_m = 2.5e-5;  // carriers of 50 um diameter
+constexpr double kDensity = 5000.0;   // kg/m^3
 constexpr double kField_T = 0.1;
 constexpr double kZeta3 = 1.2020569031595942;
 
@@ -33,8 +33,7 @@ struct Forces {
 
 Forces run(InducedDipoleModel& model, const ParticleStore& p, const Box& box,
            std::int64_t step = 0) {
-  Forces out{std::vector<Vec3>(p.size(), Vec3::Zero()),
-             std::vector<Vec3>(p.size(), Vec3::Zero())};
+  Forces out{std::vector<Vec3>(p.size(), Vec3::Zero()), std::vector<Vec3>(p.size(), Vec3::Zero())};
   ForceContext ctx{box, 1e-8, step, step * 1e-8, out.force, out.torque};
   model.compute(p, ctx);
   return out;
@@ -62,8 +61,7 @@ ParticleStore chain(int n, double r = kRadius_m) {
 
 // Random sequential addition of n non-overlapping spheres in a cube at volume fraction phi.
 ParticleStore random_cluster(int n, double phi, std::uint64_t seed) {
-  const double side =
-      kRadius_m * std::cbrt(n * 4.0 / 3.0 * kPi / phi);
+  const double side = kRadius_m * std::cbrt(n * 4.0 / 3.0 * kPi / phi);
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(0.0, side);
   ParticleStore p;
@@ -277,8 +275,8 @@ TEST(InducedDipole, HexMonolayerConvergesUnderFallbacksToLatticeSolution) {
       ASSERT_NEAR(mi.z(), m, 1e-8 * m) << c.label;
       ASSERT_NEAR(mi.head<2>().norm(), 0.0, 1e-8 * m) << c.label;
     }
-    std::printf("hex monolayer %s: %s, %d iterations, %lld divergences, damping %.3f\n",
-                c.label, model.stats().last_solver.c_str(), model.stats().last_iterations,
+    std::printf("hex monolayer %s: %s, %d iterations, %lld divergences, damping %.3f\n", c.label,
+                model.stats().last_solver.c_str(), model.stats().last_iterations,
                 static_cast<long long>(model.stats().divergences), model.stats().last_damping);
     EXPECT_EQ(model.stats().divergences, c.solver == DipoleSolver::kFixedPoint ? 1 : 0);
   }

@@ -1,9 +1,9 @@
 // Closed-form field of one magnet block (surface-charge model) against analytic answers.
 #include "magnetics/magnet_block.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 #include "core/units.h"
 #include "magnetics/magnet_assembly.h"
@@ -24,11 +24,12 @@ TEST(MagnetBlock, RectangleOnAxisMatchesTwoStripFormula) {
   const double w = 5e-3, h = 4e-3, br = 0.3;
   MagnetAssembly a({centred_rectangle(w, h, br)});
   for (double x : {2.5e-3, 3.2e-3, 5e-3, 2e-2}) {
-    const double expected = br / kPi * (std::atan(w / (2 * (x - h / 2))) - std::atan(w / (2 * (x + h / 2))));
+    const double expected =
+        br / kPi * (std::atan(w / (2 * (x - h / 2))) - std::atan(w / (2 * (x + h / 2))));
     const FieldSample s = a.sample(Vec3(x, 0, 0));
     EXPECT_NEAR(s.B_T.x(), expected, 1e-12 * br) << "x = " << x;  // same formula, rounding only
-    EXPECT_NEAR(s.B_T.y(), 0.0, 1e-14);                            // symmetric about the axis
-    EXPECT_EQ(s.B_T.z(), 0.0);                                     // 2D field
+    EXPECT_NEAR(s.B_T.y(), 0.0, 1e-14);                           // symmetric about the axis
+    EXPECT_EQ(s.B_T.z(), 0.0);                                    // 2D field
   }
 }
 
@@ -79,7 +80,8 @@ TEST(MagnetBlock, FarFieldOfWedgeIsLineDipoleWithinMultipoleBound) {
       const Vec2 x = c + r * rhat;
       const FieldSample s = asm_.sample(Vec3(x.x(), x.y(), 0));
       const double err = (Vec2(s.B_T.x(), s.B_T.y()) - dip).norm();
-      const double bound = kMu0_H_per_m / (2 * kPi) * total_charge * a * a / (r * r * r * (1 - a / r));
+      const double bound =
+          kMu0_H_per_m / (2 * kPi) * total_charge * a * a / (r * r * r * (1 - a / r));
       EXPECT_LE(err, bound);
       EXPECT_LT(bound, 0.2 * dip.norm());  // the bound is tight enough to mean something
     }
@@ -91,10 +93,16 @@ TEST(MagnetBlock, SplitBlockGivesSameFieldAsWhole) {
   // face, which cancel; the sum equals the whole block to rounding (1e-12 relative).
   const double w = 5e-3, h = 4e-3, br = 0.3;
   MagnetAssembly whole({centred_rectangle(w, h, br)});
-  MagnetAssembly across({MagnetBlock("a", {{-h / 2, -w / 2}, {0, -w / 2}, {0, w / 2}, {-h / 2, w / 2}}, Vec2(1, 0), br),
-                         MagnetBlock("b", {{0, -w / 2}, {h / 2, -w / 2}, {h / 2, w / 2}, {0, w / 2}}, Vec2(1, 0), br)});
-  MagnetAssembly along({MagnetBlock("a", {{-h / 2, -w / 2}, {h / 2, -w / 2}, {h / 2, 0}, {-h / 2, 0}}, Vec2(1, 0), br),
-                        MagnetBlock("b", {{-h / 2, 0}, {h / 2, 0}, {h / 2, w / 2}, {-h / 2, w / 2}}, Vec2(1, 0), br)});
+  MagnetAssembly across(
+      {MagnetBlock("a", {{-h / 2, -w / 2}, {0, -w / 2}, {0, w / 2}, {-h / 2, w / 2}}, Vec2(1, 0),
+                   br),
+       MagnetBlock("b", {{0, -w / 2}, {h / 2, -w / 2}, {h / 2, w / 2}, {0, w / 2}}, Vec2(1, 0),
+                   br)});
+  MagnetAssembly along(
+      {MagnetBlock("a", {{-h / 2, -w / 2}, {h / 2, -w / 2}, {h / 2, 0}, {-h / 2, 0}}, Vec2(1, 0),
+                   br),
+       MagnetBlock("b", {{-h / 2, 0}, {h / 2, 0}, {h / 2, w / 2}, {-h / 2, w / 2}}, Vec2(1, 0),
+                   br)});
   for (const Vec3& x : {Vec3(4e-3, 1e-3, 0), Vec3(-3e-3, -5e-3, 0), Vec3(1e-3, 4e-3, 0)}) {
     const FieldSample s = whole.sample(x);
     for (const MagnetAssembly* parts : {&across, &along}) {
@@ -108,9 +116,12 @@ TEST(MagnetBlock, SplitBlockGivesSameFieldAsWhole) {
 TEST(MagnetBlock, FieldScalesWithRemanenceAndFlipsWithPolarity) {
   // The field is linear in M: twice B_r doubles it, reversing M reverses it (exact up to the
   // rounding of the scaling, 1e-15 relative).
-  const MagnetBlock n = MagnetBlock::on_roll("n", Vec2::Zero(), 0.2, 8.8e-3, 5e-3, 4e-3, true, 0.3, true);
-  const MagnetBlock n2 = MagnetBlock::on_roll("n", Vec2::Zero(), 0.2, 8.8e-3, 5e-3, 4e-3, true, 0.6, true);
-  const MagnetBlock s = MagnetBlock::on_roll("s", Vec2::Zero(), 0.2, 8.8e-3, 5e-3, 4e-3, true, 0.3, false);
+  const MagnetBlock n =
+      MagnetBlock::on_roll("n", Vec2::Zero(), 0.2, 8.8e-3, 5e-3, 4e-3, true, 0.3, true);
+  const MagnetBlock n2 =
+      MagnetBlock::on_roll("n", Vec2::Zero(), 0.2, 8.8e-3, 5e-3, 4e-3, true, 0.6, true);
+  const MagnetBlock s =
+      MagnetBlock::on_roll("s", Vec2::Zero(), 0.2, 8.8e-3, 5e-3, 4e-3, true, 0.3, false);
   const Vec3 x(1.0e-2, 2.5e-3, 0);
   const Vec3 b = MagnetAssembly({n}).sample(x).B_T;
   EXPECT_LT((MagnetAssembly({n2}).sample(x).B_T - 2 * b).norm(), 1e-14 * b.norm());
@@ -118,7 +129,8 @@ TEST(MagnetBlock, FieldScalesWithRemanenceAndFlipsWithPolarity) {
 }
 
 TEST(MagnetBlock, OnRollPutsOuterFaceAtRadiusAndNorthOutwards) {
-  const MagnetBlock b = MagnetBlock::on_roll("N2", Vec2::Zero(), 0.0, 8.8e-3, 4.5e-3, 4e-3, false, 0.3, true);
+  const MagnetBlock b =
+      MagnetBlock::on_roll("N2", Vec2::Zero(), 0.0, 8.8e-3, 4.5e-3, 4e-3, false, 0.3, true);
   EXPECT_NEAR(b.area_m2(), 4.5e-3 * 4e-3, 1e-18);
   EXPECT_TRUE(b.contains(Vec2(8.7e-3, 2.2e-3)));
   EXPECT_FALSE(b.contains(Vec2(8.9e-3, 0)));
@@ -127,7 +139,8 @@ TEST(MagnetBlock, OnRollPutsOuterFaceAtRadiusAndNorthOutwards) {
   // The flux leaves an N face: B_x > 0 just outside it.
   EXPECT_GT(MagnetAssembly({b}).sample(Vec3(1e-2, 0, 0)).B_T.x(), 0.0);
   // Wedge: the side faces lie on radial lines, so its inner face is narrower by r_in / r_out.
-  const MagnetBlock w = MagnetBlock::on_roll("w", Vec2::Zero(), 0.0, 8.8e-3, 5e-3, 4e-3, true, 0.3, true);
+  const MagnetBlock w =
+      MagnetBlock::on_roll("w", Vec2::Zero(), 0.0, 8.8e-3, 5e-3, 4e-3, true, 0.3, true);
   EXPECT_NEAR((w.vertices_m()[3] - w.vertices_m()[0]).norm(), 5e-3 * 4.8 / 8.8, 1e-15);
 }
 

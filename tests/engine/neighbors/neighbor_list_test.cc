@@ -1,10 +1,10 @@
 #include "neighbors/neighbor_list.h"
 
+#include <gtest/gtest.h>
+
 #include <random>
 #include <set>
 #include <utility>
-
-#include <gtest/gtest.h>
 
 #include "core/error.h"
 

@@ -1,6 +1,7 @@
 #include "render/heat_map.h"
 
 #include <cairo.h>
+#include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdint>
@@ -8,8 +9,6 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
-
-#include <gtest/gtest.h>
 
 #include "core/error.h"
 
@@ -37,7 +36,8 @@ HeatMapPanel ramp_panel() {
 
 Rgb pixel(cairo_surface_t* s, int x, int y) {
   const unsigned char* d = cairo_image_surface_get_data(s);
-  const auto v = *reinterpret_cast<const std::uint32_t*>(d + y * cairo_image_surface_get_stride(s) + 4 * x);
+  const auto v =
+      *reinterpret_cast<const std::uint32_t*>(d + y * cairo_image_surface_get_stride(s) + 4 * x);
   return {((v >> 16) & 0xff) / 255.0, ((v >> 8) & 0xff) / 255.0, (v & 0xff) / 255.0};
 }
 
@@ -78,7 +78,8 @@ TEST(HeatMap, SvgWithOverlaysTwoPanelsAndNaNIsWritten) {
   b.grid.values[5] = std::nan("");
   b.contour_levels = {0.5};
   b.circles.push_back({{5e-4, 5e-4}, 3e-4});
-  b.polygons.push_back({{{1e-4, 1e-4}, {2e-4, 1e-4}, {2e-4, 2e-4}}, {0, 0, 0, 1}, Rgba{1, 0, 0, 0.5}, 1.0, "N"});
+  b.polygons.push_back(
+      {{{1e-4, 1e-4}, {2e-4, 1e-4}, {2e-4, 2e-4}}, {0, 0, 0, 1}, Rgba{1, 0, 0, 0.5}, 1.0, "N"});
   b.arrows.push_back({{5e-4, 5e-4}, {1e-4, 0}});
   b.labels.push_back({{5e-4, 8e-4}, "label"});
   FigureStyle st;
