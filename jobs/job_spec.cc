@@ -92,6 +92,14 @@ struct Field {
   // A check across fields, run once this field is read (given or not): sees the object S,
   // whose earlier fields are read, and this field's pointer.
   std::function<void(const S&, const std::string&)> check;
+  // A field added after results were first cached: left out of the spec hash while it holds
+  // its default, so that the cache keys of earlier results stay (spec_hash_form()). Fields of
+  // sections only (not of array items).
+  bool hash_omits_default = false;
+  // Sections: collect the pointers and defaults of such fields below them.
+  std::function<void(const std::string&, const S& defaults,
+                     std::vector<std::pair<std::string, json>>&)>
+      nested_hash_omitted;
 };
 
 template <class S>
@@ -100,6 +108,13 @@ using Table = std::vector<Field<S>>;
 template <class S>
 Field<S> required(Field<S> f) {
   f.required = true;
+  return f;
+}
+
+// Marks a field added after results were first cached (see Field::hash_omits_default).
+template <class S>
+Field<S> added_after_cache(Field<S> f) {
+  f.hash_omits_default = true;
   return f;
 }
 
@@ -342,6 +357,16 @@ void reference_table(const Table<S>& table, const std::string& path, const std::
   }
 }
 
+// The pointers below `path` of the fields marked added_after_cache, with their defaults.
+template <class S>
+void hash_omitted_fields(const Table<S>& table, const std::string& path, const S& defaults,
+                         std::vector<std::pair<std::string, json>>& out) {
+  for (const auto& f : table) {
+    if (f.hash_omits_default) out.emplace_back(path + "/" + f.key, f.write(defaults));
+    if (f.nested_hash_omitted) f.nested_hash_omitted(path + "/" + f.key, defaults, out);
+  }
+}
+
 // A nested object: member m of S, read into (so its defaults are those of S's defaults).
 template <class S, class T>
 Field<S> section(std::string key, T S::*m, const Table<T>& (*table)(), std::string doc) {
@@ -355,6 +380,10 @@ Field<S> section(std::string key, T S::*m, const Table<T>& (*table)(), std::stri
   f.schema = [=](const S& d) { return schema_table(table(), doc, d.*m); };
   f.nested_reference = [=](const std::string& path, const S& d, std::string& out) {
     reference_table(table(), path, doc, d.*m, out);
+  };
+  f.nested_hash_omitted = [=](const std::string& path, const S& d,
+                              std::vector<std::pair<std::string, json>>& out) {
+    hash_omitted_fields(table(), path, d.*m, out);
   };
   return f;
 }
@@ -550,6 +579,14 @@ const Table<RunSpec>& run_table() {
       number("warmup_s", &S::warmup_s, closed(0, 100), "s",
              "Time after the initial fill before statistics are taken; below duration_s."),
       number("dt_s", &S::dt_s, above(0, 1e-3), "s", "Time step (paper: 1e-8 s)."),
+      added_after_cache(choice(
+          "stability_check", &S::stability_check,
+          {{StabilityCheck::kRefuse, "refuse"}, {StabilityCheck::kMonitor, "monitor"}},
+          "A dt_s above the engine's critical-step estimate (eqs 5-8, docs/engine.md): "
+          "`refuse` stops before the run with both numbers; `monitor` (an explicit override) "
+          "runs, records the refusal as a warning with the estimate in the result "
+          "(parameters/engine, summary `stability_warning`) and relies on the run-time "
+          "stability monitor to stop the run when it goes unstable (docs/accuracy.md).")),
       integer("seed", &S::seed, 0, kMaxSafeInteger, "",
               "Random seed (initial fill, size distribution, supply); same seed and threads "
               "give bit-identical results."),
@@ -965,6 +1002,20 @@ json to_json(const JobSpec& spec) { return write_table(job_table(), spec); }
 json to_json(const MagnetConfig& magnets) { return write_table(magnets_table(), magnets); }
 
 json canonical_job_spec(const json& spec) { return to_json(parse_job_spec(spec)); }
+
+json spec_hash_form(const json& canonical_spec) {
+  static const std::vector<std::pair<std::string, json>> omitted = [] {
+    std::vector<std::pair<std::string, json>> out;
+    hash_omitted_fields(job_table(), "", JobSpec{}, out);
+    return out;
+  }();
+  json out = canonical_spec;
+  for (const auto& [pointer, default_value] : omitted) {
+    const json::json_pointer p(pointer);
+    if (out.contains(p) && out.at(p) == default_value) out.at(p.parent_pointer()).erase(p.back());
+  }
+  return out;
+}
 
 json job_spec_schema() {
   json j = schema_table(job_table(),

@@ -97,11 +97,20 @@ struct ElectricSpec {
   std::int64_t max_iterations = 20000;
 };
 
+// /run/stability_check: what a time step above the engine's critical-step estimate
+// (sim/simulation.h) does.
+enum class StabilityCheck {
+  kRefuse,   // refused before the run, naming /run/dt_s and both steps (the default)
+  kMonitor,  // explicit, recorded override: the run starts with a warning in its result, and
+             // the run-time stability monitor stops it when it goes unstable
+};
+
 // /run: time stepping and execution.
 struct RunSpec {
   double duration_s = 0.05;  // simulated time, warm-up included (paper: 5e6 x 1e-8 s)
   double warmup_s = 0.01;    // statistics start after this time
   double dt_s = 1.0e-8;
+  StabilityCheck stability_check = StabilityCheck::kRefuse;
   std::int64_t seed = 1;
   std::int64_t threads = 1;
   std::int64_t monitor_every = 1000;  // steps between stability checks
@@ -174,6 +183,13 @@ NipElectricOptions nip_electric_options(const JobSpec& spec);
 
 // The field-map rectangle of /outputs/field_map (magnetics/field_map.h).
 FieldMapGrid field_map_grid(const FieldMapSpec& field_map);
+
+// The form of a canonical spec that its hash (the cache key, jobs/spec_hash.h) is taken of:
+// `canonical_spec` without the fields added after results were first cached that hold their
+// default (marked in the field tables; today /run/stability_check). A spec that leaves such a
+// field at its default keeps the hash it had before the field existed; one that sets it gets a
+// hash of its own. Keys absent from `canonical_spec` are left absent (any JSON is accepted).
+nlohmann::json spec_hash_form(const nlohmann::json& canonical_spec);
 
 // The JSON Schema (2020-12) of a job spec, generated from the field tables.
 nlohmann::json job_spec_schema();

@@ -73,6 +73,10 @@ NipScene::NipScene(const JobSpec& spec)
   s.threads = static_cast<int>(spec_.run.threads);
   s.stability.check_every = spec_.run.monitor_every;
   s.stability.max_overlap_ratio = spec_.run.max_overlap_ratio;
+  s.stability.max_interval_s = spec_.outputs.observables_interval_s;  // every row is checked
+  s.enforce_critical_time_step = spec_.run.stability_check == StabilityCheck::kRefuse;
+  s.dt_pointer = "/run/dt_s";
+  s.refusal_override_hint = "or set /run/stability_check to \"monitor\" to run past the estimate";
   sim_ = std::make_unique<Simulation>(ParticleStore{}, box, s);
   fill();
 

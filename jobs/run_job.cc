@@ -249,6 +249,7 @@ nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& 
       }
     }
     const double loop_s = wall_seconds() - loop0;
+    sim.check_stability();  // the last state too, before a result is written from it
 
     nlohmann::json summary;
     add_average(summary, "carriers_in_nip", nip_series);
@@ -289,6 +290,8 @@ nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& 
     summary["resumed_from_step"] = first_step;  // 0: not resumed
     summary["simulated_time_s"] = sim.time_s();
     summary["critical_time_step_s"] = sim.critical_time_step();
+    // /run/stability_check "monitor" let a dt above the estimate run: say so in the result.
+    if (!sim.time_step_warning().empty()) summary["stability_warning"] = sim.time_step_warning();
     summary["wall_time_s"] = wall_seconds() - wall0;
     summary["steps_per_s"] = static_cast<double>(total - first_step) / loop_s;
     if (scene.dipoles()) {
@@ -300,6 +303,8 @@ nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& 
     for (const auto& t : sim.timings()) timings[t.model + "_s"] = t.seconds;
     writer.write_engine({{"threads", spec.run.threads}, {"dt_s", dt},
                          {"critical_time_step_s", sim.critical_time_step()},
+                         {"stability_check", to_json(spec)["run"]["stability_check"]},
+                         {"stability_warning", sim.time_step_warning()},
                          {"contact_skin_m", 0.04 * spec.carriers.max_diameter_m()}},
                         timings);
     if (progress) {

@@ -1,6 +1,7 @@
 #include "jobs/spec_hash.h"
 
 #include "core/build_info.h"
+#include "jobs/job_spec.h"
 #include "jobs/sha256.h"
 
 namespace magbrush {
@@ -38,7 +39,8 @@ std::string canonical_dump(const nlohmann::json& value) {
 }
 
 std::string spec_hash(const nlohmann::json& canonical_spec, const std::string& engine_version) {
-  return sha256_hex(canonical_dump(canonical_spec) + "\nmagbrush " + engine_version);
+  return sha256_hex(canonical_dump(spec_hash_form(canonical_spec)) + "\nmagbrush " +
+                    engine_version);
 }
 
 std::string spec_hash(const nlohmann::json& canonical_spec) {

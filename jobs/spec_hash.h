@@ -9,16 +9,17 @@
 //   - strings as UTF-8 with only the escapes JSON requires.
 #pragma once
 
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 namespace magbrush {
 
 // The canonical compact text of `value` (see above).
 std::string canonical_dump(const nlohmann::json& value);
 
-// SHA-256 (hex) of canonical_dump(canonical_spec) + "\n" + "magbrush " + engine_version.
+// SHA-256 (hex) of canonical_dump(spec_hash_form(canonical_spec)) + "\n" + "magbrush " +
+// engine_version. spec_hash_form (jobs/job_spec.h) drops the fields added after results were
+// first cached while they hold their default, so a new defaulted field keeps the old keys.
 // REQUIRES: canonical_spec came from canonical_job_spec().
 std::string spec_hash(const nlohmann::json& canonical_spec, const std::string& engine_version);
 

@@ -1,5 +1,6 @@
 #include "diagnostics/stability_monitor.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -36,12 +37,26 @@ StabilityMonitor::StabilityMonitor(const StabilitySettings& s) : s_(s) {
   require_range("stability energy_jump_factor", s.energy_jump_factor, 1.0, 1e300);
   require_range("stability energy_floor_speed_m_per_s", s.energy_floor_speed_m_per_s, 0.0, 1e10);
   require_range("stability domain_margin_m", s.domain_margin_m, 0.0, 1e10);
+  require_range("stability max_interval_s", s.max_interval_s, 0.0, 1e10);
+}
+
+std::int64_t StabilityMonitor::interval_steps(double dt_s) const {
+  if (!(s_.max_interval_s > 0.0)) return s_.check_every;
+  const double cap = std::max(1.0, std::floor(s_.max_interval_s / dt_s * (1.0 + 1e-9)));
+  return cap < static_cast<double>(s_.check_every) ? static_cast<std::int64_t>(cap)
+                                                   : s_.check_every;
 }
 
 void StabilityMonitor::check(const ParticleStore& p, const Box& box,
                              const std::vector<const ForceModel*>& models, std::int64_t step,
                              double dt_s, double critical_dt_s) {
-  if (step % s_.check_every != 0) return;
+  if (step % interval_steps(dt_s) != 0) return;
+  check_now(p, box, models, step, dt_s, critical_dt_s);
+}
+
+void StabilityMonitor::check_now(const ParticleStore& p, const Box& box,
+                                 const std::vector<const ForceModel*>& models, std::int64_t step,
+                                 double dt_s, double critical_dt_s) {
   const std::size_t n = p.size();
   auto fail = [&](Code code, const std::string& what, std::size_t i, const std::string& model) {
     throw Error(code, what + advice(dt_s, critical_dt_s),
@@ -49,7 +64,9 @@ void StabilityMonitor::check(const ParticleStore& p, const Box& box,
   };
   double ke = 0.0, mass = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
-    const auto finite = [](const Vec3& v) { return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z()); };
+    const auto finite = [](const Vec3& v) {
+      return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z());
+    };
     if (!finite(p.position[i])) fail(Code::kNonFinite, "position is not finite", i, "integrator");
     if (!finite(p.velocity[i])) fail(Code::kNonFinite, "velocity is not finite", i, "integrator");
     if (!finite(p.angular_velocity[i]))

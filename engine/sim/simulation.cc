@@ -28,14 +28,22 @@ double Simulation::critical_time_step() const {
 void Simulation::setup() {
   omp_set_num_threads(settings_.threads);
   critical_dt_s_ = critical_time_step();
-  if (settings_.enforce_critical_time_step && settings_.dt_s > critical_dt_s_) {
+  time_step_warning_.clear();
+  if (settings_.dt_s > critical_dt_s_) {
     std::ostringstream s;
     s.precision(4);
     s << "dt_s = " << settings_.dt_s << " s exceeds the estimated critical time step "
-      << critical_dt_s_ << " s of explicit integration (stiffest contact); use dt_s <= "
-      << suggested_time_step(settings_.dt_s, critical_dt_s_) << " s";
-    throw Error(Code::kInvalidInput, s.str(), Where{.model = "integrator"});
+      << critical_dt_s_ << " s of explicit integration (stiffest contact)";
+    if (!settings_.enforce_critical_time_step) {
+      time_step_warning_ = s.str() + "; running past the estimate under the stability monitor";
+    } else {
+      s << "; use dt_s <= " << suggested_time_step(settings_.dt_s, critical_dt_s_) << " s";
+      if (!settings_.refusal_override_hint.empty()) s << ", " << settings_.refusal_override_hint;
+      throw Error(Code::kInvalidInput, s.str(),
+                  Where{.model = "integrator", .pointer = settings_.dt_pointer});
+    }
   }
+  check_interval_steps_ = monitor_.interval_steps(settings_.dt_s);
   // Uniform body accelerations (gravity) are applied by the integrator's pass.
   body_accel_m_per_s2_.setZero();
   folded_.assign(models_.size(), 0);
@@ -83,12 +91,15 @@ void Simulation::step() {
   time_s_ = static_cast<double>(step_) * dt;
   compute_forces();
   kick_pending_ = true;  // the closing half kick, done by the next step's pass or settle()
+  if (step_ % check_interval_steps_ == 0) check_stability();
+}
+
+void Simulation::check_stability() {
+  if (!set_up_) throw Error(Code::kInternal, "Simulation::check_stability() before setup()");
+  settle();
   std::vector<const ForceModel*> models;
-  if (step_ % settings_.stability.check_every == 0) {
-    settle();
-    for (const auto& m : models_) models.push_back(m.get());
-    monitor_.check(particles_, box_, models, step_, dt, critical_dt_s_);
-  }
+  for (const auto& m : models_) models.push_back(m.get());
+  monitor_.check_now(particles_, box_, models, step_, settings_.dt_s, critical_dt_s_);
 }
 
 void Simulation::run(std::int64_t steps) {

@@ -7,11 +7,11 @@
 //   sim.run(steps);  // throws Error when the run goes unstable: no silent garbage
 //
 // One step: half kick + drift, forces from every model in the order added, half kick, then
-// the monitor's checks every `check_every` steps. The closing half kick is deferred: when the
-// next step follows directly, its pass does both half kicks (the same forces, the same
-// operations in the same order, so the same bits) and one pass over the particles is saved;
-// anything that looks at the particles from outside (particles(), kinetic_energy_J(), the
-// monitor) first completes it. Models with a uniform acceleration (gravity)
+// the monitor's checks every `check_every` steps (at most `max_interval_s` of simulated time). The
+// closing half kick is deferred: when the next step follows directly, its pass does both half kicks
+// (the same forces, the same operations in the same order, so the same bits) and one pass over the
+// particles is saved; anything that looks at the particles from outside (particles(),
+// kinetic_energy_J(), the monitor) first completes it. Models with a uniform acceleration (gravity)
 // are not called: the drift pass starts the forces at m a (ForceModel::uniform_acceleration). The
 // OpenMP thread count is set by `threads`; results are bit-identical for the same input and thread
 // count.
@@ -31,9 +31,14 @@ namespace magbrush {
 struct SimulationSettings {
   double dt_s = 1e-8;  // paper: 1e-8 s
   int threads = 1;
-  // Refuse to start when dt exceeds the estimated critical time step (turn off only to
-  // demonstrate the failure the monitor then catches).
+  // Refuse to start when dt exceeds the estimated critical time step. Off: an explicit
+  // override; setup() then records the refusal as time_step_warning() and the run relies on the
+  // stability monitor to stop it when it goes unstable.
   bool enforce_critical_time_step = true;
+  // How the refusal names the time step: Where::pointer of its Error (a job's "/run/dt_s"), and
+  // a sentence appended to its message saying how to override it; both may be empty.
+  std::string dt_pointer;
+  std::string refusal_override_hint;
   StabilitySettings stability;
 };
 
@@ -60,11 +65,23 @@ class Simulation {
   double critical_time_step() const;
 
   // Validates the time step and computes the forces of the initial state. Call once before
-  // step()/run(); add_model after setup is not allowed.
+  // step()/run(); add_model after setup is not allowed. A dt above critical_time_step() throws
+  // Error(kInvalidInput) with both numbers, unless enforce_critical_time_step is off: then the
+  // same text is kept as time_step_warning().
   void setup();
+
+  // The refusal that enforce_critical_time_step = false overrode ("" if dt is within the
+  // estimate), set by setup().
+  const std::string& time_step_warning() const { return time_step_warning_; }
 
   void step();
   void run(std::int64_t steps);
+  // Runs the stability monitor's checks on the current state now (step() runs them every
+  // StabilityMonitor::interval_steps(dt) steps); throws Error as they do. A driver calls it on
+  // the last state of a run before writing a result from it.
+  void check_stability();
+  // Steps between the monitor's checks at this dt (set by setup()).
+  std::int64_t check_interval_steps() const { return check_interval_steps_; }
 
   // The particles at the end of the last step (completes a deferred half kick).
   ParticleStore& particles() {
@@ -105,6 +122,8 @@ class Simulation {
   std::vector<ModelTiming> timings_;
   StabilityMonitor monitor_;
   double critical_dt_s_ = 0.0;
+  std::string time_step_warning_;
+  std::int64_t check_interval_steps_ = 1;
   std::int64_t step_ = 0;
   double time_s_ = 0.0;
   bool set_up_ = false;

@@ -1,5 +1,6 @@
 // The /magnets and /dipoles sections of a job spec: defaults, canonical form, and errors at
-// the offending field (the engine's magnet checks mapped to their pointers).
+// the offending field (the engine's magnet checks mapped to their pointers); /run's
+// stability_check and the cache keys of specs that leave new fields at their defaults.
 #include <gtest/gtest.h>
 
 #include <fstream>
@@ -205,6 +206,44 @@ TEST(JobSpecHash, CanonicalFormsOfExamplesKeepTheirHashes) {
     std::ifstream in(std::string(MAGBRUSH_SOURCE_DIR) + "/" + file);
     EXPECT_EQ(spec_hash(canonical_job_spec(json::parse(in)), "0"), hash);
   }
+}
+
+// /run/stability_check: "refuse" (the default) or "monitor"; anything else is refused at its
+// pointer with the allowed values.
+TEST(RunSection, StabilityCheckDefaultsToRefuseAndReadsMonitor) {
+  EXPECT_EQ(parse_job_spec(json::object()).run.stability_check, StabilityCheck::kRefuse);
+  EXPECT_EQ(to_json(parse_job_spec(json::object()))["run"]["stability_check"], "refuse");
+  const json monitor = {{"run", {{"stability_check", "monitor"}}}};
+  EXPECT_EQ(parse_job_spec(monitor).run.stability_check, StabilityCheck::kMonitor);
+  EXPECT_EQ(canonical_job_spec(monitor)["run"]["stability_check"], "monitor");
+  const Error e = error_of({{"run", {{"stability_check", "warn"}}}});
+  EXPECT_EQ(e.where().pointer, "/run/stability_check");
+  EXPECT_NE(e.message().find("\"refuse\", \"monitor\""), std::string::npos) << e.what();
+  EXPECT_NE(e.message().find("\"warn\""), std::string::npos) << e.what();
+}
+
+// The canonical form gains the new field with its default, but the hash (the cache key) leaves
+// it out while it holds the default: a canonical spec written before the field existed (the
+// field removed) and the same spec now hash alike; "monitor" is another job, with its own key.
+TEST(JobSpecHash, NewDefaultedFieldKeepsTheCacheKeys) {
+  std::ifstream in(std::string(MAGBRUSH_SOURCE_DIR) + "/schemas/examples/small.json");
+  const json spec = json::parse(in);
+  const json now = canonical_job_spec(spec);
+  ASSERT_TRUE(now["run"].contains("stability_check"));
+  json before = now;
+  before["run"].erase("stability_check");
+  EXPECT_EQ(spec_hash(now, "0"), spec_hash(before, "0"));
+  EXPECT_EQ(spec_hash_form(now), before);
+
+  json refuse = spec, monitor = spec;
+  refuse["run"]["stability_check"] = "refuse";
+  monitor["run"]["stability_check"] = "monitor";
+  EXPECT_EQ(spec_hash(canonical_job_spec(refuse), "0"), spec_hash(now, "0"));
+  EXPECT_NE(spec_hash(canonical_job_spec(monitor), "0"), spec_hash(now, "0"));
+  EXPECT_EQ(spec_hash_form(canonical_job_spec(monitor))["run"]["stability_check"], "monitor");
+  // Any JSON is accepted: a spec without the section is left as it is.
+  EXPECT_EQ(spec_hash_form(json::object()), json::object());
+  EXPECT_EQ(spec_hash_form(json{{"run", 1}}), (json{{"run", 1}}));
 }
 
 }  // namespace
