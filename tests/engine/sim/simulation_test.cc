@@ -1,9 +1,9 @@
 #include "sim/simulation.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "core/error.h"
 #include "core/units.h"
@@ -73,7 +73,8 @@ TEST(Simulation, EnergyConservedWithoutDampingOver1e5Steps) {
   Simulation sim(std::move(p), periodic_cube(per_axis * spacing), s);
   sim.add(std::make_unique<ParticleContacts<LinearContact>>(LinearContact(lp), kNoVdw, 5e-6));
   sim.setup();
-  const double e0 = sim.kinetic_energy_J() + spring_energy(sim.particles(), sim.box(), lp.k_n_N_per_m);
+  const double e0 =
+      sim.kinetic_energy_J() + spring_energy(sim.particles(), sim.box(), lp.k_n_N_per_m);
   double worst = 0.0;
   int collisions_seen = 0;
   for (int k = 0; k < 100; ++k) {
@@ -126,8 +127,8 @@ TEST(Simulation, CollisionAcrossPeriodicBoundaryEqualsInteriorCollision) {
     SimulationSettings s;
     s.dt_s = 1e-8;
     Simulation sim(std::move(p), box, s);
-    sim.add(std::make_unique<ParticleContacts<VoigtContact>>(VoigtContact(VoigtMaterial{}),
-                                                             kNoVdw, 2e-6));
+    sim.add(std::make_unique<ParticleContacts<VoigtContact>>(VoigtContact(VoigtMaterial{}), kNoVdw,
+                                                             2e-6));
     sim.setup();
     sim.run(4000);
     return std::make_pair(sim.particles().velocity[0].z(), sim.particles().velocity[1].z());
@@ -212,8 +213,8 @@ TEST(Simulation, RefusesTimeStepAboveCritical) {
 }
 
 // Forced past its stable step, explicit integration blows up; the monitor stops the run with
-// a run error (overlap, energy, non-finite, or the chain exploding out of the domain) that names the step, a particle, the critical
-// time step and a suggested one.
+// a run error (overlap, energy, non-finite, or the chain exploding out of the domain) that names
+// the step, a particle, the critical time step and a suggested one.
 TEST(Simulation, MonitorStopsRunBeyondStableTimeStep) {
   ParticleStore p;
   for (int i = 0; i < 6; ++i) p.add(Vec3(i * 49e-6, 0, 0), kR, 5000.0);  // compressed chain
@@ -241,6 +242,81 @@ TEST(Simulation, MonitorStopsRunBeyondStableTimeStep) {
     const std::string what = e.what();
     EXPECT_NE(what.find("critical time step"), std::string::npos) << what;
     EXPECT_NE(what.find("try dt_s"), std::string::npos) << what;
+  }
+}
+
+// The override: with enforce_critical_time_step off, a dt above the estimate starts, and the
+// refusal it overrode is kept with both numbers; with it on, the refusal names the pointer and
+// the override the caller gave.
+TEST(Simulation, OverriddenRefusalIsKeptAsWarningAndRefusalNamesItsField) {
+  ParticleStore p = random_gas(2, 52e-6, 0.1, 1);
+  SimulationSettings s;
+  s.dt_s = 1e-5;
+  s.enforce_critical_time_step = false;
+  Simulation over(ParticleStore(p), periodic_cube(104e-6 * 2), s);
+  over.add(std::make_unique<ParticleContacts<LinearContact>>(LinearContact({}), kNoVdw, 1e-6));
+  over.setup();
+  EXPECT_NE(
+      over.time_step_warning().find("dt_s = 1e-05 s exceeds the estimated critical time step"),
+      std::string::npos)
+      << over.time_step_warning();
+  s.enforce_critical_time_step = true;
+  s.dt_pointer = "/run/dt_s";
+  s.refusal_override_hint = "or override";
+  Simulation refused(std::move(p), periodic_cube(104e-6 * 2), s);
+  refused.add(std::make_unique<ParticleContacts<LinearContact>>(LinearContact({}), kNoVdw, 1e-6));
+  try {
+    refused.setup();
+    FAIL() << "expected the time step to be refused";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.where().pointer, "/run/dt_s");
+    EXPECT_NE(e.message().find("use dt_s <= "), std::string::npos) << e.what();
+    EXPECT_NE(e.message().find(", or override"), std::string::npos) << e.what();
+  }
+  // Within the estimate: no warning.
+  SimulationSettings fine;
+  fine.enforce_critical_time_step = false;
+  Simulation ok(random_gas(2, 52e-6, 0.1, 1), periodic_cube(104e-6 * 2), fine);
+  ok.add(std::make_unique<ParticleContacts<LinearContact>>(LinearContact({}), kNoVdw, 1e-6));
+  ok.setup();
+  EXPECT_TRUE(ok.time_step_warning().empty());
+}
+
+// check_every steps, capped by max_interval_s of simulated time (at least one step).
+TEST(StabilityMonitor, CheckIntervalIsCappedInSimulatedTime) {
+  StabilitySettings s;
+  s.check_every = 1000;
+  EXPECT_EQ(StabilityMonitor(s).interval_steps(2e-6), 1000);  // no cap
+  s.max_interval_s = 1e-5;
+  const StabilityMonitor m(s);
+  EXPECT_EQ(m.interval_steps(1e-8), 1000);  // the paper's dt: 1000 steps are 1e-5 s
+  EXPECT_EQ(m.interval_steps(5e-8), 200);
+  EXPECT_EQ(m.interval_steps(3e-7), 33);
+  EXPECT_EQ(m.interval_steps(2e-6), 5);
+  EXPECT_EQ(m.interval_steps(1e-4), 1);
+}
+
+// A state that went bad after the last periodic check is caught by the final check a driver
+// runs before writing a result.
+TEST(Simulation, FinalCheckCatchesWhatHappenedSinceTheLastPeriodicCheck) {
+  ParticleStore p;
+  p.add(Vec3(0, 0, 0), kR, 5000.0);
+  p.velocity[0] = Vec3(0, 10.05, 0);
+  Box box;
+  box.lo = Vec3(-1e-3, -1e-3, -1e-3);
+  box.hi = Vec3(1e-3, 1e-3, 1e-3);
+  SimulationSettings s;
+  s.dt_s = 1e-6;
+  s.stability.check_every = 1000;
+  Simulation sim(std::move(p), box, s);
+  sim.setup();
+  sim.run(150);  // out of the box after 100 steps, no periodic check yet
+  try {
+    sim.check_stability();
+    FAIL() << "the particle is outside the box";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), Code::kLeftDomain);
+    EXPECT_EQ(e.where().step, 150);
   }
 }
 
@@ -360,9 +436,9 @@ TEST(Simulation, ContactOnlyTwoThreadsBitIdenticalAndAgreeWithOneThread) {
     box.hi.y() = 6 * 51e-6 + 1e-4;
     Simulation sim(std::move(p), box, s);
     sim.add(std::make_unique<ParticleContacts<LinearContact>>(LinearContact({}), kNoVdw, 1e-6));
-    std::vector<Wall> walls{{"floor", PlaneWall{.point_m = Vec3(0, 0, 0)}},
-                            {"ceiling", PlaneWall{.point_m = Vec3(0, 6 * 51e-6, 0),
-                                                  .normal = -Vec3::UnitY()}}};
+    std::vector<Wall> walls{
+        {"floor", PlaneWall{.point_m = Vec3(0, 0, 0)}},
+        {"ceiling", PlaneWall{.point_m = Vec3(0, 6 * 51e-6, 0), .normal = -Vec3::UnitY()}}};
     sim.add(std::make_unique<WallContacts<LinearContact>>(LinearContact({}), kNoVdw, walls));
     sim.add(std::make_unique<Gravity>(Vec3(0, -9.81, 0)));
     sim.setup();
