@@ -1,6 +1,6 @@
 // `magbrush field SPEC.json -o FIELD.h5 [--csv FILE] [--png FILE] [--svg FILE] [--no-counter]`:
 // the magnets' static field on the spec's field-map grid (/outputs/field_map, around the nip),
-// written to HDF5 (layout: engine/magnetics/field_grid.h) and optionally as CSV and pictures.
+// written to HDF5 (layout: engine/io/field_grid_writer.h) and optionally as CSV and pictures.
 // With the counter magnet installed (and no --no-counter) both configurations are written:
 // /fields/magnetic (the spec's magnets) and /fields/magnetic_without_counter, and the picture
 // has two panels, without and with the counter magnet, on one colour scale.
@@ -10,16 +10,18 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
-#include <sstream>
-
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "command_registry.h"
 #include "core/error.h"
 #include "core/units.h"
 #include "io/hdf5_file.h"
 #include "jobs/job_spec.h"
-#include "magnetics/field_grid.h"
+#include "io/field_grid_writer.h"
+#include "jobs/json_input.h"
+#include "render/field_picture.h"
+#include "scene/scene_builder.h"
 
 namespace magbrush {
 namespace {
@@ -28,18 +30,6 @@ struct FieldOptions {
   std::string spec_path, output, csv, png, svg;
   bool no_counter = false;
 };
-
-nlohmann::json read_spec(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(Code::kIo, "cannot open spec file '" + path + "'");
-  std::ostringstream s;
-  s << in.rdbuf();
-  try {
-    return nlohmann::json::parse(s.str());
-  } catch (const nlohmann::json::parse_error& e) {
-    throw Error(Code::kInvalidInput, "'" + path + "' is not valid JSON: " + e.what());
-  }
-}
 
 struct Case {
   std::string group, title;
@@ -85,19 +75,16 @@ double colour_max_T(const std::vector<Case>& cases) {
 }
 
 void run_field(const FieldOptions& o) {
-  const nlohmann::json spec = read_spec(o.spec_path);
+  const nlohmann::json spec = read_json_file(o.spec_path);
   const JobSpec job = parse_job_spec(spec);
   const RollGeometry geometry = job.geometry.roll_geometry();
-  const FieldMapSpec& fm = job.outputs.field_map;
-  const FieldMapGrid box{fm.x_min_m, fm.x_max_m, fm.y_min_m, fm.y_max_m, fm.spacing_m};
   const bool installed = job.magnets.counter_magnet.installed;
   const std::string magnets_json = to_json(job.magnets).dump();
 
   std::vector<Case> cases;
   auto add = [&](const std::string& group, const std::string& title, bool counter) {
-    MagnetAssembly m = make_magnet_assembly(job.magnets, geometry, counter);
-    SampledField f = sample_field_on_grid(m, box);
-    cases.push_back({group, title, counter, std::move(m), std::move(f)});
+    SpecFieldMap map = spec_field_map(job, counter);
+    cases.push_back({group, title, counter, std::move(map.magnets), std::move(map.field)});
   };
   if (installed && !o.no_counter) {
     add("magnetic", "with counter magnet", true);
@@ -146,7 +133,8 @@ void run_field(const FieldOptions& o) {
     if (p.name == job.magnets.counter_magnet.reference_pole) pole_deg = p.angle_deg;
   const double t = pole_deg * kPi / 180;
   const Vec3 rhat(std::cos(t), std::sin(t), 0);
-  nlohmann::json summary = {{"output", o.output}, {"grid", {{"nx", cases[0].field.nx()}, {"ny", cases[0].field.ny()}}}};
+  nlohmann::json summary = {{"output", o.output},
+                            {"grid", {{"nx", cases[0].field.nx()}, {"ny", cases[0].field.ny()}}}};
   for (const Case& c : cases) {
     const double br = c.magnets.sample(geometry.magnet_roll_radius_m * rhat).B_T.dot(rhat);
     const double bgap =
@@ -158,8 +146,10 @@ void run_field(const FieldOptions& o) {
 
 const CommandRegistrar kField("field", [](CLI::App& app) {
   auto o = std::make_shared<FieldOptions>();
-  auto* c = app.add_subcommand("field", "Static field of the magnets around the nip (HDF5, CSV, PNG/SVG maps)");
-  c->add_option("spec", o->spec_path, "job spec (JSON); uses /geometry, /magnets, /outputs/field_map")
+  auto* c = app.add_subcommand(
+      "field", "Static field of the magnets around the nip (HDF5, CSV, PNG/SVG maps)");
+  c->add_option("spec", o->spec_path,
+                "job spec (JSON); uses /geometry, /magnets, /outputs/field_map")
       ->required();
   c->add_option("-o,--output", o->output, "HDF5 file to write")->required();
   c->add_option("--csv", o->csv, "also write the grid as CSV");

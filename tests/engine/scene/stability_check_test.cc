@@ -15,10 +15,10 @@
 #include "core/error.h"
 #include "io/result_reader.h"
 #include "io/result_writer.h"
-#include "jobs/job_runner.h"
 #include "jobs/job_spec.h"
-#include "jobs/nip_scene.h"
-#include "temp_dir.h"
+#include "jobs/temp_dir.h"
+#include "scene/job_runner.h"
+#include "scene/nip_scene.h"
 
 namespace magbrush {
 namespace {
