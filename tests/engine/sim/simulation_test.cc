@@ -296,9 +296,9 @@ TEST(StabilityMonitor, CheckIntervalIsCappedInSimulatedTime) {
   EXPECT_EQ(m.interval_steps(1e-4), 1);
 }
 
-// A state that went bad after the last periodic check is caught by the final check a driver
-// runs before writing a result.
-TEST(Simulation, FinalCheckCatchesWhatHappenedSinceTheLastPeriodicCheck) {
+// One particle at 10.05 m/s towards the +y face of a 2 mm box at dt 1 us: it is outside after
+// 100 steps (1.005 mm). Set up, with the monitor checking every `check_every` steps.
+Simulation escaping_particle(std::int64_t check_every) {
   ParticleStore p;
   p.add(Vec3(0, 0, 0), kR, 5000.0);
   p.velocity[0] = Vec3(0, 10.05, 0);
@@ -307,9 +307,16 @@ TEST(Simulation, FinalCheckCatchesWhatHappenedSinceTheLastPeriodicCheck) {
   box.hi = Vec3(1e-3, 1e-3, 1e-3);
   SimulationSettings s;
   s.dt_s = 1e-6;
-  s.stability.check_every = 1000;
+  s.stability.check_every = check_every;
   Simulation sim(std::move(p), box, s);
   sim.setup();
+  return sim;
+}
+
+// A state that went bad after the last periodic check is caught by the final check a driver
+// runs before writing a result.
+TEST(Simulation, FinalCheckCatchesWhatHappenedSinceTheLastPeriodicCheck) {
+  Simulation sim = escaping_particle(1000);
   sim.run(150);  // out of the box after 100 steps, no periodic check yet
   try {
     sim.check_stability();
@@ -321,17 +328,7 @@ TEST(Simulation, FinalCheckCatchesWhatHappenedSinceTheLastPeriodicCheck) {
 }
 
 TEST(Simulation, MonitorReportsParticleLeavingTheDomain) {
-  ParticleStore p;
-  p.add(Vec3(0, 0, 0), kR, 5000.0);
-  p.velocity[0] = Vec3(0, 10.05, 0);
-  Box box;
-  box.lo = Vec3(-1e-3, -1e-3, -1e-3);
-  box.hi = Vec3(1e-3, 1e-3, 1e-3);
-  SimulationSettings s;
-  s.dt_s = 1e-6;
-  s.stability.check_every = 1;
-  Simulation sim(std::move(p), box, s);
-  sim.setup();
+  Simulation sim = escaping_particle(1);
   try {
     sim.run(1000);
     FAIL();
