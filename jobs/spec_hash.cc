@@ -4,6 +4,7 @@
 
 #include "core/build_info.h"
 #include "core/error.h"
+#include "jobs/job_spec.h"
 
 namespace magbrush {
 namespace {
@@ -56,7 +57,8 @@ std::string canonical_dump(const nlohmann::json& value) {
 }
 
 std::string spec_hash(const nlohmann::json& canonical_spec, const std::string& engine_version) {
-  return sha256_hex(canonical_dump(canonical_spec) + "\nmagbrush " + engine_version);
+  return sha256_hex(canonical_dump(spec_hash_form(canonical_spec)) + "\nmagbrush " +
+                    engine_version);
 }
 
 std::string spec_hash(const nlohmann::json& canonical_spec) {

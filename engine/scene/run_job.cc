@@ -134,6 +134,7 @@ nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& 
       }
     }
     const double loop_s = wall_seconds() - loop0;
+    sim.check_stability();  // the last state too, before a result is written from it
 
     RunFigures f;
     f.observables_every_steps = every_obs;
@@ -149,6 +150,7 @@ nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& 
     f.resumed_from_step = first_step;
     f.simulated_time_s = sim.time_s();
     f.critical_time_step_s = sim.critical_time_step();
+    f.stability_warning = sim.time_step_warning();
     f.wall_time_s = wall_seconds() - wall0;
     f.steps_per_s = static_cast<double>(total - first_step) / loop_s;
     if (scene.dipoles()) {
@@ -164,6 +166,8 @@ nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& 
     writer.write_engine({{"threads", spec.run.threads},
                          {"dt_s", dt},
                          {"critical_time_step_s", sim.critical_time_step()},
+                         {"stability_check", to_json(spec)["run"]["stability_check"]},
+                         {"stability_warning", sim.time_step_warning()},
                          {"contact_skin_m", contact_skin_m(spec.carriers)}},
                         timings);
     if (progress) {

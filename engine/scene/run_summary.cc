@@ -55,6 +55,7 @@ nlohmann::json run_summary(const NipStatistics& s, const RunFigures& f) {
   summary["resumed_from_step"] = f.resumed_from_step;
   summary["simulated_time_s"] = f.simulated_time_s;
   summary["critical_time_step_s"] = f.critical_time_step_s;
+  if (!f.stability_warning.empty()) summary["stability_warning"] = f.stability_warning;
   summary["wall_time_s"] = f.wall_time_s;
   summary["steps_per_s"] = f.steps_per_s;
   if (f.dipole_iterations_per_solve) {

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "electric/surface_field.h"
@@ -37,11 +38,14 @@ struct RunFigures {
   double wall_time_s = 0.0;
   double steps_per_s = 0.0;
   std::optional<double> dipole_iterations_per_solve;  // runs with induced dipoles
+  // The refusal of the time step that /run/stability_check "monitor" overrode ("" if none).
+  std::string stability_warning;
 };
 
 // The summary: block-averaged means and standard errors (scene/block_average.h) of the
 // statistics as <name>_mean, <name>_stderr; the mean brush speed ratio in the nip window
-// (|theta| <= nip half angle) and upstream of it; the field fluctuation; the figures.
+// (|theta| <= nip half angle) and upstream of it; the field fluctuation; the figures
+// (stability_warning only when there is one).
 nlohmann::json run_summary(const NipStatistics& statistics, const RunFigures& figures);
 
 }  // namespace magbrush
