@@ -20,10 +20,9 @@
 
 #include <cstddef>
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "core/error.h"
 
@@ -34,9 +33,9 @@ inline constexpr std::size_t kDefaultMaxSweepJobs = 10000;
 enum class SweepMode { kGrid, kZip };
 
 struct SweepAxis {
-  std::string pointer;                // JSON pointer into the job spec
+  std::string pointer;                 // JSON pointer into the job spec
   std::vector<nlohmann::json> values;  // the list, or the range expanded
-  bool from_range = false;            // values came from {start, stop, step}
+  bool from_range = false;             // values came from {start, stop, step}
 };
 
 struct SweepSpec {
@@ -70,7 +69,7 @@ struct SweepJob {
 };
 
 // Turns a job spec into its canonical form or throws Error naming a pointer into the job spec;
-// the service passes canonical_job_spec (job_runner.h).
+// the service passes canonical_job_spec (job_spec.h).
 using JobValidator = std::function<nlohmann::json(const nlohmann::json&)>;
 
 // Expands the sweep into canonical job specs, in order (grid: last axis fastest). The base is

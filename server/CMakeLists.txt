@@ -7,11 +7,13 @@
 file(GLOB SERVER_HTTP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/http/*.cc)
 add_library(magbrush_server STATIC ${SERVER_HTTP_SOURCES})
 target_include_directories(magbrush_server PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(magbrush_server PUBLIC magbrush_jobs PkgConfig::HTTPLIB Threads::Threads)
+target_link_libraries(magbrush_server PUBLIC magbrush_scene magbrush_queue PkgConfig::HTTPLIB
+  Threads::Threads)
 
 file(GLOB CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc)
 file(GLOB BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/bench/*.cc)
 add_executable(magbrush ${CLI_SOURCES} ${BENCH_SOURCES})
 target_include_directories(magbrush PRIVATE ${CMAKE_SOURCE_DIR})
-target_link_libraries(magbrush PRIVATE magbrush_server magbrush_jobs magbrush_engine CLI11::CLI11)
+target_link_libraries(magbrush PRIVATE magbrush_server magbrush_scene magbrush_queue magbrush_render
+  magbrush_engine CLI11::CLI11)
 set_target_properties(magbrush PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

@@ -5,13 +5,13 @@
 #include <string>
 
 #include "core/error.h"
-#include "core/format.h"
+#include "core/number_text.h"
 #include "core/units.h"
 
 namespace magbrush {
 
 namespace {
-std::string num(double v) { return format_number(v, 6); }
+std::string num(double v) { return number_text(v, 6); }
 }  // namespace
 
 Rectangle NipGeometry::resolved_region() const {

@@ -7,7 +7,7 @@
 #include <Eigen/SparseCore>
 
 #include "core/error.h"
-#include "core/format.h"
+#include "core/number_text.h"
 #include "core/units.h"
 
 namespace magbrush {
@@ -35,7 +35,7 @@ constexpr int kDj[4] = {0, 0, -1, 1};
 
 Where here() { return Where{.model = "electric"}; }
 
-std::string num(double v) { return format_number(v, 6); }
+std::string num(double v) { return number_text(v, 6); }
 
 bool inside_conductor(const CircleElectrode& e, double x, double y) {
   const double d2 = (x - e.centre_x_m) * (x - e.centre_x_m) + (y - e.centre_y_m) * (y - e.centre_y_m);

@@ -30,13 +30,13 @@
 // Thread safety: apply() is const but uses internal scratch buffers: one call at a time.
 #pragma once
 
-#include <cstddef>
-#include <cstdint>
-#include <vector>
+#include <omp.h>
 
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
-#include <omp.h>
+#include <cstddef>
+#include <cstdint>
+#include <vector>
 
 #include "core/vec.h"
 #include "neighbors/neighbor_list.h"
@@ -47,6 +47,14 @@ namespace magbrush {
 
 // Rows of a half list split into `parts` contiguous ranges with about equal pair counts, and
 // one Vec3 scatter buffer per range. for_each_pair_scatter() below uses it.
+//
+// Why this is not the contact pass's loop (forces/particle_contacts.cc: rows owned per thread,
+// contributions to a later thread's particles deferred and added by it after a barrier, no
+// per-thread buffers): one template for both was built and measured. The contacts kept their
+// speed (620 against 624 instructions per particle-step), but the dipole products and forces
+// took 5.5 % more instructions per carrier-step (7.7 % with a test per partner; the products
+// +8.6 %, the forces +10 %): the owner test and the deferral cost more per pair than the zeroing
+// and the summing pass over the buffers here cost per particle (docs/performance.md).
 class RowPartition {
  public:
   void reset(const std::vector<std::uint32_t>& offsets, int parts);

@@ -4,13 +4,13 @@
 #include <set>
 #include <utility>
 
-#include "core/format.h"
+#include "core/number_text.h"
 #include "magnetics/magnet_assembly.h"
 
 namespace magbrush {
 namespace {
 
-std::string num(double v) { return format_number(v); }
+std::string num(double v) { return number_text(v, 10); }
 
 [[noreturn]] void pole_fault(std::size_t pole, const char* member, const std::string& message) {
   throw MagnetConfigError({MagnetFault::Part::kPole, pole, member}, message);

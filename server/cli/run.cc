@@ -8,8 +8,8 @@
 
 #include "server/cli/command_registry.h"
 #include "core/error.h"
-#include "jobs/job_runner.h"
 #include "jobs/json_input.h"
+#include "scene/job_runner.h"
 
 namespace magbrush {
 namespace {

@@ -12,7 +12,7 @@
 #include <thread>
 
 #include "core/error.h"
-#include "jobs/job_runner.h"
+#include "jobs/canonical_spec.h"
 #include "jobs/queue.h"
 #include "server/cli/client_options.h"
 #include "server/cli/command_registry.h"

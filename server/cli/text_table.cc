@@ -4,7 +4,7 @@
 #include <cmath>
 #include <cstdio>
 
-#include "core/format.h"
+#include "core/number_text.h"
 #include "jobs/json_input.h"
 
 namespace magbrush {
@@ -14,7 +14,7 @@ namespace {
 std::string cell(const nlohmann::json& v) {
   if (v.is_null()) return "-";
   if (v.is_string()) return v.get<std::string>();
-  if (v.is_number_float()) return format_number(v.get<double>(), 6);
+  if (v.is_number_float()) return number_text(v.get<double>(), 6);
   return dump_json(v);
 }
 }  // namespace

@@ -7,7 +7,6 @@
 #include <string>
 
 #include "core/error.h"
-#include "jobs/job_runner.h"
 #include "jobs/job_spec.h"
 #include "jobs/json_input.h"
 #include "server/cli/command_registry.h"

@@ -8,7 +8,7 @@
 #include <atomic>
 #include <cstdio>
 
-#include "jobs/job_runner.h"
+#include "scene/job_runner.h"
 #include "server/cli/client_options.h"
 #include "server/cli/command_registry.h"
 

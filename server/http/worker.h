@@ -13,7 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "jobs/job_runner.h"
+#include "scene/job_runner.h"
 
 namespace magbrush {
 

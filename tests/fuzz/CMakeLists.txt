@@ -32,7 +32,6 @@ add_library(magbrush_fuzz_code STATIC
   ${src}/jobs/queue.cc
   ${src}/jobs/sqlite.cc
   ${src}/jobs/spec_hash.cc
-  ${src}/jobs/sha256.cc
   ${src}/server/http/api.cc
   ${src}/server/http/metrics.cc
   ${src}/server/http/file_body.cc
@@ -47,7 +46,7 @@ target_include_directories(magbrush_fuzz_code PUBLIC ${src} ${src}/engine)
 target_compile_options(magbrush_fuzz_code PUBLIC ${MAGBRUSH_FUZZ_FLAGS} PRIVATE -fsanitize=fuzzer-no-link)
 target_link_options(magbrush_fuzz_code PUBLIC -fsanitize=address,undefined)
 target_link_libraries(magbrush_fuzz_code PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
-  SQLite::SQLite3 PkgConfig::HTTPLIB Threads::Threads OpenMP::OpenMP_CXX)
+  SQLite::SQLite3 PkgConfig::HTTPLIB Threads::Threads OpenMP::OpenMP_CXX OpenSSL::Crypto)
 
 foreach(harness job_spec_fuzz sweep_fuzz http_api_fuzz)
   add_executable(${harness} ${harness}.cc)

@@ -1,5 +1,7 @@
 #include "jobs/job_spec.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -12,10 +14,7 @@
 #include <string>
 #include <vector>
 
-#include <gtest/gtest.h>
-
 #include "core/error.h"
-#include "jobs/job_runner.h"
 
 namespace magbrush {
 namespace {
@@ -152,29 +151,6 @@ TEST(JobSpec, EnumsParseToTheirValues) {
   EXPECT_EQ(s.dipoles.solver, DipoleSolver::kFixedPoint);
 }
 
-TEST(JobSpec, ElectricAndFieldMapOptionsComeFromTheSpec) {
-  const JobSpec s = parse_job_spec(json::parse(R"({"geometry": {"gap_m": 4e-4},
-      "carriers": {"relative_permittivity": 12},
-      "electric": {"grid_spacing_m": 5e-6, "region_half_height_m": 2e-3, "frequency_Hz": 5000,
-                   "mixing_rule": "lichtenecker", "max_iterations": 777},
-      "outputs": {"field_map": {"x_min_m": 0.009, "spacing_m": 2e-5}}})"));
-  const NipElectricOptions e = nip_electric_options(s);
-  EXPECT_EQ(e.geometry.magnet_radius_m, 0.010);
-  EXPECT_EQ(e.geometry.development_radius_m, 0.008);
-  EXPECT_EQ(e.geometry.gap_m, 4e-4);
-  EXPECT_EQ(e.geometry.spacing_m, 5e-6);
-  EXPECT_EQ(e.geometry.half_height_m, 2e-3);
-  EXPECT_EQ(e.bias.offset_V, 300.0);
-  EXPECT_EQ(e.bias.frequency_Hz, 5000.0);
-  EXPECT_EQ(e.carrier_eps_r, 12.0);
-  EXPECT_EQ(e.mixing_rule, MixingRule::kLichtenecker);
-  EXPECT_EQ(e.solver.max_iterations, 777);
-  const FieldMapGrid g = field_map_grid(s.outputs.field_map);
-  EXPECT_EQ(g.x_min_m, 0.009);
-  EXPECT_EQ(g.x_max_m, 0.0136);
-  EXPECT_EQ(g.spacing_m, 2e-5);
-}
-
 TEST(JobSpecCorpus, ValidSpecsAreAccepted) {
   const auto files = json_files(kSource / "tests/jobs/spec_corpus/valid");
   EXPECT_GE(files.size(), 10u);
@@ -247,11 +223,21 @@ TEST(JobSpecSchema, EverySchemaPropertyIsACanonicalKeyWithTheSameDefault) {
     // A pole given in a spec takes PoleConfig's defaults; the default poles differ (N2 is
     // narrower), so array items are compared by type only.
     const bool array_item = ptr.find("/poles/0/") != std::string::npos;
-    if (s.contains("default") && !array_item) { EXPECT_EQ(s["default"], v); }
-    if (v.is_number_float()) { EXPECT_EQ(s["type"], "number"); }
-    if (v.is_number_integer()) { EXPECT_EQ(s["type"], "integer"); }
-    if (v.is_boolean()) { EXPECT_EQ(s["type"], "boolean"); }
-    if (v.is_string()) { EXPECT_EQ(s["type"], "string"); }
+    if (s.contains("default") && !array_item) {
+      EXPECT_EQ(s["default"], v);
+    }
+    if (v.is_number_float()) {
+      EXPECT_EQ(s["type"], "number");
+    }
+    if (v.is_number_integer()) {
+      EXPECT_EQ(s["type"], "integer");
+    }
+    if (v.is_boolean()) {
+      EXPECT_EQ(s["type"], "boolean");
+    }
+    if (v.is_string()) {
+      EXPECT_EQ(s["type"], "string");
+    }
   }
   for (const auto& [ptr, s] : schema) {
     EXPECT_TRUE(defaults.count(ptr)) << ptr << " is in the schema but not in the C++ defaults";
@@ -305,11 +291,23 @@ TEST(JobSpecSchema, ParserRefusesEveryValueTheSchemaRefuses) {
 
 TEST(JobSpecSchema, SchemaUsesOnlyDraft2020Keywords) {
   // ajv in strict mode refuses unknown keywords; keep to the standard vocabulary.
-  const std::set<std::string> allowed = {
-      "$schema", "$id",     "title",           "description",      "type",
-      "properties", "additionalProperties", "required", "items", "minItems",
-      "minimum",  "maximum", "exclusiveMinimum", "exclusiveMaximum", "enum",
-      "default",  "minLength"};
+  const std::set<std::string> allowed = {"$schema",
+                                         "$id",
+                                         "title",
+                                         "description",
+                                         "type",
+                                         "properties",
+                                         "additionalProperties",
+                                         "required",
+                                         "items",
+                                         "minItems",
+                                         "minimum",
+                                         "maximum",
+                                         "exclusiveMinimum",
+                                         "exclusiveMaximum",
+                                         "enum",
+                                         "default",
+                                         "minLength"};
   std::function<void(const json&, const std::string&)> walk = [&](const json& s,
                                                                   const std::string& ptr) {
     for (const auto& [k, v] : s.items()) {

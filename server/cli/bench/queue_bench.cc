@@ -17,7 +17,7 @@
 #include <fstream>
 #include <thread>
 
-#include "jobs/job_runner.h"
+#include "jobs/canonical_spec.h"
 #include "jobs/queue.h"
 #include "server/cli/bench/bench_registry.h"
 #include "server/http/http_server.h"

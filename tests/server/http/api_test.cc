@@ -9,7 +9,7 @@
 #include <set>
 #include <thread>
 
-#include "jobs/job_runner.h"
+#include "jobs/canonical_spec.h"
 #include "jobs/temp_dir.h"
 #include "server/http/http_server.h"
 

@@ -5,7 +5,7 @@
 #include <fstream>
 #include <set>
 
-#include "jobs/job_runner.h"
+#include "jobs/canonical_spec.h"
 #include "jobs/temp_dir.h"
 #include "server/http/api.h"
 #include "server/http/http_server.h"
