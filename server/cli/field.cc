@@ -13,15 +13,15 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "server/cli/command_registry.h"
 #include "core/error.h"
 #include "core/units.h"
+#include "io/field_grid_writer.h"
 #include "io/hdf5_file.h"
 #include "jobs/job_spec.h"
-#include "io/field_grid_writer.h"
 #include "jobs/json_input.h"
 #include "render/field_picture.h"
 #include "scene/scene_builder.h"
+#include "server/cli/command_registry.h"
 
 namespace magbrush {
 namespace {

@@ -6,10 +6,10 @@
 #include <cstdio>
 #include <iostream>
 
-#include "server/cli/command_registry.h"
 #include "core/error.h"
 #include "jobs/json_input.h"
 #include "scene/job_runner.h"
+#include "server/cli/command_registry.h"
 
 namespace magbrush {
 namespace {
