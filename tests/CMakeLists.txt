@@ -1,5 +1,5 @@
 # Test executables, one per library; tests sit under the same path as the code they test.
-# Benchmarks (tests/bench) are not tests: they build into `magbrush bench ...` and never run here.
+# Benchmarks (server/cli/bench) are not tests: they build into `magbrush bench ...` and never run here.
 find_package(GTest REQUIRED)
 include(GoogleTest)
 

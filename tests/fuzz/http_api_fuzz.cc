@@ -23,7 +23,7 @@
 #include "fuzz_request.h"
 #include "jobs/canonical_spec.h"
 #include "jobs/queue.h"
-#include "server/lib/api.h"
+#include "server/http/api.h"
 
 namespace {
 
