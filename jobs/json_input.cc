@@ -41,20 +41,9 @@ std::size_t utf8_length(std::string_view s, std::size_t i) {
   return n;
 }
 
-// RFC 6901 escaping of one reference token.
+// RFC 6901 escaping of one reference token (nlohmann's pointer does it; drop the leading "/").
 std::string escape_token(std::string_view key) {
-  std::string out;
-  out.reserve(key.size());
-  for (char c : key) {
-    if (c == '~') {
-      out += "~0";
-    } else if (c == '/') {
-      out += "~1";
-    } else {
-      out += c;
-    }
-  }
-  return out;
+  return (nlohmann::json::json_pointer() / std::string(key)).to_string().substr(1);
 }
 
 // Builds the value from SAX events, checking every limit as it goes. On the first refusal it

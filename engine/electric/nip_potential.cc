@@ -18,8 +18,9 @@ Rectangle NipGeometry::resolved_region() const {
   if (region) return *region;
   const double y = half_height_m;
   const double x_min = std::sqrt(std::max(magnet_radius_m * magnet_radius_m - y * y, 0.0));
-  const double x_max = development_centre_x_m() -
-                       std::sqrt(std::max(development_radius_m * development_radius_m - y * y, 0.0));
+  const double x_max =
+      development_centre_x_m() -
+      std::sqrt(std::max(development_radius_m * development_radius_m - y * y, 0.0));
   return {x_min - x_margin_m, x_max + x_margin_m, -y, y};
 }
 

@@ -1,10 +1,9 @@
 #include "electric/poisson_solver.h"
 
+#include <Eigen/SparseCore>
 #include <algorithm>
 #include <cmath>
 #include <string>
-
-#include <Eigen/SparseCore>
 
 #include "core/error.h"
 #include "core/number_text.h"
@@ -24,9 +23,9 @@ enum class LinkKind : unsigned char { kFree, kElectrode, kNeumann, kDirichletSid
 // What lies across one face of a free cell.
 struct Link {
   LinkKind kind = LinkKind::kNeumann;
-  int target = -1;      // kFree: unknown index; kElectrode: electrode index
-  double theta = 1.0;   // distance to the neighbour value in units of h
-  double value_V = 0.0; // kDirichletSide: potential on the side
+  int target = -1;       // kFree: unknown index; kElectrode: electrode index
+  double theta = 1.0;    // distance to the neighbour value in units of h
+  double value_V = 0.0;  // kDirichletSide: potential on the side
 };
 
 // Directions: 0 = -x, 1 = +x, 2 = -y, 3 = +y.
@@ -38,7 +37,8 @@ Where here() { return Where{.model = "electric"}; }
 std::string num(double v) { return number_text(v, 6); }
 
 bool inside_conductor(const CircleElectrode& e, double x, double y) {
-  const double d2 = (x - e.centre_x_m) * (x - e.centre_x_m) + (y - e.centre_y_m) * (y - e.centre_y_m);
+  const double d2 =
+      (x - e.centre_x_m) * (x - e.centre_x_m) + (y - e.centre_y_m) * (y - e.centre_y_m);
   return e.conductor_inside ? d2 < e.radius_m * e.radius_m : d2 > e.radius_m * e.radius_m;
 }
 
@@ -86,7 +86,8 @@ struct PoissonSolver::Impl {
   bool factored = false;
 
   void factorize(Preconditioner kind);
-  void apply_preconditioner(Preconditioner kind, const Eigen::VectorXd& r, Eigen::VectorXd& z) const;
+  void apply_preconditioner(Preconditioner kind, const Eigen::VectorXd& r,
+                            Eigen::VectorXd& z) const;
 };
 
 // Incomplete Cholesky without fill, A ~ M = (D + L) D^-1 (D + L^T), with L the strictly lower
@@ -160,9 +161,9 @@ void PoissonSolver::Impl::apply_preconditioner(Preconditioner kind, const Eigen:
   }
   for (int u = n - 1; u >= 0; --u) {
     const auto& c = upper[u];
-    z[u] += (c[0].minus_a * z[std::max(c[0].index, 0)] +
-             c[1].minus_a * z[std::max(c[1].index, 0)]) *
-            inv_pivot[u];
+    z[u] +=
+        (c[0].minus_a * z[std::max(c[0].index, 0)] + c[1].minus_a * z[std::max(c[1].index, 0)]) *
+        inv_pivot[u];
   }
 }
 
@@ -280,8 +281,8 @@ PoissonSolver::PoissonSolver(PoissonGeometry geometry, SolverOptions options)
       throw Error(Code::kInvalidInput,
                   std::to_string(missing) +
                       " free cells are not connected to any electrode or Dirichlet side (e.g. "
-                      "the cell at x = " + num(g.x_m(c % g.nx)) + " m, y = " +
-                      num(g.y_m(c / g.nx)) +
+                      "the cell at x = " +
+                      num(g.x_m(c % g.nx)) + " m, y = " + num(g.y_m(c / g.nx)) +
                       " m); their potential is undefined: enlarge the region or add a boundary",
                   here());
     }
@@ -329,9 +330,9 @@ std::vector<double> PoissonSolver::warm_start() const {
 
 void PoissonSolver::set_warm_start(const std::vector<double>& unknowns) {
   if (static_cast<Eigen::Index>(unknowns.size()) != impl_->x.size()) {
-    throw Error(Code::kInvalidInput,
-                "warm start has " + std::to_string(unknowns.size()) + " values, the grid has " +
-                    std::to_string(impl_->x.size()) + " free cells");
+    throw Error(Code::kInvalidInput, "warm start has " + std::to_string(unknowns.size()) +
+                                         " values, the grid has " +
+                                         std::to_string(impl_->x.size()) + " free cells");
   }
   impl_->x = Eigen::Map<const Eigen::VectorXd>(unknowns.data(), impl_->x.size());
 }
@@ -353,8 +354,12 @@ void PoissonSolver::assemble(const Grid2D& eps_r) {
           break;
         }
         case LinkKind::kElectrode:
-        case LinkKind::kDirichletSide: c = ep / l.theta; break;
-        case LinkKind::kNeumann: c = 0.0; break;
+        case LinkKind::kDirichletSide:
+          c = ep / l.theta;
+          break;
+        case LinkKind::kNeumann:
+          c = 0.0;
+          break;
       }
       m.face_eps[4 * static_cast<std::size_t>(u) + d] = c;
       diag += c;
@@ -392,9 +397,8 @@ SolveStats PoissonSolver::solve(const Grid2D& eps_r, const Grid2D& rho) {
     if (!(ep >= 1.0) || !std::isfinite(ep)) {
       const int c = m.cell_of[u];
       throw Error(Code::kInvalidInput,
-                  "relative permittivity eps_r = " + num(ep) + " at x = " +
-                      num(g.x_m(c % g.nx)) + " m, y = " +
-                      num(g.y_m(c / g.nx)) + " m is outside [1, inf)",
+                  "relative permittivity eps_r = " + num(ep) + " at x = " + num(g.x_m(c % g.nx)) +
+                      " m, y = " + num(g.y_m(c / g.nx)) + " m is outside [1, inf)",
                   here());
     }
     if (!rho.empty() && !std::isfinite(rho.values()[m.cell_of[u]])) {
@@ -459,18 +463,16 @@ SolveStats PoissonSolver::solve(const Grid2D& eps_r, const Grid2D& rho) {
       x.setZero();  // do not warm-start the next solve from garbage
       throw Error(Code::kDiverged,
                   "conjugate gradients stopped after " + std::to_string(it) +
-                      " iterations at relative residual " +
-                      num(stats.relative_residual) + " (tolerance " +
-                      num(options_.relative_tolerance) + ", max_iterations " +
+                      " iterations at relative residual " + num(stats.relative_residual) +
+                      " (tolerance " + num(options_.relative_tolerance) + ", max_iterations " +
                       std::to_string(options_.max_iterations) + ")",
                   here());
     }
   }
 
   for (std::size_t c = 0; c < g.cell_count(); ++c) {
-    potential_.values()[c] = conductor_[c] >= 0
-                                 ? geometry_.electrodes[conductor_[c]].potential_V
-                                 : m.x[m.unknown_of[c]];
+    potential_.values()[c] =
+        conductor_[c] >= 0 ? geometry_.electrodes[conductor_[c]].potential_V : m.x[m.unknown_of[c]];
   }
   return stats;
 }
@@ -487,19 +489,29 @@ Grid2D PoissonSolver::gradient(int axis) const {
     for (int s = 0; s < 2; ++s) {
       const Link& l = m.links[u][2 * axis + s];
       switch (l.kind) {
-        case LinkKind::kFree: value[s] = m.x[l.target]; dist[s] = h; break;
+        case LinkKind::kFree:
+          value[s] = m.x[l.target];
+          dist[s] = h;
+          break;
         case LinkKind::kElectrode:
           value[s] = geometry_.electrodes[l.target].potential_V;
           dist[s] = l.theta * h;
           break;
-        case LinkKind::kDirichletSide: value[s] = l.value_V; dist[s] = 0.5 * h; break;
-        case LinkKind::kNeumann: value[s] = p; dist[s] = h; break;  // mirror ghost
+        case LinkKind::kDirichletSide:
+          value[s] = l.value_V;
+          dist[s] = 0.5 * h;
+          break;
+        case LinkKind::kNeumann:
+          value[s] = p;
+          dist[s] = h;
+          break;  // mirror ghost
       }
     }
     // Three-point derivative on an uneven stencil (exact for quadratics):
     //   f'(0) = [hm^2 (f+ - f0) + hp^2 (f0 - f-)] / (hm hp (hm + hp)).
     const double hm = dist[0], hp = dist[1];
-    const double dphi = (hm * hm * (value[1] - p) + hp * hp * (p - value[0])) / (hm * hp * (hm + hp));
+    const double dphi =
+        (hm * hm * (value[1] - p) + hp * hp * (p - value[0])) / (hm * hp * (hm + hp));
     out.values()[m.cell_of[u]] = -dphi;
   }
   return out;
