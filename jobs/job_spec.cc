@@ -16,6 +16,7 @@
 
 #include "core/error.h"
 #include "core/number_text.h"
+#include "jobs/fidelity.h"
 #include "jobs/json_input.h"
 
 namespace magbrush {
@@ -270,6 +271,52 @@ Field<S> choice(std::string key, E S::*m, std::vector<std::pair<E, std::string>>
     for (const auto& [v, n] : names) {
       if (d.*m == v) j["default"] = n;
     }
+    return j;
+  };
+  return f;
+}
+
+// An array of distinct strings, each accepted by `known` (else refused with the allowed
+// `names`), stored sorted so that the same set gives the same canonical form. min_items 1
+// refuses [].
+template <class S>
+Field<S> string_set(std::string key, std::vector<std::string> S::*m, std::size_t min_items,
+                    std::function<const std::vector<std::string>&()> names, std::string doc) {
+  Field<S> f;
+  f.key = key;
+  f.type = "array";
+  f.allowed = "distinct strings of the list below";
+  f.doc = doc;
+  f.read = [=](S& s, const json& v, const std::string& p) {
+    if (!v.is_array()) refuse(p, "must be an array of strings, got " + shown(v));
+    if (v.size() < min_items) {
+      refuse(p, "must hold at least " + std::to_string(min_items) + " name(s), got " + shown(v));
+    }
+    std::vector<std::string> out;
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      const std::string item_ptr = p + "/" + std::to_string(i);
+      const json& e = v[i];
+      const std::vector<std::string>& allowed = names();
+      if (!e.is_string() ||
+          std::find(allowed.begin(), allowed.end(), e.get<std::string>()) == allowed.end()) {
+        std::string list;
+        for (const auto& n : allowed) list += (list.empty() ? "" : ", ") + n;
+        invalid(item_ptr, key + "[" + std::to_string(i) + "] = " + shown(e) +
+                              " is not one of the allowed names (" + list + ")");
+      }
+      if (std::find(out.begin(), out.end(), e.get<std::string>()) != out.end()) {
+        invalid(item_ptr, key + "[" + std::to_string(i) + "] = " + shown(e) + " is listed twice");
+      }
+      out.push_back(e.get<std::string>());
+    }
+    std::sort(out.begin(), out.end());
+    s.*m = out;
+  };
+  f.write = [=](const S& s) { return json(s.*m); };
+  f.schema = [=](const S& d) {
+    json items = {{"type", "string"}, {"enum", names()}};
+    json j = {{"type", "array"},     {"description", doc},    {"items", items},
+              {"uniqueItems", true}, {"minItems", min_items}, {"default", d.*m}};
     return j;
   };
   return f;
@@ -799,6 +846,31 @@ const Table<InducedDipoleOptions>& dipoles_table() {
   return t;
 }
 
+// ---- fidelity (jobs/fidelity.h) ---------------------------------------------------------------
+
+const Table<FidelitySpec>& fidelity_table() {
+  using S = FidelitySpec;
+  static const Table<S> t = {
+      choice("mode", &S::mode, {{FidelityMode::kManual, "manual"}, {FidelityMode::kAuto, "auto"}},
+             "`manual`: the method fields as the spec writes them (or their defaults); `auto`: "
+             "the rule of docs/accuracy.md (\"Automatic fidelity\") picks the method fields "
+             "the spec does not set itself (/run/dt_s, /dipoles/method, cutoff_diameters, "
+             "update_interval_steps, /electric/enabled, solve_every, grid_spacing_m); those it "
+             "sets are kept (\"given\")."),
+      number("tolerance_percent", &S::tolerance_percent, above(0, 100), "%",
+             "Auto: the asked metrics stay within this many percent of the reference (dt "
+             "1e-8 s, moments every step at a wide cutoff, Poisson at every observables row)."),
+      string_set("metrics", &S::metrics, 1, &fidelity_metric_names,
+                 "Auto: the summary metrics the run is for (base names of the summary's "
+                 "<name>_mean keys, or the electric field_* keys); none electric: no Poisson "
+                 "solve. Default: the metrics reported with standard errors."),
+      string_set("given", &S::given, 0, &fidelity_method_fields,
+                 "Auto: the method fields the spec sets itself, kept as given (JSON pointers); "
+                 "absent: the method fields present in the spec. Must be empty in manual mode."),
+  };
+  return t;
+}
+
 // ---- top level ---------------------------------------------------------------------------------
 
 const Table<JobSpec>& job_table() {
@@ -827,6 +899,9 @@ const Table<JobSpec>& job_table() {
       section("run", &S::run, &run_table, "Time stepping and execution."),
       section("outputs", &S::outputs, &outputs_table,
               "What the result file holds (docs/results.md)."),
+      added_after_cache(section("fidelity", &S::fidelity, &fidelity_table,
+                                "Who picks the method settings: the spec (manual) or the rule "
+                                "of automatic fidelity (docs/accuracy.md).")),
   };
   return t;
 }
@@ -958,6 +1033,21 @@ std::int64_t RunSpec::total_steps() const {
 JobSpec parse_job_spec(const json& spec) {
   JobSpec s;
   read_table(job_table(), s, spec, "");
+  if (s.fidelity.mode == FidelityMode::kAuto) {
+    const bool listed = spec.contains("fidelity") && spec["fidelity"].contains("given");
+    if (!listed) {
+      // The method fields the spec sets itself (fidelity_method_fields is sorted).
+      s.fidelity.given.clear();
+      for (const std::string& pointer : fidelity_method_fields()) {
+        if (spec.contains(json::json_pointer(pointer))) s.fidelity.given.push_back(pointer);
+      }
+    }
+    s = resolve_fidelity(s, nullptr);
+  } else if (!s.fidelity.given.empty()) {
+    invalid("/fidelity/given",
+            "given lists method fields kept by automatic fidelity; it must be "
+            "empty when /fidelity/mode is \"manual\"");
+  }
   check_consistency(s);
   return s;
 }

@@ -21,6 +21,7 @@
 #include <cstdint>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "electric/permittivity.h"
 #include "jobs/canonical_spec.h"
@@ -155,6 +156,30 @@ struct OutputSpec {
   FieldMapSpec field_map;
 };
 
+// /fidelity/mode: who picks the method settings (time step, dipole cutoff and update interval,
+// Poisson settings; jobs/fidelity.h lists them).
+enum class FidelityMode {
+  kManual,  // the spec's method fields as written (the default; today's behaviour)
+  kAuto,    // the rule of jobs/fidelity.h picks the method fields the spec does not set itself
+};
+
+// /fidelity: automatic fidelity (docs/accuracy.md, "Automatic fidelity").
+struct FidelitySpec {
+  FidelityMode mode = FidelityMode::kManual;
+  double tolerance_percent = 5.0;  // T: the asked metrics stay within T % of the reference
+  // Summary metrics the result is for (names: jobs/fidelity.h, fidelity_metric_names); the
+  // default: the metrics the summary reports with standard errors.
+  // Sorted (the canonical form sorts them).
+  std::vector<std::string> metrics = {"carriers_in_nip", "development_roll_contacts",
+                                      "development_roll_drag_per_contact_uN",
+                                      "development_roll_torque_N_m", "shear_per_contact_uN"};
+  // Auto mode: the method fields (JSON pointers, jobs/fidelity.h) the spec sets itself, which
+  // the rule leaves as given; sorted. When /fidelity/given is absent the parser fills it with
+  // the method fields present in the spec, so the canonical form (which holds every key) keeps
+  // the distinction. Empty in manual mode.
+  std::vector<std::string> given;
+};
+
 struct JobSpec {
   GeometrySpec geometry;
   MotionSpec motion;
@@ -165,9 +190,13 @@ struct JobSpec {
   ElectricSpec electric;
   RunSpec run;
   OutputSpec outputs;
+  FidelitySpec fidelity;
 };
 
-// Parses and checks a whole job spec (see the top of this file).
+// Parses and checks a whole job spec (see the top of this file). An auto-fidelity spec
+// (/fidelity/mode "auto") is resolved: the method fields it does not give are the rule's
+// choices (jobs/fidelity.h, resolve_fidelity), so the canonical form of an auto spec holds the
+// settings the run will use, and its hash changes whenever the rule's choices do.
 JobSpec parse_job_spec(const nlohmann::json& spec);
 
 // The canonical JSON of a spec: every key present; parse_job_spec(to_json(s)) == s.
@@ -179,9 +208,10 @@ nlohmann::json to_json(const MagnetConfig& magnets);
 
 // The form of a canonical spec that its hash (the cache key, jobs/spec_hash.h) is taken of:
 // `canonical_spec` without the fields added after results were first cached that hold their
-// default (marked in the field tables; today /run/stability_check). A spec that leaves such a
-// field at its default keeps the hash it had before the field existed; one that sets it gets a
-// hash of its own. Keys absent from `canonical_spec` are left absent (any JSON is accepted).
+// default (marked in the field tables; today /run/stability_check and the /fidelity section). A
+// spec that leaves such a field at its default keeps the hash it had before the field existed; one
+// that sets it gets a hash of its own. Keys absent from `canonical_spec` are left absent (any JSON
+// is accepted).
 nlohmann::json spec_hash_form(const nlohmann::json& canonical_spec);
 
 // The JSON Schema (2020-12) of a job spec, generated from the field tables.

@@ -8,6 +8,7 @@
 #include "core/error.h"
 #include "io/field_grid_writer.h"
 #include "io/result_writer.h"
+#include "jobs/fidelity.h"
 #include "scene/electric_coupling.h"
 #include "scene/job_runner.h"
 #include "scene/nip_scene.h"
@@ -60,6 +61,28 @@ std::unique_ptr<ResultWriter> open_result(const std::string& result_path,
   }
   if (!writer) writer = std::make_unique<ResultWriter>(result_path, header);
   return writer;
+}
+
+// An auto-fidelity run: the rule's choices and reasons (jobs/fidelity.h) in the summary row
+// and in parameters/fidelity (docs/results.md). The spec is already resolved; resolving it
+// again gives the same choices and the record of why.
+void record_fidelity(const JobSpec& spec, ResultWriter& writer, nlohmann::json& summary) {
+  FidelityRecord record;
+  resolve_fidelity(spec, &record);
+  summary.update(record.summary_fields());
+  H5Group g = writer.file().require_group("parameters").require_group("fidelity");
+  g.set_attribute("mode", "auto");
+  g.set_attribute("rule_version", std::int64_t{kFidelityRuleVersion});
+  g.set_attribute("tolerance_percent", record.tolerance_percent);
+  g.set_attribute("metrics", record.metrics);
+  g.set_attribute("critical_time_step_s", record.critical_time_step_s);
+  g.set_attribute("predicted_error_percent", record.predicted_error_percent);
+  for (const FidelityChoice& c : record.choices) {
+    g.set_attribute(c.key, c.value);
+    g.set_attribute(c.key + "_source", c.given ? "given" : "rule");
+    g.set_attribute(c.key + "_reason", c.reason);
+  }
+  g.set_attribute("record_json", record.to_json().dump());
 }
 
 }  // namespace
@@ -156,7 +179,8 @@ nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& 
     if (scene.dipoles()) {
       f.dipole_iterations_per_solve = scene.dipoles()->stats().iterations_per_solve();
     }
-    const nlohmann::json summary = run_summary(statistics.statistics(), f);
+    nlohmann::json summary = run_summary(statistics.statistics(), f);
+    if (spec.fidelity.mode == FidelityMode::kAuto) record_fidelity(spec, writer, summary);
 
     nlohmann::json timings = {{"setup_s", setup_s},
                               {"loop_s", loop_s},

@@ -2,11 +2,14 @@
 // filled in). An invalid spec prints the error with its JSON pointer and exits with status 2.
 // `--schema` prints the JSON Schema and `--reference` the Markdown field reference, both
 // generated from the parser's field tables (schemas/job.schema.json and docs/spec.md hold them).
+// An auto-fidelity spec (/fidelity/mode "auto") also prints the rule's choices, each with its
+// reason, as a "fidelity:" block on standard error.
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <string>
 
 #include "core/error.h"
+#include "jobs/fidelity.h"
 #include "jobs/job_spec.h"
 #include "jobs/json_input.h"
 #include "server/cli/command_registry.h"
@@ -33,7 +36,16 @@ void run_validate(const ValidateOptions& o) {
     throw Error(Code::kInvalidInput, "validate needs a SPEC.json (or --schema / --reference)");
   }
   const nlohmann::json spec = read_json_file(o.spec_path);
-  std::cout << dump_json(canonical_job_spec(spec), 2) << "\n";
+  const nlohmann::json canonical = canonical_job_spec(spec);
+  std::cout << dump_json(canonical, 2) << "\n";
+  // Auto fidelity: the rule's choices and why, after the canonical spec (which holds them) on
+  // standard error, so that standard output stays the canonical JSON.
+  const JobSpec parsed = parse_job_spec(canonical);
+  if (parsed.fidelity.mode == FidelityMode::kAuto) {
+    FidelityRecord record;
+    resolve_fidelity(parsed, &record);
+    std::cerr << record.text();
+  }
 }
 
 CommandRegistrar reg("validate", [](CLI::App& app) {

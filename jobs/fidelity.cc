@@ -1,0 +1,383 @@
+// The rule of automatic fidelity (jobs/fidelity.h); its data and margins: docs/accuracy.md,
+// "Automatic fidelity".
+#include "jobs/fidelity.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "core/error.h"
+#include "core/number_text.h"
+#include "forces/particle_contacts.h"
+#include "forces/voigt_contact.h"
+#include "forces/walls.h"
+#include "particles/particle_store.h"
+
+namespace magbrush {
+namespace {
+
+constexpr double kZeta3 = 1.2020569031595942;  // Apery's constant: the chain sum of 1/k^3
+
+// The error models' coefficients, one row per metric: the deviation from the reference in
+// percent, per unit of each model's variable (docs/accuracy.md, "Automatic fidelity", gives
+// the runs they were fitted to). A metric's error at the rule's choices is
+//   time step:        dt_pct      x (dt / dt_c)^2         dt_c: the contact critical step
+//   update interval:  update_pct  x v n dt / d            carriers' relative travel per
+//                                                         interval in diameters
+//   cutoff:           cutoff_pct  x beta / c^2            c in diameters, beta of eq. (12)
+//   grid:             grid_pct    x (h / d)^2             Poisson grid spacing h
+//   Poisson interval: poisson_pct x f dt_solve            bias periods between solves
+// The coefficients are the measured deviations divided by the model's variable (the largest
+// over the measured points), times kSafety. The method study (magbrush study) may recalibrate
+// them: this table is the only place they live; change kFidelityRuleVersion with them.
+struct MetricCoefficients {
+  const char* name;
+  bool electric;
+  double dt_pct;
+  double update_pct;
+  double cutoff_pct;
+  double grid_pct;
+  double poisson_pct;
+};
+
+constexpr MetricCoefficients kFidelityCoefficients[] = {
+    // name                                    el.    dt     update  cutoff grid  poisson
+    {"brush_speed_ratio_nip", false, 60.0, 4.0, 40.0, 0.0, 0.0},
+    {"brush_speed_ratio_upstream", false, 60.0, 4.0, 40.0, 0.0, 0.0},
+    {"carriers_in_nip", false, 60.0, 4.0, 40.0, 0.0, 0.0},
+    {"development_roll_contacts", false, 60.0, 4.0, 40.0, 0.0, 0.0},
+    {"development_roll_drag_per_contact_uN", false, 60.0, 4.0, 40.0, 0.0, 0.0},
+    {"development_roll_torque_N_m", false, 60.0, 4.0, 40.0, 0.0, 0.0},
+    {"field_fluctuation_relative_std", true, 60.0, 4.0, 40.0, 10.0, 10.0},
+    {"field_mean_enhancement", true, 60.0, 4.0, 40.0, 10.0, 10.0},
+    {"shear_per_contact_uN", false, 60.0, 4.0, 40.0, 0.0, 0.0},
+};
+
+// The tolerance's shares: mechanical metrics only / with an electric metric.
+struct Shares {
+  double dt, update, cutoff, grid, poisson;
+};
+constexpr Shares kMechanicalShares = {0.5, 0.25, 0.25, 0.0, 0.0};
+constexpr Shares kElectricShares = {0.4, 0.2, 0.2, 0.1, 0.1};
+
+// Limits of the choices (not calibrated: where the methods are known to fail or stop paying).
+constexpr double kMaxDtFraction = 0.5;       // the bounded tangential instability starts at
+                                             // 0.83 of the estimate (docs/accuracy.md)
+constexpr double kMinCutoffDiameters = 1.5;  // below, the nip brush changes (issue 11)
+constexpr double kMinGridDiameters = 0.1;    // finest grid spacing the rule picks, x d
+constexpr std::int64_t kMaxUpdateInterval = 1000;
+
+// The covered range: the scenes the coefficients are taken to hold for (calibrated on the
+// paper's carriers, 50 um, E 0.1 GPa, mu_r 1e4, at the paper's speeds).
+void check_covered(const std::string& pointer, double value, double lo, double hi,
+                   const std::string& unit) {
+  if (value >= lo && value <= hi) return;
+  throw Error(Code::kInvalidInput,
+              "automatic fidelity covers " + pointer.substr(pointer.rfind('/') + 1) + " in [" +
+                  number_text(lo, 6) + ", " + number_text(hi, 6) + "]" +
+                  (unit.empty() ? "" : " " + unit) + ", got " + number_text(value, 10) +
+                  " (its rule is calibrated for the paper's carriers, docs/accuracy.md); use "
+                  "/fidelity/mode \"manual\" and set the method fields",
+              Where{.pointer = pointer});
+}
+
+void check_scene_covered(const JobSpec& s) {
+  const CarrierSpec& c = s.carriers;
+  check_covered("/carriers/diameter_m", c.diameter_m, 20e-6, 100e-6, "m");
+  check_covered("/carriers/diameter_geometric_std", c.diameter_geometric_std, 1.0, 1.3, "");
+  check_covered("/carriers/density_kg_m3", c.density_kg_m3, 2000, 8000, "kg/m^3");
+  check_covered("/carriers/young_modulus_Pa", c.young_modulus_Pa, 1e7, 1e9, "Pa");
+  check_covered("/carriers/damping_ratio", c.damping_ratio, 0.5, 1.5, "");
+  check_covered("/carriers/friction_coefficient", c.friction_coefficient, 0.2, 1.0, "");
+  check_covered("/dipoles/relative_permeability", s.dipoles.relative_permeability, 1.0, 1e6, "");
+  check_covered("/supply/solid_fraction", s.supply.solid_fraction, 0.3, 0.6, "");
+  check_covered("/motion/magnet_sleeve_speed_m_per_s", s.motion.magnet_sleeve_speed_m_per_s, 0.05,
+                1.0, "m/s");
+  check_covered("/motion/development_roll_speed_m_per_s", s.motion.development_roll_speed_m_per_s,
+                0.0, 1.0, "m/s");
+  check_covered("/electric/frequency_Hz", s.electric.frequency_Hz, 0.0, 2e4, "Hz");
+}
+
+const MetricCoefficients& coefficients(const std::string& metric) {
+  for (const auto& m : kFidelityCoefficients) {
+    if (metric == m.name) return m;
+  }
+  throw Error(Code::kInternal, "automatic fidelity: no coefficients for metric " + metric);
+}
+
+// The largest coefficient over the asked metrics, and the metric it belongs to.
+struct Largest {
+  double value = 0.0;
+  std::string metric;
+};
+Largest largest(const std::vector<std::string>& metrics, double MetricCoefficients::*member) {
+  Largest out;
+  for (const std::string& m : metrics) {
+    const double v = coefficients(m).*member;
+    if (v > out.value) out = {v, m};
+  }
+  return out;
+}
+
+std::string num(double v, int digits = 3) { return number_text(v, digits); }
+
+bool listed(const std::vector<std::string>& v, const std::string& s) {
+  return std::find(v.begin(), v.end(), s) != v.end();
+}
+
+}  // namespace
+
+const std::vector<std::string>& fidelity_metric_names() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> out;
+    for (const auto& m : kFidelityCoefficients) out.emplace_back(m.name);
+    std::sort(out.begin(), out.end());
+    return out;
+  }();
+  return names;
+}
+
+bool is_fidelity_metric(const std::string& name) { return listed(fidelity_metric_names(), name); }
+
+bool is_electric_metric(const std::string& name) {
+  return is_fidelity_metric(name) && coefficients(name).electric;
+}
+
+const std::vector<std::string>& fidelity_method_fields() {
+  static const std::vector<std::string> fields = [] {
+    std::vector<std::string> out = {"/run/dt_s",
+                                    "/dipoles/method",
+                                    "/dipoles/cutoff_diameters",
+                                    "/dipoles/update_interval_steps",
+                                    "/electric/enabled",
+                                    "/electric/solve_every",
+                                    "/electric/grid_spacing_m"};
+    std::sort(out.begin(), out.end());
+    return out;
+  }();
+  return fields;
+}
+
+double contact_critical_time_step_s(const CarrierSpec& c) {
+  // The engine's own estimate (forces/particle_contacts.h, forces/walls.h) for the smallest
+  // carrier present: one carrier is enough, the estimate takes the smallest radius and mass.
+  VoigtMaterial material;
+  material.young_modulus_Pa = c.young_modulus_Pa;
+  material.poisson_ratio = c.poisson_ratio;
+  material.friction = c.friction_coefficient;
+  material.damping_ratio = c.damping_ratio;
+  const VoigtContact law(material);
+  VanDerWaalsParams vdw;
+  vdw.enabled = false;
+  ParticleStore p;
+  const double d_min =
+      c.diameter_m / std::pow(c.diameter_geometric_std, c.diameter_truncation_sigmas);
+  p.add(Vec3::Zero(), 0.5 * d_min, c.density_kg_m3);
+  const ParticleContacts<VoigtContact> pairs(law, vdw, 0.0);
+  const WallContacts<VoigtContact> walls(law, vdw,
+                                         {Wall{"sleeve", CylinderWall{0.0, 0.0, 1.0, 0.0}}});
+  return std::min(pairs.critical_time_step(p), walls.critical_time_step(p));
+}
+
+JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record) {
+  check_scene_covered(spec);
+  const FidelitySpec& fid = spec.fidelity;
+  const std::vector<std::string>& given = fid.given;
+  const double T = fid.tolerance_percent;
+  bool electric_asked = false;
+  for (std::size_t i = 0; i < fid.metrics.size(); ++i) {
+    if (!is_electric_metric(fid.metrics[i])) continue;
+    electric_asked = true;
+    if (listed(given, "/electric/enabled") && !spec.electric.enabled) {
+      throw Error(Code::kInvalidInput,
+                  "metrics[" + std::to_string(i) + "] = \"" + fid.metrics[i] +
+                      "\" is electric, but the spec switches the Poisson solve off "
+                      "(/electric/enabled false)",
+                  Where{.pointer = "/fidelity/metrics/" + std::to_string(i)});
+    }
+  }
+  const Shares share = electric_asked ? kElectricShares : kMechanicalShares;
+  JobSpec out = spec;
+  FidelityRecord rec;
+  rec.tolerance_percent = T;
+  rec.metrics = fid.metrics;
+  const double d = spec.carriers.diameter_m;
+  const double dt_c = contact_critical_time_step_s(spec.carriers);
+  rec.critical_time_step_s = dt_c;
+  double predicted = 0.0;
+  auto choose = [&](const std::string& pointer, const std::string& key, double value,
+                    const std::string& reason) {
+    const bool is_given = listed(given, pointer);
+    rec.choices.push_back({pointer, key, value, is_given, is_given ? "given by the spec" : reason});
+    return !is_given;
+  };
+
+  // Time step, a fraction of the contact critical step: dt_pct (dt/dt_c)^2 <= share T.
+  {
+    const Largest a = largest(fid.metrics, &MetricCoefficients::dt_pct);
+    double fraction = a.value > 0 ? std::sqrt(share.dt * T / a.value) : kMaxDtFraction;
+    fraction = std::min(fraction, kMaxDtFraction);
+    // A whole number of steps per observables row.
+    const double row_s = spec.outputs.observables_interval_s;
+    const double dt = row_s / std::ceil(row_s / (fraction * dt_c));
+    const std::string reason = "dt = dt_c sqrt(" + num(share.dt) + " T / " + num(a.value) +
+                               " %) = " + num(fraction) + " x " + num(dt_c) +
+                               " s (contact critical step; coefficient of " + a.metric +
+                               "), rounded down to a whole number of steps per observables row";
+    if (choose("/run/dt_s", "dt_s", dt, reason)) out.run.dt_s = dt;
+    const double used = out.run.dt_s / dt_c;
+    predicted += a.value * used * used;
+  }
+  // Mutual dipoles: dropped only when the chain amplification of the moments moves the dipole
+  // forces (~ m^2) by less than the cutoff's share of T.
+  const double mu_r = spec.dipoles.relative_permeability;
+  const double beta = (mu_r - 1.0) / (mu_r + 2.0);
+  {
+    const double amplification = 1.0 / (1.0 - beta * kZeta3 / 2.0);
+    const double mutual_pct = 100.0 * (amplification * amplification - 1.0);
+    const bool mutual = mutual_pct > share.cutoff * T;
+    const std::string reason =
+        "mutual dipoles move the dipole forces by up to (A^2 - 1) = " + num(mutual_pct) +
+        " % (A = 1 / (1 - beta zeta(3) / 2), beta = " + num(beta) + ")" +
+        (mutual ? ", above " : ", within ") + num(share.cutoff * T) + " % (cutoff share of T)";
+    if (choose("/dipoles/method", "mutual_dipoles", mutual ? 1.0 : 0.0, reason)) {
+      out.dipoles.method = mutual ? DipoleMethod::kMutual : DipoleMethod::kExternal;
+    }
+    if (out.dipoles.method == DipoleMethod::kExternal && !mutual) predicted += mutual_pct;
+  }
+  // Cutoff: cutoff_pct beta / c^2 <= share T, at least kMinCutoffDiameters.
+  {
+    const Largest k = largest(fid.metrics, &MetricCoefficients::cutoff_pct);
+    double c = k.value > 0 ? std::sqrt(k.value * beta / (share.cutoff * T)) : kMinCutoffDiameters;
+    c = std::max(kMinCutoffDiameters, std::ceil(c * 20.0 - 1e-9) / 20.0);  // up to 0.05
+    const std::string reason = "c = sqrt(" + num(k.value) + " % x beta " + num(beta) + " / (" +
+                               num(share.cutoff) + " T)) diameters (coefficient of " + k.metric +
+                               "), at least " + num(kMinCutoffDiameters) + ", up to 0.05";
+    if (choose("/dipoles/cutoff_diameters", "cutoff_diameters", c, reason)) {
+      out.dipoles.cutoff_diameters = c;
+      const double d_max = spec.carriers.max_diameter_m();
+      const double need = 2.0 * (c + spec.dipoles.skin_diameters) * d_max;
+      if (out.dipoles.method == DipoleMethod::kMutual && spec.geometry.axial_length_m < need) {
+        throw Error(
+            Code::kInvalidInput,
+            "automatic fidelity at tolerance " + num(T) + " % needs a dipole cutoff of " + num(c) +
+                " diameters, and axial_length_m = " + num(spec.geometry.axial_length_m, 10) +
+                " m is below twice its range (" + num(need, 10) +
+                " m); lengthen the sector, raise /fidelity/tolerance_percent or give "
+                "/dipoles/cutoff_diameters",
+            Where{.pointer = "/geometry/axial_length_m"});
+      }
+    }
+    if (out.dipoles.method == DipoleMethod::kMutual) {
+      const double c_used = out.dipoles.cutoff_diameters;
+      predicted += k.value * beta / (c_used * c_used);
+    }
+  }
+  // Update interval: update_pct v n dt / d <= share T, v the faster surface.
+  {
+    const Largest b = largest(fid.metrics, &MetricCoefficients::update_pct);
+    const double v = std::max(std::abs(spec.motion.magnet_sleeve_speed_m_per_s),
+                              std::abs(spec.motion.development_roll_speed_m_per_s));
+    const double travel_per_step = v * out.run.dt_s / d;                    // diameters
+    const double allowed = b.value > 0 ? share.update * T / b.value : 1e9;  // diameters
+    const auto n = static_cast<std::int64_t>(std::clamp(std::floor(allowed / travel_per_step), 1.0,
+                                                        static_cast<double>(kMaxUpdateInterval)));
+    const std::string reason = "n = " + num(share.update) + " T / " + num(b.value) +
+                               " % / (v dt / d) with v = " + num(v) + " m/s: carriers travel " +
+                               num(travel_per_step * static_cast<double>(n)) +
+                               " diameters between solves (coefficient of " + b.metric + ")";
+    if (choose("/dipoles/update_interval_steps", "update_interval_steps", static_cast<double>(n),
+               reason)) {
+      out.dipoles.update_interval_steps = static_cast<int>(n);
+    }
+    predicted += b.value * travel_per_step * out.dipoles.update_interval_steps;
+  }
+  // Poisson: off without an electric metric; else grid and interval within their shares.
+  {
+    const std::string reason = electric_asked
+                                   ? "an electric metric is asked for"
+                                   : "no electric metric is asked for: no Poisson solve (the "
+                                     "potential does not act on the carriers)";
+    if (choose("/electric/enabled", "electric", electric_asked ? 1.0 : 0.0, reason)) {
+      out.electric.enabled = electric_asked;
+    }
+  }
+  if (out.electric.enabled) {
+    const Largest g = largest(fid.metrics, &MetricCoefficients::grid_pct);
+    double h_over_d = g.value > 0 ? std::sqrt(share.grid * T / g.value) : 1.0;
+    h_over_d = std::clamp(h_over_d, kMinGridDiameters, 1.0);
+    const double h = std::min(std::floor(h_over_d * d * 1e7) / 1e7, 0.25 * spec.geometry.gap_m);
+    const std::string grid_reason = "h = d sqrt(" + num(share.grid) + " T / " + num(g.value) +
+                                    " %) = " + num(h_over_d) + " d (coefficient of " + g.metric +
+                                    "), in [0.1 d, d], at most gap / 4, down to 0.1 um";
+    if (choose("/electric/grid_spacing_m", "grid_spacing_m", h, grid_reason)) {
+      out.electric.grid_spacing_m = h;
+    }
+    const Largest p = largest(fid.metrics, &MetricCoefficients::poisson_pct);
+    const double f = spec.electric.frequency_Hz;
+    const double row_s = spec.outputs.observables_interval_s;
+    const double interval_s = (p.value > 0 && f > 0) ? share.poisson * T / (p.value * f) : row_s;
+    const auto every = static_cast<std::int64_t>(
+        std::clamp(std::floor(interval_s / out.run.dt_s + 1e-9), 1.0, 1e9));
+    const std::string poisson_reason =
+        "every = " + num(share.poisson) + " T / (" + num(p.value) + " % x f " + num(f) +
+        " Hz) / dt: " + num(static_cast<double>(every) * out.run.dt_s * f) +
+        " bias periods between solves (coefficient of " + p.metric + ")";
+    if (choose("/electric/solve_every", "poisson_interval_steps", static_cast<double>(every),
+               poisson_reason)) {
+      out.electric.solve_every = every;
+    }
+    const double hd = out.electric.grid_spacing_m / d;
+    predicted += g.value * hd * hd +
+                 p.value * f * static_cast<double>(out.electric.solve_every) * out.run.dt_s;
+  }
+  rec.predicted_error_percent = predicted;
+  if (record) *record = rec;
+  return out;
+}
+
+nlohmann::json FidelityRecord::summary_fields() const {
+  nlohmann::json j;
+  j["fidelity_rule_version"] = kFidelityRuleVersion;
+  j["fidelity_tolerance_percent"] = tolerance_percent;
+  j["fidelity_predicted_error_percent"] = predicted_error_percent;
+  j["fidelity_critical_time_step_s"] = critical_time_step_s;
+  for (const FidelityChoice& c : choices) {
+    j["fidelity_" + c.key] = c.value;
+    j["fidelity_given_" + c.key] = c.given ? 1 : 0;
+  }
+  return j;
+}
+
+nlohmann::json FidelityRecord::to_json() const {
+  nlohmann::json choices_json = nlohmann::json::array();
+  for (const FidelityChoice& c : choices) {
+    choices_json.push_back({{"pointer", c.pointer},
+                            {"key", c.key},
+                            {"value", c.value},
+                            {"given", c.given},
+                            {"reason", c.reason}});
+  }
+  return {{"rule_version", kFidelityRuleVersion},
+          {"tolerance_percent", tolerance_percent},
+          {"metrics", metrics},
+          {"critical_time_step_s", critical_time_step_s},
+          {"predicted_error_percent", predicted_error_percent},
+          {"choices", choices_json}};
+}
+
+std::string FidelityRecord::text() const {
+  std::string metrics_text;
+  for (const std::string& m : metrics) metrics_text += (metrics_text.empty() ? "" : ", ") + m;
+  std::string out = "fidelity: auto (rule version " + std::to_string(kFidelityRuleVersion) +
+                    "), tolerance " + num(tolerance_percent) + " % for " + metrics_text + "\n";
+  out += "  contact critical time step " + num(critical_time_step_s, 4) +
+         " s; predicted largest error " + num(predicted_error_percent) + " %\n";
+  for (const FidelityChoice& c : choices) {
+    out += "  " + c.pointer + " = " + number_text(c.value, 6) + (c.given ? " (given)" : " (rule)") +
+           ": " + c.reason + "\n";
+  }
+  return out;
+}
+
+}  // namespace magbrush
