@@ -18,18 +18,23 @@ namespace {
 
 constexpr double kZeta3 = 1.2020569031595942;  // Apery's constant: the chain sum of 1/k^3
 
-// The error models' coefficients, one row per metric: the deviation from the reference in
-// percent, per unit of each model's variable (docs/accuracy.md, "Automatic fidelity", gives
-// the runs they were fitted to). A metric's error at the rule's choices is
-//   time step:        dt_pct      x (dt / dt_c)^2         dt_c: the contact critical step
-//   update interval:  update_pct  x v n dt / d            carriers' relative travel per
-//                                                         interval in diameters
-//   cutoff:           cutoff_pct  x beta / c^2            c in diameters, beta of eq. (12)
-//   grid:             grid_pct    x (h / d)^2             Poisson grid spacing h
-//   Poisson interval: poisson_pct x f dt_solve            bias periods between solves
-// The coefficients are the measured deviations divided by the model's variable (the largest
-// over the measured points), times kSafety. The method study (magbrush study) may recalibrate
-// them: this table is the only place they live; change kFidelityRuleVersion with them.
+// The error models, one row of coefficients per metric: a metric's deviation from the
+// reference, in percent, at the rule's choices is
+//   time step:        dt_pct      x dt / dt_c                   dt_c: the contact critical step
+//   update interval:  update_pct  x v n dt / d                  carriers' travel between
+//                                                                solves, in diameters
+//   cutoff:           cutoff_pct  x beta (c^-p - c_ref^-p) / (2^-p - c_ref^-p)
+//                                                                c in diameters, beta eq. (12)
+//   grid spacing:     grid_pct    x ((h / d)^2 - (h_ref / d)^2)   second-order differences
+//   Poisson interval: poisson_pct x f dt_solve                  bias periods between solves
+// so that cutoff_pct is the deviation at a cutoff of 2 diameters, the others the deviation
+// per unit of their variable. The coefficients are the deviations measured on the small
+// scene (docs/accuracy.md, "Automatic fidelity": the runs, their seeds and standard errors),
+// mean over seeds divided by the model's variable. Where a metric cannot calibrate a choice
+// (the nip count of the small scene is saturated; drag and torque per contact scatter more
+// than their means) it takes the row of a metric it follows (named in the comment). The method
+// study (magbrush study) may recalibrate them: this table is the only place they live; raise
+// kFidelityRuleVersion with them.
 struct MetricCoefficients {
   const char* name;
   bool electric;
@@ -41,17 +46,26 @@ struct MetricCoefficients {
 };
 
 constexpr MetricCoefficients kFidelityCoefficients[] = {
-    // name                                    el.    dt     update  cutoff grid  poisson
-    {"brush_speed_ratio_nip", false, 60.0, 4.0, 40.0, 0.0, 0.0},
-    {"brush_speed_ratio_upstream", false, 60.0, 4.0, 40.0, 0.0, 0.0},
-    {"carriers_in_nip", false, 60.0, 4.0, 40.0, 0.0, 0.0},
-    {"development_roll_contacts", false, 60.0, 4.0, 40.0, 0.0, 0.0},
-    {"development_roll_drag_per_contact_uN", false, 60.0, 4.0, 40.0, 0.0, 0.0},
-    {"development_roll_torque_N_m", false, 60.0, 4.0, 40.0, 0.0, 0.0},
-    {"field_fluctuation_relative_std", true, 60.0, 4.0, 40.0, 10.0, 10.0},
-    {"field_mean_enhancement", true, 60.0, 4.0, 40.0, 10.0, 10.0},
-    {"shear_per_contact_uN", false, 60.0, 4.0, 40.0, 0.0, 0.0},
+    // name, electric, dt (% per dt/dt_c), update (% per diameter), cutoff (% at 2 d),
+    // grid (% per (h/d)^2), Poisson (% per bias period). The rows of the brush speeds and
+    // the contacts are the single-choice fits times the factor by which the combined
+    // validation run deviated more than they predicted (x1.95, x2.8, x3.7; docs/accuracy.md).
+    {"brush_speed_ratio_nip", false, 23.6, 525.0, 32.0, 0.0, 0.0},
+    {"brush_speed_ratio_upstream", false, 12.0, 935.0, 18.2, 0.0, 0.0},
+    {"carriers_in_nip", false, 14.8, 2645.0, 65.9, 0.0, 0.0},  // as development_roll_contacts
+    {"development_roll_contacts", false, 14.8, 2645.0, 65.9, 0.0, 0.0},
+    // Drag and torque: the larger of the shear's and the contacts' coefficients.
+    {"development_roll_drag_per_contact_uN", false, 22.1, 2645.0, 65.9, 0.0, 0.0},
+    {"development_roll_torque_N_m", false, 22.1, 2645.0, 65.9, 0.0, 0.0},
+    {"field_fluctuation_relative_std", true, 4.3, 1554.0, 21.3, 317.0, 0.47},
+    {"field_mean_enhancement", true, 0.5, 193.0, 3.3, 101.0, 0.47},  // Poisson: as the fluctuation
+    {"shear_per_contact_uN", false, 22.1, 551.0, 2.1, 0.0, 0.0},
 };
+
+// The reference's settings the models are relative to, and the cutoff model's exponent.
+constexpr double kReferenceCutoffDiameters = 2.5;  // the reference runs' cutoff
+constexpr double kCutoffExponent = 6.0;
+constexpr double kReferenceGridDiameters = 0.2;  // h_ref / d: 1e-5 m for 50 um carriers
 
 // The tolerance's shares: mechanical metrics only / with an electric metric.
 struct Shares {
@@ -60,12 +74,14 @@ struct Shares {
 constexpr Shares kMechanicalShares = {0.5, 0.25, 0.25, 0.0, 0.0};
 constexpr Shares kElectricShares = {0.4, 0.2, 0.2, 0.1, 0.1};
 
-// Limits of the choices (not calibrated: where the methods are known to fail or stop paying).
+// Limits of the choices: where the methods are known to fail, or the edge of what was
+// measured (the rule does not extrapolate past it).
 constexpr double kMaxDtFraction = 0.5;       // the bounded tangential instability starts at
                                              // 0.83 of the estimate (docs/accuracy.md)
-constexpr double kMinCutoffDiameters = 1.5;  // below, the nip brush changes (issue 11)
-constexpr double kMinGridDiameters = 0.1;    // finest grid spacing the rule picks, x d
-constexpr std::int64_t kMaxUpdateInterval = 1000;
+constexpr double kMinCutoffDiameters = 2.0;  // the narrowest cutoff measured
+constexpr double kMaxGridDiameters = 0.4;    // the coarsest grid measured, h / d
+constexpr double kMaxPoissonPeriods = 0.15;  // the longest solve interval measured, f dt_solve
+constexpr std::int64_t kMaxUpdateInterval = 100;
 
 // The covered range: the scenes the coefficients are taken to hold for (calibrated on the
 // paper's carriers, 50 um, E 0.1 GPa, mu_r 1e4, at the paper's speeds).
@@ -205,28 +221,30 @@ JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record) {
   const double dt_c = contact_critical_time_step_s(spec.carriers);
   rec.critical_time_step_s = dt_c;
   double predicted = 0.0;
-  auto choose = [&](const std::string& pointer, const std::string& key, double value,
-                    const std::string& reason) {
+  // Records a choice: the rule's value, or the spec's own when the field is given (then the
+  // rule's value is not applied: returns false).
+  auto choose = [&](const std::string& pointer, const std::string& key, double rule_value,
+                    double spec_value, const std::string& reason) {
     const bool is_given = listed(given, pointer);
-    rec.choices.push_back({pointer, key, value, is_given, is_given ? "given by the spec" : reason});
+    rec.choices.push_back({pointer, key, is_given ? spec_value : rule_value, is_given,
+                           is_given ? "given by the spec" : reason});
     return !is_given;
   };
 
-  // Time step, a fraction of the contact critical step: dt_pct (dt/dt_c)^2 <= share T.
+  // Time step, a fraction of the contact critical step: dt_pct dt / dt_c <= share T.
   {
     const Largest a = largest(fid.metrics, &MetricCoefficients::dt_pct);
-    double fraction = a.value > 0 ? std::sqrt(share.dt * T / a.value) : kMaxDtFraction;
-    fraction = std::min(fraction, kMaxDtFraction);
+    const double fraction =
+        std::min(a.value > 0 ? share.dt * T / a.value : kMaxDtFraction, kMaxDtFraction);
     // A whole number of steps per observables row.
     const double row_s = spec.outputs.observables_interval_s;
-    const double dt = row_s / std::ceil(row_s / (fraction * dt_c));
-    const std::string reason = "dt = dt_c sqrt(" + num(share.dt) + " T / " + num(a.value) +
-                               " %) = " + num(fraction) + " x " + num(dt_c) +
-                               " s (contact critical step; coefficient of " + a.metric +
-                               "), rounded down to a whole number of steps per observables row";
-    if (choose("/run/dt_s", "dt_s", dt, reason)) out.run.dt_s = dt;
-    const double used = out.run.dt_s / dt_c;
-    predicted += a.value * used * used;
+    const double dt = row_s / std::ceil(row_s / (fraction * dt_c) - 1e-9);
+    const std::string reason =
+        "dt = " + num(share.dt) + " T / " + num(a.value) + " % x dt_c = " + num(fraction) + " x " +
+        num(dt_c, 4) + " s (contact critical step; coefficient of " + a.metric + "; at most " +
+        num(kMaxDtFraction) + " dt_c), rounded down to a whole number of steps per observables row";
+    if (choose("/run/dt_s", "dt_s", dt, spec.run.dt_s, reason)) out.run.dt_s = dt;
+    predicted += a.value * out.run.dt_s / dt_c;
   }
   // Mutual dipoles: dropped only when the chain amplification of the moments moves the dipole
   // forces (~ m^2) by less than the cutoff's share of T.
@@ -240,20 +258,33 @@ JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record) {
         "mutual dipoles move the dipole forces by up to (A^2 - 1) = " + num(mutual_pct) +
         " % (A = 1 / (1 - beta zeta(3) / 2), beta = " + num(beta) + ")" +
         (mutual ? ", above " : ", within ") + num(share.cutoff * T) + " % (cutoff share of T)";
-    if (choose("/dipoles/method", "mutual_dipoles", mutual ? 1.0 : 0.0, reason)) {
+    if (choose("/dipoles/method", "mutual_dipoles", mutual ? 1.0 : 0.0,
+               spec.dipoles.method == DipoleMethod::kMutual ? 1.0 : 0.0, reason)) {
       out.dipoles.method = mutual ? DipoleMethod::kMutual : DipoleMethod::kExternal;
     }
     if (out.dipoles.method == DipoleMethod::kExternal && !mutual) predicted += mutual_pct;
   }
-  // Cutoff: cutoff_pct beta / c^2 <= share T, at least kMinCutoffDiameters.
+  // Cutoff: cutoff_pct beta (c^-p - c_ref^-p) / (2^-p - c_ref^-p) <= share T, within
+  // [kMinCutoffDiameters, c_ref].
   {
     const Largest k = largest(fid.metrics, &MetricCoefficients::cutoff_pct);
-    double c = k.value > 0 ? std::sqrt(k.value * beta / (share.cutoff * T)) : kMinCutoffDiameters;
-    c = std::max(kMinCutoffDiameters, std::ceil(c * 20.0 - 1e-9) / 20.0);  // up to 0.05
-    const std::string reason = "c = sqrt(" + num(k.value) + " % x beta " + num(beta) + " / (" +
-                               num(share.cutoff) + " T)) diameters (coefficient of " + k.metric +
-                               "), at least " + num(kMinCutoffDiameters) + ", up to 0.05";
-    if (choose("/dipoles/cutoff_diameters", "cutoff_diameters", c, reason)) {
+    const double p = kCutoffExponent, c_ref = kReferenceCutoffDiameters;
+    const double unit = std::pow(2.0, -p) - std::pow(c_ref, -p);
+    auto error_at = [&](double c) {
+      return k.value * beta * (std::pow(c, -p) - std::pow(c_ref, -p)) / unit;
+    };
+    double c = c_ref;
+    if (k.value * beta > 0) {
+      c = std::pow(std::pow(c_ref, -p) + share.cutoff * T * unit / (k.value * beta), -1.0 / p);
+    }
+    c = std::clamp(std::ceil(c * 20.0 - 1e-9) / 20.0, kMinCutoffDiameters, c_ref);  // up, 0.05
+    const std::string reason =
+        "c from " + num(k.value) + " % x beta " + num(beta) + " x (c^-" + num(p) + " - " +
+        num(c_ref) + "^-" + num(p) + ") / (2^-" + num(p) + " - " + num(c_ref) + "^-" + num(p) +
+        ") <= " + num(share.cutoff) + " T (coefficient of " + k.metric + "), in [" +
+        num(kMinCutoffDiameters) + ", " + num(c_ref) + "] diameters, rounded up to 0.05";
+    if (choose("/dipoles/cutoff_diameters", "cutoff_diameters", c, spec.dipoles.cutoff_diameters,
+               reason)) {
       out.dipoles.cutoff_diameters = c;
       const double d_max = spec.carriers.max_diameter_m();
       const double need = 2.0 * (c + spec.dipoles.skin_diameters) * d_max;
@@ -269,8 +300,7 @@ JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record) {
       }
     }
     if (out.dipoles.method == DipoleMethod::kMutual) {
-      const double c_used = out.dipoles.cutoff_diameters;
-      predicted += k.value * beta / (c_used * c_used);
+      predicted += std::max(0.0, error_at(out.dipoles.cutoff_diameters));
     }
   }
   // Update interval: update_pct v n dt / d <= share T, v the faster surface.
@@ -287,7 +317,7 @@ JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record) {
                                num(travel_per_step * static_cast<double>(n)) +
                                " diameters between solves (coefficient of " + b.metric + ")";
     if (choose("/dipoles/update_interval_steps", "update_interval_steps", static_cast<double>(n),
-               reason)) {
+               spec.dipoles.update_interval_steps, reason)) {
       out.dipoles.update_interval_steps = static_cast<int>(n);
     }
     predicted += b.value * travel_per_step * out.dipoles.update_interval_steps;
@@ -298,38 +328,47 @@ JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record) {
                                    ? "an electric metric is asked for"
                                    : "no electric metric is asked for: no Poisson solve (the "
                                      "potential does not act on the carriers)";
-    if (choose("/electric/enabled", "electric", electric_asked ? 1.0 : 0.0, reason)) {
+    if (choose("/electric/enabled", "electric", electric_asked ? 1.0 : 0.0,
+               spec.electric.enabled ? 1.0 : 0.0, reason)) {
       out.electric.enabled = electric_asked;
     }
   }
   if (out.electric.enabled) {
+    // Grid: grid_pct ((h/d)^2 - (h_ref/d)^2) <= share T, h in [h_ref, kMaxGridDiameters d].
     const Largest g = largest(fid.metrics, &MetricCoefficients::grid_pct);
-    double h_over_d = g.value > 0 ? std::sqrt(share.grid * T / g.value) : 1.0;
-    h_over_d = std::clamp(h_over_d, kMinGridDiameters, 1.0);
+    const double h_ref = kReferenceGridDiameters;
+    double h_over_d = g.value > 0 ? std::sqrt(h_ref * h_ref + share.grid * T / g.value) : h_ref;
+    h_over_d = std::clamp(h_over_d, h_ref, kMaxGridDiameters);
     const double h = std::min(std::floor(h_over_d * d * 1e7) / 1e7, 0.25 * spec.geometry.gap_m);
-    const std::string grid_reason = "h = d sqrt(" + num(share.grid) + " T / " + num(g.value) +
-                                    " %) = " + num(h_over_d) + " d (coefficient of " + g.metric +
-                                    "), in [0.1 d, d], at most gap / 4, down to 0.1 um";
-    if (choose("/electric/grid_spacing_m", "grid_spacing_m", h, grid_reason)) {
+    const std::string grid_reason =
+        "h = d sqrt(" + num(h_ref) + "^2 + " + num(share.grid) + " T / " + num(g.value) +
+        " %) = " + num(h_over_d) + " d (coefficient of " + g.metric + "), in [" + num(h_ref) +
+        " d, " + num(kMaxGridDiameters) + " d], at most gap / 4, rounded down to 0.1 um";
+    if (choose("/electric/grid_spacing_m", "grid_spacing_m", h, spec.electric.grid_spacing_m,
+               grid_reason)) {
       out.electric.grid_spacing_m = h;
     }
-    const Largest p = largest(fid.metrics, &MetricCoefficients::poisson_pct);
+    // Interval: poisson_pct f dt_solve <= share T, at most kMaxPoissonPeriods periods.
+    const Largest pc = largest(fid.metrics, &MetricCoefficients::poisson_pct);
     const double f = spec.electric.frequency_Hz;
     const double row_s = spec.outputs.observables_interval_s;
-    const double interval_s = (p.value > 0 && f > 0) ? share.poisson * T / (p.value * f) : row_s;
+    double periods = pc.value > 0 ? share.poisson * T / pc.value : kMaxPoissonPeriods;
+    periods = std::min(periods, kMaxPoissonPeriods);
+    const double interval_s = f > 0 ? periods / f : row_s;  // a constant bias: once a row
     const auto every = static_cast<std::int64_t>(
         std::clamp(std::floor(interval_s / out.run.dt_s + 1e-9), 1.0, 1e9));
     const std::string poisson_reason =
-        "every = " + num(share.poisson) + " T / (" + num(p.value) + " % x f " + num(f) +
-        " Hz) / dt: " + num(static_cast<double>(every) * out.run.dt_s * f) +
-        " bias periods between solves (coefficient of " + p.metric + ")";
+        "every = " + num(share.poisson) + " T / (" + num(pc.value) + " % x f " + num(f) +
+        " Hz dt) steps, at most " + num(kMaxPoissonPeriods) + " bias periods (coefficient of " +
+        pc.metric + "): " + num(static_cast<double>(every) * out.run.dt_s * f) +
+        " periods between solves";
     if (choose("/electric/solve_every", "poisson_interval_steps", static_cast<double>(every),
-               poisson_reason)) {
+               static_cast<double>(spec.electric.solve_every), poisson_reason)) {
       out.electric.solve_every = every;
     }
     const double hd = out.electric.grid_spacing_m / d;
-    predicted += g.value * hd * hd +
-                 p.value * f * static_cast<double>(out.electric.solve_every) * out.run.dt_s;
+    predicted += std::max(0.0, g.value * (hd * hd - h_ref * h_ref)) +
+                 pc.value * f * static_cast<double>(out.electric.solve_every) * out.run.dt_s;
   }
   rec.predicted_error_percent = predicted;
   if (record) *record = rec;

@@ -85,6 +85,28 @@ TEST_F(ValidateCommand, MalformedJsonExitsWithTwo) {
   EXPECT_NE(o.err.find("not valid JSON"), std::string::npos) << o.err;
 }
 
+// Issue 11: an auto-fidelity spec prints its canonical form (with the rule's choices) on
+// standard output and the "fidelity" block, each choice with its source and reason, on
+// standard error; a manual spec prints no such block.
+TEST_F(ValidateCommand, AutoFidelitySpecPrintsTheChoicesAndWhy) {
+  const std::string spec =
+      R"({"run": {"dt_s": 1e-8}, "fidelity": {"mode": "auto", "tolerance_percent": 5}})";
+  const Outcome o = run(quoted(write("auto.json", spec)));
+  EXPECT_EQ(o.status, 0) << o.err;
+  const nlohmann::json canonical = nlohmann::json::parse(o.out);
+  EXPECT_EQ(canonical, canonical_job_spec(nlohmann::json::parse(spec)));
+  EXPECT_EQ(canonical["fidelity"]["given"], nlohmann::json({"/run/dt_s"}));
+  for (const char* line :
+       {"fidelity: auto (rule version", "tolerance 5 %", "/run/dt_s = 1e-08 (given)",
+        "/dipoles/cutoff_diameters = 2.5 (rule)", "/dipoles/update_interval_steps = 9 (rule)",
+        "/electric/enabled = 0 (rule): no electric metric", "contact critical time step"}) {
+    EXPECT_NE(o.err.find(line), std::string::npos) << line << "\n" << o.err;
+  }
+  const Outcome manual = run(quoted(write("manual.json", R"({"run": {"dt_s": 1e-8}})")));
+  EXPECT_EQ(manual.status, 0);
+  EXPECT_EQ(manual.err.find("fidelity"), std::string::npos) << manual.err;
+}
+
 TEST_F(ValidateCommand, SchemaFlagPrintsTheGeneratedSchema) {
   const Outcome o = run("--schema");
   EXPECT_EQ(o.status, 0);

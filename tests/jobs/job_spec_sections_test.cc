@@ -232,6 +232,7 @@ TEST(JobSpecHash, NewDefaultedFieldKeepsTheCacheKeys) {
   ASSERT_TRUE(now["run"].contains("stability_check"));
   json before = now;
   before["run"].erase("stability_check");
+  before.erase("fidelity");  // added later still (issue 11), left out at its default too
   EXPECT_EQ(spec_hash(now, "0"), spec_hash(before, "0"));
   EXPECT_EQ(spec_hash_form(now), before);
 

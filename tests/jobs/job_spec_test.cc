@@ -239,7 +239,14 @@ TEST(JobSpecSchema, EverySchemaPropertyIsACanonicalKeyWithTheSameDefault) {
       EXPECT_EQ(s["type"], "string");
     }
   }
+  const json canonical = canonical_job_spec(json::object());
   for (const auto& [ptr, s] : schema) {
+    // Items of an array whose default is empty (/fidelity/given) have no default to compare.
+    const json::json_pointer p(ptr);
+    if (p.back() == "0" && canonical.contains(p.parent_pointer()) &&
+        canonical.at(p.parent_pointer()) == json::array()) {
+      continue;
+    }
     EXPECT_TRUE(defaults.count(ptr)) << ptr << " is in the schema but not in the C++ defaults";
   }
 }
@@ -301,6 +308,7 @@ TEST(JobSpecSchema, SchemaUsesOnlyDraft2020Keywords) {
                                          "required",
                                          "items",
                                          "minItems",
+                                         "uniqueItems",
                                          "minimum",
                                          "maximum",
                                          "exclusiveMinimum",
