@@ -48,10 +48,11 @@ struct MetricCoefficients {
 constexpr MetricCoefficients kFidelityCoefficients[] = {
     // name, electric, dt (% per dt/dt_c), update (% per diameter), cutoff (% at 2 d),
     // grid (% per (h/d)^2), Poisson (% per bias period). The rows of the brush speeds and
-    // the contacts are the single-choice fits times the factor by which the combined
-    // validation run deviated more than they predicted (x1.95, x2.8, x3.7; docs/accuracy.md).
-    {"brush_speed_ratio_nip", false, 23.6, 525.0, 32.0, 0.0, 0.0},
-    {"brush_speed_ratio_upstream", false, 12.0, 935.0, 18.2, 0.0, 0.0},
+    // the contacts are the single-choice fits times the factors by which the two combined
+    // validation runs deviated more than they predicted (brush speed in the nip x1.95 x2.27,
+    // upstream x2.8 x3.5, contacts x3.7; docs/accuracy.md).
+    {"brush_speed_ratio_nip", false, 53.6, 1192.0, 72.6, 0.0, 0.0},
+    {"brush_speed_ratio_upstream", false, 42.0, 3272.0, 63.7, 0.0, 0.0},
     {"carriers_in_nip", false, 14.8, 2645.0, 65.9, 0.0, 0.0},  // as development_roll_contacts
     {"development_roll_contacts", false, 14.8, 2645.0, 65.9, 0.0, 0.0},
     // Drag and torque: the larger of the shear's and the contacts' coefficients.

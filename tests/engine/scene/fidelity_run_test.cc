@@ -96,6 +96,7 @@ TEST(FidelityRun, ManualRunsRecordNoChoices) {
   spec["run"]["duration_s"] = 5e-5;
   spec["run"]["warmup_s"] = 0.0;
   spec["electric"]["enabled"] = false;
+  spec["dipoles"]["cutoff_diameters"] = 2.5;
   const json summary = run_job(canonical_job_spec(spec), dir.file("m.h5"), {});
   EXPECT_FALSE(summary.contains("fidelity_dt_s"));
   const ResultReader r(dir.file("m.h5"));
