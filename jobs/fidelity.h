@@ -84,11 +84,14 @@ struct FidelityRecord {
 };
 
 // The spec in its auto-fidelity form: `spec` with the method fields that spec.fidelity.given
-// does not list set by the rule (spec.fidelity.mode is left as it is, and a manual spec is
-// resolved too, as if it were auto: what `magbrush bench full --fidelity auto` needs). Fills
-// *record when given. Throws Error(kInvalidInput) naming the field and the covered range when
-// the scene lies outside what the rule was calibrated for, or when a choice does not fit the
-// scene (a cutoff longer than the periodic length allows).
+// does not list set by the rule, for spec.fidelity.tolerance_percent and metrics.
+// spec.fidelity.mode is left as it is and a manual spec is resolved too, as if it were auto
+// (what `magbrush bench full --fidelity auto` needs: its given list is empty, so every method
+// field is the rule's). To run the result as an auto job that records its choices, set
+// fidelity.mode = kAuto (and fidelity.given as wanted) before to_json(): canonicalising it
+// then resolves to the same settings. Fills *record when given. Throws Error(kInvalidInput) naming
+// the field and the covered range when the scene lies outside what the rule was calibrated for, or
+// when a choice does not fit the scene (a cutoff longer than the periodic length allows).
 JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record);
 
 // The critical time step of the carrier contacts (pair and wall, normal and tangential) that
