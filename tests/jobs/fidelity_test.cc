@@ -235,6 +235,31 @@ TEST(FidelityRule, GivenFieldsWinAndTheRestFollowThem) {
   EXPECT_EQ(row["fidelity_rule_version"], kFidelityRuleVersion);
 }
 
+// Every method field the spec sets is detected as given; with all of them given the rule
+// changes nothing (and still records its reasons for nothing but "given").
+TEST(FidelityRule, EveryMethodFieldCanBeGiven) {
+  const json spec = {
+      {"run", {{"dt_s", 3e-8}}},
+      {"dipoles", {{"method", "mutual"}, {"cutoff_diameters", 2.2}, {"update_interval_steps", 3}}},
+      {"electric", {{"enabled", true}, {"solve_every", 700}, {"grid_spacing_m", 8e-6}}},
+      {"fidelity", {{"mode", "auto"}}}};
+  const JobSpec s = parse_job_spec(spec);
+  EXPECT_EQ(s.fidelity.given, fidelity_method_fields());
+  json resolved = to_json(s), manual = to_json(parse_job_spec(with_fidelity(spec, json::object())));
+  resolved.erase("fidelity");
+  manual.erase("fidelity");
+  EXPECT_EQ(resolved, manual);
+  EXPECT_EQ(s.run.dt_s, 3e-8);
+  EXPECT_EQ(s.dipoles.cutoff_diameters, 2.2);
+  EXPECT_EQ(s.dipoles.update_interval_steps, 3);
+  EXPECT_EQ(s.electric.solve_every, 700);
+  EXPECT_EQ(s.electric.grid_spacing_m, 8e-6);
+  FidelityRecord r;
+  resolve_fidelity(s, &r);
+  ASSERT_EQ(r.choices.size(), 7u);
+  for (const FidelityChoice& c : r.choices) EXPECT_TRUE(c.given) << c.pointer;
+}
+
 // canonical_job_spec stays a fixed point for auto specs: the canonical form holds the choices
 // and the given list, and parsing it again gives the same form.
 TEST(FidelityCanonical, AutoSpecsAreAFixedPoint) {

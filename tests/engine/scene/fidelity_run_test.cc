@@ -66,7 +66,9 @@ TEST(FidelityRun, ChoicesAppearInTheSummaryAndTheResult) {
               summary["critical_time_step_s"].get<double>(), 1e-6 * 1.8e-7);
   EXPECT_TRUE(summary.contains("field_fluctuation_relative_std"));
   for (const auto& [key, value] : summary.items()) {
-    if (key.rfind("fidelity_", 0) == 0) EXPECT_TRUE(value.is_number()) << key;
+    if (key.rfind("fidelity_", 0) == 0) {
+      EXPECT_TRUE(value.is_number()) << key;
+    }
   }
 
   const ResultReader r(out);
