@@ -837,6 +837,26 @@ SummaryTable Queue::summary_table(std::int64_t sweep_id) {
   return table;
 }
 
+std::vector<WorkerRecord> Queue::workers() {
+  std::lock_guard lock(mutex_);
+  std::vector<WorkerRecord> out;
+  Stmt& s = db_->cached(
+      "SELECT w.name, w.last_seen_s, w.jobs_claimed, "
+      "(SELECT MIN(j.id) FROM jobs AS j WHERE j.state = 1 AND j.lease_owner = w.name) "
+      "FROM workers AS w WHERE w.last_seen_s >= ? ORDER BY w.name");
+  s.bind(1, now() - 2 * options_.lease_s);
+  while (s.step()) {
+    WorkerRecord w;
+    w.name = s.text(0);
+    w.last_seen_s = s.real(1);
+    w.jobs_claimed = s.int64(2);
+    w.current_job = s.is_null(3) ? 0 : s.int64(3);
+    out.push_back(std::move(w));
+  }
+  s.reset();
+  return out;
+}
+
 QueueStats Queue::stats() {
   std::lock_guard lock(mutex_);
   Transaction t(*db_, Transaction::Kind::kDeferred);

@@ -124,6 +124,14 @@ struct SummaryTable {
   std::vector<std::vector<nlohmann::json>> rows;  // one per succeeded job, by job id
 };
 
+// A worker seen in the last two lease lengths, with the job it holds a lease on (0 if none).
+struct WorkerRecord {
+  std::string name;
+  double last_seen_s = 0.0;
+  std::int64_t jobs_claimed = 0;
+  std::int64_t current_job = 0;
+};
+
 struct QueueStats {
   std::int64_t jobs_by_state[kJobStateCount] = {};
   std::int64_t workers_seen = 0;        // workers seen in the last 2 lease lengths
@@ -188,6 +196,8 @@ class Queue {
 
   SummaryTable summary_table(std::int64_t sweep_id);
   QueueStats stats();
+  // The workers stats() counts (seen in the last two lease lengths), by name.
+  std::vector<WorkerRecord> workers();
   // Row counts of sweeps, jobs and summaries (tests check that refused requests change none).
   std::vector<std::int64_t> row_counts();
 

@@ -4,11 +4,22 @@
 #   cli/   the one `magbrush` executable: one file per subcommand, each registering itself
 #          (cli/command_registry.h); cli/bench/ holds the `magbrush bench ...` subcommands, part of
 #          the product and never registered with CTest.
+#   web/   the dashboard's CSS and JavaScript, compiled into the library (web/embed.cmake) so an
+#          install serves them with no files beside the binary.
 file(GLOB SERVER_HTTP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/http/*.cc)
-add_library(magbrush_server STATIC ${SERVER_HTTP_SOURCES})
+file(GLOB SERVER_WEB_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/web/*.css
+  ${CMAKE_CURRENT_SOURCE_DIR}/web/*.js)
+set(SERVER_WEB_ASSETS ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cc)
+string(REPLACE ";" "|" SERVER_WEB_INPUTS "${SERVER_WEB_FILES}")  # one argument of the command
+add_custom_command(OUTPUT ${SERVER_WEB_ASSETS}
+  COMMAND ${CMAKE_COMMAND} "-DINPUTS=${SERVER_WEB_INPUTS}" -DOUTPUT=${SERVER_WEB_ASSETS}
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/web/embed.cmake
+  DEPENDS ${SERVER_WEB_FILES} ${CMAKE_CURRENT_SOURCE_DIR}/web/embed.cmake
+  COMMENT "Embedding the dashboard's static files" VERBATIM)
+add_library(magbrush_server STATIC ${SERVER_HTTP_SOURCES} ${SERVER_WEB_ASSETS})
 target_include_directories(magbrush_server PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(magbrush_server PUBLIC magbrush_scene magbrush_queue PkgConfig::HTTPLIB
-  Threads::Threads)
+target_link_libraries(magbrush_server PUBLIC magbrush_scene magbrush_queue magbrush_render
+  PkgConfig::HTTPLIB Threads::Threads)
 
 file(GLOB CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc)
 file(GLOB BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/bench/*.cc)

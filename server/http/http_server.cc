@@ -5,8 +5,9 @@
 namespace magbrush {
 
 ApiServer::ApiServer(Queue& queue, ApiOptions api, ListenOptions listen)
-    : api_(queue, api), listen_(std::move(listen)) {
+    : api_(queue, api), dashboard_(queue, api.data_dir), listen_(std::move(listen)) {
   api_.attach(server_);
+  dashboard_.attach(server_);
   server_.set_read_timeout(listen_.read_timeout_s, 0);
   server_.set_write_timeout(listen_.write_timeout_s, 0);
   // httplib's own limit covers result uploads; JSON bodies have the tighter one in the Api.

@@ -1,5 +1,6 @@
-// The API on a listening socket: an httplib::Server with the Api attached, its limits and
-// timeouts set, serving on a thread of its own.
+// The API on a listening socket: an httplib::Server with the Api and the dashboard (its pages
+// at the root, dashboard.h) attached, its limits and timeouts set, serving on a thread of its
+// own.
 #pragma once
 
 #include <httplib.h>
@@ -9,6 +10,7 @@
 #include <thread>
 
 #include "server/http/api.h"
+#include "server/http/dashboard.h"
 
 namespace magbrush {
 
@@ -35,6 +37,7 @@ class ApiServer {
  private:
   httplib::Server server_;
   Api api_;
+  Dashboard dashboard_;
   ListenOptions listen_;
   int port_ = 0;
   std::thread thread_;

@@ -26,6 +26,10 @@ void add_route(std::vector<Route>& r, const char* method, const char* path, Hand
                     std::move(h), nullptr});
 }
 
+void add_root_route(std::vector<Route>& r, const char* method, const char* path, Handler h) {
+  r.push_back(Route{RouteInfo{method, path, std::string(method) != "GET"}, std::move(h), nullptr});
+}
+
 std::string to_regex(const std::string& path) {
   std::string out;
   for (std::size_t i = 0; i < path.size();) {

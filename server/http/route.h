@@ -37,6 +37,8 @@ struct Route {
 
 // Appends a route at kPrefix + path; every method but GET is mutating (needs the token).
 void add_route(std::vector<Route>& routes, const char* method, const char* path, Handler h);
+// Appends a route at `path` itself, outside kPrefix (the root /healthz and /metrics).
+void add_root_route(std::vector<Route>& routes, const char* method, const char* path, Handler h);
 
 // The routes of each resource, appended in the order openapi.json lists them. The handlers
 // capture `q` and `o`; with nulls the table is only read (Api::routes()).

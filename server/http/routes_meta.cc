@@ -1,4 +1,6 @@
 // Routes about the service itself: health, metrics, the OpenAPI document and the JSON schemas.
+// Health and metrics answer at the root too (/healthz, /metrics), where Kubernetes probes
+// and Prometheus look by default; the /api/v1 paths stay.
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -29,14 +31,18 @@ void add_meta_routes(std::vector<Route>& r, Queue* q, const ApiOptions* o) {
     add_route(r, method, path, std::move(h));
   };
 
-  add("GET", "/healthz", [q](const auto&, auto& res) {
+  const Handler healthz = [q](const auto&, auto& res) {
     send_json(res, 200,
               {{"status", "ok"}, {"version", version()}, {"schema_version", q->schema_version()}});
-  });
-  add("GET", "/metrics", [q](const auto&, auto& res) {
+  };
+  const Handler metrics = [q](const auto&, auto& res) {
     res.status = 200;
     res.set_content(prometheus_metrics(q->stats()), "text/plain; version=0.0.4");
-  });
+  };
+  add_root_route(r, "GET", "/healthz", healthz);
+  add_root_route(r, "GET", "/metrics", metrics);
+  add("GET", "/healthz", healthz);
+  add("GET", "/metrics", metrics);
   add("GET", "/openapi.json", [o](const auto&, auto& res) {
     res.status = 200;
     res.set_content(read_file(fs::path(o->schema_dir) / "openapi.json"), kJsonType);

@@ -1,0 +1,37 @@
+// The pages of the dashboard (dashboard.h), one file each: dashboard_home.cc,
+// dashboard_sweep.cc, dashboard_job.cc. Internal to server/http/.
+//
+// A page function returns the whole document; it throws HttpError for an answer with another
+// status (404 for an unknown id), which Dashboard turns into an error page.
+#pragma once
+
+#include <httplib.h>
+
+#include <cstdint>
+#include <string>
+
+#include "jobs/queue.h"
+
+namespace magbrush::http {
+
+struct PageReply {
+  int status = 200;
+  std::string html;
+};
+
+// Seconds since the epoch, the clock the Queue stamps its records with.
+double now_s();
+// The id in a page's path; HttpError 404 "no <what> ..." when it is not a decimal id.
+std::int64_t id_or_404(const std::string& text, const char* what);
+// <span class="state-NAME">NAME</span>
+std::string state_html(JobState state);
+// The estimated time left of a running job from its progress and elapsed wall time; "" when
+// it has not progressed yet.
+std::string job_eta_text(const JobRecord& job, double now_s);
+
+PageReply home_page(Queue& queue, const httplib::Request& req);
+PageReply sweep_page(Queue& queue, const httplib::Request& req, const std::string& id_text);
+PageReply job_page(Queue& queue, const std::string& data_dir, const httplib::Request& req,
+                   const std::string& id_text);
+
+}  // namespace magbrush::http
