@@ -46,6 +46,14 @@ std::string list_text(const std::vector<std::string>& names) {
   return out.empty() ? "(none)" : out;
 }
 
+// "angle_deg = 5"; the installed flag (0 / 1 in the summary table) as without / with.
+std::string axis_value_text(const std::string& pointer, const json& v) {
+  if (pointer == kInstalledPointer && (v.is_boolean() || v.is_number()))
+    return (v.is_boolean() ? v.get<bool>() : v.get<double>() != 0) ? "with counter magnet"
+                                                                   : "without counter magnet";
+  return last_token(pointer) + " = " + html::value_text(v);
+}
+
 // The chart of metric `y` against axis `x`: one series per combination of the other axes
 // that vary, error bars from the metric's _stderr column, named x ticks for an axis whose
 // values are not all numbers (the counter magnet's installed flag: without / with).
@@ -66,7 +74,11 @@ Chart sweep_chart(const Summary& s, const std::string& x, const std::string& y,
     return r[xc].is_number() || r[xc].is_null();
   });
   std::map<std::string, double> named;
+  if (x == kInstalledPointer) {  // stored as 0 / 1 in the summary table
+    c.x_names = {{0.0, "without counter magnet"}, {1.0, "with counter magnet"}};
+  }
   if (!numeric) {
+    c.x_names.clear();
     std::vector<json> values;
     for (const auto& r : rows)
       if (std::find(values.begin(), values.end(), r[xc]) == values.end()) values.push_back(r[xc]);
@@ -94,8 +106,7 @@ Chart sweep_chart(const Summary& s, const std::string& x, const std::string& y,
     if (!r[yc].is_number() || r[xc].is_null()) continue;
     std::string label;
     for (int ac : split)
-      label += (label.empty() ? "" : ", ") + last_token(s.table.columns[ac]) + " = " +
-               html::value_text(r[ac]);
+      label += (label.empty() ? "" : ", ") + axis_value_text(s.table.columns[ac], r[ac]);
     ChartPoint p;
     p.x = numeric ? r[xc].get<double>() : named[dump_json(r[xc])];
     p.y = r[yc].get<double>();

@@ -94,11 +94,32 @@ std::string progress_bar(double fraction, const std::string& title) {
          "</progress> <span class=\"pct\">" + pct + "</span>";
 }
 
+namespace {
+
+// The escaped title cut to at most 56 bytes of markup at a character boundary (a long sweep
+// name; validators and browser tabs want short titles).
+std::string short_title(const std::string& title) {
+  const std::string clean = printable(title, title.size() + 1);
+  std::string out;
+  for (std::size_t i = 0; i < clean.size();) {
+    std::size_t len = 1;
+    while (i + len < clean.size() && (static_cast<unsigned char>(clean[i + len]) & 0xC0) == 0x80)
+      ++len;
+    const std::string piece = escape(clean.substr(i, len));
+    if (out.size() + piece.size() > 53) return out + "...";
+    out += piece;
+    i += len;
+  }
+  return out;
+}
+
+}  // namespace
+
 std::string page(const PageOptions& o, const std::string& body_html) {
   std::string out =
       "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
       "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>" +
-      escape(o.title) +
+      short_title(o.title) +
       " - magbrush</title>\n"
       "<link rel=\"stylesheet\" href=\"/static/dashboard.css\">\n"
       "<script src=\"/static/dashboard.js\" defer></script>\n</head>\n<body" +
