@@ -19,9 +19,9 @@
 #include "io/hdf5_file.h"
 #include "jobs/job_spec.h"
 #include "jobs/json_input.h"
-#include "render/field_picture.h"
 #include "scene/scene_builder.h"
 #include "server/cli/command_registry.h"
+#include "server/http/result_pictures.h"
 
 namespace magbrush {
 namespace {
@@ -61,19 +61,6 @@ void write_csv(const std::string& path, const std::vector<Case>& cases) {
   if (!out) throw Error(Code::kIo, "writing CSV file '" + path + "' failed");
 }
 
-// A colour scale that is not dominated by the logarithmic |B| peaks at magnet corners: up to
-// the 99th percentile of |B| in air, rounded up to 10 mT.
-double colour_max_T(const std::vector<Case>& cases) {
-  std::vector<double> v;
-  for (const Case& c : cases)
-    for (std::size_t k = 0; k < c.field.B_abs_T.size(); ++k)
-      if (!c.field.inside_magnet[k]) v.push_back(c.field.B_abs_T[k]);
-  if (v.empty()) return 0.1;
-  const std::size_t q = static_cast<std::size_t>(0.99 * (v.size() - 1));
-  std::nth_element(v.begin(), v.begin() + q, v.end());
-  return std::ceil(v[q] / 0.01) * 0.01;
-}
-
 void run_field(const FieldOptions& o) {
   const nlohmann::json spec = read_json_file(o.spec_path);
   const JobSpec job = parse_job_spec(spec);
@@ -105,25 +92,11 @@ void run_field(const FieldOptions& o) {
   }
   if (!o.csv.empty()) write_csv(o.csv, cases);
   if (!o.png.empty() || !o.svg.empty()) {
-    std::vector<HeatMapPanel> panels;
+    std::vector<FieldPictureCase> pictured;
     for (auto it = cases.rbegin(); it != cases.rend(); ++it)  // without first, then with
-      panels.push_back(field_panel(it->field, it->magnets, geometry, it->title));
-    for (HeatMapPanel& p : panels)
-      for (double level = 0.02; level < 0.5; level += 0.02) p.contour_levels.push_back(level);
-    FigureStyle style;
-    style.value_min = 0.0;
-    style.value_max = colour_max_T(cases);
-    style.value_scale = 1e3;
-    style.colour_bar_label = "|B| (mT)";
-    char title[200];
-    const CounterMagnetConfig& cm = job.magnets.counter_magnet;
-    std::snprintf(title, sizeof title,
-                  "Magnetic flux density around the nip (counter magnet: theta_c = %g deg, "
-                  "Hc ratio %g); iso-lines every 20 mT",
-                  cm.angle_deg, cm.coercivity_ratio);
-    style.title = title;
-    if (!o.png.empty()) render_heat_maps(panels, style, o.png);
-    if (!o.svg.empty()) render_heat_maps(panels, style, o.svg);
+      pictured.push_back({it->title, &it->magnets, &it->field});
+    if (!o.png.empty()) render_field_picture(job, pictured, o.png);
+    if (!o.svg.empty()) render_field_picture(job, pictured, o.svg);
   }
 
   // Summary: radial field on the sleeve at the main pole (the reference pole of the counter

@@ -54,6 +54,25 @@ void answer(httplib::Response& res, F make_page) {
   res.set_content(reply.html, kHtmlType);
 }
 
+// A picture or download that cannot be made: its status and the reason as plain text (an
+// <img> shows its alt text; a person who opens the link reads why).
+void answer_picture_error(httplib::Response& res, std::exception_ptr ep) {
+  int status = 500;
+  std::string message = "unknown error";
+  try {
+    std::rethrow_exception(ep);
+  } catch (const HttpError& e) {
+    status = e.status(), message = e.what();
+  } catch (const Error& e) {
+    status = e.code() == Code::kInvalidInput ? 409 : 500, message = e.message();
+  } catch (const std::exception& e) {
+    message = e.what();
+  }
+  res.status = status;
+  res.set_header("Cache-Control", "no-store");
+  res.set_content(message + "\n", "text/plain; charset=utf-8");
+}
+
 }  // namespace
 
 namespace http {
@@ -100,6 +119,22 @@ void Dashboard::attach(httplib::Server& server) {
   server.Get("/jobs/([^/]*)", [q, data](const httplib::Request& req, httplib::Response& res) {
     answer(res, [&] { return http::job_page(*q, *data, req, req.matches[1]); });
   });
+  server.Get("/jobs/([^/]*)/(brush|potential|field)\\.png",
+             [q, data](const httplib::Request& req, httplib::Response& res) {
+               try {
+                 http::job_picture(*q, *data, req.matches[1], req.matches[2], res);
+               } catch (...) {
+                 answer_picture_error(res, std::current_exception());
+               }
+             });
+  server.Get("/jobs/([^/]*)/series\\.csv",
+             [q, data](const httplib::Request& req, httplib::Response& res) {
+               try {
+                 http::job_series_csv(*q, *data, req.matches[1], res);
+               } catch (...) {
+                 answer_picture_error(res, std::current_exception());
+               }
+             });
   server.Get("/static/([^/]*)", [](const httplib::Request& req, httplib::Response& res) {
     const std::string name = req.matches[1];
     const auto bytes = http::web_asset(name);

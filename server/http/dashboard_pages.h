@@ -34,4 +34,12 @@ PageReply sweep_page(Queue& queue, const httplib::Request& req, const std::strin
 PageReply job_page(Queue& queue, const std::string& data_dir, const httplib::Request& req,
                    const std::string& id_text);
 
+// The pictures of a succeeded job ("brush": Fig. 5, "potential": Fig. 15, "field": Fig. 3)
+// as PNG, drawn on first request into DATA/pictures/ (result_pictures.h) and kept there;
+// the time series of its result as CSV. HttpError 404 / 409 when there is no result.
+void job_picture(Queue& queue, const std::string& data_dir, const std::string& id_text,
+                 const std::string& kind, httplib::Response& res);
+void job_series_csv(Queue& queue, const std::string& data_dir, const std::string& id_text,
+                    httplib::Response& res);
+
 }  // namespace magbrush::http

@@ -199,7 +199,20 @@ try {
   const done = await visit("job-succeeded", "/jobs/" + succeeded[0]);
   check((await done.locator("table.job-summary").innerText()).includes("carriers_in_nip_mean"), "job: the summary is shown");
   check((await done.locator(`a[href="/api/v1/jobs/${succeeded[0]}/result"]`).count()) === 1, "job: the HDF5 download link");
-  if (docsShots) await done.screenshot({ path: join(docsShots, "job.png") });
+  const images = done.locator("img.picture");
+  await until("the job's pictures to be drawn", async () =>
+    (await images.evaluateAll((is) => is.every((i) => i.complete))), 60000);
+  const sizes = await images.evaluateAll((is) => is.map((i) => i.naturalWidth));
+  check(sizes.length >= 2 && sizes.every((w) => w > 0), "job: the brush and the field map are drawn", JSON.stringify(sizes));
+  check((await done.locator("svg.chart polyline.series").count()) === 2 && (await done.locator("svg.chart rect.window").count()) === 2,
+    "job: the nip count and shear series with the statistics window");
+  const series = await fetch(url + "/jobs/" + succeeded[0] + "/series.csv");
+  const seriesRows = (await series.text()).split("\r\n").filter(Boolean);
+  check(series.ok && seriesRows[0].startsWith("time_s,carriers_in_nip") && seriesRows.length > 5, "job: the series CSV", seriesRows[0]);
+  await done.screenshot({ path: join(shots, "job-succeeded.png"), fullPage: true });
+  if (docsShots) await done.screenshot({ path: join(docsShots, "job.png"), fullPage: true });
+  const noPicture = await fetch(url + "/jobs/" + failJob.id + "/brush.png");
+  check(noPicture.status === 409 && (await noPicture.text()).includes("failed"), "job: a failed job's picture says why (409)");
   const bad = await visit("job-failed", "/jobs/" + failJob.id);
   const reason = await bad.locator(".job-error").innerText();
   check(reason.includes("invalid_input") && reason.includes("dt_s"), "job: the failed job shows its reason", reason);
