@@ -1,8 +1,8 @@
 // `magbrush demo`: the service end to end for a newcomer. Starts `magbrush serve` with the
 // embedded defaults (./magbrush.db, ./magbrush-data/, a worker per core), submits
 // schemas/examples/small-sweep.json (the small scene without and with the counter magnet, at
-// two angles), shows progress, prints the summary table and the server's URL. A second run
-// answers from the cache. --keep-serving leaves the server up until Ctrl-C.
+// two angles), shows progress, prints the summary table, the server's URL and the sweep's dashboard
+// page. A second run answers from the cache. --keep-serving leaves the server up until Ctrl-C.
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
@@ -137,6 +137,14 @@ void demo(const DemoFlags& f) {
                 dump_json(j["error"]).c_str());
   }
   std::printf("server: %s/api/v1/sweeps/%s  (API: docs/api.md)\n", url.c_str(), id.c_str());
+  std::printf("dashboard: %s/sweeps/%s  (charts, the brush, the queue: docs/dashboard.md)\n",
+              url.c_str(), id.c_str());
+  if (!f.keep_serving) {
+    std::printf(
+        "the server stops now; to browse the sweep, run `magbrush demo --keep-serving`, or "
+        "`magbrush serve` here and open http://127.0.0.1:8080/sweeps/%s\n",
+        id.c_str());
+  }
   std::fflush(stdout);
   if (f.keep_serving) {
     std::printf("serving until Ctrl-C\n");

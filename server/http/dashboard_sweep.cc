@@ -342,26 +342,21 @@ PageReply sweep_page(Queue& q, const httplib::Request& req, const std::string& i
   std::string x = s.axes.empty() ? "" : s.axes.front();
   std::string y = contains(s.metrics, kNip) ? kNip : (s.metrics.empty() ? "" : s.metrics.front());
   std::string pick_error;
-  if (req.has_param("x")) {
-    const std::string want = req.get_param_value("x");
-    if (!contains(s.axes, want)) {
-      pick_error = "no swept parameter \"" + printable(want, 120) + "\" in this sweep" +
-                   (s.axes.empty() ? " (it has no results yet)"
-                                   : "; its parameters are " + list_text(s.axes));
-    } else {
-      x = want;
+  // ?x= or ?y= when it names one of `names`, else the message for pick_error.
+  const auto pick = [&](const char* key, const std::vector<std::string>& names, const char* what,
+                        const char* plural, std::string& chosen) {
+    if (!req.has_param(key) || !pick_error.empty()) return;
+    const std::string want = req.get_param_value(key);
+    if (contains(names, want)) {
+      chosen = want;
+      return;
     }
-  }
-  if (req.has_param("y") && pick_error.empty()) {
-    const std::string want = req.get_param_value("y");
-    if (!contains(s.metrics, want)) {
-      pick_error = "no summary metric \"" + printable(want, 120) + "\" in this sweep" +
-                   (s.metrics.empty() ? " (it has no results yet)"
-                                      : "; its metrics are " + list_text(s.metrics));
-    } else {
-      y = want;
-    }
-  }
+    pick_error = std::string("no ") + what + " \"" + printable(want, 120) + "\" in this sweep" +
+                 (names.empty() ? std::string(" (it has no results yet)")
+                                : std::string("; its ") + plural + " are " + list_text(names));
+  };
+  pick("x", s.axes, "swept parameter", "parameters", x);
+  pick("y", s.metrics, "summary metric", "metrics", y);
   if (!pick_error.empty()) problems.push_back(pick_error);
   if (!s.axes.empty() && !s.metrics.empty()) {
     b += "<form class=\"pick\" method=\"get\" action=\"/sweeps/" + sid + "#pick\">" +

@@ -158,7 +158,6 @@ try {
   check(after > before, "home: the running job's progress advances without a reload", `${before} -> ${after}`);
   check((await home.locator("#sweeps a", { hasText: "sweep " + sweep.id }).count()) === 1, "home: the sweep is listed");
   check((await home.locator("#workers tbody tr").count()) === 2, "home: two workers alive");
-  if (docsShots) await home.screenshot({ path: join(docsShots, "home.png") });
 
   // Sweep: one point per job in every chart, the name as text, the summary table.
   const sw = await visit("sweep", "/sweeps/" + sweep.id);
@@ -176,7 +175,6 @@ try {
   check((await sw.locator("table.summary tbody tr").count()) === 3, "sweep: the summary table has a row per job");
   check((await sw.locator("#fig-nip-angle").count()) === 1 && (await sw.locator("#table1-shear").count()) === 1,
     "sweep: Fig. 10 and Table I charts are there");
-  if (docsShots) await sw.screenshot({ path: join(docsShots, "sweep.png"), fullPage: true });
 
   // Sorting by a column, the CSV link.
   const sorted = await visit("sweep-sorted", "/sweeps/" + sweep.id + "?sort=%2Fmagnets%2Fcounter_magnet%2Fangle_deg&order=desc");
@@ -210,7 +208,6 @@ try {
   const seriesRows = (await series.text()).split("\r\n").filter(Boolean);
   check(series.ok && seriesRows[0].startsWith("time_s,carriers_in_nip") && seriesRows.length > 5, "job: the series CSV", seriesRows[0]);
   await done.screenshot({ path: join(shots, "job-succeeded.png"), fullPage: true });
-  if (docsShots) await done.screenshot({ path: join(docsShots, "job.png"), fullPage: true });
   const noPicture = await fetch(url + "/jobs/" + failJob.id + "/brush.png");
   check(noPicture.status === 409 && (await noPicture.text()).includes("failed"), "job: a failed job's picture says why (409)");
   const bad = await visit("job-failed", "/jobs/" + failJob.id);
@@ -238,6 +235,19 @@ try {
   for (const path of ["/metrics", "/api/v1/metrics"]) {
     const r = await fetch(url + path);
     check(r.ok && (await r.text()).includes('magbrush_jobs{state="succeeded"} 3'), path + " has the job counts");
+  }
+  // The small screenshots of docs/dashboard.md: half scale, the top of each page.
+  if (docsShots) {
+    const docs = await browser.newContext({ viewport: { width: 1200, height: 760 }, deviceScaleFactor: 0.5 });
+    for (const [name, path, height] of [["home", "/", 620], ["sweep", "/sweeps/" + sweep.id, 1500],
+      ["job", "/jobs/" + succeeded[1], 1900], ["running", "/jobs/" + longJob.id, 520]]) {
+      const page = await docs.newPage();
+      await page.setViewportSize({ width: 1200, height });
+      await page.goto(url + path, { waitUntil: "load" });
+      await page.locator("img.picture").evaluateAll((is) => Promise.all(is.map((i) => i.decode().catch(() => 0))));
+      await page.screenshot({ path: join(docsShots, name + ".png") });
+    }
+    await docs.close();
   }
   await api("POST", "/jobs/" + longJob.id + "/cancel", {});
 } catch (e) {

@@ -11,18 +11,15 @@
 
 #include "jobs/canonical_spec.h"
 #include "jobs/temp_dir.h"
+#include "server/example_specs.h"
 #include "server/http/http_server.h"
 
 namespace magbrush {
 namespace {
 
 using nlohmann::json;
+using testing::load_example;
 using testing::TempDir;
-
-json load_example(const std::string& name) {
-  std::ifstream in(std::string(MAGBRUSH_SOURCE_DIR) + "/schemas/examples/" + name);
-  return json::parse(in);
-}
 
 class ApiTest : public ::testing::Test {
  protected:

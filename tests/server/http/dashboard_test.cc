@@ -10,6 +10,7 @@
 
 #include "jobs/canonical_spec.h"
 #include "jobs/temp_dir.h"
+#include "server/example_specs.h"
 #include "server/http/dashboard_chart.h"
 #include "server/http/html.h"
 #include "server/http/http_server.h"
@@ -18,12 +19,8 @@ namespace magbrush {
 namespace {
 
 using nlohmann::json;
+using testing::load_example;
 using testing::TempDir;
-
-json load_example(const std::string& name) {
-  std::ifstream in(std::string(MAGBRUSH_SOURCE_DIR) + "/schemas/examples/" + name);
-  return json::parse(in);
-}
 
 std::size_t count(const std::string& text, const std::string& what) {
   std::size_t n = 0;
