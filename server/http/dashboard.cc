@@ -127,6 +127,14 @@ void Dashboard::attach(httplib::Server& server) {
                  answer_picture_error(res, std::current_exception());
                }
              });
+  server.Get("/jobs/([^/]*)/result\\.xdmf",
+             [q, data](const httplib::Request& req, httplib::Response& res) {
+               try {
+                 http::job_xdmf(*q, *data, req.matches[1], res);
+               } catch (...) {
+                 answer_picture_error(res, std::current_exception());
+               }
+             });
   server.Get("/jobs/([^/]*)/series\\.csv",
              [q, data](const httplib::Request& req, httplib::Response& res) {
                try {

@@ -7,6 +7,7 @@
 
 #include "core/error.h"
 #include "io/result_reader.h"
+#include "io/xdmf.h"
 #include "jobs/json_input.h"
 #include "scene/scene_builder.h"
 #include "server/http/dashboard_chart.h"
@@ -239,6 +240,16 @@ void job_series_csv(Queue& q, const std::string& data_dir, const std::string& id
   res.set_content(out, "text/csv; header=present");
 }
 
+void job_xdmf(Queue& q, const std::string& data_dir, const std::string& id_text,
+              httplib::Response& res) {
+  const auto [job, result] = result_of(q, data_dir, id_text);
+  const ResultReader reader(result.string());
+  const std::string stem = "job-" + std::to_string(job.id);
+  res.status = 200;
+  res.set_header("Content-Disposition", "attachment; filename=\"" + stem + ".xdmf\"");
+  res.set_content(result_xdmf(reader.file(), stem + ".h5"), "application/xml");
+}
+
 PageReply job_page(Queue& q, const std::string& data_dir, const httplib::Request&,
                    const std::string& id_text) {
   const std::int64_t id = id_or_404(id_text, "job");
@@ -322,7 +333,13 @@ PageReply job_page(Queue& q, const std::string& data_dir, const httplib::Request
       b += "<li class=\"note\">The result file of this job is missing from the server's data "
            "directory.</li>";
     }
-    if (file) b += "<li><a href=\"/jobs/" + jid + "/series.csv\">the time series as CSV</a></li>";
+    if (file) {
+      b += "<li><a href=\"/jobs/" + jid +
+           "/result.xdmf\">the XDMF sidecar</a> (save it beside "
+           "job-" +
+           jid + ".h5 and open it in ParaView)</li>";
+      b += "<li><a href=\"/jobs/" + jid + "/series.csv\">the time series as CSV</a></li>";
+    }
     b += "</ul>\n";
     if (file) b += result_sections(j, fs::path(data_dir) / j.result_path);
   }

@@ -39,6 +39,9 @@ PageReply job_page(Queue& queue, const std::string& data_dir, const httplib::Req
 // the time series of its result as CSV. HttpError 404 / 409 when there is no result.
 void job_picture(Queue& queue, const std::string& data_dir, const std::string& id_text,
                  const std::string& kind, httplib::Response& res);
+// The XDMF 3 sidecar of the result (io/xdmf.h), naming the HDF5 download job-ID.h5.
+void job_xdmf(Queue& queue, const std::string& data_dir, const std::string& id_text,
+              httplib::Response& res);
 void job_series_csv(Queue& queue, const std::string& data_dir, const std::string& id_text,
                     httplib::Response& res);
 

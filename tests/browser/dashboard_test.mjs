@@ -207,6 +207,10 @@ try {
   const series = await fetch(url + "/jobs/" + succeeded[0] + "/series.csv");
   const seriesRows = (await series.text()).split("\r\n").filter(Boolean);
   check(series.ok && seriesRows[0].startsWith("time_s,carriers_in_nip") && seriesRows.length > 5, "job: the series CSV", seriesRows[0]);
+  const xdmf = await fetch(url + (await done.locator("a", { hasText: "XDMF" }).getAttribute("href")));
+  const xdmfText = await xdmf.text();
+  check(xdmf.ok && xdmfText.includes("<Xdmf") && xdmfText.includes(`job-${succeeded[0]}.h5:/particles/carriers/position`),
+    "job: the XDMF sidecar names the HDF5 download", xdmfText.slice(0, 200));
   await done.screenshot({ path: join(shots, "job-succeeded.png"), fullPage: true });
   const noPicture = await fetch(url + "/jobs/" + failJob.id + "/brush.png");
   check(noPicture.status === 409 && (await noPicture.text()).includes("failed"), "job: a failed job's picture says why (409)");
