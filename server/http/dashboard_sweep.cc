@@ -314,6 +314,9 @@ PageReply sweep_page(Queue& q, const httplib::Request& req, const std::string& i
        "-summary.csv\">CSV</a> | <a href=\"/api/v1/summary?sweep=" + sid +
        "&amp;format=json\">JSON</a></p>\n<div id=\"summary-table\" data-live>";
   if (s.table.rows.empty()) {
+    if (req.has_param("sort") && s.column(req.get_param_value("sort")) < 0)
+      problems.push_back("cannot sort by \"" + printable(req.get_param_value("sort"), 80) +
+                         "\": the summary table has no such column");
     b += "<p class=\"note\">No results yet: a row appears here for every job that succeeds (" +
          std::to_string(sw.counts[int(JobState::kQueued)]) + " queued, " +
          std::to_string(sw.counts[int(JobState::kRunning)]) + " running, " +

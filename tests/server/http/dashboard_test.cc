@@ -218,6 +218,21 @@ TEST_F(DashboardTest, UnknownMetricAxisOrSortIsAMessageNotABrokenChart) {
   EXPECT_NE(ok->body.find("id=\"fig-picked\""), std::string::npos);
 }
 
+TEST_F(DashboardTest, SweepWithoutResultsSaysSoAndStillChecksNames) {
+  post("/sweeps", load_example("small-sweep.json"));
+  auto r = get("/sweeps/1");
+  ASSERT_EQ(r->status, 200);
+  EXPECT_NE(r->body.find("No results yet: a row appears here for every job that succeeds (3 "
+                         "queued"),
+            std::string::npos);
+  EXPECT_NE(r->body.find("The charts need at least one succeeded job"), std::string::npos);
+  for (const char* query : {"?sort=zz", "?y=zz"}) {
+    r = get(std::string("/sweeps/1") + query);
+    EXPECT_EQ(r->status, 400) << query;
+    EXPECT_NE(r->body.find("&quot;zz&quot;"), std::string::npos) << query;
+  }
+}
+
 TEST_F(DashboardTest, JobStatesAndMissingResultsSayWhy) {
   post("/jobs", load_example("small.json"));
   std::string page = get("/jobs/1")->body;
