@@ -1,11 +1,17 @@
 #include "io/hdf5_file.h"
 
+#include <fcntl.h>
+#include <sys/mman.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <numeric>
+#include <optional>
+#include <string_view>
 
 #include "core/error.h"
 
@@ -22,28 +28,72 @@ void quiet_hdf5() {
   (void)done;
 }
 
-herr_t first_description(unsigned n, const H5E_error2_t* err, void* out) {
-  auto* s = static_cast<std::string*>(out);
-  if (n == 0 && err->desc != nullptr) *s = err->desc;
+struct StackSummary {
+  std::string innermost;  // the innermost description
+  bool no_space = false;  // some level reports ENOSPC or EDQUOT (a full file system or quota)
+};
+
+herr_t summarise_level(unsigned n, const H5E_error2_t* err, void* out) {
+  auto* s = static_cast<StackSummary*>(out);
+  if (err->desc == nullptr) return 0;
+  if (n == 0) s->innermost = err->desc;
+  // The sec2 driver reports a failed write(2) as "... errno = 28, error message = ...".
+  const std::string desc = err->desc;
+  if (desc.find("errno = " + std::to_string(ENOSPC) + ",") != std::string::npos ||
+      desc.find("errno = " + std::to_string(EDQUOT) + ",") != std::string::npos) {
+    s->no_space = true;
+  }
   return 0;
 }
 
-// The innermost description on the HDF5 error stack (then clears the stack).
-std::string hdf5_message() {
-  std::string s;
-  H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, first_description, &s);
+// The HDF5 error stack in short (then clears the stack).
+StackSummary hdf5_stack() {
+  StackSummary s;
+  H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, summarise_level, &s);
   H5Eclear2(H5E_DEFAULT);
   return s;
 }
 
 [[noreturn]] void fail_io(const std::string& what, const std::string& object,
                           const std::string& file) {
-  std::string msg = what;
-  if (!object.empty()) msg += " '" + object + "'";
-  msg += " in file '" + file + "'";
-  const std::string detail = hdf5_message();
-  if (!detail.empty()) msg += " (HDF5: " + detail + ")";
+  const int saved_errno = errno;
+  const StackSummary stack = hdf5_stack();
+  std::string msg;
+  if (stack.no_space || saved_errno == ENOSPC || saved_errno == EDQUOT) {
+    // The driver's own text (time, descriptor, buffer address) says nothing more to a user.
+    msg = std::string(kNoSpaceLeft) + " (the file system holding '" + file + "' is full): " + what;
+    if (!object.empty()) msg += " '" + object + "'";
+  } else {
+    msg = what;
+    if (!object.empty()) msg += " '" + object + "'";
+    msg += " in file '" + file + "'";
+    if (!stack.innermost.empty()) msg += " (HDF5: " + stack.innermost + ")";
+  }
   throw Error(Code::kIo, msg, Where{.model = "hdf5"});
+}
+
+// Points the descriptor of `file` (sec2 driver) at an anonymous memory file, so that the writes
+// HDF5 still makes while closing a file that hit an I/O error (a full disk) succeed and are
+// dropped. Without this, HDF5 1.10 fails H5Fclose, keeps the half-destroyed file id and
+// crashes closing it again at exit. The real file loses its last descriptor: once unlinked,
+// its space is free again. False when the descriptor could not be swapped.
+bool discard_further_writes(hid_t file) {
+  H5Id fapl(H5Fget_access_plist(file), H5Pclose);
+  if (!fapl.valid() || H5Pget_driver(fapl.get()) != H5FD_SEC2) return false;
+  void* handle = nullptr;
+  if (H5Fget_vfd_handle(file, H5P_DEFAULT, &handle) < 0 || handle == nullptr) return false;
+  const int fd = *static_cast<int*>(handle);
+  const int scratch = ::memfd_create("magbrush-discarded-writes", MFD_CLOEXEC);
+  if (scratch < 0) return false;
+  const bool ok = ::dup3(scratch, fd, O_CLOEXEC) == fd;
+  ::close(scratch);
+  if (!ok) return false;
+  // A failed flush leaves HDF5's metadata cache half-way (the dirty list still on, which makes
+  // every later flush, the one in H5Fclose included, fail at once). A flush that can write
+  // again puts it back in order; that it reports the earlier state as an error does not matter.
+  H5Fflush(file, H5F_SCOPE_GLOBAL);
+  H5Eclear2(H5E_DEFAULT);
+  return true;
 }
 
 hsize_t product(const std::vector<hsize_t>& shape) {
@@ -108,10 +158,26 @@ H5Id& H5Id::operator=(H5Id&& other) noexcept {
   return *this;
 }
 
+namespace {
+// Files (by name) with data that a dataset's close could not write out of HDF5's chunk cache:
+// true when the cause was a full disk. A destructor cannot throw, so H5File::flush() and
+// close() report it; without this, a later close could succeed with the data missing.
+std::map<std::string, bool>& unwritten_data() {
+  static std::map<std::string, bool> files;
+  return files;
+}
+}  // namespace
+
 void H5Id::reset() {
   if (id_ >= 0 && closer_ != nullptr) {
     // An object already closed with its file (H5F_CLOSE_STRONG) fails silently here.
-    if (H5Iis_valid(id_) > 0) closer_(id_);
+    if (H5Iis_valid(id_) > 0) {
+      char file[4096];
+      const ssize_t n = closer_ == H5Dclose ? H5Fget_name(id_, file, sizeof file) : -1;
+      if (closer_(id_) < 0 && n > 0 && static_cast<std::size_t>(n) < sizeof file) {
+        unwritten_data()[std::string(file, static_cast<std::size_t>(n))] |= hdf5_stack().no_space;
+      }
+    }
     H5Eclear2(H5E_DEFAULT);
   }
   id_ = -1;
@@ -594,11 +660,21 @@ H5Id strong_close_fapl() {
   H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_STRONG);
   return fapl;
 }
+
+// For writing: no data sieve buffer. HDF5 1.10 keeps small contiguous writes there and drops
+// the error when writing them out fails (a full disk), so H5Dwrite succeeded and the data was
+// lost; without it the write itself fails. The file's bytes are the same.
+H5Id writing_fapl() {
+  H5Id fapl = strong_close_fapl();
+  H5Pset_sieve_buf_size(fapl.get(), 0);
+  return fapl;
+}
 }  // namespace
 
 H5File H5File::create(const std::string& path) {
   quiet_hdf5();
-  H5Id fapl = strong_close_fapl();
+  unwritten_data().erase(path);  // of an earlier file of that name
+  H5Id fapl = writing_fapl();
   H5Id f(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()), H5Fclose);
   if (!f.valid()) fail_io("cannot create HDF5 file", "", path);
   return H5File(std::move(f), path, "/");
@@ -614,21 +690,72 @@ H5File H5File::open_read_only(const std::string& path) {
 
 H5File H5File::open_read_write(const std::string& path) {
   quiet_hdf5();
-  H5Id fapl = strong_close_fapl();
+  H5Id fapl = writing_fapl();
   H5Id f(H5Fopen(path.c_str(), H5F_ACC_RDWR, fapl.get()), H5Fclose);
   if (!f.valid()) fail_io("cannot open HDF5 file for writing", "", path);
   return H5File(std::move(f), path, "/");
 }
 
+namespace {
+// Throws when a dataset of `file` could not write its data on closing (see unwritten_data).
+void check_unwritten_data(const std::string& file) {
+  const auto it = unwritten_data().find(file);
+  if (it == unwritten_data().end()) return;
+  const bool no_space = it->second;
+  unwritten_data().erase(it);
+  const std::string what = "data of a dataset could not be written";
+  throw Error(Code::kIo,
+              no_space ? std::string(kNoSpaceLeft) + " (the file system holding '" + file +
+                             "' is full): " + what
+                       : what + " in file '" + file + "'",
+              Where{.model = "hdf5"});
+}
+}  // namespace
+
 void H5File::flush() {
   if (H5Fflush(id(), H5F_SCOPE_GLOBAL) < 0) fail("cannot flush", "");
+  check_unwritten_data(file_);
 }
 
 void H5File::close() {
   if (!id_.valid()) return;
+  // Flush first: when that fails (a full disk), HDF5 could not close the file either, so its
+  // remaining writes are discarded (the file is lost anyway) and the close then succeeds.
+  unsigned intent = 0;
+  if (H5Fget_intent(id(), &intent) >= 0 && (intent & H5F_ACC_RDWR) != 0) {
+    std::optional<Error> flush_error;
+    try {
+      if (H5Fflush(id(), H5F_SCOPE_GLOBAL) < 0) fail_io("cannot flush HDF5 file", "", file_);
+      check_unwritten_data(file_);
+    } catch (const Error& e) {
+      flush_error = e;
+    }
+    if (!flush_error) {
+      // The id is released whether or not the close succeeded; do not close it again.
+      if (H5Fclose(id_.release()) < 0) fail_io("cannot close (flush) HDF5 file", "", file_);
+      return;
+    }
+    discard_further_writes(id());
+    H5Fclose(id_.release());
+    H5Eclear2(H5E_DEFAULT);
+    throw *flush_error;
+  }
   // The id is released whether or not the close succeeded; do not close it again.
   const herr_t r = H5Fclose(id_.release());
   if (r < 0) fail_io("cannot close (flush) HDF5 file", "", file_);
+}
+
+void H5File::abandon() noexcept {
+  if (!id_.valid()) return;
+  unwritten_data().erase(file_);
+  discard_further_writes(id());
+  H5Fclose(id_.release());
+  H5Eclear2(H5E_DEFAULT);
+}
+
+bool is_no_space_left(const Error& e) {
+  return e.code() == Code::kIo &&
+         std::string_view(e.what()).find(kNoSpaceLeft) != std::string_view::npos;
 }
 
 // ---- AtomicFile ----------------------------------------------------------------------------
@@ -672,19 +799,20 @@ std::vector<std::string> AtomicFile::partial_files(const std::string& final_path
   return out;
 }
 
-AtomicFile::~AtomicFile() {
-  if (committed_) return;
-  try {
-    file_.close();
-  } catch (const Error&) {
-    // Abandoning the file anyway.
-  }
+AtomicFile::~AtomicFile() { abandon(); }
+
+void AtomicFile::abandon() noexcept {
+  if (committed_ || abandoned_) return;
+  file_.abandon();
   std::error_code ec;
   std::filesystem::remove(temp_path_, ec);
+  abandoned_ = true;
 }
 
 void AtomicFile::commit_to(const std::string& path) {
-  if (committed_) throw Error(Code::kInternal, "AtomicFile::commit called twice: " + final_path_);
+  if (committed_ || abandoned_) {
+    throw Error(Code::kInternal, "AtomicFile::commit after commit or abandon: " + final_path_);
+  }
   file_.close();
   std::error_code ec;
   std::filesystem::rename(temp_path_, path, ec);

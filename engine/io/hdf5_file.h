@@ -21,6 +21,8 @@
 #include <string>
 #include <vector>
 
+#include "core/error.h"
+
 namespace magbrush {
 
 // An owned HDF5 identifier (file, group, dataset, attribute, dataspace, type, property list).
@@ -191,11 +193,21 @@ class H5File : public H5Group {
   // Flushes buffers to disk.
   void flush();
   // Closes the file and every object still open in it. Later use of handles into it fails.
+  // When the data cannot be written (a full disk), the file is closed all the same, its
+  // unwritten data dropped, and Error(kIo) says why (see is_no_space_left).
   void close();
+  // Closes the file dropping whatever is not yet written (for a file about to be removed);
+  // never fails.
+  void abandon() noexcept;
 
  private:
   using H5Group::H5Group;
 };
+
+// Errors of a write that found the file system full (ENOSPC, or EDQUOT for a quota) are
+// Error(kIo) whose message starts with kNoSpaceLeft and names the file.
+inline constexpr const char* kNoSpaceLeft = "no space left on device";
+bool is_no_space_left(const Error& e);
 
 // A result file that appears at its final path only when complete. Writes go to
 // `<path>.tmp-<pid>`; commit() closes the file and renames it to `<path>` (replacing any
@@ -220,12 +232,16 @@ class AtomicFile {
   void commit() { commit_to(final_path_); }
   // As commit(), renaming to `path` instead of the final path (e.g. a "failed" name).
   void commit_to(const std::string& path);
+  // Closes the file dropping unwritten data and removes the temporary file (what the
+  // destructor does without commit()). No-op after commit; never fails. Commit after it throws.
+  void abandon() noexcept;
 
  private:
   std::string final_path_;
   std::string temp_path_;
   H5File file_;
   bool committed_ = false;
+  bool abandoned_ = false;
 };
 
 }  // namespace magbrush

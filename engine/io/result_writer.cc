@@ -2,6 +2,8 @@
 
 #include <unistd.h>
 
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 
@@ -30,9 +32,15 @@ void write_text_atomically(const std::string& path, const std::string& text) {
     out << text;
     out.flush();
     if (!out) {
+      const int saved_errno = errno;
       std::error_code ec;
       fs::remove(tmp, ec);
-      throw Error(Code::kIo, "cannot write '" + tmp + "'", Where{.model = "result_writer"});
+      const bool full = saved_errno == ENOSPC || saved_errno == EDQUOT;
+      throw Error(Code::kIo,
+                  full ? std::string(kNoSpaceLeft) + " (the file system is full): cannot write '" +
+                             tmp + "'"
+                       : "cannot write '" + tmp + "': " + std::strerror(saved_errno),
+                  Where{.model = "result_writer"});
     }
   }
   std::error_code ec;
@@ -310,18 +318,38 @@ void ResultWriter::finish(const nlohmann::json& summary) {
       header_.write_xdmf ? result_xdmf(f, fs::path(result_path_).filename().string()) : "";
   atomic_->commit();
   done_ = true;
-  if (header_.write_xdmf) write_text_atomically(xdmf_path(result_path_), xdmf);
+  if (!header_.write_xdmf) return;
+  try {
+    write_text_atomically(xdmf_path(result_path_), xdmf);
+  } catch (const Error&) {
+    // A result without its sidecar is not what finish() promises: the run fails as a whole.
+    std::error_code ec;
+    fs::remove(result_path_, ec);
+    xdmf_failed_ = true;
+    throw;
+  }
 }
 
 void ResultWriter::fail(const Error& error) {
+  if (xdmf_failed_) return;  // finish() threw after the rename and removed the result
   if (done_) misuse("fail after finish/fail");
-  H5File& f = file();
-  set_status("failed");
-  f.set_attribute("magbrush_error_code", code_name(error.code()));
-  f.set_attribute("magbrush_error_message", std::string(error.what()));
-  f.set_attribute("magbrush_error_step", error.where().step);
-  atomic_->commit_to(failed_path(result_path_));
   done_ = true;
+  // A full disk has no room for the record, and what HDF5 could not write is lost: the partial
+  // file would mislead, so it goes. So does one whose record cannot be written for any reason.
+  if (is_no_space_left(error)) {
+    atomic_->abandon();
+    return;
+  }
+  try {
+    H5File& f = file();
+    set_status("failed");
+    f.set_attribute("magbrush_error_code", code_name(error.code()));
+    f.set_attribute("magbrush_error_message", std::string(error.what()));
+    f.set_attribute("magbrush_error_step", error.where().step);
+    atomic_->commit_to(failed_path(result_path_));
+  } catch (const Error&) {
+    atomic_->abandon();
+  }
 }
 
 }  // namespace magbrush

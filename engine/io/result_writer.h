@@ -9,7 +9,9 @@
 //
 // Nothing appears at `result_path` before finish(): a writer destroyed without finish() or
 // fail() removes its temporary file. fail(error) keeps the partial data as
-// `<result_path>.failed.h5` with the error recorded, so a failed run never looks valid.
+// `<result_path>.failed.h5` with the error recorded, so a failed run never looks valid; when
+// the error is a full disk (is_no_space_left), or the record cannot be written, fail() removes
+// the temporary file instead and keeps nothing.
 // An interrupted run resumes with ResultWriter::resume(): the partial file of the earlier
 // process is adopted, every time-series row with step >= the checkpoint's step is cut, and the
 // engine continues from resumed_from() at that step (what it appends again is identical, the
@@ -96,7 +98,10 @@ class ResultWriter {
   // of parameters/summary and as parameters/summary_json, marks the file complete, renames it
   // to the result path and writes the XDMF sidecar. REQUIRES: not finished or failed.
   void finish(const nlohmann::json& summary);
-  // Records the failure (code, message, step) and keeps the file as <result>.failed.h5.
+  // Records the failure (code, message, step) and keeps the file as <result>.failed.h5; on a
+  // full disk, removes the temporary file instead. Never throws over `error` (a record that
+  // cannot be written removes the file too). After finish() threw writing the XDMF sidecar
+  // (the result then removed), does nothing.
   void fail(const Error& error);
 
   H5File& file() { return atomic_->file(); }
@@ -119,6 +124,7 @@ class ResultWriter {
   std::int64_t particle_count_ = -1;
   std::optional<Checkpoint> resumed_from_;
   bool done_ = false;
+  bool xdmf_failed_ = false;
 };
 
 }  // namespace magbrush
