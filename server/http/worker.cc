@@ -133,9 +133,13 @@ int run_worker(const WorkerOptions& opts) {
     const int attempt = lease.contains("attempt") && lease["attempt"].is_number_integer()
                             ? lease["attempt"].get<int>()
                             : 1;
-    const std::string result =
-        (work_dir / ("magbrush-job-" + std::to_string(job_id) + "-" + token.substr(0, 8) + ".h5"))
-            .string();
+    // Named by the job alone, not the lease: a worker that died (kill -9, a lost machine) left
+    // its partial file and last checkpoint under this name, and the next lease of the job in
+    // the same work directory resumes from there (run_job -> ResultWriter::resume), to the same
+    // result as an undisturbed run. docs/reliability.md: "Resume on re-queue".
+    const std::string stem = "magbrush-job-" + std::to_string(job_id);
+    const std::string result = (work_dir / (stem + ".h5")).string();
+    const std::string sidecar = (work_dir / (stem + ".xdmf")).string();  // the run's XDMF file
     std::fprintf(stderr, "worker %s: job %lld (attempt %d)\n", o.name.c_str(), (long long)job_id,
                  attempt);
     RunState st;
@@ -169,12 +173,14 @@ int run_worker(const WorkerOptions& opts) {
     if (stopping(o) && !fail_code.empty() && !st.cancel) {
       // Stopped by a signal, not by the job: leave the lease to expire so the job runs again.
       std::filesystem::remove(result);
+      std::filesystem::remove(sidecar);
       break;
     }
     if (st.lost) {
       std::fprintf(stderr, "worker %s: lease of job %lld lost; result dropped\n", o.name.c_str(),
                    (long long)job_id);
       std::filesystem::remove(result);
+      std::filesystem::remove(sidecar);
       continue;
     }
     if (fail_code.empty()) {
@@ -204,6 +210,7 @@ int run_worker(const WorkerOptions& opts) {
     }
     std::error_code ec;
     std::filesystem::remove(result, ec);
+    std::filesystem::remove(sidecar, ec);
     ++done;
   }
   return done;

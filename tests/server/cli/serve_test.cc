@@ -166,34 +166,51 @@ TEST(ServeProcess, SweepEndToEndWithRealWorkersGivesASummaryTable) {
   EXPECT_EQ(result.body.substr(1, 3), "HDF");  // the HDF5 signature \x89HDF
 }
 
-TEST(ServeProcess, WorkerKilledMidJobIsRequeuedAndCompletesWithTheSameResult) {
+TEST(ServeProcess, WorkerKilledMidJobResumesFromItsCheckpointToTheSameResult) {
   ASSERT_TRUE(have_worker_command()) << "magbrush --help lists no worker command";
   TempDir dir;
   ServeProcess serve(dir.path().string(),
                      {"--workers", "1", "--heartbeat-s", "0.2", "--lease-s", "5"});
   ApiClient c(serve.url(), "");
-  ASSERT_EQ(c.post("/jobs", tiny_spec()).status, 201);
-  ASSERT_TRUE(eventually([&] { return c.get("/jobs/1").json()["state"] == "running"; }, 30.0));
+  // Long enough to be killed between checkpoints (every 1e-4 s of 7e-4 s).
+  json spec = tiny_spec();
+  spec["run"]["duration_s"] = 6e-4;
+  spec["run"]["progress_interval_s"] = 0.1;
+  ASSERT_EQ(c.post("/jobs", spec).status, 201);
+  json job;
+  ASSERT_TRUE(eventually(
+      [&] {
+        job = c.get("/jobs/1").json();
+        return job["state"] == "running" && job["progress"].is_number() &&
+               job["progress"].get<double>() >= 0.4;
+      },
+      120.0))
+      << job.dump();
   const auto workers = testing::children_of(serve.process().pid());
   ASSERT_EQ(workers.size(), 1u);
   kill(workers[0], SIGKILL);
-  // The server sees its worker die, ends the lease, restarts the worker, which runs it again.
+  // The server sees its worker die, ends the lease, restarts the worker, which takes the job
+  // up again from the dead worker's last checkpoint in the shared work directory.
   ASSERT_TRUE(eventually([&] { return c.get("/jobs/1").json()["state"] == "succeeded"; }, 300.0))
       << c.get("/jobs/1").body;
   const json first = c.get("/jobs/1").json();
   EXPECT_EQ(first["attempts"], 2);
-  // A rerun of the same spec gives the same summary (determinism: same spec, seed, threads).
-  auto r = c.post("/jobs?rerun=true", tiny_spec());
+  EXPECT_GT(first["summary"]["resumed_from_step"].get<std::int64_t>(), 0) << first.dump();
+  // An undisturbed run of the same spec gives the same summary, bit for bit.
+  auto r = c.post("/jobs?rerun=true", spec);
   ASSERT_EQ(r.status, 201);
   ASSERT_TRUE(eventually([&] { return c.get("/jobs/2").json()["state"] == "succeeded"; }, 300.0));
-  // Wall-clock measures (wall_time_s, steps_per_s) differ between runs; every result equals.
   json a = first["summary"], b = c.get("/jobs/2").json()["summary"];
-  for (const char* timing : {"wall_time_s", "steps_per_s"}) {
-    a.erase(timing);
-    b.erase(timing);
+  EXPECT_EQ(b["resumed_from_step"], 0);
+  // Wall-clock measures differ between runs, and where the run started; every result equals.
+  for (const char* not_a_result : {"wall_time_s", "steps_per_s", "resumed_from_step"}) {
+    a.erase(not_a_result);
+    b.erase(not_a_result);
   }
   EXPECT_GT(a.size(), 5u);
   EXPECT_EQ(a, b);
+  // Nothing of either run (partial file, result, XDMF sidecar) is left in the work directory.
+  EXPECT_TRUE(std::filesystem::is_empty(dir.path() / "data" / "work"));
 }
 
 TEST(ServeProcess, ServerKilledMidSweepWithRealWorkersFinishesEveryJobOnce) {
