@@ -30,7 +30,9 @@ const CommandRegistrar reg("worker", [](CLI::App& app) {
       ->capture_default_str();
   c->add_option("--give-up-s", o->give_up_s, "Stop when the server is unreachable this long")
       ->capture_default_str();
-  c->add_option("--work-dir", o->work_dir, "Directory for results before upload (default $TMPDIR)");
+  c->add_option("--work-dir", o->work_dir,
+                "Directory for results before upload (default $TMPDIR); workers that share it "
+                "resume a dead worker's job from its last checkpoint");
   c->callback([o, client] {
     struct sigaction sa {};
     sa.sa_handler = on_signal;
