@@ -30,6 +30,123 @@ namespace {
 // Pairs per block of the pair loops: their per-pair results sit in buffers on the stack.
 constexpr std::uint32_t kBlock = 64;
 
+// What the geometry of a row's pairs is computed from.
+struct PairInput {
+  const std::uint32_t* listed;  // the list's neighbours
+  const Vec3* pos;
+  const double* rad;
+  double period[3], half[3];  // minimum image: the period, and half of it (inf on open axes)
+  double cutoff_scale;
+
+  PairInput(const ParticleStore& p, const Box& box, const NeighborList& list, double scale)
+      : listed(list.neighbors().data()),
+        pos(p.position.data()),
+        rad(p.radius.data()),
+        cutoff_scale(scale) {
+    for (int a = 0; a < 3; ++a) {
+      period[a] = box.periodic[a] ? box.hi[a] - box.lo[a] : 0.0;
+      half[a] = box.periodic[a] ? 0.5 * period[a] : std::numeric_limits<double>::infinity();
+    }
+  }
+};
+
+// Per coupled pair: j, n = r_ij / r and 1 / r, as separate arrays; read through PairView.
+struct PairView {
+  const std::uint32_t* col;
+  const double *nx, *ny, *nz, *inv_r;
+};
+struct PairGeometry {
+  std::uint32_t* col;
+  double *nx, *ny, *nz, *inv_r;
+  operator PairView() const { return {col, nx, ny, nz, inv_r}; }
+};
+
+// The geometry of row i's pairs within the cutoff among the listed slots [b0, b1) (at most
+// kBlock), written at the front of `out`; returns their count. Distances and the cutoff test
+// without branches in one loop (minimum image as Box::minimum_image: subtract the period when
+// d > half of it, add it when d < -half), then the square roots and divisions of the coupled
+// pairs in a loop that vectorises. kClampOverlap: overlapping pairs get 1 / (r_i + r_j).
+template <bool kClampOverlap>
+inline std::uint32_t block_geometry(const PairInput& in, std::uint32_t i, std::uint32_t b0,
+                                    std::uint32_t b1, const PairGeometry& out) {
+  const double xi[3] = {in.pos[i].x(), in.pos[i].y(), in.pos[i].z()};
+  const double ri = in.rad[i];
+  double dx[kBlock], dy[kBlock], dz[kBlock], r2[kBlock], touch[kBlock];
+  std::uint32_t m = 0;
+  bool overlap = false;
+  for (std::uint32_t slot = b0; slot < b1; ++slot) {
+    const std::uint32_t j = in.listed[slot];
+    double d[3];
+    for (int a = 0; a < 3; ++a) {
+      double da = xi[a] - in.pos[j][a];
+      da -= da > in.half[a] ? in.period[a] : 0.0;
+      da += da < -in.half[a] ? in.period[a] : 0.0;
+      d[a] = da;
+    }
+    const double dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    const double t = ri + in.rad[j];
+    const double cut = in.cutoff_scale * t;
+    dx[m] = d[0];
+    dy[m] = d[1];
+    dz[m] = d[2];
+    r2[m] = dd;
+    touch[m] = t;
+    out.col[m] = j;
+    overlap |= dd < t * t;
+    m += dd < cut * cut ? 1 : 0;  // else in the skin: overwritten by the next slot
+  }
+  for (std::uint32_t q = 0; q < m; ++q) {
+    const double inv_r = 1.0 / std::sqrt(r2[q]);
+    out.nx[q] = dx[q] * inv_r;
+    out.ny[q] = dy[q] * inv_r;
+    out.nz[q] = dz[q] * inv_r;
+    out.inv_r[q] = inv_r;
+  }
+  // Overlapping beads couple as if touching: point dipoles closer than r_i + r_j would amplify
+  // each other and attract (1/r^4) without bound, faster than the contact repels, and crush
+  // the pair (seen in the nip scene). Touching and separated pairs are unchanged.
+  if (kClampOverlap && overlap) {
+    for (std::uint32_t q = 0; q < m; ++q) {
+      if (r2[q] < touch[q] * touch[q]) out.inv_r[q] = 1.0 / touch[q];
+    }
+  }
+  return m;
+}
+
+// The mutual part of eq. (9) for pairs q in [0, count) of row i (geometry g, moments m):
+// F_ij added to f (row i's running sum, in pair order) and subtracted from acc[j].
+// dipole_pair.h: F_ij = (3 k / r^4) [(m_i.n) m_j + (m_j.n) m_i + (m_i.m_j - 5 (m_i.n)(m_j.n)) n]
+// (the same operations in the same order as dipole_pair_force_N, so the same bits).
+inline void add_pair_forces(const Vec3& mi, const PairView& g, std::uint32_t count, const Vec3* m,
+                            double f[3], Vec3* acc) {
+  const double mi0 = mi.x(), mi1 = mi.y(), mi2 = mi.z();
+  double f0 = f[0], f1 = f[1], f2 = f[2];
+  for (std::uint32_t q = 0; q < count; ++q) {
+    const std::uint32_t j = g.col[q];
+    const double nx = g.nx[q], ny = g.ny[q], nz = g.nz[q], ir = g.inv_r[q];
+    const double mj0 = m[j].x(), mj1 = m[j].y(), mj2 = m[j].z();
+    const double mi_n = mi0 * nx + mi1 * ny + mi2 * nz;
+    const double mj_n = mj0 * nx + mj1 * ny + mj2 * nz;
+    const double mi_mj = mi0 * mj0 + mi1 * mj1 + mi2 * mj2;
+    const double ir2 = ir * ir;
+    const double pre = 3.0 * kMu0Over4Pi * ir2 * ir2;
+    const double along = mi_mj - 5.0 * (mi_n * mj_n);
+    const double g0 = pre * (mi_n * mj0 + mj_n * mi0 + along * nx);
+    const double g1 = pre * (mi_n * mj1 + mj_n * mi1 + along * ny);
+    const double g2 = pre * (mi_n * mj2 + mj_n * mi2 + along * nz);
+    f0 += g0;
+    f1 += g1;
+    f2 += g2;
+    Vec3& aj = acc[j];
+    aj.x() -= g0;
+    aj.y() -= g1;
+    aj.z() -= g2;
+  }
+  f[0] = f0;
+  f[1] = f1;
+  f[2] = f2;
+}
+
 }  // namespace
 
 void DipoleCoupling::build(const ParticleStore& p, const Box& box, const NeighborList& list,
@@ -59,69 +176,16 @@ void DipoleCoupling::build_impl(const ParticleStore& p, const Box& box, const Ne
   row_end_.resize(n);
   partition_.reset(list.offsets(), omp_get_max_threads());
   sum_.resize(n);
-  // Minimum image without branches: subtract the period when d > half of it, add it when
-  // d < -half (as Box::minimum_image; an infinite half period on open axes).
-  double period[3], half[3];
-  for (int a = 0; a < 3; ++a) {
-    period[a] = box.periodic[a] ? box.hi[a] - box.lo[a] : 0.0;
-    half[a] = box.periodic[a] ? 0.5 * period[a] : std::numeric_limits<double>::infinity();
-  }
-  const std::uint32_t* listed = list.neighbors().data();
-  const Vec3* pos = p.position.data();
-  const double* rad = p.radius.data();
+  const PairInput in(p, box, list, cutoff_scale);
   auto row = [&](std::uint32_t i, std::vector<Vec3>& acc) {
-    const double xi[3] = {pos[i].x(), pos[i].y(), pos[i].z()};
-    const double ri = rad[i];
     // The pairs within the cutoff are packed at the front of the row's slots, a block of
-    // listed slots at a time: distances and the cutoff test (no branches), then the square
-    // roots and divisions of the block's coupled pairs in one vectorised loop.
+    // listed slots at a time.
     std::uint32_t k = offsets_[i];
     for (std::uint32_t b0 = offsets_[i]; b0 < offsets_[i + 1]; b0 += kBlock) {
       const std::uint32_t b1 = std::min(b0 + kBlock, offsets_[i + 1]);
-      double dx[kBlock], dy[kBlock], dz[kBlock], r2[kBlock], touch[kBlock];
-      std::uint32_t m = 0;
-      bool overlap = false;
-      for (std::uint32_t slot = b0; slot < b1; ++slot) {
-        const std::uint32_t j = listed[slot];
-        double d[3];
-        for (int a = 0; a < 3; ++a) {
-          double da = xi[a] - pos[j][a];
-          da -= da > half[a] ? period[a] : 0.0;
-          da += da < -half[a] ? period[a] : 0.0;
-          d[a] = da;
-        }
-        const double dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-        const double t = ri + rad[j];
-        const double cut = cutoff_scale * t;
-        dx[m] = d[0];
-        dy[m] = d[1];
-        dz[m] = d[2];
-        r2[m] = dd;
-        touch[m] = t;
-        col_[k + m] = j;
-        overlap |= dd < t * t;
-        m += dd < cut * cut ? 1 : 0;  // else in the skin: overwritten by the next slot
-      }
-      double* nx = nx_.data() + k;
-      double* ny = ny_.data() + k;
-      double* nz = nz_.data() + k;
-      double* ir = inv_r_.data() + k;
-      for (std::uint32_t q = 0; q < m; ++q) {
-        const double inv_r = 1.0 / std::sqrt(r2[q]);
-        nx[q] = dx[q] * inv_r;
-        ny[q] = dy[q] * inv_r;
-        nz[q] = dz[q] * inv_r;
-        ir[q] = inv_r;
-      }
-      // Overlapping beads couple as if touching: point dipoles closer than r_i + r_j would
-      // amplify each other and attract (1/r^4) without bound, faster than the contact repels,
-      // and crush the pair (seen in the nip scene). Touching and separated pairs are unchanged.
-      if (overlap) {
-        for (std::uint32_t q = 0; q < m; ++q) {
-          if (r2[q] < touch[q] * touch[q]) ir[q] = 1.0 / touch[q];
-        }
-      }
-      k += m;
+      const PairGeometry out{col_.data() + k, nx_.data() + k, ny_.data() + k, nz_.data() + k,
+                             inv_r_.data() + k};
+      k += block_geometry<true>(in, i, b0, b1, out);
     }
     row_end_[i] = k;
     if constexpr (kApply) row_product(i, offsets_[i], k, x, acc);
@@ -181,34 +245,42 @@ void DipoleCoupling::pair_forces(const std::vector<Vec3>& m, std::vector<Vec3>& 
   const std::size_t n = size();
   out.resize(n);
   auto row = [&](std::uint32_t i, std::vector<Vec3>& acc) {
-    const double mi0 = m[i].x(), mi1 = m[i].y(), mi2 = m[i].z();
-    double f0 = 0.0, f1 = 0.0, f2 = 0.0;
-    for (std::uint32_t q = offsets_[i]; q < row_end_[i]; ++q) {
-      const std::uint32_t j = col_[q];
-      const double nx = nx_[q], ny = ny_[q], nz = nz_[q], ir = inv_r_[q];
-      const double mj0 = m[j].x(), mj1 = m[j].y(), mj2 = m[j].z();
-      // dipole_pair.h: F_ij = (3 k / r^4)
-      //   [(m_i.n) m_j + (m_j.n) m_i + (m_i.m_j - 5 (m_i.n)(m_j.n)) n]
-      const double mi_n = mi0 * nx + mi1 * ny + mi2 * nz;
-      const double mj_n = mj0 * nx + mj1 * ny + mj2 * nz;
-      const double mi_mj = mi0 * mj0 + mi1 * mj1 + mi2 * mj2;
-      const double ir2 = ir * ir;
-      const double pre = 3.0 * kMu0Over4Pi * ir2 * ir2;
-      const double along = mi_mj - 5.0 * (mi_n * mj_n);
-      const double g0 = pre * (mi_n * mj0 + mj_n * mi0 + along * nx);
-      const double g1 = pre * (mi_n * mj1 + mj_n * mi1 + along * ny);
-      const double g2 = pre * (mi_n * mj2 + mj_n * mi2 + along * nz);
-      f0 += g0;
-      f1 += g1;
-      f2 += g2;
-      Vec3& aj = acc[j];
-      aj.x() -= g0;
-      aj.y() -= g1;
-      aj.z() -= g2;
-    }
-    acc[i] += Vec3(f0, f1, f2);
+    double f[3] = {0.0, 0.0, 0.0};
+    const std::uint32_t k0 = offsets_[i];
+    const PairView g{col_.data() + k0, nx_.data() + k0, ny_.data() + k0, nz_.data() + k0,
+                     inv_r_.data() + k0};
+    add_pair_forces(m[i], g, row_end_[i] - k0, m.data(), f, acc.data());
+    acc[i] += Vec3(f[0], f[1], f[2]);
   };
   for_each_pair_scatter(partition_, n, row, out.data());
+}
+
+void DipoleCoupling::pair_forces_at(const ParticleStore& p, const Box& box,
+                                    const NeighborList& list, double cutoff_scale,
+                                    const std::vector<Vec3>& m, std::vector<Vec3>& out) {
+  const std::size_t n = p.size();
+  if (list.builds() != force_partition_builds_ || force_partition_.parts() < 1 ||
+      force_partition_.end(force_partition_.parts() - 1) != n) {
+    force_partition_.reset(list.offsets(), omp_get_max_threads());
+    force_partition_builds_ = list.builds();
+  }
+  out.resize(n);
+  const std::uint32_t* offsets = list.offsets().data();
+  const PairInput in(p, box, list, cutoff_scale);
+  auto row = [&](std::uint32_t i, std::vector<Vec3>& acc) {
+    // A block's geometry in buffers on the stack, used at once and not kept.
+    std::uint32_t col[kBlock];
+    double nx[kBlock], ny[kBlock], nz[kBlock], ir[kBlock];
+    const PairGeometry g{col, nx, ny, nz, ir};
+    double f[3] = {0.0, 0.0, 0.0};
+    for (std::uint32_t b0 = offsets[i]; b0 < offsets[i + 1]; b0 += kBlock) {
+      const std::uint32_t b1 = std::min(b0 + kBlock, offsets[i + 1]);
+      const std::uint32_t count = block_geometry<false>(in, i, b0, b1, g);
+      add_pair_forces(m[i], g, count, m.data(), f, acc.data());
+    }
+    acc[i] += Vec3(f[0], f[1], f[2]);
+  };
+  for_each_pair_scatter(force_partition_, n, row, out.data());
 }
 
 std::size_t DipoleCoupling::largest_cluster() const {

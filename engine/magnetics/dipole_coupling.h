@@ -117,6 +117,13 @@ class DipoleCoupling {
   // out_i = sum_j F_ij over the pairs within the cutoff, F_ij the exact point-dipole force of
   // dipole_pair.h for the moments m (A m^2), at the positions of the last build().
   void pair_forces(const std::vector<Vec3>& m, std::vector<Vec3>& out) const;
+  // The same at the current positions of p (between solves, when the moments are frozen and
+  // the particles have moved since the last build): pairs of `list` (up to date for p) within
+  // cutoff_scale (r_i + r_j), their geometry computed block by block and used at once, not
+  // stored; the last build() is left as it was. Unlike build(), overlapping pairs are taken at
+  // their true distance (the force of dipole_pair_force_N, bit for bit).
+  void pair_forces_at(const ParticleStore& p, const Box& box, const NeighborList& list,
+                      double cutoff_scale, const std::vector<Vec3>& m, std::vector<Vec3>& out);
 
   // The largest set of particles connected through pairs within the cutoff.
   std::size_t largest_cluster() const;
@@ -146,6 +153,8 @@ class DipoleCoupling {
   std::vector<double> scale_;
   std::size_t coupled_pairs_ = 0;
   mutable RowPartition partition_;
+  RowPartition force_partition_;              // pair_forces_at(): of the list's rows
+  std::int64_t force_partition_builds_ = -1;  // the list build it was made for
   mutable std::vector<Vec3> sum_;
   mutable std::int64_t applications_ = 0;
 };

@@ -426,33 +426,9 @@ void InducedDipoleModel::add_forces(const ParticleStore& p, const Box& box,
     }
     return;
   }
-  if (force_partition_.parts() < 1 || list_->builds() != force_partition_builds_ ||
-      force_sum_.size() != n) {
-    force_partition_.reset(list_->offsets(), omp_get_max_threads());
-    force_partition_builds_ = list_->builds();
-    force_sum_.resize(n);
-  }
-  const std::uint32_t* offsets = list_->offsets().data();
-  const std::uint32_t* neighbors = list_->neighbors().data();
-  const double scale = options_.cutoff_diameters;
-  auto row = [&](std::uint32_t i, std::vector<Vec3>& acc) {
-    const Vec3& xi = p.position[i];
-    const Vec3& mi = moments_[i];
-    const double ri = p.radius[i];
-    Vec3 fi = Vec3::Zero();
-    for (std::uint32_t s = offsets[i]; s < offsets[i + 1]; ++s) {
-      const std::uint32_t j = neighbors[s];
-      Vec3 d = xi - p.position[j];
-      box.minimum_image(d);
-      const double cut = scale * (ri + p.radius[j]);
-      if (d.squaredNorm() >= cut * cut) continue;  // the same pair set as the moment solve
-      const Vec3 f = dipole_pair_force_N(mi, moments_[j], d);  // mutual part of eq. (9)
-      fi += f;
-      acc[j] -= f;
-    }
-    acc[i] += fi;
-  };
-  for_each_pair_scatter(force_partition_, n, row, force_sum_.data());
+  // Frozen moments at the current positions: the mutual part of eq. (9) over the same pair
+  // set as the moment solve.
+  coupling_.pair_forces_at(p, box, *list_, options_.cutoff_diameters, moments_, force_sum_);
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     force[i] += sample_[i].grad_B_T_per_m * moments_[i] + force_sum_[i];

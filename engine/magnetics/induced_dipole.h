@@ -201,9 +201,7 @@ class InducedDipoleModel final : public ForceModel {
   bool geometry_current_ = false;     // coupling_ was built at the current positions
   bool use_krylov_fallback_ = false;  // fixed point diverged earlier: go to Krylov
   double damping_now_ = 1.0;          // fixed-point damping after under-relaxation
-  RowPartition force_partition_;
-  std::int64_t force_partition_builds_ = -1;  // list build the partition was made for
-  std::int64_t applies_ = 0;                  // operator applications in the current solve
+  std::int64_t applies_ = 0;          // operator applications in the current solve
   std::vector<Vec3> force_sum_;
   std::int64_t last_solve_step_ = 0;
   bool solved_ = false;
