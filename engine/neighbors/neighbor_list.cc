@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 
 #include "core/error.h"
 #include "particles/displacement.h"
@@ -97,6 +98,18 @@ void NeighborList::build(const ParticleStore& p, const Box& box) {
     std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
     for (std::size_t i = 0; i < n; ++i) cell_particles_[fill[particle_cell_[i]]++] = i;
   }
+  // Positions and radii in cell order, so that the candidates of a cell are read in sequence.
+  cell_x_.resize(n);
+  cell_y_.resize(n);
+  cell_z_.resize(n);
+  cell_r_.resize(n);
+  for (std::size_t q = 0; q < n; ++q) {
+    const std::uint32_t j = cell_particles_[q];
+    cell_x_[q] = p.position[j].x();
+    cell_y_[q] = p.position[j].y();
+    cell_z_[q] = p.position[j].z();
+    cell_r_[q] = p.radius[j];
+  }
 
   // The distinct neighbouring cells of a cell (27 at most; fewer on small periodic grids,
   // where several offsets wrap onto the same cell, and at non-periodic grid edges).
@@ -131,43 +144,71 @@ void NeighborList::build(const ParticleStore& p, const Box& box) {
     return static_cast<int>(std::unique(out.begin(), out.begin() + count) - out.begin());
   };
 
+  // Minimum image without branches (the arithmetic of Box::minimum_image): subtract the
+  // period when d > half of it, add it when d < -half; an infinite half period on open axes.
+  double period[3], half[3];
+  for (int k = 0; k < 3; ++k) {
+    period[k] = box.periodic[k] ? box.hi[k] - box.lo[k] : 0.0;
+    half[k] = box.periodic[k] ? 0.5 * period[k] : std::numeric_limits<double>::infinity();
+  }
   const double skin = settings_.skin_m;
   const double scale = settings_.radius_scale;
   const double extra = settings_.extra_m;
-  auto visit = [&](std::size_t i, auto&& emit) {
+  // Appends to `row` the j > i within the listing cutoff of i, in ascending order: the
+  // candidates of each stencil cell tested without branches (a candidate is written and kept
+  // when it passes), then sorted.
+  auto visit = [&](std::size_t i, std::vector<std::uint32_t>& row) {
     std::array<std::uint32_t, 27> near;
     const int count = stencil(particle_cell_[i], near);
-    const Vec3& xi = p.position[i];
+    const double xi = p.position[i].x(), yi = p.position[i].y(), zi = p.position[i].z();
     const double ri = p.radius[i];
+    const std::size_t start = row.size();
+    std::size_t candidates = 0;
+    for (int s = 0; s < count; ++s) candidates += cell_start_[near[s] + 1] - cell_start_[near[s]];
+    row.resize(start + candidates);
+    std::uint32_t* out = row.data();
+    std::size_t k = start;
     for (int s = 0; s < count; ++s) {
-      for (std::uint32_t q = cell_start_[near[s]]; q < cell_start_[near[s] + 1]; ++q) {
+      const std::uint32_t q0 = cell_start_[near[s]], q1 = cell_start_[near[s] + 1];
+      for (std::uint32_t q = q0; q < q1; ++q) {
         const std::uint32_t j = cell_particles_[q];
-        if (j <= i) continue;
-        Vec3 d = xi - p.position[j];
-        box.minimum_image(d);
-        const double cut = scale * (ri + p.radius[j]) + extra + skin;
-        if (d.squaredNorm() < cut * cut) emit(j);
+        double d[3] = {xi - cell_x_[q], yi - cell_y_[q], zi - cell_z_[q]};
+        for (int a = 0; a < 3; ++a) {
+          d[a] -= d[a] > half[a] ? period[a] : 0.0;
+          d[a] += d[a] < -half[a] ? period[a] : 0.0;
+        }
+        const double dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        const double cut = scale * (ri + cell_r_[q]) + extra + skin;
+        out[k] = j;
+        k += (j > i) & (dd < cut * cut);
       }
     }
+    row.resize(k);
+    std::sort(row.begin() + static_cast<std::ptrdiff_t>(start), row.end());
   };
 
-  // Two passes (count, then fill) keep the build parallel and its output independent of the
-  // thread count.
+  // One pass over fixed chunks of rows, each into its own buffer, then concatenated: the
+  // output does not depend on the thread count.
+  constexpr std::size_t kChunkRows = 256;
+  const std::size_t chunks = (n + kChunkRows - 1) / kChunkRows;
+  if (chunk_pairs_.size() < chunks) chunk_pairs_.resize(chunks);
   std::vector<std::uint32_t> new_offsets(n + 1, 0);
-#pragma omp parallel for schedule(dynamic, 256)
-  for (std::size_t i = 0; i < n; ++i) {
-    std::uint32_t count = 0;
-    visit(i, [&](std::uint32_t) { ++count; });
-    new_offsets[i + 1] = count;
+#pragma omp parallel for schedule(dynamic, 1)
+  for (std::size_t c = 0; c < chunks; ++c) {
+    std::vector<std::uint32_t>& buf = chunk_pairs_[c];
+    buf.clear();
+    for (std::size_t i = c * kChunkRows; i < std::min(n, (c + 1) * kChunkRows); ++i) {
+      const std::size_t before = buf.size();
+      visit(i, buf);
+      new_offsets[i + 1] = static_cast<std::uint32_t>(buf.size() - before);
+    }
   }
   for (std::size_t i = 0; i < n; ++i) new_offsets[i + 1] += new_offsets[i];
   std::vector<std::uint32_t> new_neighbors(new_offsets[n]);
-#pragma omp parallel for schedule(dynamic, 256)
-  for (std::size_t i = 0; i < n; ++i) {
-    std::uint32_t* row = new_neighbors.data() + new_offsets[i];
-    std::uint32_t k = 0;
-    visit(i, [&](std::uint32_t j) { row[k++] = j; });
-    std::sort(row, row + k);
+#pragma omp parallel for schedule(static)
+  for (std::size_t c = 0; c < chunks; ++c) {
+    std::copy(chunk_pairs_[c].begin(), chunk_pairs_[c].end(),
+              new_neighbors.begin() + new_offsets[c * kChunkRows]);
   }
 
   // Pairs that may need the minimum image until the next rebuild (see needs_image()).

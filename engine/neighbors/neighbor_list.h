@@ -91,6 +91,8 @@ class NeighborList {
   std::vector<std::uint32_t> cell_start_;
   std::vector<std::uint32_t> cell_particles_;
   std::vector<std::uint32_t> particle_cell_;
+  std::vector<double> cell_x_, cell_y_, cell_z_, cell_r_;  // positions and radii in cell order
+  std::vector<std::vector<std::uint32_t>> chunk_pairs_;    // rows of each chunk of the build
 };
 
 }  // namespace magbrush
