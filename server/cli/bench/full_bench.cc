@@ -33,6 +33,7 @@ struct FullBenchOptions {
   std::string spec_patch;
   std::string cache_dir;
   double settle_s = 3.0e-4;
+  bool spatial_order = false;
 };
 
 double process_cpu_seconds() {
@@ -57,8 +58,14 @@ void run_full_bench(const FullBenchOptions& o) {
   double t0 = omp_get_wtime();
   NipScene scene(spec);  // as a run: fill, models, initial forces (the set-up of a run)
   const double setup_s = omp_get_wtime() - t0;
-  scene.restore(settled.checkpoint);
   Simulation& sim = scene.simulation();
+  if (o.spatial_order) {
+    Checkpoint sorted = settled.checkpoint;
+    sort_settled_state(sorted, sim.box(), 2.0 * spec.carriers.max_diameter_m());
+    scene.restore(sorted);
+  } else {
+    scene.restore(settled.checkpoint);
+  }
   const double n = static_cast<double>(sim.particles().size());
 
   // Output of a run, to a temporary result file that is removed at the end (never finished).
@@ -210,6 +217,7 @@ void run_full_bench(const FullBenchOptions& o) {
   out["projected_wall_s"] = projected_s;
   const std::optional<double> error = max_metric_error_percent(specs);
   out["max_metric_error_percent"] = error ? nlohmann::json(*error) : nlohmann::json();
+  out["spatial_order"] = o.spatial_order;
   out["settled_state"] = settled.path;
   out["settle_s"] = o.settle_s;
   out["settle_from_cache"] = settled.from_cache;
@@ -234,6 +242,8 @@ const BenchRegistrar kFullBench("full", [](CLI::App& bench) {
                 "settled states (default $XDG_CACHE_HOME/magbrush or ~/.cache/magbrush)");
   c->add_option("--settle-s", o->settle_s, "simulated time of the settle from the initial fill")
       ->check(CLI::Range(1e-9, 1.0));
+  c->add_flag("--spatial-order", o->spatial_order,
+              "reorder the settled carriers in space first (what spatial ordering would gain)");
   c->callback([o] { run_full_bench(*o); });
 });
 
