@@ -110,6 +110,7 @@ void run_full_bench(const FullBenchOptions& o) {
   const double integrate0 = sim.integrate_seconds();
   const DipoleSolveStats stats0 = scene.dipoles() ? scene.dipoles()->stats() : DipoleSolveStats{};
   const std::int64_t dipole_builds0 = scene.dipoles() ? scene.dipoles()->neighbor_builds() : 0;
+  const ContactStatistics contacts0 = scene.contacts().statistics();
   double step_wall_s = 0.0, electric_s = 0.0, electric_cpu_s = 0.0;
   int electric_solves = 0;
   const double cpu0 = process_cpu_seconds();
@@ -204,6 +205,11 @@ void run_full_bench(const FullBenchOptions& o) {
     out["dipole_neighbor_builds_per_1000_steps"] =
         1000.0 * static_cast<double>(d->neighbor_builds() - dipole_builds0) / o.steps;
   }
+  const ContactStatistics& cs = scene.contacts().statistics();
+  out["contact_neighbor_builds_per_1000_steps"] =
+      1000.0 * static_cast<double>(cs.list_builds - contacts0.list_builds) / o.steps;
+  out["contact_near_builds_per_1000_steps"] =
+      1000.0 * static_cast<double>(cs.near_builds - contacts0.near_builds) / o.steps;
   out["setup_s"] = setup_s;
   out["field_map_s"] = field_map_s;
   out["observation_row_s"] = row_s;
