@@ -92,7 +92,8 @@ FullSceneSpecs full_scene_specs(const FullSceneRequest& request) {
       out.fidelity_source = "spec /fidelity";
       return out;
     } catch (const Error& e) {
-      if (e.where().pointer.rfind("/fidelity", 0) != 0) throw;
+      // Only the unknown section itself falls back; an error inside it is the rule's answer.
+      if (e.where().pointer != "/fidelity") throw;
     }
     // The job spec does not know /fidelity yet: the placeholder, under the user's patch.
     nlohmann::json placeholder = full_scene_patch();
