@@ -1,8 +1,5 @@
 #include "render/heat_map.h"
 
-#include <cairo-svg.h>
-#include <cairo.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -26,24 +23,6 @@ struct Frame {            // data (m) -> device (px) for one panel
   double py(double y) const { return top + (y1 - y) / (y1 - y0) * height; }
   double scale() const { return width / (x1 - x0); }  // px per m
 };
-
-void set_colour(cairo_t* cr, const Rgba& c) { cairo_set_source_rgba(cr, c.r, c.g, c.b, c.a); }
-
-std::string format_tick(double v) {
-  char buf[32];
-  if (std::abs(v) < 1e-12) v = 0;
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
-
-void text_at(cairo_t* cr, double x, double y, const std::string& s, double size, double ax,
-             double ay) {
-  cairo_set_font_size(cr, size);
-  cairo_text_extents_t e;
-  cairo_text_extents(cr, s.c_str(), &e);
-  cairo_move_to(cr, x - ax * e.width - e.x_bearing, y - ay * e.height - e.y_bearing);
-  cairo_show_text(cr, s.c_str());
-}
 
 void draw_heat(cairo_t* cr, const HeatMapPanel& p, const Frame& f, const FigureStyle& st,
                double vmin, double vmax) {
@@ -219,11 +198,6 @@ void draw_colour_bar(cairo_t* cr, double left, double top, double height, const 
   }
 }
 
-bool ends_with(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() &&
-         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
-}
-
 }  // namespace
 
 std::vector<double> nice_ticks(double lo, double hi, int target) {
@@ -247,9 +221,6 @@ std::vector<double> nice_ticks(double lo, double hi, int target) {
 void render_heat_maps(const std::vector<HeatMapPanel>& panels, const FigureStyle& st,
                       const std::string& path) {
   if (panels.empty()) throw Error(Code::kInvalidInput, "render_heat_maps: no panels");
-  const bool svg = ends_with(path, ".svg");
-  if (!svg && !ends_with(path, ".png"))
-    throw Error(Code::kInvalidInput, "image file '" + path + "' must end in .png or .svg");
   double vmin = std::numeric_limits<double>::infinity(), vmax = -vmin;
   for (const HeatMapPanel& p : panels) {
     const ScalarGrid& g = p.grid;
@@ -279,18 +250,8 @@ void render_heat_maps(const std::vector<HeatMapPanel>& panels, const FigureStyle
   const double width = panels.size() * panel_w + kBarGap + kBarWidth + kBarLabels;
   const double height = title_h + kTop + plot_h + kBottom;
 
-  cairo_surface_t* surface =
-      svg ? cairo_svg_surface_create(path.c_str(), width, height)
-          : cairo_image_surface_create(CAIRO_FORMAT_ARGB32, static_cast<int>(std::ceil(width)),
-                                       static_cast<int>(std::ceil(height)));
-  if (cairo_surface_status(surface) != CAIRO_STATUS_SUCCESS) {
-    cairo_surface_destroy(surface);
-    throw Error(Code::kIo, "cannot create image '" + path + "'");
-  }
-  cairo_t* cr = cairo_create(surface);
-  cairo_select_font_face(cr, "DejaVu Sans", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
-  cairo_set_source_rgb(cr, 1, 1, 1);
-  cairo_paint(cr);
+  CairoCanvas canvas(path, width, height);
+  cairo_t* cr = canvas.cr();
   if (!st.title.empty()) {
     cairo_set_source_rgb(cr, 0, 0, 0);
     text_at(cr, 0.5 * width, 8, st.title, 14, 0.5, 0.0);
@@ -314,17 +275,7 @@ void render_heat_maps(const std::vector<HeatMapPanel>& panels, const FigureStyle
     draw_axes(cr, p, f);
   }
   draw_colour_bar(cr, panels.size() * panel_w + kBarGap, title_h + kTop, plot_h, st, vmin, vmax);
-  cairo_destroy(cr);
-  cairo_status_t status = CAIRO_STATUS_SUCCESS;
-  if (svg) {
-    cairo_surface_finish(surface);
-    status = cairo_surface_status(surface);
-  } else {
-    status = cairo_surface_write_to_png(surface, path.c_str());
-  }
-  cairo_surface_destroy(surface);
-  if (status != CAIRO_STATUS_SUCCESS)
-    throw Error(Code::kIo, "cannot write image '" + path + "': " + cairo_status_to_string(status));
+  canvas.finish();
 }
 
 }  // namespace magbrush

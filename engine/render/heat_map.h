@@ -19,14 +19,11 @@
 #include <string>
 #include <vector>
 
+#include "render/cairo_canvas.h"
 #include "render/colour_map.h"
 #include "render/contour.h"
 
 namespace magbrush {
-
-struct Rgba {
-  double r = 0, g = 0, b = 0, a = 1;
-};
 
 struct CircleOverlay {
   std::array<double, 2> centre_m;

@@ -24,4 +24,36 @@ struct BlockAverage {
 
 BlockAverage block_average(const std::vector<double>& series, std::size_t n_blocks = 10);
 
+// The standard error against block length (Flyvbjerg & Petersen 1989): for block lengths of
+// 1, 2, 4, ... samples, while at least `min_blocks` blocks fit, the standard error of the mean
+// from the spread of the block means (the leftover samples at the end dropped), and its own
+// statistical uncertainty stderr / sqrt(2 (blocks - 1)) (of a standard deviation from
+// `blocks` roughly normal values). For a correlated series the curve rises with the block
+// length and levels off once a block is much longer than the correlation time: the plateau.
+struct BlockPoint {
+  std::size_t block_samples = 0;
+  std::size_t blocks = 0;
+  double stderr_of_mean = 0.0;
+  double uncertainty = 0.0;
+};
+std::vector<BlockPoint> block_curve(const std::vector<double>& series, std::size_t min_blocks = 4);
+
+// The plateau of a block curve: the first point whose successor is no higher than it by more
+// than the successor's uncertainty (doubling the block length no longer raises the standard
+// error beyond its noise). `reached` is false when no point qualifies: the curve still rises
+// at its longest blocks (the window is too short for the correlation time), and the standard
+// error given, that of the last point, is then a lower bound.
+struct BlockPlateau {
+  bool reached = false;
+  std::size_t index = 0;  // into the curve
+  std::size_t block_samples = 0;
+  double stderr_of_mean = 0.0;
+};
+BlockPlateau block_plateau(const std::vector<BlockPoint>& curve);
+
+// The difference of two means in units of their combined standard error,
+// |a - b| / sqrt(se_a^2 + se_b^2) (independent estimates); +infinity when both errors are 0
+// and the means differ, 0 when they are equal.
+double combined_deviation(double a, double se_a, double b, double se_b);
+
 }  // namespace magbrush

@@ -12,6 +12,9 @@
 
 namespace magbrush {
 
+struct Checkpoint;
+struct NipStatistics;
+
 // Progress of a running job, reported every few seconds of wall time.
 struct JobProgress {
   double fraction = 0.0;          // 0..1 of the whole run (warm-up included)
@@ -30,5 +33,26 @@ using ProgressCallback = std::function<bool(const JobProgress&)>;
 // spec, a run-failure code (kNonFinite, kExcessiveOverlap, ...) when the run went unstable.
 nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& result_path,
                        const ProgressCallback& progress);
+
+// What a method study (`magbrush study`, server/cli/study.cc) adds to a run; the service's
+// jobs never set it. Not part of the spec, so not of its hash: a study keeps its results in
+// its own directory, and each result records the initial state in parameters/engine.
+struct RunExtras {
+  // Start from the carriers of this state (NipScene::start_from) instead of the initial fill.
+  // The clock starts at the state's time, so /run/warmup_s and /run/duration_s still count
+  // from the original start: statistics are taken from warmup_s on, as always.
+  const Checkpoint* initial_state = nullptr;
+  std::string initial_state_source;    // recorded with the result (a path and its hash)
+  double perturbation_relative = 0.0;  // of the velocities at the start (start_from)
+  // Writes a checkpoint of the last state into the result: a settled state for later runs.
+  bool final_checkpoint = false;
+  // Receives the statistics the summary was computed from (their series, for block analyses).
+  NipStatistics* statistics_out = nullptr;
+};
+
+// run_job with the study's extras. A partial file of the same spec at `result_path` is still
+// resumed from its own checkpoint (later than the initial state).
+nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& result_path,
+                       const ProgressCallback& progress, const RunExtras& extras);
 
 }  // namespace magbrush

@@ -385,6 +385,61 @@ void NipScene::restore(const Checkpoint& c) {
                 Where{.model = "checkpoint"});
   }
   sim_->set_clock(c.step - 1, c.time_s);
+  restore_springs(c);
+  std::istringstream rng(c.rng_state);
+  rng >> rng_;
+  const std::vector<double>& counters = state_at(c.extra, "scene_counters");
+  if (counters.size() == 3) {
+    recycled_ = static_cast<std::int64_t>(counters[0]);
+    placed_above_layer_ = static_cast<std::int64_t>(counters[1]);
+    max_waiting_ = static_cast<std::int64_t>(counters[2]);
+  }
+  if (dipoles_) dipoles_->load_state(c.extra);
+}
+
+void NipScene::start_from(const Checkpoint& c, double perturbation_relative) {
+  ParticleStore& p = sim_->particles();
+  const std::size_t n = p.size();
+  if (c.position_m.size() != n || c.radius_m.size() != n || c.velocity_m_per_s.size() != n ||
+      c.angular_velocity_rad_per_s.size() != n || c.id.size() != n) {
+    throw Error(Code::kInvalidInput,
+                "the initial state holds " + std::to_string(c.position_m.size()) +
+                    " carriers, this spec " + std::to_string(n) +
+                    ": a run starts only from a state of the same carriers",
+                Where{.pointer = "/carriers/count"});
+  }
+  const double density = spec_.carriers.density_kg_m3;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double r = c.radius_m[i];
+    const double m = density * 4.0 / 3.0 * kPi * r * r * r;  // as ParticleStore::add
+    p.radius[i] = r;
+    p.mass[i] = m;
+    p.inertia[i] = 0.4 * m * r * r;
+    p.inv_mass[i] = 1.0 / m;
+    p.inv_inertia[i] = 1.0 / p.inertia[i];
+  }
+  p.id = c.id;
+  p.position = c.position_m;
+  p.velocity = c.velocity_m_per_s;
+  p.angular_velocity = c.angular_velocity_rad_per_s;
+  if (perturbation_relative > 0.0) {
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    for (Vec3& v : p.velocity) {
+      for (int k = 0; k < 3; ++k) v[k] *= 1.0 + perturbation_relative * u(rng_);
+    }
+  }
+  const double dt = sim_->dt_s();
+  const std::int64_t step = std::llround(c.time_s / dt);
+  sim_->set_clock(step, static_cast<double>(step) * dt);
+  restore_springs(c);
+  recycled_ = placed_above_layer_ = max_waiting_ = 0;
+  if (dipoles_) dipoles_->invalidate_neighbors();
+  sim_->recompute_forces();
+}
+
+void NipScene::restore_springs(const Checkpoint& c) {
+  ParticleStore& p = sim_->particles();
+  const std::size_t n = p.size();
   // Tangential springs: a list at the restored positions holds every pair in contact.
   NeighborList& list = contacts_->mutable_neighbor_list();
   list.build(p, sim_->box());
@@ -412,15 +467,6 @@ void NipScene::restore(const Checkpoint& c) {
   }
   contacts_->set_springs(springs);
   list.invalidate();
-  std::istringstream rng(c.rng_state);
-  rng >> rng_;
-  const std::vector<double>& counters = state_at(c.extra, "scene_counters");
-  if (counters.size() == 3) {
-    recycled_ = static_cast<std::int64_t>(counters[0]);
-    placed_above_layer_ = static_cast<std::int64_t>(counters[1]);
-    max_waiting_ = static_cast<std::int64_t>(counters[2]);
-  }
-  if (dipoles_) dipoles_->load_state(c.extra);
 }
 
 void NipScene::store_moments() {

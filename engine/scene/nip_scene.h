@@ -86,6 +86,18 @@ class NipScene {
   // Continues from a checkpoint of a scene built from the same spec. Throws Error(kIo) when
   // the checkpoint does not belong to this scene (carrier count or radii differ).
   void restore(const Checkpoint& c);
+  // Starts from the carriers of a checkpoint of a scene with the same sector, supply and
+  // carrier count but possibly other method settings (time step, dipole method and its
+  // options, the electric solve) and another seed: the positions, velocities, angular
+  // velocities, ids, radii (masses follow from this spec's density) and the tangential springs
+  // of the contacts are taken; the clock is the checkpoint's time rounded to this scene's time
+  // step; the forces and the moments are recomputed at that state by this scene's models (the
+  // moments re-solved: none of the checkpoint's dipole state is used); the supply's random
+  // engine keeps this scene's seed and its counters start from zero. With
+  // perturbation_relative > 0 each velocity component is multiplied by (1 + eps u), u uniform
+  // in [-1, 1] from the seed's random engine, so that seeds diverge from the same state.
+  // Throws Error(kInvalidInput) when the carrier count differs.
+  void start_from(const Checkpoint& c, double perturbation_relative);
 
  private:
   // The walls, in the order NipScene adds them (indices into WallContacts::loads(), springs()).
@@ -97,6 +109,8 @@ class NipScene {
   void recycle();
   Placement place_in_supply(std::size_t i);
   bool outside_sector(std::size_t i) const;
+  // Restores the tangential springs of the checkpoint's contacts at the current positions.
+  void restore_springs(const Checkpoint& c);
 
   JobSpec spec_;
   RollGeometry rolls_;

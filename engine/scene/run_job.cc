@@ -66,6 +66,11 @@ std::unique_ptr<ResultWriter> open_result(const std::string& result_path,
 
 nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& result_path,
                        const ProgressCallback& progress) {
+  return run_job(canonical_spec, result_path, progress, RunExtras{});
+}
+
+nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& result_path,
+                       const ProgressCallback& progress, const RunExtras& extras) {
   const JobSpec spec = parse_job_spec(canonical_spec);
   const double wall0 = wall_seconds();
   NipScene scene(spec);
@@ -102,6 +107,8 @@ nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& 
     if (resuming) {
       resume_run(*writer.resumed_from(), scene, statistics, electric.get());
     } else {
+      if (extras.initial_state)
+        scene.start_from(*extras.initial_state, extras.perturbation_relative);
       if (electric) electric->solve(sim);
       write_snapshot(writer, scene, potential_snapshots);
     }
@@ -147,7 +154,7 @@ nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& 
     f.recycled_above_layer = scene.placed_above_layer();
     f.supply_max_waiting = scene.max_waiting();
     f.steps = sim.step_index();
-    f.resumed_from_step = first_step;
+    f.resumed_from_step = extras.initial_state && !resuming ? 0 : first_step;
     f.simulated_time_s = sim.time_s();
     f.critical_time_step_s = sim.critical_time_step();
     f.stability_warning = sim.time_step_warning();
@@ -156,20 +163,29 @@ nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& 
     if (scene.dipoles()) {
       f.dipole_iterations_per_solve = scene.dipoles()->stats().iterations_per_solve();
     }
-    const nlohmann::json summary = run_summary(statistics.statistics(), f);
+    nlohmann::json summary = run_summary(statistics.statistics(), f);
+    if (extras.statistics_out) *extras.statistics_out = statistics.statistics();
+    if (extras.final_checkpoint) {
+      writer.write_checkpoint(run_checkpoint(scene, statistics, electric.get()));
+    }
 
     nlohmann::json timings = {{"setup_s", setup_s},
                               {"loop_s", loop_s},
                               {"electric_s", electric ? electric->seconds() : 0.0},
                               {"integrate_s", sim.integrate_seconds()}};
     for (const auto& t : sim.timings()) timings[t.model + "_s"] = t.seconds;
-    writer.write_engine({{"threads", spec.run.threads},
-                         {"dt_s", dt},
-                         {"critical_time_step_s", sim.critical_time_step()},
-                         {"stability_check", to_json(spec)["run"]["stability_check"]},
-                         {"stability_warning", sim.time_step_warning()},
-                         {"contact_skin_m", contact_skin_m(spec.carriers)}},
-                        timings);
+    nlohmann::json engine = {{"threads", spec.run.threads},
+                             {"dt_s", dt},
+                             {"critical_time_step_s", sim.critical_time_step()},
+                             {"stability_check", to_json(spec)["run"]["stability_check"]},
+                             {"stability_warning", sim.time_step_warning()},
+                             {"contact_skin_m", contact_skin_m(spec.carriers)}};
+    if (extras.initial_state) {
+      engine["initial_state"] = {{"source", extras.initial_state_source},
+                                 {"time_s", extras.initial_state->time_s},
+                                 {"perturbation_relative", extras.perturbation_relative}};
+    }
+    writer.write_engine(engine, timings);
     if (progress) {
       JobProgress jp{1.0, sim.time_s(), static_cast<double>(total - first_step) / loop_s,
                      "writing"};

@@ -62,6 +62,16 @@ void Simulation::setup() {
   set_up_ = true;
 }
 
+void Simulation::recompute_forces() {
+  if (!set_up_) throw Error(Code::kInternal, "Simulation::recompute_forces() before setup()");
+  settle();
+  for (std::size_t i = 0; i < particles_.size(); ++i) {
+    particles_.force[i] = particles_.mass[i] * body_accel_m_per_s2_;
+    particles_.torque[i].setZero();
+  }
+  compute_forces();
+}
+
 void Simulation::compute_forces() {
   ForceContext ctx{box_, settings_.dt_s, step_, time_s_, particles_.force, particles_.torque};
   for (std::size_t k = 0; k < models_.size(); ++k) {

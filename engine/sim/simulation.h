@@ -106,6 +106,10 @@ class Simulation {
     step_ = step;
     time_s_ = time_s;
   }
+  // Recomputes the forces of the current state from the body force up, as setup() does (for a
+  // state put in place after setup, e.g. a run started from another run's carriers). REQUIRES
+  // setup().
+  void recompute_forces();
 
  private:
   void compute_forces();
