@@ -216,12 +216,13 @@ std::string method_text(const json& changes) {
   return s.empty() ? "reference" : s;
 }
 
-std::string scene_key(const json& method) {
+std::string scene_key(const StudySpec& study, const json& method) {
   std::string s;
   for (const MethodKey& k : method_keys()) {
-    if (k.scene && method.contains(k.key)) {
-      s += (s.empty() ? "" : " ") + k.key + "=" + number_text(method[k.key].get<double>(), 17);
-    }
+    if (!k.scene || !method.contains(k.key)) continue;
+    const json& ref = study.reference.method;
+    if (ref.contains(k.key) && same_value(ref[k.key], method[k.key])) continue;
+    s += (s.empty() ? "" : " ") + k.key + "=" + number_text(method[k.key].get<double>(), 10);
   }
   return s;
 }

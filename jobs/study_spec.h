@@ -94,8 +94,9 @@ nlohmann::json study_job_spec(const StudySpec& study, const nlohmann::json& meth
 nlohmann::json study_settle_spec(const StudySpec& study, const nlohmann::json& method, int threads);
 
 // Runs with equal keys start from the same settled state: the method's scene keys
-// (supply_layer_thickness_m, sector_half_width_deg) as text ("" for the base's scene).
-std::string scene_key(const nlohmann::json& method);
+// (supply_layer_thickness_m, sector_half_width_deg) that differ from the reference's, as text
+// ("" for the reference's scene).
+std::string scene_key(const StudySpec& study, const nlohmann::json& method);
 
 // The method changes as short text, e.g. "dt_s=5e-08 cutoff_diameters=2".
 std::string method_text(const nlohmann::json& changes);

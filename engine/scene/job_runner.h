@@ -7,6 +7,7 @@
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "jobs/canonical_spec.h"
 
@@ -14,6 +15,7 @@ namespace magbrush {
 
 struct Checkpoint;
 struct NipStatistics;
+class NipScene;
 
 // Progress of a running job, reported every few seconds of wall time.
 struct JobProgress {
@@ -48,11 +50,16 @@ struct RunExtras {
   bool final_checkpoint = false;
   // Receives the statistics the summary was computed from (their series, for block analyses).
   NipStatistics* statistics_out = nullptr;
+  // Called at every observation row that the statistics take, with the scene and its speed
+  // profile (NipScene::speed_profile) of that row: series of what the summary aggregates.
+  std::function<void(const NipScene&, const std::vector<double>& speed_profile)> on_statistics_row;
 };
 
-// run_job with the study's extras. A partial file of the same spec at `result_path` is still
+// run_job with the study's extras (a name of its own: run_job stays one function, which
+// the worker passes around). A partial file of the same spec at `result_path` is still
 // resumed from its own checkpoint (later than the initial state).
-nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& result_path,
-                       const ProgressCallback& progress, const RunExtras& extras);
+nlohmann::json run_job_with_extras(const nlohmann::json& canonical_spec,
+                                   const std::string& result_path, const ProgressCallback& progress,
+                                   const RunExtras& extras);
 
 }  // namespace magbrush

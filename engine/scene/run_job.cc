@@ -66,11 +66,12 @@ std::unique_ptr<ResultWriter> open_result(const std::string& result_path,
 
 nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& result_path,
                        const ProgressCallback& progress) {
-  return run_job(canonical_spec, result_path, progress, RunExtras{});
+  return run_job_with_extras(canonical_spec, result_path, progress, RunExtras{});
 }
 
-nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& result_path,
-                       const ProgressCallback& progress, const RunExtras& extras) {
+nlohmann::json run_job_with_extras(const nlohmann::json& canonical_spec,
+                                   const std::string& result_path, const ProgressCallback& progress,
+                                   const RunExtras& extras) {
   const JobSpec spec = parse_job_spec(canonical_spec);
   const double wall0 = wall_seconds();
   NipScene scene(spec);
@@ -120,7 +121,11 @@ nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& 
       if (s % every_obs == 0) {
         const NipObservation o = scene.observe();
         write_observation_row(writer, s, sim.time_s(), o);
-        if (statistics.collecting(s)) statistics.add(o, scene.speed_profile());
+        if (statistics.collecting(s)) {
+          const std::vector<double> profile = scene.speed_profile();
+          statistics.add(o, profile);
+          if (extras.on_statistics_row) extras.on_statistics_row(scene, profile);
+        }
       }
       if (s % every_snap == 0) write_snapshot(writer, scene, potential_snapshots);
       if (s % every_checkpoint == 0 && s < total) {

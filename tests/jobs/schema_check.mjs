@@ -21,6 +21,7 @@ const jobPath = join(root, "schemas/job.schema.json");
 const job = new Ajv2020({ allErrors: true, strict: false }).compile(load(jobPath));
 ajv.addSchema(load(jobPath));
 const sweep = ajv.compile(load(join(root, "schemas/sweep.schema.json")));
+const study = ajv.compile(load(join(root, "schemas/study.schema.json")));
 
 let failures = 0, checks = 0;
 const expect = (ok, what) => {
@@ -42,7 +43,12 @@ for (const [dir, shouldPass] of [["valid", true], ["parser_only", true], ["inval
 const examples = join(root, "schemas/examples");
 for (const f of readdirSync(examples).sort()) {
   const spec = load(join(examples, f));
-  if (f.endsWith("-sweep.json")) {
+  if (f.startsWith("study-")) {
+    expect(study(spec), `examples/${f}: study schema: ${ajv.errorsText(study.errors)}`);
+    if (typeof spec.base === "object") {
+      expect(job(spec.base), `examples/${f} base: job schema: ${JSON.stringify(job.errors)}`);
+    }
+  } else if (f.endsWith("-sweep.json")) {
     expect(sweep(spec), `examples/${f}: ${ajv.errorsText(sweep.errors)}`);
     expect(job(spec.base), `examples/${f} base: job schema: ${JSON.stringify(job.errors)}`);
   } else {
@@ -65,5 +71,10 @@ JSON.parse(readFileSync(join(root, "schemas/openapi.json"), "utf8"));
 // A sweep whose base is not a valid job spec is refused by the sweep schema itself.
 const badBase = { base: { carriers: { count: -5 } }, axes: [{ pointer: "/run/seed", values: [1, 2] }] };
 expect(!sweep(badBase), "a sweep with an invalid base passed the sweep schema");
+// Study specs the study schema refuses as the parser does (study_spec_test.cc has the rest).
+for (const bad of [{}, { base: "small.json", seeds: [1] }, { base: "small.json", sweeps: { dt: [1e-8] } },
+  { base: "small.json", reference: { solver: "gauss" } }]) {
+  expect(!study(bad), "the study schema accepted " + JSON.stringify(bad));
+}
 console.log(`schema checks: ${checks - failures} of ${checks} passed`);
 process.exit(failures ? 1 : 0);

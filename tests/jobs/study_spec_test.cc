@@ -1,0 +1,210 @@
+// The study spec (jobs/study_spec.h): the examples parse, bad input is refused with the JSON
+// pointer of the offending value.
+#include "jobs/study_spec.h"
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "core/error.h"
+#include "jobs/job_spec.h"
+#include "jobs/json_input.h"
+
+namespace magbrush {
+namespace {
+
+using nlohmann::json;
+
+const std::string kExamples = std::string(MAGBRUSH_SOURCE_DIR) + "/schemas/examples";
+
+json small_study() {
+  return {{"base", "small.json"},
+          {"reference", {{"dt_s", 1e-8}, {"cutoff_diameters", 2.5}}},
+          {"sweeps", {{"dt_s", {2e-8, 5e-8}}}}};
+}
+
+// The error's pointer, or "no error".
+std::string pointer_of(const json& spec, std::string* message = nullptr) {
+  try {
+    (void)parse_study_spec(spec, kExamples);
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), Code::kInvalidInput) << e.what();
+    if (message) *message = e.message();
+    return e.where().pointer;
+  }
+  return "no error";
+}
+
+TEST(StudySpec, TinyExampleExpandsIntoItsVariants) {
+  const StudySpec s = parse_study_spec(read_json_file(kExamples + "/study-tiny.json"), kExamples);
+  EXPECT_EQ(s.base_source, "inline");
+  ASSERT_EQ(s.convergence.size(), 1u);
+  EXPECT_EQ(s.convergence[0].changes, json({{"dt_s", 2.5e-8}}));
+  // dt 1e-7, dt 1e-6, external, interval 5, and the combination.
+  ASSERT_EQ(s.variants.size(), 5u);
+  EXPECT_EQ(s.variants[0].name, "dt_s=1e-07");
+  EXPECT_EQ(s.variants[4].kind, "combination");
+  EXPECT_EQ(s.variants[4].changes.size(), 2u);
+  // Every variant's method is the reference's with its changes.
+  EXPECT_EQ(s.variants[2].method["dipole_method"], "external");
+  EXPECT_EQ(s.variants[2].method["dt_s"], s.reference.method["dt_s"]);
+}
+
+TEST(StudySpec, SmallExampleParsesWithItsBaseFile) {
+  const StudySpec s = parse_study_spec(read_json_file(kExamples + "/study-small.json"), kExamples);
+  EXPECT_EQ(s.seeds.size(), 3u);
+  EXPECT_GE(s.variants.size(), 15u);
+  EXPECT_EQ(s.reference.method["dt_s"].get<double>(), 1e-8);
+  // The supply-layer variant has a scene of its own; the others share the reference's.
+  int own_scene = 0;
+  for (const StudyRun& r : s.variants) own_scene += !scene_key(s, r.method).empty();
+  EXPECT_EQ(own_scene, 1);
+  EXPECT_TRUE(scene_key(s, s.reference.method).empty());
+  EXPECT_EQ(scene_key(s, s.variants.back().method), "");  // a combination: same scene
+}
+
+TEST(StudySpec, RunJobSpecSetsWindowSeedAndMonitor) {
+  const StudySpec s = parse_study_spec(small_study(), kExamples);
+  const json job = canonical_job_spec(study_job_spec(s, s.variants[1].method, 7, 2));
+  EXPECT_DOUBLE_EQ(job["run"]["duration_s"].get<double>(),
+                   s.settle_s + s.reequilibrate_s + s.window_s);
+  EXPECT_DOUBLE_EQ(job["run"]["warmup_s"].get<double>(), s.settle_s + s.reequilibrate_s);
+  EXPECT_EQ(job["run"]["seed"], 7);
+  EXPECT_EQ(job["run"]["threads"], 2);
+  EXPECT_EQ(job["run"]["stability_check"], "monitor");
+  EXPECT_EQ(job["run"]["dt_s"].get<double>(), 5e-8);
+  EXPECT_EQ(job["outputs"]["field_map"]["enabled"], false);
+  // The Poisson interval is kept in time: 1e-5 s is 200 steps at 5e-8 s.
+  json spec = small_study();
+  spec["reference"]["poisson_interval_s"] = 1e-5;
+  const StudySpec p = parse_study_spec(spec, kExamples);
+  EXPECT_EQ(
+      canonical_job_spec(study_job_spec(p, p.variants[1].method, 1, 0))["electric"]["solve_every"],
+      200);
+  EXPECT_EQ(
+      canonical_job_spec(study_job_spec(p, p.reference.method, 1, 0))["electric"]["solve_every"],
+      1000);
+}
+
+TEST(StudySpec, DefaultConvergenceHalvesDtAndWidensTheCutoff) {
+  json spec = small_study();
+  spec["reference"]["cutoff_diameters"] = 1.5;  // 2.5 fits the 0.3 mm periodic length
+  const StudySpec s = parse_study_spec(spec, kExamples);
+  ASSERT_EQ(s.convergence.size(), 2u);
+  EXPECT_EQ(s.convergence[0].changes["dt_s"].get<double>(), 5e-9);
+  EXPECT_EQ(s.convergence[1].changes["cutoff_diameters"].get<double>(), 2.5);
+}
+
+TEST(StudySpec, RefusesUnknownKeysWithTheirPointer) {
+  json spec = small_study();
+  spec["windows_s"] = 1e-3;
+  EXPECT_EQ(pointer_of(spec), "/windows_s");
+  spec = small_study();
+  spec["sweeps"]["dt"] = {1e-8};
+  EXPECT_EQ(pointer_of(spec), "/sweeps/dt");
+  spec = small_study();
+  spec["variants"] = {{{"name", "x"}, {"method", {{"cutof", 2}}}}};
+  EXPECT_EQ(pointer_of(spec), "/variants/0/method/cutof");
+  spec = small_study();
+  spec["reference"]["solver"] = "gauss";
+  std::string message;
+  EXPECT_EQ(pointer_of(spec, &message), "/reference/solver");
+  EXPECT_NE(message.find("\"krylov\", \"fixed_point\""), std::string::npos) << message;
+  spec = small_study();
+  spec.erase("base");
+  EXPECT_EQ(pointer_of(spec), "/base");
+}
+
+TEST(StudySpec, RefusesAnEmptyVariantList) {
+  json spec = small_study();
+  spec.erase("sweeps");
+  std::string message;
+  EXPECT_EQ(pointer_of(spec, &message), "/sweeps");
+  EXPECT_NE(message.find("no variant"), std::string::npos) << message;
+  spec["variants"] = json::array();
+  EXPECT_EQ(pointer_of(spec), "/variants");
+  // A sweep of the reference's own value only is no variant either.
+  spec = small_study();
+  spec["sweeps"] = {{"dt_s", {1e-8}}};
+  EXPECT_EQ(pointer_of(spec), "/sweeps");
+  spec["sweeps"] = {{"dt_s", json::array()}};
+  EXPECT_EQ(pointer_of(spec), "/sweeps/dt_s");
+}
+
+TEST(StudySpec, RefusesContradictoryVariants) {
+  std::string message;
+  // Changes nothing.
+  json spec = small_study();
+  spec["variants"] = {{{"name", "same"}, {"method", {{"dt_s", 1e-8}}}}};
+  EXPECT_EQ(pointer_of(spec, &message), "/variants/0/method");
+  EXPECT_NE(message.find("changes nothing"), std::string::npos) << message;
+  // The same method as a sweep's variant.
+  spec = small_study();
+  spec["variants"] = {{{"name", "again"}, {"method", {{"dt_s", 5e-8}}}}};
+  EXPECT_EQ(pointer_of(spec, &message), "/variants/0/method");
+  EXPECT_NE(message.find("same method"), std::string::npos) << message;
+  // A name used twice.
+  spec = small_study();
+  spec["variants"] = {{{"name", "a"}, {"method", {{"dt_s", 1e-7}}}},
+                      {{"name", "a"}, {"method", {{"dt_s", 2e-7}}}}};
+  EXPECT_EQ(pointer_of(spec), "/variants/1/method");
+  // A combination of one change.
+  spec = small_study();
+  spec["combinations"] = {{{"name", "c"}, {"method", {{"dt_s", 1e-7}}}}};
+  EXPECT_EQ(pointer_of(spec, &message), "/combinations/0/method");
+  EXPECT_NE(message.find("at least two"), std::string::npos) << message;
+  // A cutoff for external dipoles does nothing.
+  spec = small_study();
+  spec["reference"]["dipole_method"] = "external";
+  spec["sweeps"]["cutoff_diameters"] = {1.5};
+  EXPECT_EQ(pointer_of(spec, &message), "/sweeps/cutoff_diameters/0");
+  EXPECT_NE(message.find("does nothing"), std::string::npos) << message;
+  spec = small_study();
+  spec["variants"] = {
+      {{"name", "n"}, {"method", {{"dipole_method", "none"}, {"update_interval_steps", 5}}}}};
+  EXPECT_EQ(pointer_of(spec), "/variants/0/method/update_interval_steps");
+}
+
+TEST(StudySpec, RefusesValuesOutOfRange) {
+  json spec = small_study();
+  spec["sweeps"]["dt_s"] = {2e-8, -1.0};
+  EXPECT_EQ(pointer_of(spec), "/sweeps/dt_s/1");
+  spec = small_study();
+  spec["sweeps"]["update_interval_steps"] = {2.5};
+  EXPECT_EQ(pointer_of(spec), "/sweeps/update_interval_steps/0");
+  for (const double t : {0.0, 150.0}) {
+    spec = small_study();
+    spec["tolerance_percent"] = t;
+    EXPECT_EQ(pointer_of(spec), "/tolerance_percent") << t;
+  }
+  spec = small_study();
+  spec["seeds"] = json::array({1});
+  EXPECT_EQ(pointer_of(spec), "/seeds");
+  spec["seeds"] = {1, 2, 1};
+  EXPECT_EQ(pointer_of(spec), "/seeds/2");
+  spec = small_study();
+  spec["variant_seeds"] = 4;
+  EXPECT_EQ(pointer_of(spec), "/variant_seeds");
+  spec = small_study();
+  spec["window_s"] = 0;
+  EXPECT_EQ(pointer_of(spec), "/window_s");
+  spec = small_study();
+  spec["metrics"] = json::array({"shear"});
+  EXPECT_EQ(pointer_of(spec), "/metrics/0");
+}
+
+// A variant the job model refuses: the job spec's message, pointed at the variant's value. A
+// cutoff of 4 diameters (+0.2 skin) needs an axial length of 0.42 mm; the small scene has 0.3.
+TEST(StudySpec, JobModelRefusalPointsAtTheVariant) {
+  json spec = small_study();
+  spec["sweeps"]["cutoff_diameters"] = {2, 4};
+  std::string message;
+  EXPECT_EQ(pointer_of(spec, &message), "/sweeps/cutoff_diameters/1");
+  EXPECT_NE(message.find("axial_length_m"), std::string::npos) << message;
+  spec = small_study();
+  spec["base"] = {{"carriers", {{"count", -5}}}};
+  EXPECT_EQ(pointer_of(spec), "/base/carriers/count");
+}
+
+}  // namespace
+}  // namespace magbrush
