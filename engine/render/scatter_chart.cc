@@ -78,13 +78,13 @@ void render_scatter_chart(const ScatterChart& c, const std::string& path) {
     y1 = std::max(y1, y);
   };
   for (const ChartPoint& p : c.points) {
-    if (!(p.x > 0) || !std::isfinite(p.x) ||
-        (!p.on_top_edge && (!(p.y > 0) || !std::isfinite(p.y))))
+    const bool edge = p.on_top_edge || p.on_bottom_edge;
+    if (!(p.x > 0) || !std::isfinite(p.x) || (!edge && (!(p.y > 0) || !std::isfinite(p.y))))
       throw Error(Code::kInvalidInput, "render_scatter_chart: point '" + p.label +
                                            "' has a coordinate that is not positive and finite");
     x0 = std::min(x0, p.x);
     x1 = std::max(x1, p.x);
-    if (!p.on_top_edge) take_y(p.y);
+    if (!edge) take_y(p.y);
   }
   if (c.y_reference && *c.y_reference > 0) take_y(*c.y_reference);
   if (!std::isfinite(y0)) y0 = 1, y1 = 10;
@@ -99,10 +99,14 @@ void render_scatter_chart(const ScatterChart& c, const std::string& path) {
   decades(y0, y1, f.ly0, f.ly1);
   const bool edge = std::any_of(c.points.begin(), c.points.end(),
                                 [](const ChartPoint& p) { return p.on_top_edge; });
+  const bool bottom = std::any_of(c.points.begin(), c.points.end(),
+                                  [](const ChartPoint& p) { return p.on_bottom_edge; });
   f.left = kLeft;
   f.top = kTop + (edge ? kEdgeBand : 0);
   f.width = c.width_px - kLeft - kRight;
-  f.height = c.height_px - f.top - kBottom;
+  f.height = c.height_px - f.top - kBottom - (bottom ? kEdgeBand : 0);
+  const double bottom_y = f.top + f.height + 0.5 * kEdgeBand;
+  const double below = bottom ? kEdgeBand : 0.0;  // the x axis' labels move down by the band
 
   CairoCanvas canvas(path, c.width_px, c.height_px);
   cairo_t* cr = canvas.cr();
@@ -115,7 +119,7 @@ void render_scatter_chart(const ScatterChart& c, const std::string& path) {
     cairo_line_to(cr, x, f.top + f.height);
     cairo_stroke(cr);
     cairo_set_source_rgb(cr, 0, 0, 0);
-    text_at(cr, x, f.top + f.height + 8, format_tick(t), 11, 0.5, 0.0);
+    text_at(cr, x, f.top + f.height + below + 8, format_tick(t), 11, 0.5, 0.0);
   }
   for (double t : log_ticks(f.ly0, f.ly1)) {
     const double y = f.py(t);
@@ -130,7 +134,7 @@ void render_scatter_chart(const ScatterChart& c, const std::string& path) {
   cairo_set_line_width(cr, 1.0);
   cairo_rectangle(cr, f.left, f.top, f.width, f.height);
   cairo_stroke(cr);
-  text_at(cr, f.left + 0.5 * f.width, f.top + f.height + 28, c.x_label, 12, 0.5, 0.0);
+  text_at(cr, f.left + 0.5 * f.width, f.top + f.height + below + 28, c.x_label, 12, 0.5, 0.0);
   cairo_save(cr);
   cairo_translate(cr, 18, f.top + 0.5 * f.height);
   cairo_rotate(cr, -std::numbers::pi / 2);
@@ -151,22 +155,26 @@ void render_scatter_chart(const ScatterChart& c, const std::string& path) {
     cairo_set_dash(cr, nullptr, 0, 0);
     text_at(cr, f.left + f.width - 4, f.py(*c.y_reference) - 3, c.y_reference_label, 10, 1.0, 1.0);
   }
+  cairo_restore(cr);
   if (c.line.size() >= 2) {
     cairo_set_source_rgba(cr, 0.85, 0.45, 0.0, 0.9);
     cairo_set_line_width(cr, 1.8);
     for (std::size_t k = 0; k < c.line.size(); ++k) {
-      const double x = f.px(c.line[k].first), y = f.py(c.line[k].second);
-      if (k == 0)
+      const double x = f.px(c.line[k].first);
+      const double y = c.line[k].second > 0 ? f.py(c.line[k].second) : bottom_y;
+      if (k == 0) {
         cairo_move_to(cr, x, y);
-      else
+      } else {
         cairo_line_to(cr, x, y);
+      }
     }
     cairo_stroke(cr);
   }
-  cairo_restore(cr);
   for (const ChartPoint& p : c.points) {
     const double x = f.px(p.x);
-    const double y = p.on_top_edge ? kTop + 0.5 * kEdgeBand : f.py(p.y);
+    const double y = p.on_top_edge      ? kTop + 0.5 * kEdgeBand
+                     : p.on_bottom_edge ? bottom_y
+                                        : f.py(p.y);
     marker_at(cr, p, x, y);
     cairo_set_source_rgba(cr, 0.2, 0.2, 0.2, 1);
     text_at(cr, x + 6, y - 4, p.label, 8, 0.0, 1.0);

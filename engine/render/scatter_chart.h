@@ -1,7 +1,8 @@
 // Scatter charts on log-log axes (the method study's error against cost, `magbrush study`):
 // one marker per point with its label, a polyline (the Pareto front), an optional horizontal
-// reference line (the noise level), and points "off the chart" (failed runs) drawn on the top
-// edge at their x with their own marker. PNG or SVG by the file's extension, through cairo.
+// reference line (the noise level), and points "off the chart" drawn on the top edge (failed
+// runs) or the bottom edge (an error of 0: the reference) at their x. PNG or SVG by the file's
+// extension, through cairo.
 #pragma once
 
 #include <optional>
@@ -19,7 +20,8 @@ struct ChartPoint {
   std::string label;
   Marker marker = Marker::kCircle;
   Rgba colour{0.1, 0.3, 0.7, 1};
-  bool on_top_edge = false;  // drawn on the top edge (outside the data: failed runs)
+  bool on_top_edge = false;     // drawn on the top edge (outside the data: failed runs)
+  bool on_bottom_edge = false;  // drawn on the bottom edge (y = 0 on a log axis)
 };
 
 struct ScatterChart {
@@ -27,9 +29,10 @@ struct ScatterChart {
   std::string x_label;
   std::string y_label;
   std::vector<ChartPoint> points;
-  std::vector<std::pair<double, double>> line;  // polyline in data units, drawn first
-  std::string line_label;                       // legend text of the polyline
-  std::optional<double> y_reference;            // dashed horizontal line
+  // Polyline in data units, drawn first; a vertex with y <= 0 sits on the bottom edge.
+  std::vector<std::pair<double, double>> line;
+  std::string line_label;             // legend text of the polyline
+  std::optional<double> y_reference;  // dashed horizontal line
   std::string y_reference_label;
   std::string edge_label;  // legend text of the points on the edge
   int width_px = 760;

@@ -59,7 +59,7 @@ std::vector<BlockPoint> block_curve(const std::vector<double>& series, std::size
 BlockPlateau block_plateau(const std::vector<BlockPoint>& curve) {
   BlockPlateau out;
   if (curve.empty()) return out;
-  for (std::size_t k = 0; k + 1 < curve.size(); ++k) {
+  for (std::size_t k = 0; k + 1 < curve.size() && curve[k + 1].blocks >= kPlateauMinBlocks; ++k) {
     if (curve[k + 1].stderr_of_mean <= curve[k].stderr_of_mean + curve[k + 1].uncertainty) {
       out.reached = true;
       out.index = k;

@@ -40,9 +40,12 @@ std::vector<BlockPoint> block_curve(const std::vector<double>& series, std::size
 
 // The plateau of a block curve: the first point whose successor is no higher than it by more
 // than the successor's uncertainty (doubling the block length no longer raises the standard
-// error beyond its noise). `reached` is false when no point qualifies: the curve still rises
-// at its longest blocks (the window is too short for the correlation time), and the standard
-// error given, that of the last point, is then a lower bound.
+// error beyond its noise), where that successor has at least kPlateauMinBlocks blocks (with
+// fewer, its uncertainty, 1/sqrt(2 (blocks - 1)) = 41 % at 4 blocks, lets any curve pass,
+// even a drift's). `reached` is false when no point qualifies: the curve still rises where it
+// can be judged (the window is too short for the correlation time, or the series drifts), and
+// the standard error given, that of the last point, is then a lower bound.
+inline constexpr std::size_t kPlateauMinBlocks = 8;  // uncertainty <= 27 %
 struct BlockPlateau {
   bool reached = false;
   std::size_t index = 0;  // into the curve

@@ -2,7 +2,7 @@
 // (jobs/study_spec.h). Settles the scene once, runs the reference with several seeds from the
 // settled state (their spread is the noise), the reference's convergence checks and every
 // variant; compares each summary metric with the reference in percent and in combined
-// standard errors; writes DIR/study.csv, DIR/noise.csv, DIR/study.svg, DIR/report.md and the
+// standard errors; writes DIR/study.csv, DIR/noise.csv, DIR/study.svg (and .png), DIR/report.md and the
 // runs' HDF5 results under DIR/runs/ (the arithmetic and the outputs: study_report.h).
 #include <chrono>
 #include <cmath>
@@ -174,6 +174,7 @@ void study(const StudyOptions& o) {
   write_study_csv(results, (dir / "study.csv").string());
   write_noise_csv(results, (dir / "noise.csv").string());
   write_study_chart(results, (dir / "study.svg").string());
+  write_study_chart(results, (dir / "study.png").string());  // the same chart, for viewers
   write_study_report(results, (dir / "report.md").string());
   std::fprintf(stderr, "study done in %.1f s: %s/{study.csv, noise.csv, study.svg, report.md}\n",
                results.wall_s, dir.string().c_str());

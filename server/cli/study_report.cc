@@ -362,9 +362,12 @@ void write_study_chart(const StudyResults& res, const std::string& path) {
       p.marker = Marker::kCross;
       p.colour = {0.8, 0.1, 0.1, 1};
       p.label += " (failed)";
+    } else if (&e == &res.reference) {
+      p.on_bottom_edge = true;  // its error is 0 by definition
+      p.label += " (error 0)";
+      if (e.on_front) front.emplace_back(p.x, 0.0);
     } else {
-      p.y = &e == &res.reference ? std::max(floor, res.noise_line_percent)
-                                 : std::max(floor, e.max_deviation_percent);
+      p.y = std::max(floor, e.max_deviation_percent);
       if (e.on_front) front.emplace_back(p.x, p.y);
     }
     if (std::isfinite(p.x) && p.x > 0) c.points.push_back(p);
@@ -376,7 +379,7 @@ void write_study_chart(const StudyResults& res, const std::string& path) {
   }
   std::sort(front.begin(), front.end());
   c.line = front;
-  c.line_label = "Pareto front (the reference, error 0, drawn at the noise line)";
+  c.line_label = "Pareto front";
   if (res.noise_line_percent > 0) {
     c.y_reference = res.noise_line_percent;
     c.y_reference_label = "noise: " + num(s.within_noise, 2) + " combined SE (median over metrics)";

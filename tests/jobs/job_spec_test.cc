@@ -327,6 +327,7 @@ TEST(JobSpecExamples, EveryExampleIsValid) {
   int n = 0;
   for (const auto& p : files) {
     if (p.filename().string().find("-sweep.json") != std::string::npos) continue;
+    if (p.filename().string().rfind("study-", 0) == 0) continue;  // study_spec_test.cc
     SCOPED_TRACE(p.string());
     EXPECT_EQ(error_pointer(read_json(p)), "<accepted>");
     ++n;

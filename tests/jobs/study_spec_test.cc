@@ -17,9 +17,11 @@ using nlohmann::json;
 
 const std::string kExamples = std::string(MAGBRUSH_SOURCE_DIR) + "/schemas/examples";
 
+// The default convergence checks widen the cutoff by one diameter: from 1.5 to 2.5, which the
+// small scene's 0.3 mm periodic length allows.
 json small_study() {
   return {{"base", "small.json"},
-          {"reference", {{"dt_s", 1e-8}, {"cutoff_diameters", 2.5}}},
+          {"reference", {{"dt_s", 1e-8}, {"cutoff_diameters", 1.5}}},
           {"sweeps", {{"dt_s", {2e-8, 5e-8}}}}};
 }
 
@@ -40,14 +42,17 @@ TEST(StudySpec, TinyExampleExpandsIntoItsVariants) {
   EXPECT_EQ(s.base_source, "inline");
   ASSERT_EQ(s.convergence.size(), 1u);
   EXPECT_EQ(s.convergence[0].changes, json({{"dt_s", 2.5e-8}}));
-  // dt 1e-7, dt 1e-6, external, interval 5, and the combination.
+  // The sweeps by key (in name order, as JSON objects keep them): external, dt 1e-7, dt 1e-6,
+  // interval 5; then the combination.
   ASSERT_EQ(s.variants.size(), 5u);
-  EXPECT_EQ(s.variants[0].name, "dt_s=1e-07");
+  EXPECT_EQ(s.variants[0].name, "dipole_method=external");
+  EXPECT_EQ(s.variants[1].name, "dt_s=1e-07");
   EXPECT_EQ(s.variants[4].kind, "combination");
   EXPECT_EQ(s.variants[4].changes.size(), 2u);
   // Every variant's method is the reference's with its changes.
-  EXPECT_EQ(s.variants[2].method["dipole_method"], "external");
-  EXPECT_EQ(s.variants[2].method["dt_s"], s.reference.method["dt_s"]);
+  EXPECT_EQ(s.variants[0].method["dipole_method"], "external");
+  EXPECT_EQ(s.variants[0].method["dt_s"], s.reference.method["dt_s"]);
+  EXPECT_EQ(s.variants[2].method["dt_s"].get<double>(), 1e-6);
 }
 
 TEST(StudySpec, SmallExampleParsesWithItsBaseFile) {
@@ -55,12 +60,21 @@ TEST(StudySpec, SmallExampleParsesWithItsBaseFile) {
   EXPECT_EQ(s.seeds.size(), 3u);
   EXPECT_GE(s.variants.size(), 15u);
   EXPECT_EQ(s.reference.method["dt_s"].get<double>(), 1e-8);
-  // The supply-layer variant has a scene of its own; the others share the reference's.
-  int own_scene = 0;
-  for (const StudyRun& r : s.variants) own_scene += !scene_key(s, r.method).empty();
-  EXPECT_EQ(own_scene, 1);
-  EXPECT_TRUE(scene_key(s, s.reference.method).empty());
-  EXPECT_EQ(scene_key(s, s.variants.back().method), "");  // a combination: same scene
+  // Every run shares the reference's scene (no supply or sector variant).
+  for (const StudyRun& r : s.variants) EXPECT_EQ(scene_key(s, r.method), "") << r.name;
+}
+
+// A supply layer or sector variant cannot start from the reference's settled state.
+TEST(StudySpec, SceneVariantsHaveSceneKeysOfTheirOwn) {
+  json spec = small_study();
+  spec["sweeps"]["supply_layer_thickness_m"] = {1e-4};
+  spec["sweeps"]["sector_half_width_deg"] = {12, 15};  // 12: the base's, the reference itself
+  const StudySpec s = parse_study_spec(spec, kExamples);
+  EXPECT_EQ(scene_key(s, s.reference.method), "");
+  std::vector<std::string> keys;
+  for (const StudyRun& r : s.variants) keys.push_back(scene_key(s, r.method));
+  EXPECT_EQ(keys, (std::vector<std::string>{"", "", "sector_half_width_deg=15",
+                                            "supply_layer_thickness_m=0.0001"}));
 }
 
 TEST(StudySpec, RunJobSpecSetsWindowSeedAndMonitor) {
@@ -156,7 +170,7 @@ TEST(StudySpec, RefusesContradictoryVariants) {
   // A cutoff for external dipoles does nothing.
   spec = small_study();
   spec["reference"]["dipole_method"] = "external";
-  spec["sweeps"]["cutoff_diameters"] = {1.5};
+  spec["sweeps"]["cutoff_diameters"] = {2.0};
   EXPECT_EQ(pointer_of(spec, &message), "/sweeps/cutoff_diameters/0");
   EXPECT_NE(message.find("does nothing"), std::string::npos) << message;
   spec = small_study();
