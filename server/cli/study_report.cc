@@ -485,7 +485,7 @@ void write_study_report(const StudyResults& res, const std::string& path) {
   o << "## Variants\n\n"
     << "`*`: on the Pareto front (no cheaper run has a smaller largest deviation); **R**: "
        "recommended. Failed variants give the engine's error: which check stopped the run and "
-       "at which step. Their results are kept as `runs/NAME-seedK.h5.failed.h5`.\n\n";
+       "at which step. Their results are kept as `runs/NAME-seedK.failed.h5`.\n\n";
   std::vector<const StudyEntry*> rows{&res.reference};
   for (const auto& e : res.variants) rows.push_back(&e);
   table(rows);

@@ -122,7 +122,7 @@ TEST(StudyCommand, TinyStudyWritesCsvChartReportWithOneEntryPerVariant) {
       EXPECT_FALSE(r[col("failed_step")].empty());
       EXPECT_FALSE(r[col("failed_message")].empty());
       EXPECT_TRUE(r[col("shear_per_contact_uN_mean")].empty());
-      EXPECT_TRUE(fs::exists(out / "runs" / "dt_s_1e-06-seed1.h5.failed.h5"));
+      EXPECT_TRUE(fs::exists(out / "runs" / "dt_s_1e-06-seed1.failed.h5"));
     } else {
       ++ok;
       EXPECT_EQ(r[col("outcome")], "ok");
@@ -154,7 +154,7 @@ TEST(StudyCommand, TinyStudyWritesCsvChartReportWithOneEntryPerVariant) {
   ASSERT_GT(noise.size(), 1u);
   std::size_t plateaus = 0;
   for (const auto& r : noise) plateaus += !r.back().empty() && r.back() != "plateau";
-  EXPECT_EQ(plateaus, 5u * 2u);  // five series metrics, two seeds
+  EXPECT_EQ(plateaus, 7u * 2u);  // seven series metrics (all but the field fluctuation), 2 seeds
 
   // Deterministic: the same study again gives the same CSV but for the wall-time columns.
   const fs::path again = t.path() / "again";
