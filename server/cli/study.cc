@@ -2,8 +2,8 @@
 // (jobs/study_spec.h). Settles the scene once, runs the reference with several seeds from the
 // settled state (their spread is the noise), the reference's convergence checks and every
 // variant; compares each summary metric with the reference in percent and in combined
-// standard errors; writes DIR/study.csv, DIR/noise.csv, DIR/study.svg (and .png), DIR/report.md and the
-// runs' HDF5 results under DIR/runs/ (the arithmetic and the outputs: study_report.h).
+// standard errors; writes DIR/study.csv, DIR/noise.csv, DIR/study.svg (and .png), DIR/report.md and
+// the runs' HDF5 results under DIR/runs/ (the arithmetic and the outputs: study_report.h).
 #include <chrono>
 #include <cmath>
 #include <cstdio>
