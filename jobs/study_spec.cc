@@ -250,7 +250,12 @@ StudySpec parse_study_spec(const json& j, const std::string& base_dir) {
   if (j["base"].is_string()) {
     std::filesystem::path path = j["base"].get<std::string>();
     if (path.is_relative()) path = std::filesystem::path(base_dir) / path;
-    s.base = read_json_file(path.string());
+    try {
+      s.base = read_json_file(path.string());
+    } catch (const Error& e) {
+      throw Error(e.code(), "the base job spec '" + path.string() + "': " + e.message(),
+                  Where{.pointer = "/base" + e.where().pointer});
+    }
     s.base_source = path.string();
   } else if (j["base"].is_object()) {
     s.base = j["base"];

@@ -129,6 +129,19 @@ TEST(StudySpec, RefusesUnknownKeysWithTheirPointer) {
   EXPECT_EQ(pointer_of(spec), "/base");
 }
 
+TEST(StudySpec, MissingBaseFileIsAnIoErrorAtBase) {
+  json spec = small_study();
+  spec["base"] = "no-such-spec.json";
+  try {
+    (void)parse_study_spec(spec, kExamples);
+    FAIL() << "a missing base file was accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), Code::kIo);
+    EXPECT_EQ(e.where().pointer, "/base");
+    EXPECT_NE(e.message().find("no-such-spec.json"), std::string::npos) << e.message();
+  }
+}
+
 TEST(StudySpec, RefusesAnEmptyVariantList) {
   json spec = small_study();
   spec.erase("sweeps");
