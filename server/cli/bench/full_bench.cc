@@ -221,8 +221,10 @@ void run_full_bench(const FullBenchOptions& o) {
   out["projected_duration_s"] = duration;
   out["projected_steps"] = total;
   out["projected_wall_s"] = projected_s;
-  const std::optional<double> error = max_metric_error_percent(specs);
-  out["max_metric_error_percent"] = error ? nlohmann::json(*error) : nlohmann::json();
+  const MetricError error = max_metric_error_percent(specs);
+  out["max_metric_error_percent"] =
+      error.percent ? nlohmann::json(*error.percent) : nlohmann::json();
+  out["max_metric_error_source"] = error.source;
   out["spatial_order"] = o.spatial_order;
   out["settled_state"] = settled.path;
   out["settle_s"] = o.settle_s;

@@ -13,6 +13,8 @@
 #include "core/error.h"
 #include "io/hdf5_file.h"
 #include "jobs/canonical_spec.h"
+#include "jobs/fidelity.h"
+#include "jobs/job_spec.h"
 #include "jobs/spec_hash.h"
 #include "particles/spatial_sort.h"
 #include "scene/nip_scene.h"
@@ -31,8 +33,7 @@ struct KnownError {
   double error_percent;
 };
 constexpr KnownError kKnownErrors[] = {
-    {1.0e-8, 3.0, 1, 0.0},                                        // the reference itself
-    {1.0e-7, 2.5, 10, std::numeric_limits<double>::quiet_NaN()},  // the auto placeholder
+    {1.0e-8, 3.0, 1, 0.0},  // the reference itself
 };
 
 bool is_null_or_empty(const nlohmann::json& j) {
@@ -49,11 +50,6 @@ nlohmann::json full_scene_patch() {
 
 nlohmann::json auto_fidelity_section() {
   return {{"fidelity", {{"mode", "auto"}, {"tolerance_percent", 5.0}}}};
-}
-
-nlohmann::json auto_fidelity_placeholder_patch() {
-  return {{"run", {{"dt_s", 1.0e-7}}},
-          {"dipoles", {{"cutoff_diameters", 2.5}, {"update_interval_steps", 10}}}};
 }
 
 FullSceneSpecs full_scene_specs(const FullSceneRequest& request) {
@@ -85,23 +81,9 @@ FullSceneSpecs full_scene_specs(const FullSceneRequest& request) {
   timed["run"]["threads"] = request.threads;
   out.fidelity_source = "reference";
   if (request.fidelity == "auto") {
-    nlohmann::json with_section = timed;
-    with_section.merge_patch(auto_fidelity_section());
-    try {
-      out.timed = canonical_job_spec(with_section);
-      out.fidelity_source = "spec /fidelity";
-      return out;
-    } catch (const Error& e) {
-      // Only the unknown section itself falls back; an error inside it is the rule's answer.
-      if (e.where().pointer != "/fidelity") throw;
-    }
-    // The job spec does not know /fidelity yet: the placeholder, under the user's patch.
-    nlohmann::json placeholder = full_scene_patch();
-    placeholder.merge_patch(auto_fidelity_placeholder_patch());
-    if (!out.paper_scene) placeholder.merge_patch(request.user_patch);
-    placeholder["run"]["threads"] = request.threads;
-    timed = placeholder;
-    out.fidelity_source = "placeholder patch";
+    // The rule picks every method field the patch leaves unset; an error is its answer.
+    timed.merge_patch(auto_fidelity_section());
+    out.fidelity_source = "spec /fidelity";
   }
   out.timed = canonical_job_spec(timed);
   return out;
@@ -196,20 +178,27 @@ void sort_settled_state(Checkpoint& c, const Box& box, double cell_m) {
   }
 }
 
-std::optional<double> max_metric_error_percent(const FullSceneSpecs& specs) {
-  if (!specs.paper_scene || specs.fidelity_source == "spec /fidelity") return std::nullopt;
+MetricError max_metric_error_percent(const FullSceneSpecs& specs) {
+  if (!specs.paper_scene) return {};
   const nlohmann::json& t = specs.timed;
+  if (specs.fidelity_source == "spec /fidelity") {
+    // The rule's own bound for its choices (jobs/fidelity.h), calibrated on the small scene:
+    // no full-scene study has measured these settings yet.
+    FidelityRecord record;
+    resolve_fidelity(parse_job_spec(t), &record);
+    return {record.predicted_error_percent, "fidelity rule bound (small-scene calibration)"};
+  }
   const double dt = t["run"]["dt_s"].get<double>();
   const double cutoff = t["dipoles"]["cutoff_diameters"].get<double>();
   const auto interval = t["dipoles"]["update_interval_steps"].get<std::int64_t>();
-  if (t["dipoles"]["method"] != "mutual") return std::nullopt;
+  if (t["dipoles"]["method"] != "mutual") return {};
   for (const KnownError& k : kKnownErrors) {
     if (k.dt_s == dt && k.cutoff_diameters == cutoff && k.update_interval_steps == interval &&
         std::isfinite(k.error_percent)) {
-      return k.error_percent;
+      return {k.error_percent, "full-scene study table"};
     }
   }
-  return std::nullopt;
+  return {};
 }
 
 }  // namespace magbrush

@@ -41,12 +41,6 @@ nlohmann::json full_scene_patch();
 // rule, {"fidelity": {"mode": "auto", "tolerance_percent": 5}}.
 nlohmann::json auto_fidelity_section();
 
-// Until the job spec accepts auto_fidelity_section(), `--fidelity auto` applies this patch
-// instead: settings of the kind the rule is expected to pick for T = 5 % (dt 1e-7 s, cutoff
-// 2.5 diameters, moments re-solved every 10 steps). A placeholder, not a measured choice; the
-// JSON line says which one was used ("fidelity_source").
-nlohmann::json auto_fidelity_placeholder_patch();
-
 struct FullSceneRequest {
   std::string fidelity = "reference";  // "reference" or "auto"
   nlohmann::json user_patch;           // --spec PATCH.json (JSON merge patch), or null
@@ -56,7 +50,7 @@ struct FullSceneRequest {
 struct FullSceneSpecs {
   nlohmann::json timed;         // canonical spec of the timed run
   nlohmann::json settle;        // canonical spec of the settle (independent of the fidelity)
-  std::string fidelity_source;  // "reference", "spec /fidelity" or "placeholder patch"
+  std::string fidelity_source;  // "reference" or "spec /fidelity"
   bool paper_scene = true;      // no user patch: the scene of the error table
 };
 
@@ -91,6 +85,10 @@ void sort_settled_state(Checkpoint& c, const Box& box, double cell_m);
 // The largest deviation of the summary metrics from the reference, in percent, for the timed
 // spec's method settings, from the table in full_scene.cc (the study's figures when they
 // exist); nullopt when the table does not know the settings or the scene was patched.
-std::optional<double> max_metric_error_percent(const FullSceneSpecs& specs);
+struct MetricError {
+  std::optional<double> percent;  // empty: not known (printed as null)
+  std::string source;             // where the figure comes from
+};
+MetricError max_metric_error_percent(const FullSceneSpecs& specs);
 
 }  // namespace magbrush
