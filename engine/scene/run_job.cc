@@ -4,14 +4,13 @@
 #include <chrono>
 #include <cmath>
 
-#include "core/build_info.h"
 #include "core/error.h"
-#include "io/field_grid_writer.h"
 #include "io/result_writer.h"
 #include "jobs/fidelity.h"
 #include "scene/electric_coupling.h"
 #include "scene/job_runner.h"
 #include "scene/nip_scene.h"
+#include "scene/result_setup.h"
 #include "scene/run_checkpoint.h"
 #include "scene/run_observers.h"
 #include "scene/run_summary.h"
@@ -27,22 +26,6 @@ double wall_seconds() {
 
 std::int64_t steps_of(double interval_s, double dt_s) {
   return std::max<std::int64_t>(1, std::llround(interval_s / dt_s));
-}
-
-ResultHeader result_header(const JobSpec& spec, const nlohmann::json& canonical_spec,
-                           const Simulation& sim) {
-  ResultHeader header;
-  header.creator_version = version();
-  header.creator_git_revision = git_revision();
-  header.box = sim.box();
-  header.content.velocity = spec.outputs.snapshot_fields.velocity;
-  header.content.angular_velocity = spec.outputs.snapshot_fields.angular_velocity;
-  header.content.magnetic_moment = spec.outputs.snapshot_fields.magnetic_moment;
-  header.content.force = spec.outputs.snapshot_fields.force;
-  header.deflate_level = static_cast<int>(spec.outputs.deflate_level);
-  header.canonical_spec = canonical_spec;
-  header.write_xdmf = spec.outputs.xdmf;
-  return header;
 }
 
 // The writer of `result_path`: an interrupted run of the same spec left a partial file with a
@@ -108,10 +91,7 @@ nlohmann::json run_job_with_extras(const nlohmann::json& canonical_spec,
 
   try {
     if (spec.outputs.field_map.enabled && !resuming) {
-      const SpecFieldMap map = spec_field_map(spec);
-      H5Group magnetic = writer.fields().create_group("magnetic");
-      write_sampled_field(magnetic, map.field, map.magnets, spec.magnets.counter_magnet.installed,
-                          to_json(spec.magnets).dump());
+      write_field_map(spec, writer);
     }
     const double dt = spec.run.dt_s;
     const std::int64_t total = spec.run.total_steps();

@@ -10,12 +10,11 @@
 #include <filesystem>
 #include <iostream>
 
-#include "core/build_info.h"
-#include "io/field_grid_writer.h"
 #include "io/result_writer.h"
 #include "jobs/json_input.h"
 #include "scene/electric_coupling.h"
 #include "scene/nip_scene.h"
+#include "scene/result_setup.h"
 #include "scene/run_checkpoint.h"
 #include "scene/run_observers.h"
 #include "scene/scene_builder.h"
@@ -70,25 +69,13 @@ void run_full_bench(const FullBenchOptions& o) {
 
   // Output of a run, to a temporary result file that is removed at the end (never finished).
   const std::string result_path = cache_dir + "/full-bench-" + std::to_string(getpid()) + ".h5";
-  ResultHeader header;
-  header.creator_version = version();
-  header.creator_git_revision = git_revision();
-  header.box = sim.box();
-  header.content.velocity = spec.outputs.snapshot_fields.velocity;
-  header.content.angular_velocity = spec.outputs.snapshot_fields.angular_velocity;
-  header.content.magnetic_moment = spec.outputs.snapshot_fields.magnetic_moment;
-  header.content.force = spec.outputs.snapshot_fields.force;
-  header.deflate_level = static_cast<int>(spec.outputs.deflate_level);
-  header.canonical_spec = specs.timed;
+  ResultHeader header = result_header(spec, specs.timed, sim);
   header.write_xdmf = false;
   ResultWriter writer(result_path, header);
   double field_map_s = 0.0;
   if (spec.outputs.field_map.enabled) {
     t0 = omp_get_wtime();
-    const SpecFieldMap map = spec_field_map(spec);
-    H5Group magnetic = writer.fields().create_group("magnetic");
-    write_sampled_field(magnetic, map.field, map.magnets, spec.magnets.counter_magnet.installed,
-                        to_json(spec.magnets).dump());
+    write_field_map(spec, writer);
     field_map_s = omp_get_wtime() - t0;
   }
   const std::int64_t warmup_steps = std::llround(spec.run.warmup_s / dt);
