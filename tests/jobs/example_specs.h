@@ -1,4 +1,4 @@
-// The example specs of schemas/examples/, for the server tests.
+// The example specs of schemas/examples/, for the tests.
 #pragma once
 
 #include <fstream>

@@ -13,7 +13,9 @@
 
 #include "core/error.h"
 #include "jobs/canonical_spec.h"
+#include "jobs/example_specs.h"
 #include "jobs/job_spec.h"
+#include "jobs/spec_error.h"
 #include "jobs/spec_hash.h"
 
 namespace magbrush {
@@ -21,22 +23,9 @@ namespace {
 
 using nlohmann::json;
 
-json example(const std::string& name) {
-  std::ifstream in(std::filesystem::path(MAGBRUSH_SOURCE_DIR) / "schemas/examples" / name);
-  return json::parse(in);
-}
+json example(const std::string& name) { return testing::load_example(name); }
 
-// The error parse_job_spec throws for `spec`, failing the test if there is none.
-Error error_of(const json& spec) {
-  try {
-    parse_job_spec(spec);
-  } catch (const Error& e) {
-    EXPECT_EQ(e.code(), Code::kInvalidInput) << e.what();
-    return e;
-  }
-  ADD_FAILURE() << "accepted " << spec.dump();
-  return Error(Code::kInternal, "none");
-}
+Error error_of(const json& spec) { return testing::spec_error_of(spec); }
 
 json with_fidelity(json spec, const json& fidelity) {
   spec["fidelity"] = fidelity;

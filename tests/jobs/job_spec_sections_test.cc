@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "jobs/canonical_spec.h"
 #include "jobs/job_spec.h"
+#include "jobs/spec_error.h"
 #include "jobs/spec_hash.h"
 #include "magnetics/magnet_assembly.h"
 
@@ -17,17 +18,7 @@ namespace {
 
 using nlohmann::json;
 
-// The error parse_job_spec throws for `spec`, failing the test if there is none.
-Error error_of(const json& spec) {
-  try {
-    parse_job_spec(spec);
-  } catch (const Error& e) {
-    EXPECT_EQ(e.code(), Code::kInvalidInput) << e.what();
-    return e;
-  }
-  ADD_FAILURE() << "accepted " << spec.dump();
-  return Error(Code::kInternal, "none");
-}
+Error error_of(const json& spec) { return testing::spec_error_of(spec); }
 
 std::string pointer_of(const json& spec) { return error_of(spec).where().pointer; }
 

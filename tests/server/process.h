@@ -134,4 +134,15 @@ inline std::vector<pid_t> children_of(pid_t parent) {
   return out;
 }
 
+// Polls `condition` every 100 ms until it holds or timeout_s has passed; its last value.
+template <class F>
+bool eventually(F condition, double timeout_s) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (condition()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  return condition();
+}
+
 }  // namespace magbrush::testing

@@ -10,19 +10,14 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "jobs/temp_dir.h"
+
 namespace magbrush {
 namespace {
 
 namespace fs = std::filesystem;
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("magbrush_bench_full_" + std::to_string(::getpid()));
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-};
+using testing::TempDir;
 
 // Runs `magbrush bench full ARGS`; returns its exit status and its stdout in *out.
 int bench_full(const std::string& args, const fs::path& dir, std::string* out) {
@@ -50,12 +45,12 @@ nlohmann::json tiny_patch() {
 TEST(BenchFull, PrintsOneJsonLineWithTheProjectionAndCachesTheSettledState) {
   ASSERT_TRUE(fs::exists(MAGBRUSH_BINARY)) << "build the magbrush executable first";
   TempDir t;
-  std::ofstream(t.path / "tiny.json") << tiny_patch().dump();
+  std::ofstream(t.path() / "tiny.json") << tiny_patch().dump();
   const std::string args = "--steps 3 --warmup 1 --settle-s 2e-6 --spec " +
-                           (t.path / "tiny.json").string() + " --cache-dir " +
-                           (t.path / "cache").string();
+                           (t.path() / "tiny.json").string() + " --cache-dir " +
+                           (t.path() / "cache").string();
   std::string out;
-  ASSERT_EQ(bench_full(args, t.path, &out), 0) << out;
+  ASSERT_EQ(bench_full(args, t.path(), &out), 0) << out;
   const nlohmann::json first = nlohmann::json::parse(out);
   for (const char* key :
        {"ns_per_particle_step", "time_step_s", "particles", "threads", "projected_wall_s",
@@ -76,7 +71,7 @@ TEST(BenchFull, PrintsOneJsonLineWithTheProjectionAndCachesTheSettledState) {
   EXPECT_TRUE(fs::exists(first["settled_state"].get<std::string>()));
 
   // The second run reads the settled state from the cache, whatever the fidelity.
-  ASSERT_EQ(bench_full(args + " --fidelity auto", t.path, &out), 0) << out;
+  ASSERT_EQ(bench_full(args + " --fidelity auto", t.path(), &out), 0) << out;
   const nlohmann::json second = nlohmann::json::parse(out);
   EXPECT_TRUE(second["settle_from_cache"].get<bool>());
   EXPECT_EQ(second["settled_state"], first["settled_state"]);
@@ -87,7 +82,7 @@ TEST(BenchFull, PrintsOneJsonLineWithTheProjectionAndCachesTheSettledState) {
 TEST(BenchFull, BadFidelityIsRefused) {
   TempDir t;
   std::string out;
-  EXPECT_NE(bench_full("--fidelity fast --cache-dir " + t.path.string(), t.path, &out), 0);
+  EXPECT_NE(bench_full("--fidelity fast --cache-dir " + t.path().string(), t.path(), &out), 0);
 }
 
 }  // namespace

@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "engine/io/small_tmpfs.h"
+#include "jobs/example_specs.h"
 #include "jobs/temp_dir.h"
 #include "server/http/client.h"
 #include "server/serve_process.h"
@@ -19,6 +20,7 @@ namespace magbrush {
 namespace {
 
 using nlohmann::json;
+using testing::eventually;
 using testing::Process;
 using testing::ServeProcess;
 using testing::SmallTmpfs;
@@ -28,8 +30,7 @@ using testing::TempDir;
 constexpr std::int64_t kFullBytes = 96 * 1024;
 
 json tiny_spec(double duration_s) {
-  std::ifstream in(std::string(MAGBRUSH_SOURCE_DIR) + "/schemas/examples/small.json");
-  json spec = json::parse(in);
+  json spec = testing::load_example("small.json");
   spec["run"]["warmup_s"] = 1e-4;
   spec["run"]["duration_s"] = duration_s;
   spec["outputs"]["snapshot_interval_s"] = 1e-4;
@@ -44,16 +45,6 @@ std::string read_file(const std::string& path) {
 
 bool empty_dir(const std::string& dir) {
   return std::filesystem::directory_iterator(dir) == std::filesystem::directory_iterator();
-}
-
-template <class F>
-bool eventually(F condition, double timeout_s) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  while (std::chrono::steady_clock::now() < deadline) {
-    if (condition()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  return condition();
 }
 
 TEST(DiskFullCli, RunOnAFullFileSystemExitsThreeSaysSoAndLeavesNothing) {

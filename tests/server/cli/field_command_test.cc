@@ -10,20 +10,14 @@
 #include <sstream>
 
 #include "io/hdf5_file.h"
+#include "jobs/temp_dir.h"
 
 namespace magbrush {
 namespace {
 
 namespace fs = std::filesystem;
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("magbrush_field_cmd_" + std::to_string(::getpid()));
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-};
+using testing::TempDir;
 
 // Runs `magbrush field ARGS`, returns its exit status; stdout and stderr go to files in `dir`.
 int run(const std::string& args, const fs::path& dir, std::string* out, std::string* err) {
@@ -47,13 +41,13 @@ TEST(FieldCommand, WritesBothConfigurationsCsvAndPictures) {
   ASSERT_TRUE(fs::exists(MAGBRUSH_BINARY)) << "build the magbrush executable first";
   TempDir t;
   // A coarse grid keeps the test quick.
-  write(t.path / "spec.json", {{"magnets", {{"counter_magnet", {{"angle_deg", 5.0}}}}},
-                               {"outputs", {{"field_map", {{"spacing_m", 2e-4}}}}}});
+  write(t.path() / "spec.json", {{"magnets", {{"counter_magnet", {{"angle_deg", 5.0}}}}},
+                                 {"outputs", {{"field_map", {{"spacing_m", 2e-4}}}}}});
   std::string out, err;
-  const std::string base = (t.path / "f").string();
-  ASSERT_EQ(run((t.path / "spec.json").string() + " -o " + base + ".h5 --csv " + base +
+  const std::string base = (t.path() / "f").string();
+  ASSERT_EQ(run((t.path() / "spec.json").string() + " -o " + base + ".h5 --csv " + base +
                     ".csv --png " + base + ".png --svg " + base + ".svg",
-                t.path, &out, &err),
+                t.path(), &out, &err),
             0)
       << err;
   const nlohmann::json summary = nlohmann::json::parse(out);
@@ -80,20 +74,20 @@ TEST(FieldCommand, WritesBothConfigurationsCsvAndPictures) {
 TEST(FieldCommand, NoCounterWritesOneFieldAndBadSpecExitsTwoWithPointer) {
   ASSERT_TRUE(fs::exists(MAGBRUSH_BINARY)) << "build the magbrush executable first";
   TempDir t;
-  write(t.path / "spec.json", {{"outputs", {{"field_map", {{"spacing_m", 4e-4}}}}}});
-  const std::string h5 = (t.path / "g.h5").string();
+  write(t.path() / "spec.json", {{"outputs", {{"field_map", {{"spacing_m", 4e-4}}}}}});
+  const std::string h5 = (t.path() / "g.h5").string();
   std::string err;
-  ASSERT_EQ(
-      run((t.path / "spec.json").string() + " -o " + h5 + " --no-counter", t.path, nullptr, &err),
-      0)
+  ASSERT_EQ(run((t.path() / "spec.json").string() + " -o " + h5 + " --no-counter", t.path(),
+                nullptr, &err),
+            0)
       << err;
   H5File f = H5File::open_read_only(h5);
   EXPECT_FALSE(f.contains("fields/magnetic_without_counter"));
   EXPECT_EQ(f.open_group("fields/magnetic").attribute_int64("counter_magnet_included"), 0);
 
-  write(t.path / "bad.json", {{"magnets", {{"counter_magnet", {{"angle_deg", 95.0}}}}}});
-  const std::string bad_out = (t.path / "bad.h5").string();
-  EXPECT_EQ(run((t.path / "bad.json").string() + " -o " + bad_out, t.path, nullptr, &err), 2);
+  write(t.path() / "bad.json", {{"magnets", {{"counter_magnet", {{"angle_deg", 95.0}}}}}});
+  const std::string bad_out = (t.path() / "bad.h5").string();
+  EXPECT_EQ(run((t.path() / "bad.json").string() + " -o " + bad_out, t.path(), nullptr, &err), 2);
   EXPECT_NE(err.find("/magnets/counter_magnet/angle_deg"), std::string::npos) << err;
   EXPECT_FALSE(fs::exists(bad_out));
 }

@@ -15,6 +15,7 @@ namespace magbrush {
 namespace {
 
 using nlohmann::json;
+using testing::eventually;
 using testing::Process;
 using testing::ServeProcess;
 using testing::TempDir;
@@ -58,16 +59,6 @@ json tiny_sweep() {
 bool have_worker_command() {
   const std::string help = run_cli({"--help"}).second;
   return help.find("\n  worker ") != std::string::npos;
-}
-
-template <class F>
-bool eventually(F condition, double timeout_s) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  while (std::chrono::steady_clock::now() < deadline) {
-    if (condition()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  return condition();
 }
 
 TEST(ServeProcess, ServerKilledAndRestartedLosesNothingAndRunsNothingTwice) {

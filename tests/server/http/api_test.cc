@@ -10,8 +10,8 @@
 #include <thread>
 
 #include "jobs/canonical_spec.h"
+#include "jobs/example_specs.h"
 #include "jobs/temp_dir.h"
-#include "server/example_specs.h"
 #include "server/http/http_server.h"
 
 namespace magbrush {

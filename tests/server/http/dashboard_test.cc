@@ -9,8 +9,8 @@
 #include <regex>
 
 #include "jobs/canonical_spec.h"
+#include "jobs/example_specs.h"
 #include "jobs/temp_dir.h"
-#include "server/example_specs.h"
 #include "server/http/dashboard_chart.h"
 #include "server/http/html.h"
 #include "server/http/http_server.h"
