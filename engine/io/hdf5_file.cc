@@ -809,6 +809,18 @@ void AtomicFile::abandon() noexcept {
   abandoned_ = true;
 }
 
+bool AtomicFile::keep_partial() noexcept {
+  if (committed_ || abandoned_) return false;
+  try {
+    file_.close();
+  } catch (...) {
+    abandon();
+    return false;
+  }
+  committed_ = true;  // nothing more to do with it here: the destructor leaves it alone
+  return true;
+}
+
 void AtomicFile::commit_to(const std::string& path) {
   if (committed_ || abandoned_) {
     throw Error(Code::kInternal, "AtomicFile::commit after commit or abandon: " + final_path_);

@@ -235,6 +235,10 @@ class AtomicFile {
   // Closes the file dropping unwritten data and removes the temporary file (what the
   // destructor does without commit()). No-op after commit; never fails. Commit after it throws.
   void abandon() noexcept;
+  // Closes the file and leaves it at its temporary path, for a later AtomicFile of the same
+  // final path to adopt (partial_files): a run stopped on purpose that will be resumed. False
+  // (the file removed, as abandon()) when the close fails. No-op after commit or abandon.
+  bool keep_partial() noexcept;
 
  private:
   std::string final_path_;

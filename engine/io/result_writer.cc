@@ -352,4 +352,19 @@ void ResultWriter::fail(const Error& error) {
   }
 }
 
+bool ResultWriter::suspend() {
+  if (done_) misuse("suspend after finish/fail");
+  done_ = true;
+  bool resumable = false;
+  try {
+    resumable = has_checkpoint(file());
+  } catch (const Error&) {
+  }
+  if (!resumable) {
+    atomic_->abandon();
+    return false;
+  }
+  return atomic_->keep_partial();
+}
+
 }  // namespace magbrush

@@ -103,6 +103,11 @@ class ResultWriter {
   // cannot be written removes the file too). After finish() threw writing the XDMF sidecar
   // (the result then removed), does nothing.
   void fail(const Error& error);
+  // Closes the partial file and keeps it at its temporary path (<result>.tmp-<pid>), so that
+  // resume() of the same result path continues from its last checkpoint: a run stopped for a
+  // shutdown (a worker's SIGTERM), not failed. A file without a checkpoint is removed, as is one
+  // whose close fails; returns whether it was kept. REQUIRES: not finished or failed.
+  bool suspend();
 
   H5File& file() { return atomic_->file(); }
   const std::string& result_path() const { return result_path_; }

@@ -4,6 +4,7 @@
 // model, jobs/canonical_spec.h) and run_job (the scene's run driver, engine/scene/run_job.cc).
 #pragma once
 
+#include <atomic>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -36,10 +37,22 @@ using ProgressCallback = std::function<bool(const JobProgress&)>;
 nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& result_path,
                        const ProgressCallback& progress);
 
-// What a method study (`magbrush study`, server/cli/study.cc) adds to a run; the service's
-// jobs never set it. Not part of the spec, so not of its hash: a study keeps its results in
-// its own directory, and each result records the initial state in parameters/engine.
+// What a method study (`magbrush study`, server/cli/study.cc) or a worker adds to a run. Not
+// part of the spec, so not of its hash: a study keeps its results in its own directory, and
+// each result records the initial state in parameters/engine.
 struct RunExtras {
+  // A shutdown (the worker's SIGTERM or SIGINT: Slurm's scancel, preemption or time limit), not
+  // a cancel: read at every step. Once it is true, the run goes on to its next scheduled
+  // checkpoint when that is due within shutdown_grace_s of wall time at the run's speed, writes
+  // it and stops; otherwise it stops at once, at the step boundary, with the last checkpoint it
+  // wrote. Either way it throws Error(kCancelled, "stopped for a shutdown ...") and keeps its
+  // partial file (ResultWriter::suspend) for the next run of the same result path to resume.
+  // Only scheduled checkpoints are written: a checkpoint resets the neighbour lists, so one at
+  // another step would make the resumed result differ from an undisturbed run's. A run whose
+  // end is due within the grace finishes instead. Null: no shutdown.
+  const std::atomic<bool>* shutdown = nullptr;
+  double shutdown_grace_s = 20.0;
+
   // Start from the carriers of this state (NipScene::start_from) instead of the initial fill.
   // The clock starts at the state's time, so /run/warmup_s and /run/duration_s still count
   // from the original start: statistics are taken from warmup_s on, as always.

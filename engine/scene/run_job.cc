@@ -68,6 +68,17 @@ void record_fidelity(const JobSpec& spec, ResultWriter& writer, nlohmann::json& 
   g.set_attribute("record_json", record.to_json().dump());
 }
 
+// Ends a run asked to shut down: keeps its partial file for resume and throws kCancelled.
+// A file without a checkpoint yet is removed (ResultWriter::suspend): nothing to resume from.
+[[noreturn]] void stop_for_shutdown(ResultWriter& writer, std::int64_t step) {
+  const bool kept = writer.suspend();
+  throw Error(Code::kCancelled,
+              std::string("stopped for a shutdown; ") +
+                  (kept ? "partial file kept, resumable from its last checkpoint"
+                        : "no checkpoint yet, nothing kept"),
+              Where{.step = step});
+}
+
 }  // namespace
 
 nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& result_path,
@@ -117,7 +128,24 @@ nlohmann::json run_job_with_extras(const nlohmann::json& canonical_spec,
       write_snapshot(writer, scene, potential_snapshots);
     }
     const std::int64_t first_step = sim.step_index();
+    double shutdown_deadline = -1.0;  // wall time by which a shutdown must stop; < 0: none yet
     while (sim.step_index() < total) {
+      if (extras.shutdown && extras.shutdown->load(std::memory_order_relaxed)) {
+        const std::int64_t s = sim.step_index();
+        const double now = wall_seconds();
+        if (shutdown_deadline < 0.0) {
+          // Steps to the next scheduled checkpoint (or the end), at the speed so far.
+          const std::int64_t next = std::min(total, (s / every_checkpoint + 1) * every_checkpoint);
+          const double per_step_s =
+              s > first_step ? (now - loop0) / static_cast<double>(s - first_step) : 0.0;
+          const bool reachable = s > first_step && static_cast<double>(next - s) * per_step_s <=
+                                                       extras.shutdown_grace_s;
+          shutdown_deadline = reachable ? now + extras.shutdown_grace_s : now;
+        }
+        if (now >= shutdown_deadline) {
+          stop_for_shutdown(writer, s);
+        }
+      }
       scene.step();
       const std::int64_t s = sim.step_index();
       if (electric && electric->due(s)) electric->solve(sim);
@@ -133,6 +161,7 @@ nlohmann::json run_job_with_extras(const nlohmann::json& canonical_spec,
       if (s % every_snap == 0) write_snapshot(writer, scene, potential_snapshots);
       if (s % every_checkpoint == 0 && s < total) {
         writer.write_checkpoint(run_checkpoint(scene, statistics, electric.get()));
+        if (shutdown_deadline >= 0.0) stop_for_shutdown(writer, s);
       }
       const double now = wall_seconds();
       if (progress && now - last_report >= spec.run.progress_interval_s) {
