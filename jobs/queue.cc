@@ -744,6 +744,23 @@ bool Queue::fail(const std::string& token, const std::string& code, const std::s
   return ok;
 }
 
+bool Queue::release(const std::string& token, const std::string& message) {
+  std::lock_guard lock(mutex_);
+  Transaction t(*db_);
+  Stmt& u = db_->cached(
+      "UPDATE jobs SET state = CASE WHEN cancel_requested = 1 THEN 4 ELSE 0 END, "
+      "attempts = CASE WHEN cancel_requested = 1 THEN attempts ELSE MAX(attempts - 1, 0) END, "
+      "lease_token = NULL, lease_owner = CASE WHEN cancel_requested = 1 THEN lease_owner END, "
+      "lease_expires_at_s = NULL, progress = CASE WHEN cancel_requested = 1 THEN progress ELSE 0 "
+      "END, progress_detail = NULL, error_code = CASE WHEN cancel_requested = 1 THEN 'cancelled' "
+      "ELSE 'lease_released' END, error_message = ?2, finished_at_s = CASE WHEN "
+      "cancel_requested = 1 THEN ?3 END WHERE lease_token = ?1 AND state = 1");
+  u.bind(1, token).bind(2, message).bind(3, now()).run();
+  const bool ok = db_->changes() == 1;
+  t.commit();
+  return ok;
+}
+
 std::optional<JobState> Queue::cancel_job(std::int64_t id) {
   std::lock_guard lock(mutex_);
   Transaction t(*db_);

@@ -181,6 +181,12 @@ class Queue {
                 const nlohmann::json& summary);
   // Ends the lease with failure (kCancelled -> cancelled). False when the lease was lost.
   bool fail(const std::string& token, const std::string& code, const std::string& message);
+  // Gives the lease back before it ends: the worker was stopped from outside (SIGTERM from
+  // Slurm or systemd) and kept its partial file. The job is queued again at once, without
+  // waiting for the lease to expire, and the claim does not count as an attempt (the job did not
+  // fail); a job whose cancel was requested is cancelled instead. `message` is stored as the
+  // job's note (error_message, code "lease_released"). False when the lease was lost.
+  bool release(const std::string& token, const std::string& message);
 
   // Cancels a queued job at once, asks a running one to stop at its next heartbeat. Returns
   // the state after the call; nullopt if no such job. A finished job is left as it is.

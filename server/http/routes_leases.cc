@@ -146,6 +146,23 @@ void add_lease_routes(std::vector<Route>& r, Queue* q, const ApiOptions* o) {
     }
     send_json(res, 200, {{"state", body["code"] == "cancelled" ? "cancelled" : "failed"}});
   });
+  // The worker was stopped (SIGTERM: Slurm's scancel, preemption or time limit) and gives the
+  // job back: queued again at once rather than at the lease's expiry (docs/reliability.md).
+  add("POST", "/leases/{lease}/release", [q, o, upload_path](const auto& req, auto& res) {
+    const std::string token = req.matches[1];
+    const json body = parse_body(req, o->max_body_bytes);
+    if (!body.is_object() || !body.contains("reason") || !body["reason"].is_string()) {
+      throw HttpError(422, "invalid_request", "body must be {\"reason\": string}", "/reason");
+    }
+    std::error_code ec;
+    fs::remove(upload_path(token), ec);
+    const std::optional<std::int64_t> job_id = q->lease_job(token);
+    if (!job_id || !q->release(token, "released: " + body["reason"].get<std::string>())) {
+      throw HttpError(409, "lease_lost", "lease no longer holds a running job");
+    }
+    const std::optional<JobRecord> job = q->job(*job_id);
+    send_json(res, 200, {{"job_id", *job_id}, {"state", job ? state_name(job->state) : "queued"}});
+  });
 }
 
 }  // namespace magbrush::http
