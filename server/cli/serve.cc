@@ -78,7 +78,10 @@ void serve(const ServeFlags& f) {
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
 
-  LocalWorkers local(workers, {"--server", url, "--work-dir", (data / "work").string()}, ao.token);
+  // The workers stop within 5 s of a SIGTERM (stop_all waits 10 s before SIGKILL).
+  LocalWorkers local(
+      workers, {"--server", url, "--work-dir", (data / "work").string(), "--stop-grace-s", "5"},
+      ao.token);
   local.start_all();
   std::printf("magbrush serve: listening on %s (database %s, data %s, %d local workers)\n",
               url.c_str(), fs::absolute(f.db).string().c_str(), data.string().c_str(), workers);

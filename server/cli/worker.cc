@@ -33,6 +33,16 @@ const CommandRegistrar reg("worker", [](CLI::App& app) {
   c->add_option("--work-dir", o->work_dir,
                 "Directory for results before upload (default $TMPDIR); workers that share it "
                 "resume a dead worker's job from its last checkpoint");
+  c->add_option("--idle-exit-s", o->idle_exit_s,
+                "Stop when the queue has been empty this long (0: never; batch jobs such as "
+                "Slurm array tasks set it so that they end with the sweep)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  c->add_option("--stop-grace-s", o->stop_grace_s,
+                "On SIGTERM/SIGINT: run on at most this long to reach the next checkpoint, then "
+                "keep it, release the job and exit 0 (keep it below Slurm's KillWait)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 3600.0));
   c->callback([o, client] {
     struct sigaction sa {};
     sa.sa_handler = on_signal;
@@ -42,7 +52,7 @@ const CommandRegistrar reg("worker", [](CLI::App& app) {
     WorkerOptions options = *o;
     options.server_url = client->server_url();
     options.token = client->bearer_token();
-    options.run = run_job;
+    options.run = run_job_with_extras;
     options.stop = &g_stop;
     const int n = run_worker(options);
     std::fprintf(stderr, "worker: %d job(s) done\n", n);

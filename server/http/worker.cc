@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "core/error.h"
@@ -100,14 +101,23 @@ int run_worker(const WorkerOptions& opts) {
   std::filesystem::create_directories(work_dir);
   ApiClient client(o.server_url, o.token);
   int done = 0;
+  std::optional<Clock::time_point> idle_since;  // since when claims found the queue empty
   while (!stopping(o) && (o.max_jobs == 0 || done < o.max_jobs)) {
     const HttpReply claim = with_retry(o, [&] {
       return client.post("/leases", {{"worker", o.name}});
     });
     if (claim.status == 204) {
+      if (!idle_since) idle_since = Clock::now();
+      if (o.idle_exit_s > 0 &&
+          std::chrono::duration<double>(Clock::now() - *idle_since).count() >= o.idle_exit_s) {
+        std::fprintf(stderr, "worker %s: the queue has been empty for %.0f s; stopping\n",
+                     o.name.c_str(), o.idle_exit_s);
+        break;
+      }
       sleep_s(o.poll_s);
       continue;
     }
+    idle_since.reset();
     if (claim.status != 200) {
       throw Error(
           claim.status == 401 ? Code::kInvalidInput : Code::kIo,
@@ -146,14 +156,20 @@ int run_worker(const WorkerOptions& opts) {
     std::thread beat(heartbeat_loop, std::cref(o), token, heartbeat_s, std::ref(st));
     json summary;
     std::string fail_code, fail_message;
+    RunExtras extras;
+    extras.shutdown = o.stop;
+    extras.shutdown_grace_s = o.stop_grace_s;
     try {
-      summary = o.run(lease.at("spec"), result, [&](const JobProgress& p) {
-        {
-          std::lock_guard lock(st.mutex);
-          st.progress = p;
-        }
-        return !(st.cancel || st.lost || stopping(o));
-      });
+      summary = o.run(
+          lease.at("spec"), result,
+          [&](const JobProgress& p) {
+            {
+              std::lock_guard lock(st.mutex);
+              st.progress = p;
+            }
+            return !(st.cancel || st.lost);
+          },
+          extras);
     } catch (const Error& e) {
       fail_code = code_name(e.code());
       fail_message = e.what();
@@ -170,10 +186,24 @@ int run_worker(const WorkerOptions& opts) {
     }
     st.wake.notify_all();
     beat.join();
-    if (stopping(o) && !fail_code.empty() && !st.cancel) {
-      // Stopped by a signal, not by the job: leave the lease to expire so the job runs again.
-      std::filesystem::remove(result);
-      std::filesystem::remove(sidecar);
+    if (stopping(o) && fail_code == code_name(Code::kCancelled) && !st.cancel && !st.lost) {
+      // Stopped by a signal, not by the job: the run kept its partial file (its last
+      // checkpoint) in the work directory; give the lease back so the job is queued again now.
+      std::fprintf(stderr, "worker %s: job %lld: %s; releasing its lease\n", o.name.c_str(),
+                   (long long)job_id, fail_message.c_str());
+      try {
+        const HttpReply r =
+            client.post("/leases/" + token + "/release",
+                        {{"reason", "worker " + o.name + " stopped by a signal: " + fail_message}});
+        if (r.status != 200) {
+          std::fprintf(stderr, "worker %s: release of job %lld refused: HTTP %d: %s\n",
+                       o.name.c_str(), (long long)job_id, r.status, r.error_message().c_str());
+        }
+      } catch (const std::exception& e) {
+        // Unreachable: the lease expires and the job is queued again then, still resumable.
+        std::fprintf(stderr, "worker %s: release of job %lld failed (%s); its lease will expire\n",
+                     o.name.c_str(), (long long)job_id, e.what());
+      }
       break;
     }
     if (st.lost) {
