@@ -23,7 +23,13 @@ target_link_libraries(magbrush_server PUBLIC magbrush_scene magbrush_queue magbr
 
 file(GLOB CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc)
 file(GLOB BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/bench/*.cc)
-add_executable(magbrush ${CLI_SOURCES} ${BENCH_SOURCES})
+# The Slurm array script of `magbrush slurm submit` (deploy/slurm/), compiled in as its template;
+# a change of the script re-runs the configure step.
+set(SLURM_TEMPLATE ${CMAKE_SOURCE_DIR}/deploy/slurm/magbrush-workers.sbatch)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${SLURM_TEMPLATE})
+file(READ ${SLURM_TEMPLATE} MAGBRUSH_SLURM_TEMPLATE)
+configure_file(cli/slurm_template.cc.in ${CMAKE_CURRENT_BINARY_DIR}/slurm_template.cc @ONLY)
+add_executable(magbrush ${CLI_SOURCES} ${BENCH_SOURCES} ${CMAKE_CURRENT_BINARY_DIR}/slurm_template.cc)
 target_include_directories(magbrush PRIVATE ${CMAKE_SOURCE_DIR})
 target_link_libraries(magbrush PRIVATE magbrush_server magbrush_scene magbrush_queue magbrush_render
   magbrush_engine CLI11::CLI11)
