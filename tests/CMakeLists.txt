@@ -41,3 +41,14 @@ magbrush_test_exe(electric_tests DIRS engine/electric LIBS magbrush_electric)
 magbrush_test_exe(scene_tests DIRS engine/scene LIBS magbrush_scene)
 magbrush_test_exe(jobs_tests DIRS jobs LIBS magbrush_queue)
 magbrush_test_exe(server_tests DIRS server LIBS magbrush_server)
+
+# The Slurm scale-out test (tests/slurm/slurm_test.sh, about a minute): its own munged, slurmctld
+# and slurmd on a one-node configuration in a temp dir, a real server, a sweep whose only workers
+# are array tasks, one of them scancelled mid-job. Exit 77 (skipped, with the reason) without root
+# or Slurm. RUN_SERIAL: the array takes every core of the machine.
+if(NOT MAGBRUSH_SANITIZE)
+  add_test(NAME SlurmArray.ScancelledTaskResumesOnAnotherTaskAndEveryJobSucceedsOnce
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/slurm/slurm_test.sh ${CMAKE_BINARY_DIR}/magbrush)
+  set_tests_properties(SlurmArray.ScancelledTaskResumesOnAnotherTaskAndEveryJobSucceedsOnce
+    PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
+endif()
