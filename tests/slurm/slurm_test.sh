@@ -178,11 +178,9 @@ say "array job $array_id submitted: $(squeue -h -r | wc -l) tasks"
 read -r victim_job owner progress_at_cancel < <(check running 0.3 0.6 600)
 task="$(sed -n 's/^slurm-\([0-9]*_[0-9]*\)-.*/\1/p' <<< "$owner")"
 [ -n "$task" ] || { echo "slurm_test: job $victim_job is held by '$owner', not an array task" >&2; exit 1; }
-t_cancel=$(date +%s.%N)
-scancel "$task"
 say "scancel $task (job $victim_job at progress $progress_at_cancel)"
-requeued="$(check requeued "$victim_job" 10)"
-t_requeued=$(elapsed "$t_cancel")
+t_cancel=$(date +%s.%N)
+read -r t_requeued requeued < <(check requeued "$victim_job" "$owner" 10 scancel "$task")
 say "job $victim_job $requeued $t_requeued s after scancel (the lease is 120 s: a release, not an expiry)"
 
 # ---- every job succeeds, exactly once; the cancelled one resumed from its checkpoint

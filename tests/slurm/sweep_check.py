@@ -3,7 +3,9 @@
 
   sweep_check.py running API LOW HIGH TIMEOUT_S   -> "JOB OWNER PROGRESS" of a running job
                                                     whose progress is in [LOW, HIGH]
-  sweep_check.py requeued API JOB TIMEOUT_S       -> the job's state once it is not running
+  sweep_check.py requeued API JOB OWNER TIMEOUT_S COMMAND...
+                                                -> runs COMMAND (the scancel), then "SECONDS
+                                                   STATE" once OWNER no longer runs the job
   sweep_check.py finished API SWEEP TIMEOUT_S     -> waits until the sweep is finished
   sweep_check.py once API SWEEP JOBS VICTIM       -> "RESUMED_FROM STEPS" of VICTIM after checking
                                                     that all JOBS succeeded exactly once and only
@@ -11,6 +13,7 @@
 Exits 1 with the reason on stderr when a wait times out or a check fails.
 """
 import json
+import subprocess
 import sys
 import time
 import urllib.request
@@ -50,13 +53,18 @@ def main(argv):
 
         print(poll(timeout_s, "a running job at progress %s-%s" % (low, high), running))
     elif cmd == "requeued":
-        job, timeout_s = argv[3], float(argv[4])
+        job, owner, timeout_s, command = argv[3], argv[4], float(argv[5]), argv[6:]
+        started = time.monotonic()
+        subprocess.run(command, check=True)
 
-        def requeued():
-            s = get(api, "/jobs/" + job)["state"]
-            return s if s != "running" else None
+        def requeued():  # queued again, or already claimed by another task
+            j = get(api, "/jobs/" + job)
+            if j["state"] == "running" and j["lease_owner"] == owner:
+                return None
+            return j["state"] + ("" if j["state"] != "running" else " by " + j["lease_owner"])
 
-        print(poll(timeout_s, "job %s to leave the running state" % job, requeued))
+        state = poll(timeout_s, "job %s to leave %s" % (job, owner), requeued)
+        print("%.2f %s" % (time.monotonic() - started, state))
     elif cmd == "finished":
         sweep, timeout_s = argv[3], float(argv[4])
         poll(timeout_s, "sweep %s to finish" % sweep,
