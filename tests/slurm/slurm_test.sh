@@ -174,14 +174,12 @@ array_id="$(sed -n 's/^submitted Slurm array job \([0-9]*\) (4 tasks).*/\1/p' <<
 [ -n "$array_id" ] || { echo "slurm_test: unexpected output of slurm submit: $out" >&2; exit 1; }
 say "array job $array_id submitted: $(squeue -h -r | wc -l) tasks"
 
-# ---- scancel the task whose job is 30-60 % done (past its first checkpoints)
-read -r victim_job owner progress_at_cancel < <(check running 0.3 0.6 600)
-task="$(sed -n 's/^slurm-\([0-9]*_[0-9]*\)-.*/\1/p' <<< "$owner")"
-[ -n "$task" ] || { echo "slurm_test: job $victim_job is held by '$owner', not an array task" >&2; exit 1; }
-say "scancel $task (job $victim_job at progress $progress_at_cancel)"
+# ---- scancel the task whose job is 30-60 % done (past its first checkpoints), in one process
+# with the poll, so the job cannot finish in between
+read -r victim_job task progress_at_cancel t_requeued requeued < <(check cancel 0.3 0.6 600)
+say "scancel $task (job $victim_job at progress $progress_at_cancel): the job $requeued" \
+  "$t_requeued s later (the lease is 120 s: a release, not an expiry)"
 t_cancel=$(date +%s.%N)
-read -r t_requeued requeued < <(check requeued "$victim_job" "$owner" 10 scancel "$task")
-say "job $victim_job $requeued $t_requeued s after scancel (the lease is 120 s: a release, not an expiry)"
 
 # ---- every job succeeds, exactly once; the cancelled one resumed from its checkpoint
 check finished "$sweep" 300
@@ -189,7 +187,7 @@ t_done=$(elapsed "$t_cancel")
 read -r resumed_from steps < <(check once "$sweep" 4 "$victim_job")
 grep -qE "job $victim_job: .*stopped for a shutdown; partial file kept" "$tmp/job/logs/$task.log" ||
   { echo "slurm_test: the cancelled task's log lacks its stop line" >&2; exit 1; }
-say "sweep done $t_done s after scancel; job $victim_job resumed from step $resumed_from of $steps"
+say "sweep done $t_done s after the release; job $victim_job resumed from step $resumed_from of $steps"
 # The tasks end by themselves once the queue stays empty (--idle-exit-s 4).
 for _ in $(seq 150); do
   [ -z "$(squeue -h)" ] && break

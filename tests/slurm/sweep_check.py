@@ -1,11 +1,10 @@
 #!/usr/bin/env python3
 """The API side of tests/slurm/slurm_test.sh: polls and checks over HTTP in one process each.
 
-  sweep_check.py running API LOW HIGH TIMEOUT_S   -> "JOB OWNER PROGRESS" of a running job
-                                                    whose progress is in [LOW, HIGH]
-  sweep_check.py requeued API JOB OWNER TIMEOUT_S COMMAND...
-                                                -> runs COMMAND (the scancel), then "SECONDS
-                                                   STATE" once OWNER no longer runs the job
+  sweep_check.py cancel API LOW HIGH TIMEOUT_S    -> waits for a running job at progress LOW-HIGH,
+                                                    scancels the array task that holds it, waits
+                                                    until the job leaves that task: prints "JOB
+                                                    TASK PROGRESS SECONDS STATE"
   sweep_check.py finished API SWEEP TIMEOUT_S     -> waits until the sweep is finished
   sweep_check.py once API SWEEP JOBS VICTIM       -> "RESUMED_FROM STEPS" of VICTIM after checking
                                                     that all JOBS succeeded exactly once and only
@@ -13,6 +12,7 @@
 Exits 1 with the reason on stderr when a wait times out or a check fails.
 """
 import json
+import re
 import subprocess
 import sys
 import time
@@ -41,30 +41,33 @@ def poll(timeout_s, what, condition):
 
 def main(argv):
     cmd, api = argv[1], argv[2]
-    if cmd == "running":
+    if cmd == "cancel":
         low, high, timeout_s = float(argv[3]), float(argv[4]), float(argv[5])
 
         def running():
             for j in get(api, "/jobs?limit=1000")["jobs"]:
                 p = j.get("progress") or 0.0
                 if j["state"] == "running" and low <= p <= high:
-                    return "%d %s %.3f" % (j["id"], j["lease_owner"], p)
+                    return j
             return None
 
-        print(poll(timeout_s, "a running job at progress %s-%s" % (low, high), running))
-    elif cmd == "requeued":
-        job, owner, timeout_s, command = argv[3], argv[4], float(argv[5]), argv[6:]
+        victim = poll(timeout_s, "a running job at progress %s-%s" % (low, high), running)
+        owner = victim["lease_owner"]
+        m = re.match(r"slurm-([0-9]+_[0-9]+)-", owner)
+        if not m:
+            fail("job %d is held by %r, not by an array task" % (victim["id"], owner))
         started = time.monotonic()
-        subprocess.run(command, check=True)
+        subprocess.run(["scancel", m.group(1)], check=True)
 
-        def requeued():  # queued again, or already claimed by another task
-            j = get(api, "/jobs/" + job)
+        def released():  # queued again, or already claimed by another task
+            j = get(api, "/jobs/%d" % victim["id"])
             if j["state"] == "running" and j["lease_owner"] == owner:
                 return None
-            return j["state"] + ("" if j["state"] != "running" else " by " + j["lease_owner"])
+            return j["state"] + ("" if j["state"] != "running" else "_by_" + j["lease_owner"])
 
-        state = poll(timeout_s, "job %s to leave %s" % (job, owner), requeued)
-        print("%.2f %s" % (time.monotonic() - started, state))
+        state = poll(10, "job %d to leave %s" % (victim["id"], owner), released)
+        print(victim["id"], m.group(1), "%.3f" % victim["progress"],
+              "%.2f" % (time.monotonic() - started), state)
     elif cmd == "finished":
         sweep, timeout_s = argv[3], float(argv[4])
         poll(timeout_s, "sweep %s to finish" % sweep,
