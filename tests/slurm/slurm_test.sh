@@ -184,10 +184,11 @@ t_cancel=$(date +%s.%N)
 # ---- every job succeeds, exactly once; the cancelled one resumed from its checkpoint
 check finished "$sweep" 300
 t_done=$(elapsed "$t_cancel")
-read -r resumed_from steps < <(check once "$sweep" 4 "$victim_job")
+read -r resumed_from steps resumed_wall_s full_wall_s < <(check once "$sweep" 4 "$victim_job")
 grep -qE "job $victim_job: .*stopped for a shutdown; partial file kept" "$tmp/job/logs/$task.log" ||
   { echo "slurm_test: the cancelled task's log lacks its stop line" >&2; exit 1; }
-say "sweep done $t_done s after the release; job $victim_job resumed from step $resumed_from of $steps"
+say "sweep done $t_done s after the release; job $victim_job resumed from step $resumed_from of" \
+  "$steps (its resumed run ${resumed_wall_s} s of wall time, an undisturbed job ${full_wall_s} s)"
 # The tasks end by themselves once the queue stays empty (--idle-exit-s 4).
 for _ in $(seq 150); do
   [ -z "$(squeue -h)" ] && break

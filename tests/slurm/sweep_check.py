@@ -6,7 +6,8 @@
                                                     until the job leaves that task: prints "JOB
                                                     TASK PROGRESS SECONDS STATE"
   sweep_check.py finished API SWEEP TIMEOUT_S     -> waits until the sweep is finished
-  sweep_check.py once API SWEEP JOBS VICTIM       -> "RESUMED_FROM STEPS" of VICTIM after checking
+  sweep_check.py once API SWEEP JOBS VICTIM       -> "RESUMED_FROM STEPS WALL_S OTHERS_WALL_S" of
+                                                    VICTIM (and the others' mean) after checking
                                                     that all JOBS succeeded exactly once and only
                                                     VICTIM resumed
 Exits 1 with the reason on stderr when a wait times out or a check fails.
@@ -90,7 +91,9 @@ def main(argv):
         if len(rows) != count:
             fail("%d summary rows for %d jobs" % (len(rows), count))
         v = get(api, "/jobs/%d" % victim)["summary"]
-        print(v["resumed_from_step"], v["steps"])
+        others = [j["summary"]["wall_time_s"] for j in jobs if j["id"] != victim]
+        print(v["resumed_from_step"], v["steps"], "%.1f" % v["wall_time_s"],
+              "%.1f" % (sum(others) / len(others)))
     else:
         fail("unknown command " + cmd)
 

@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <cstdio>
+
 #include "jobs/example_specs.h"
 #include "jobs/temp_dir.h"
 #include "server/http/client.h"
@@ -78,6 +80,8 @@ void sigterm_mid_job_resumes_elsewhere(const std::string& grace_s) {
   ASSERT_TRUE(WIFEXITED(status)) << "the worker did not exit by itself";
   EXPECT_EQ(WEXITSTATUS(status), 0);
   EXPECT_LT(stop_s, 25.0);  // within the grace and a step, far below Slurm's default KillWait
+  std::printf("worker (--stop-grace-s %s) exited %.2f s after SIGTERM at progress %.2f\n",
+              grace_s.c_str(), stop_s, progress_at_signal);
   // Queued again at once, the attempt given back, the release noted.
   job = c.get("/jobs/1").json();
   EXPECT_EQ(job["state"], "queued") << job.dump();
