@@ -145,7 +145,7 @@ done
 api="$url/api/v1"
 check() { python3 "$src/tests/slurm/sweep_check.py" "$1" "$api" "${@:2}"; }
 
-# 4 jobs of the small scene with 400 carriers, 2e-3 s each (40,000 steps: 5 s on an idle core,
+# 4 jobs of the small scene with 400 carriers, 1.9e-3 s each (38,000 steps: 5 s on an idle core,
 # several times that on a loaded machine) with a checkpoint every 1e-4 s
 python3 - "$src/schemas/examples/small.json" > "$tmp/sweep.json" << 'EOF'
 import json, sys

@@ -21,7 +21,7 @@ using testing::Process;
 using testing::ServeProcess;
 using testing::TempDir;
 
-// The small scene with 400 carriers for 1.6e-3 s of simulated time (32,000 steps: seconds on an
+// The small scene with 400 carriers for 1.5e-3 s of simulated time (30,000 steps: seconds on an
 // idle core), a checkpoint every 1e-4 s: long enough to be stopped between checkpoints.
 json stoppable_spec() {
   json spec = testing::load_example("small.json");
