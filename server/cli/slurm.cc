@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <regex>
+#include <sstream>
 
 #include "core/error.h"
 #include "server/cli/client_options.h"
@@ -47,6 +48,13 @@ std::string shell_quote(const std::string& s) {
   std::string out = "'";
   for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
   return out + "'";
+}
+
+// 60 -> "60", 0.5 -> "0.5": the shortest form of a number of seconds.
+std::string number_text(double x) {
+  std::ostringstream out;
+  out << x;
+  return out.str();
 }
 
 std::string replace_all(std::string text, const std::string& from, const std::string& to) {
@@ -160,7 +168,7 @@ void slurm_submit(const SlurmSubmitFlags& f) {
   if (f.stop_grace_s + 5 > f.signal_s) {
     throw Error(Code::kInvalidInput,
                 "--signal-s " + std::to_string(f.signal_s) + " leaves less than 5 s after " +
-                    "--stop-grace-s " + std::to_string(f.stop_grace_s) +
+                    "--stop-grace-s " + number_text(f.stop_grace_s) +
                     ": the worker must have stopped and released its job before the time limit");
   }
   const json sweep = fetch_sweep(f);
@@ -209,8 +217,8 @@ void slurm_submit(const SlurmSubmitFlags& f) {
       {"SERVER", shell_quote(f.client.server_url())},
       {"MAX_JOBS", std::to_string(f.max_jobs)},
       {"WORK_DIR", shell_quote(work.string())},
-      {"IDLE_EXIT_S", shell_quote(std::to_string(f.idle_exit_s))},
-      {"STOP_GRACE_S", shell_quote(std::to_string(f.stop_grace_s))},
+      {"IDLE_EXIT_S", shell_quote(number_text(f.idle_exit_s))},
+      {"STOP_GRACE_S", shell_quote(number_text(f.stop_grace_s))},
   };
   for (const auto& [name, value] : fill) script = replace_all(script, "{{" + name + "}}", value);
 
