@@ -613,6 +613,53 @@ const Table<ElectricSpec>& electric_table() {
   return t;
 }
 
+// The field's schema with a "pattern" (a check the parser also makes, in a checked()).
+template <class S>
+Field<S> with_pattern(Field<S> f, std::string pattern) {
+  f.schema = [schema = f.schema, pattern](const S& d) {
+    json j = schema(d);
+    j["pattern"] = pattern;
+    return j;
+  };
+  return f;
+}
+
+bool is_spec_hash(const std::string& s) {
+  return s.size() == 64 && s.find_first_not_of("0123456789abcdef") == std::string::npos;
+}
+
+const Table<InitialStateSpec>& initial_state_table() {
+  using S = InitialStateSpec;
+  static const Table<S> t = {
+      checked(
+          with_pattern(
+              text("settle_spec_hash", &S::settle_spec_hash, 0, "\"\" or 64 lower-case hex digits",
+                   "Spec hash (jobs/spec_hash.h) of the job whose final checkpoint this run "
+                   "starts from (that job sets /outputs/final_checkpoint); \"\": the initial "
+                   "fill. The clock starts at the state's time, so warmup_s and duration_s "
+                   "still count from the original start. The service runs such a job after "
+                   "that job succeeded; `magbrush run` needs the state file (--initial-state)."),
+              "^([0-9a-f]{64})?$"),
+          [](const S& s, const std::string& p) {
+            if (!s.settle_spec_hash.empty() && !is_spec_hash(s.settle_spec_hash)) {
+              invalid(p, "settle_spec_hash = \"" + printable(s.settle_spec_hash, 80) +
+                             "\" is not a spec hash (64 lower-case hex digits) or \"\"");
+            }
+          }),
+      checked(number("perturbation_relative", &S::perturbation_relative, closed(0, 0.1), "",
+                     "Each velocity component of the initial state is multiplied by (1 + this "
+                     "x u), u uniform in [-1, 1] from /run/seed, so that seeds part."),
+              [](const S& s, const std::string& p) {
+                if (s.perturbation_relative > 0 && s.settle_spec_hash.empty()) {
+                  invalid(p, "perturbation_relative = " + num(s.perturbation_relative) +
+                                 " perturbs an initial state, but settle_spec_hash is \"\" "
+                                 "(the run starts from the initial fill)");
+                }
+              }),
+  };
+  return t;
+}
+
 const Table<RunSpec>& run_table() {
   using S = RunSpec;
   static const Table<S> t = {
@@ -640,6 +687,9 @@ const Table<RunSpec>& run_table() {
              "radius."),
       number("progress_interval_s", &S::progress_interval_s, above(0, 3600), "s",
              "Wall-clock time between progress reports."),
+      added_after_cache(section("initial_state", &S::initial_state, &initial_state_table,
+                                "Start from another job's final checkpoint (a settled scene) "
+                                "instead of the initial fill.")),
   };
   return t;
 }
@@ -691,6 +741,9 @@ const Table<OutputSpec>& outputs_table() {
       integer("deflate_level", &S::deflate_level, 0, 9, "",
               "gzip level of the particle datasets (0 = uncompressed)."),
       boolean("xdmf", &S::xdmf, "Write an XDMF sidecar (RESULT.xdmf) for ParaView."),
+      added_after_cache(boolean("final_checkpoint", &S::final_checkpoint,
+                                "Write a checkpoint of the last state into the result: a settled "
+                                "state that other jobs start from (/run/initial_state).")),
       section("snapshot_fields", &S::snapshot_fields, &snapshot_fields_table,
               "Optional per-carrier arrays at each snapshot; position and radius are always "
               "stored."),

@@ -106,6 +106,17 @@ enum class StabilityCheck {
              // the run-time stability monitor stops it when it goes unstable
 };
 
+// /run/initial_state: start from the final checkpoint of another job (a settled scene, for the
+// runs of a method study) instead of the initial fill. The job that produces it is named by its
+// spec hash and must have /outputs/final_checkpoint; the queue holds a job with an initial state
+// until that job succeeded (docs/service.md, "Jobs that start from another job's state").
+struct InitialStateSpec {
+  std::string settle_spec_hash;        // "" (the default): the initial fill; else 64 hex digits
+  double perturbation_relative = 0.0;  // of the velocities at the start (NipScene::start_from)
+
+  bool operator==(const InitialStateSpec&) const = default;
+};
+
 // /run: time stepping and execution.
 struct RunSpec {
   double duration_s = 0.05;  // simulated time, warm-up included (paper: 5e6 x 1e-8 s)
@@ -117,6 +128,7 @@ struct RunSpec {
   std::int64_t monitor_every = 1000;  // steps between stability checks
   double max_overlap_ratio = 0.1;     // stop when a contact overlap exceeds this x radius
   double progress_interval_s = 2.0;   // wall-clock seconds between progress reports
+  InitialStateSpec initial_state;
 
   std::int64_t total_steps() const;  // round(duration_s / dt_s)
 };
@@ -152,6 +164,7 @@ struct OutputSpec {
   bool potential_snapshots = true;         // potential at each snapshot (when electric on)
   std::int64_t deflate_level = 4;          // gzip level of particle datasets, 0 = none
   bool xdmf = true;                        // write RESULT.xdmf next to RESULT.h5
+  bool final_checkpoint = false;           // a checkpoint of the last state (a settled state)
   SnapshotFieldsSpec snapshot_fields;
   FieldMapSpec field_map;
 };

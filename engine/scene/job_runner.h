@@ -36,24 +36,31 @@ using ProgressCallback = std::function<bool(const JobProgress&)>;
 nlohmann::json run_job(const nlohmann::json& canonical_spec, const std::string& result_path,
                        const ProgressCallback& progress);
 
-// What a method study (`magbrush study`, server/cli/study.cc) adds to a run; the service's
-// jobs never set it. Not part of the spec, so not of its hash: a study keeps its results in
-// its own directory, and each result records the initial state in parameters/engine.
+// What a run takes beside its spec: the state a spec with /run/initial_state starts from,
+// and the series a method study (`magbrush study`, server/cli/study.cc) may watch.
 struct RunExtras {
-  // Start from the carriers of this state (NipScene::start_from) instead of the initial fill.
-  // The clock starts at the state's time, so /run/warmup_s and /run/duration_s still count
-  // from the original start: statistics are taken from warmup_s on, as always.
+  // The state that /run/initial_state names (the final checkpoint of the job with that spec
+  // hash): the run starts from its carriers (NipScene::start_from, perturbed by
+  // /run/initial_state/perturbation_relative) instead of the initial fill. Required exactly
+  // when the spec names one. The clock starts at the state's time, so /run/warmup_s and
+  // /run/duration_s still count from the original start.
   const Checkpoint* initial_state = nullptr;
-  std::string initial_state_source;    // recorded with the result (a path and its hash)
-  double perturbation_relative = 0.0;  // of the velocities at the start (start_from)
-  // Writes a checkpoint of the last state into the result: a settled state for later runs.
-  bool final_checkpoint = false;
+  std::string initial_state_source;  // recorded with the result (a path or a job)
   // Receives the statistics the summary was computed from (their series, for block analyses).
   NipStatistics* statistics_out = nullptr;
   // Called at every observation row that the statistics take, with the scene and its speed
   // profile (NipScene::speed_profile) of that row: series of what the summary aggregates.
   std::function<void(const NipScene&, const std::vector<double>& speed_profile)> on_statistics_row;
 };
+
+// run_job of a spec with /run/initial_state, from the result file of the job it names
+// (`state_result`: that job's HDF5 result, whose spec must hash to the named hash and have
+// /outputs/final_checkpoint). `source` is recorded with the result ("" : the file's path).
+// Throws Error(kInvalidInput) naming /run/initial_state/settle_spec_hash when the file is
+// not that job's result or holds no final checkpoint.
+nlohmann::json run_job_from_state(const nlohmann::json& canonical_spec,
+                                  const std::string& result_path, const ProgressCallback& progress,
+                                  const std::string& state_result, const std::string& source);
 
 // run_job with the study's extras (a name of its own: run_job stays one function, which
 // the worker passes around). A partial file of the same spec at `result_path` is still

@@ -46,6 +46,8 @@ void save_run_state(const RunState& state, Checkpoint& c) {
   c.extra["run.drag"] = s.development_roll_drag_per_contact_uN;
   c.extra["run.speed_sum"] = s.speed_ratio_sum;
   c.extra["run.speed_count"] = s.speed_ratio_count;
+  c.extra["run.speed_nip"] = s.speed_ratio_nip;
+  c.extra["run.speed_upstream"] = s.speed_ratio_upstream;
   if (state.electric) {
     c.extra["run.electric_warm_start"] = state.electric->warm_start;
     c.extra["run.electric_potential_V"] = {state.electric->development_potential_V};
@@ -63,6 +65,11 @@ RunState load_run_state(const Checkpoint& c, bool electric) {
   s.development_roll_drag_per_contact_uN = state_at(c.extra, "run.drag");
   s.speed_ratio_sum = state_at(c.extra, "run.speed_sum");
   s.speed_ratio_count = state_at(c.extra, "run.speed_count");
+  // Absent from checkpoints written before these series existed: they restart empty.
+  if (c.extra.count("run.speed_nip")) s.speed_ratio_nip = c.extra.at("run.speed_nip");
+  if (c.extra.count("run.speed_upstream")) {
+    s.speed_ratio_upstream = c.extra.at("run.speed_upstream");
+  }
   if (electric) {
     ElectricState& e = state.electric.emplace();
     e.warm_start = state_at(c.extra, "run.electric_warm_start");

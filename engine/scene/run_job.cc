@@ -79,6 +79,18 @@ nlohmann::json run_job_with_extras(const nlohmann::json& canonical_spec,
                                    const std::string& result_path, const ProgressCallback& progress,
                                    const RunExtras& extras) {
   const JobSpec spec = parse_job_spec(canonical_spec);
+  const std::string& settle_hash = spec.run.initial_state.settle_spec_hash;
+  if (settle_hash.empty() != (extras.initial_state == nullptr)) {
+    throw Error(Code::kInvalidInput,
+                settle_hash.empty()
+                    ? std::string("an initial state was given, but the spec starts from the "
+                                  "initial fill (/run/initial_state/settle_spec_hash is \"\")")
+                    : "the spec starts from the final checkpoint of the job with spec hash " +
+                          settle_hash +
+                          ": submit it to the service with that job, or give that job's result "
+                          "(magbrush run --initial-state RESULT.h5)",
+                Where{.pointer = "/run/initial_state/settle_spec_hash"});
+  }
   const double wall0 = wall_seconds();
   NipScene scene(spec);
   Simulation& sim = scene.simulation();
@@ -105,14 +117,16 @@ nlohmann::json run_job_with_extras(const nlohmann::json& canonical_spec,
     const ElectricCoupling* potential_snapshots =
         spec.outputs.potential_snapshots ? electric.get() : nullptr;
     StatisticsObserver statistics(warmup_steps, static_cast<std::size_t>(spec.outputs.angle_bins));
+    statistics.set_nip_window(scene.bin_centres_deg(), spec.outputs.nip_half_angle_deg);
 
     double last_report = wall_seconds();
     const double loop0 = last_report;
     if (resuming) {
       resume_run(*writer.resumed_from(), scene, statistics, electric.get());
     } else {
-      if (extras.initial_state)
-        scene.start_from(*extras.initial_state, extras.perturbation_relative);
+      if (extras.initial_state) {
+        scene.start_from(*extras.initial_state, spec.run.initial_state.perturbation_relative);
+      }
       if (electric) electric->solve(sim);
       write_snapshot(writer, scene, potential_snapshots);
     }
@@ -174,7 +188,8 @@ nlohmann::json run_job_with_extras(const nlohmann::json& canonical_spec,
     nlohmann::json summary = run_summary(statistics.statistics(), f);
     if (spec.fidelity.mode == FidelityMode::kAuto) record_fidelity(spec, writer, summary);
     if (extras.statistics_out) *extras.statistics_out = statistics.statistics();
-    if (extras.final_checkpoint) {
+    write_statistics_series(writer, statistics.statistics());
+    if (spec.outputs.final_checkpoint) {
       writer.write_checkpoint(run_checkpoint(scene, statistics, electric.get()));
     }
 
@@ -190,9 +205,10 @@ nlohmann::json run_job_with_extras(const nlohmann::json& canonical_spec,
                              {"stability_warning", sim.time_step_warning()},
                              {"contact_skin_m", contact_skin_m(spec.carriers)}};
     if (extras.initial_state) {
-      engine["initial_state"] = {{"source", extras.initial_state_source},
-                                 {"time_s", extras.initial_state->time_s},
-                                 {"perturbation_relative", extras.perturbation_relative}};
+      engine["initial_state"] = {
+          {"source", extras.initial_state_source},
+          {"time_s", extras.initial_state->time_s},
+          {"perturbation_relative", spec.run.initial_state.perturbation_relative}};
     }
     writer.write_engine(engine, timings);
     if (progress) {

@@ -1,5 +1,6 @@
 #include "scene/run_observers.h"
 
+#include <array>
 #include <cmath>
 
 #include "core/error.h"
@@ -12,6 +13,12 @@ StatisticsObserver::StatisticsObserver(std::int64_t warmup_steps, std::size_t an
     : warmup_steps_(warmup_steps) {
   statistics_.speed_ratio_sum.assign(angle_bins, 0.0);
   statistics_.speed_ratio_count.assign(angle_bins, 0.0);
+}
+
+void StatisticsObserver::set_nip_window(std::vector<double> bin_centres_deg,
+                                        double half_angle_deg) {
+  bin_centres_deg_ = std::move(bin_centres_deg);
+  half_angle_deg_ = half_angle_deg;
 }
 
 void StatisticsObserver::add(const NipObservation& o, const std::vector<double>& speed) {
@@ -30,6 +37,21 @@ void StatisticsObserver::add(const NipObservation& o, const std::vector<double>&
       s.speed_ratio_count[b] += 1.0;
     }
   }
+  if (!bin_centres_deg_.empty()) {
+    double nip = 0, nip_n = 0, up = 0, up_n = 0;
+    for (std::size_t b = 0; b < bin_centres_deg_.size() && b < speed.size(); ++b) {
+      if (!std::isfinite(speed[b])) continue;  // an empty bin
+      if (std::abs(bin_centres_deg_[b]) <= half_angle_deg_) {
+        nip += speed[b];
+        nip_n += 1;
+      } else if (bin_centres_deg_[b] < -half_angle_deg_) {
+        up += speed[b];
+        up_n += 1;
+      }
+    }
+    if (nip_n > 0) s.speed_ratio_nip.push_back(nip / nip_n);
+    if (up_n > 0) s.speed_ratio_upstream.push_back(up / up_n);
+  }
 }
 
 void StatisticsObserver::restore(NipStatistics statistics) {
@@ -42,6 +64,45 @@ void StatisticsObserver::restore(NipStatistics statistics) {
                 Where{.model = "checkpoint"});
   }
   statistics_ = std::move(statistics);
+}
+
+namespace {
+
+// The series of NipStatistics by dataset name (statistics/<name>).
+template <class S>
+auto statistics_fields(S& s) {
+  return std::array{
+      std::pair{"carriers_in_nip", &s.carriers_in_nip},
+      std::pair{"shear_per_contact_uN", &s.shear_per_contact_uN},
+      std::pair{"development_roll_contacts", &s.development_roll_contacts},
+      std::pair{"development_roll_torque_N_m", &s.development_roll_torque_N_m},
+      std::pair{"development_roll_drag_per_contact_uN", &s.development_roll_drag_per_contact_uN},
+      std::pair{"speed_ratio_sum", &s.speed_ratio_sum},
+      std::pair{"speed_ratio_count", &s.speed_ratio_count},
+      std::pair{"speed_ratio_nip", &s.speed_ratio_nip},
+      std::pair{"speed_ratio_upstream", &s.speed_ratio_upstream}};
+}
+
+}  // namespace
+
+void write_statistics_series(ResultWriter& writer, const NipStatistics& statistics) {
+  H5Group g = writer.file().require_group("statistics");
+  for (const auto& [name, values] : statistics_fields(statistics)) {
+    g.write(name, *values, {values->size()});
+  }
+}
+
+NipStatistics read_statistics_series(const H5File& result) {
+  if (!result.contains("statistics")) {
+    throw Error(Code::kIo,
+                "the result " + result.file_name() +
+                    " has no statistics/ series (written by an older magbrush)",
+                Where{.model = "result"});
+  }
+  const H5Group g = result.open_group("statistics");
+  NipStatistics s;
+  for (const auto& [name, values] : statistics_fields(s)) *values = g.read_doubles(name);
+  return s;
 }
 
 void write_observation_row(ResultWriter& writer, std::int64_t step, double t,

@@ -26,6 +26,12 @@ struct NipStatistics {
   // the bin held carriers.
   std::vector<double> speed_ratio_sum;
   std::vector<double> speed_ratio_count;
+  // Per sample (when the observer knows the nip window, set_nip_window): the mean speed / v_s
+  // over the bins of the nip window that held carriers, and over those upstream of it; a
+  // sample with no such bin adds nothing. What the summary's brush_speed_ratio_* aggregate,
+  // as series for block analyses (`magbrush study`).
+  std::vector<double> speed_ratio_nip;
+  std::vector<double> speed_ratio_upstream;
 
   bool operator==(const NipStatistics&) const = default;
 };
@@ -34,6 +40,10 @@ struct NipStatistics {
 class StatisticsObserver {
  public:
   StatisticsObserver(std::int64_t warmup_steps, std::size_t angle_bins);
+  // The bins' centres (NipScene::bin_centres_deg) and the nip window's half angle, for the
+  // per-sample speed ratios (NipStatistics::speed_ratio_nip, _upstream); without it they stay
+  // empty.
+  void set_nip_window(std::vector<double> bin_centres_deg, double half_angle_deg);
 
   // Whether a row at `step` counts (step >= the warm-up's steps).
   bool collecting(std::int64_t step) const { return step >= warmup_steps_; }
@@ -47,7 +57,15 @@ class StatisticsObserver {
  private:
   std::int64_t warmup_steps_;
   NipStatistics statistics_;
+  std::vector<double> bin_centres_deg_;
+  double half_angle_deg_ = 0.0;
 };
+
+// The statistics' series as datasets statistics/<name> of the result ([n] doubles, units in
+// the names as in the summary; docs/results.md), for analyses after the run.
+void write_statistics_series(ResultWriter& writer, const NipStatistics& statistics);
+// Reads them back (kIo when the result has none: written before they existed).
+NipStatistics read_statistics_series(const H5File& result);
 
 // Appends one row of the observables (observables/... of the result): carriers_in_nip,
 // shear_per_contact (uN), development_roll_contacts, development_roll_torque (N m).

@@ -1,5 +1,6 @@
-// `magbrush run SPEC.json -o RESULT.h5`: one job, locally, with a progress bar; prints the
-// summary as one JSON object on stdout.
+// `magbrush run SPEC.json -o RESULT.h5 [--initial-state SETTLED.h5]`: one job, locally, with a
+// progress bar; prints the summary as one JSON object on stdout. A spec that starts from
+// another job's final state (/run/initial_state) needs that job's result (--initial-state).
 #include <unistd.h>
 
 #include <chrono>
@@ -17,7 +18,8 @@ namespace {
 struct RunOptions {
   std::string spec_path;
   std::string output = "result.h5";
-  int threads = 0;  // 0: as the spec says
+  int threads = 0;            // 0: as the spec says
+  std::string initial_state;  // the result of the job /run/initial_state names
 };
 
 void print_progress(const JobProgress& p, bool terminal, double elapsed_s) {
@@ -46,11 +48,15 @@ void run(const RunOptions& o) {
   const nlohmann::json canonical = canonical_job_spec(spec);
   const bool terminal = isatty(fileno(stderr));
   const auto start = std::chrono::steady_clock::now();
-  const nlohmann::json summary = run_job(canonical, o.output, [&](const JobProgress& p) {
+  const ProgressCallback progress = [&](const JobProgress& p) {
     print_progress(p, terminal,
                    std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
     return true;
-  });
+  };
+  const nlohmann::json summary =
+      o.initial_state.empty()
+          ? run_job(canonical, o.output, progress)
+          : run_job_from_state(canonical, o.output, progress, o.initial_state, "");
   if (terminal) std::fprintf(stderr, "\n");
   std::cout << dump_json(summary) << std::endl;
 }
@@ -62,6 +68,9 @@ const CommandRegistrar kRun("run", [](CLI::App& app) {
   c->add_option("-o,--output", opts->output, "result file (HDF5)");
   c->add_option("--threads", opts->threads, "OpenMP threads (overrides /run/threads)")
       ->check(CLI::Range(1, 256));
+  c->add_option("--initial-state", opts->initial_state,
+                "result of the job whose final state the spec starts from "
+                "(/run/initial_state/settle_spec_hash)");
   c->callback([opts] { run(*opts); });
 });
 
