@@ -74,6 +74,12 @@ CREATE TABLE workers (
   jobs_claimed INTEGER NOT NULL DEFAULT 0
 );
 )sql",
+    // 2: a job that starts from another job's final checkpoint (/run/initial_state) names that
+    // job's spec hash; it is claimable once a job with that hash succeeded.
+    R"sql(
+ALTER TABLE jobs ADD COLUMN needs_hash TEXT;
+CREATE INDEX jobs_by_need ON jobs(needs_hash, state) WHERE needs_hash IS NOT NULL;
+)sql",
 };
 constexpr int kSchemaVersion = int(sizeof kMigrations / sizeof kMigrations[0]);
 
@@ -86,6 +92,13 @@ const char* const kJobColumns =
 std::string lower(std::string s) {
   for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
   return s;
+}
+
+// The spec hash of the job whose final state `spec` starts from (/run/initial_state), or "".
+std::string needed_hash(const json& spec) {
+  const json::json_pointer p("/run/initial_state/settle_spec_hash");
+  if (!spec.is_object() || !spec.contains(p) || !spec.at(p).is_string()) return "";
+  return spec.at(p).get<std::string>();
 }
 
 bool valid_metric_name(const std::string& name) {
@@ -359,7 +372,7 @@ SubmitOutcome Queue::insert_job(const json& spec, const std::string& hash, const
   Stmt& ins = db_->cached(
       "INSERT INTO jobs (sweep_id, sweep_index, state, spec, spec_hash, params, rerun, "
       "max_attempts, result_path, summary, cache_source_job, cache_note, progress, created_at_s, "
-      "finished_at_s) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+      "finished_at_s, needs_hash) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
   if (sweep_id) {
     ins.bind(1, sweep_id);
   } else {
@@ -378,6 +391,12 @@ SubmitOutcome Queue::insert_job(const json& spec, const std::string& hash, const
   } else {
     ins.bind_null(15);
   }
+  const std::string needs = needed_hash(spec);
+  if (needs.empty()) {
+    ins.bind_null(16);
+  } else {
+    ins.bind(16, needs);
+  }
   ins.run();
   out.job_id = db_->last_insert_rowid();
   if (out.cache_hit)
@@ -385,11 +404,34 @@ SubmitOutcome Queue::insert_job(const json& spec, const std::string& hash, const
   return out;
 }
 
+// Fails the queued jobs whose initial state will never exist: no job with the spec hash they
+// need is queued, running or succeeded (it failed, was cancelled, or was never submitted).
+// Caller holds the mutex and a transaction.
+int Queue::fail_orphaned_dependents() {
+  Stmt& u = db_->cached(
+      "UPDATE jobs SET state = 3, error_code = 'initial_state_failed', error_message = "
+      "'its initial state, the final checkpoint of the job with spec hash ' || needs_hash || "
+      "', will not exist: ' || COALESCE((SELECT 'job ' || d.id || CASE d.state WHEN 3 THEN "
+      "' failed: ' ELSE ' was cancelled: ' END || COALESCE(d.error_message, '') FROM jobs AS d "
+      "WHERE d.spec_hash = jobs.needs_hash ORDER BY d.id DESC LIMIT 1), 'no job with that spec "
+      "hash was submitted'), finished_at_s = ?1 WHERE needs_hash IS NOT NULL AND state = 0 AND "
+      "NOT EXISTS (SELECT 1 FROM jobs AS d WHERE d.spec_hash = jobs.needs_hash AND d.state IN "
+      "(0, 1, 2))");
+  u.bind(1, now()).run();
+  return db_->changes();
+}
+
 SubmitOutcome Queue::submit_job(const json& canonical_spec, bool rerun) {
   std::lock_guard lock(mutex_);
   Transaction t(*db_);
   SubmitOutcome out =
       insert_job(canonical_spec, spec_hash(canonical_spec), json::object(), 0, 0, rerun);
+  if (fail_orphaned_dependents() > 0) {
+    Stmt& st = db_->cached("SELECT state FROM jobs WHERE id = ?");
+    st.bind(1, out.job_id);
+    if (st.step()) out.state = JobState(st.int64(0));
+    st.reset();
+  }
   t.commit();
   return out;
 }
@@ -423,6 +465,14 @@ std::int64_t Queue::submit_sweep(const SweepSpec& sweep, const json& sweep_spec,
     SubmitOutcome o = insert_job(jobs[i].spec, spec_hash(jobs[i].spec), jobs[i].params, sweep_id,
                                  std::int64_t(i), rerun);
     if (outcomes) outcomes->push_back(std::move(o));
+  }
+  if (fail_orphaned_dependents() > 0 && outcomes) {
+    for (SubmitOutcome& o : *outcomes) {
+      Stmt& st = db_->cached("SELECT state FROM jobs WHERE id = ?");
+      st.bind(1, o.job_id);
+      if (st.step()) o.state = JobState(st.int64(0));
+      st.reset();
+    }
   }
   t.commit();
   return sweep_id;
@@ -581,6 +631,7 @@ int Queue::expire_leases() {
   std::lock_guard lock(mutex_);
   Transaction t(*db_);
   const int n = end_leases(nullptr, "expired");
+  if (n > 0) fail_orphaned_dependents();
   t.commit();
   return n;
 }
@@ -589,6 +640,7 @@ int Queue::release_owner(const std::string& owner) {
   std::lock_guard lock(mutex_);
   Transaction t(*db_);
   const int n = end_leases(&owner, "ended: the worker process died");
+  if (n > 0) fail_orphaned_dependents();
   t.commit();
   return n;
 }
@@ -596,14 +648,17 @@ int Queue::release_owner(const std::string& owner) {
 std::optional<Lease> Queue::claim(const std::string& owner) {
   std::lock_guard lock(mutex_);
   Transaction t(*db_);
-  end_leases(nullptr, "expired");
+  if (end_leases(nullptr, "expired") > 0) fail_orphaned_dependents();
   touch_worker(owner, false);
   // Oldest queued job, skipping one whose twin (same hash) is running: it will reuse that
-  // result. A rerun never waits.
+  // result. A rerun never waits. A job that needs another's final state waits until a job
+  // with that hash succeeded; the lease names that job.
   Stmt& s = db_->cached(
-      "SELECT id, spec, attempts FROM jobs AS j WHERE state = 0 AND (rerun = 1 OR NOT EXISTS "
-      "(SELECT 1 FROM jobs AS r WHERE r.spec_hash = j.spec_hash AND r.state = 1)) "
-      "ORDER BY id LIMIT 1");
+      "SELECT id, spec, attempts, (SELECT d.id FROM jobs AS d WHERE d.spec_hash = j.needs_hash "
+      "AND d.state = 2 ORDER BY d.id LIMIT 1) FROM jobs AS j WHERE state = 0 AND (rerun = 1 OR "
+      "NOT EXISTS (SELECT 1 FROM jobs AS r WHERE r.spec_hash = j.spec_hash AND r.state = 1)) "
+      "AND (j.needs_hash IS NULL OR EXISTS (SELECT 1 FROM jobs AS d WHERE d.spec_hash = "
+      "j.needs_hash AND d.state = 2)) ORDER BY id LIMIT 1");
   if (!s.step()) {
     s.reset();
     t.commit();
@@ -613,6 +668,7 @@ std::optional<Lease> Queue::claim(const std::string& owner) {
   lease.job_id = s.int64(0);
   lease.spec = parse_or_null(s.text(1));
   lease.attempt = int(s.int64(2)) + 1;
+  lease.initial_state_job = s.is_null(3) ? 0 : s.int64(3);
   s.reset();
   lease.token = random_token();
   const double t_now = now();
@@ -740,6 +796,7 @@ bool Queue::fail(const std::string& token, const std::string& code, const std::s
   const JobState state = code == "cancelled" ? JobState::kCancelled : JobState::kFailed;
   u.bind(1, token).bind(2, int(state)).bind(3, code).bind(4, message).bind(5, now()).run();
   const bool ok = db_->changes() == 1;
+  if (ok) fail_orphaned_dependents();
   t.commit();
   return ok;
 }
@@ -761,6 +818,7 @@ std::optional<JobState> Queue::cancel_job(std::int64_t id) {
         "it ran', finished_at_s = ?2 WHERE id = ?1");
     u.bind(1, id).bind(2, now()).run();
     state = JobState::kCancelled;
+    fail_orphaned_dependents();
   } else if (state == JobState::kRunning) {
     Stmt& u = db_->cached("UPDATE jobs SET cancel_requested = 1 WHERE id = ?");
     u.bind(1, id).run();
@@ -784,6 +842,7 @@ std::optional<std::int64_t> Queue::cancel_sweep(std::int64_t id) {
       "before the job ran', finished_at_s = ?2 WHERE sweep_id = ?1 AND state = 0");
   q.bind(1, id).bind(2, now()).run();
   std::int64_t n = db_->changes();
+  fail_orphaned_dependents();
   Stmt& r = db_->cached("UPDATE jobs SET cancel_requested = 1 WHERE sweep_id = ? AND state = 1");
   r.bind(1, id).run();
   n += db_->changes();

@@ -25,6 +25,13 @@
 // expires (worker died or hung) puts the job back in the queue, or fails it after
 // max_attempts claims. A job whose spec hash is running elsewhere waits for that run and then
 // reuses its result (unless it asked for a rerun).
+//
+// Dependencies: a job whose spec starts from another job's final checkpoint
+// (/run/initial_state/settle_spec_hash, column needs_hash) is not claimable until a job with
+// that spec hash succeeded; its lease names that job (Lease::initial_state_job), whose result
+// the worker fetches. When no job with that hash is queued, running or succeeded any more (it
+// failed or was cancelled, or none was submitted), the waiting jobs fail with code
+// "initial_state_failed" and that job's error in their message.
 #pragma once
 
 #include <cstdint>
@@ -115,6 +122,7 @@ struct Lease {
   nlohmann::json spec;
   int attempt = 0;
   double expires_at_s = 0.0;
+  std::int64_t initial_state_job = 0;  // the succeeded job whose final state it starts from
 };
 
 enum class HeartbeatReply { kContinue, kCancel, kLost };
@@ -212,6 +220,7 @@ class Queue {
                           const nlohmann::json& summary);
   void ensure_summary_column(const std::string& name);
   int end_leases(const std::string* owner, const std::string& why);
+  int fail_orphaned_dependents();
   void touch_worker(const std::string& owner, bool claimed);
 
   QueueOptions options_;

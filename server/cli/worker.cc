@@ -43,6 +43,7 @@ const CommandRegistrar reg("worker", [](CLI::App& app) {
     options.server_url = client->server_url();
     options.token = client->bearer_token();
     options.run = run_job;
+    options.run_from_state = run_job_from_state;
     options.stop = &g_stop;
     const int n = run_worker(options);
     std::fprintf(stderr, "worker: %d job(s) done\n", n);

@@ -40,13 +40,12 @@ void add_lease_routes(std::vector<Route>& r, Queue* q, const ApiOptions* o) {
       res.status = 204;
       return;
     }
-    send_json(res, 200,
-              {{"job_id", lease->job_id},
-               {"lease", lease->token},
-               {"attempt", lease->attempt},
-               {"spec", lease->spec},
-               {"lease_s", o->lease_s},
-               {"heartbeat_s", o->heartbeat_s}});
+    json reply = {{"job_id", lease->job_id},   {"lease", lease->token},
+                  {"attempt", lease->attempt}, {"spec", lease->spec},
+                  {"lease_s", o->lease_s},     {"heartbeat_s", o->heartbeat_s}};
+    // A job that starts from another's final state: the job whose result holds it.
+    if (lease->initial_state_job != 0) reply["initial_state_job"] = lease->initial_state_job;
+    send_json(res, 200, reply);
   });
   add("POST", "/leases/{lease}/heartbeat", [q, o](const auto& req, auto& res) {
     const std::string token = req.matches[1];

@@ -142,18 +142,41 @@ int run_worker(const WorkerOptions& opts) {
     const std::string sidecar = (work_dir / (stem + ".xdmf")).string();  // the run's XDMF file
     std::fprintf(stderr, "worker %s: job %lld (attempt %d)\n", o.name.c_str(), (long long)job_id,
                  attempt);
+    const std::int64_t state_job =
+        lease.contains("initial_state_job") && lease["initial_state_job"].is_number_integer()
+            ? lease["initial_state_job"].get<std::int64_t>()
+            : 0;
+    const std::string state_file = (work_dir / (stem + "-initial-state.h5")).string();
     RunState st;
     std::thread beat(heartbeat_loop, std::cref(o), token, heartbeat_s, std::ref(st));
     json summary;
     std::string fail_code, fail_message;
     try {
-      summary = o.run(lease.at("spec"), result, [&](const JobProgress& p) {
+      const ProgressCallback progress = [&](const JobProgress& p) {
         {
           std::lock_guard lock(st.mutex);
           st.progress = p;
         }
         return !(st.cancel || st.lost || stopping(o));
-      });
+      };
+      if (state_job != 0) {
+        // The final state of the job this one starts from: its result, over HTTP.
+        const std::string path = "/jobs/" + std::to_string(state_job) + "/result";
+        int status = 0;
+        with_retry(o, [&] {
+          status = client.download(path, state_file);
+          return HttpReply{status, ""};
+        });
+        if (status != 200) {
+          throw Error(Code::kIo, "fetching the initial state: GET " + path + ": HTTP " +
+                                     std::to_string(status));
+        }
+        if (!o.run_from_state) throw Error(Code::kInternal, "worker has no state job runner");
+        summary = o.run_from_state(lease.at("spec"), result, progress, state_file,
+                                   "job " + std::to_string(state_job));
+      } else {
+        summary = o.run(lease.at("spec"), result, progress);
+      }
     } catch (const Error& e) {
       fail_code = code_name(e.code());
       fail_message = e.what();
@@ -211,6 +234,7 @@ int run_worker(const WorkerOptions& opts) {
     std::error_code ec;
     std::filesystem::remove(result, ec);
     std::filesystem::remove(sidecar, ec);
+    std::filesystem::remove(state_file, ec);
     ++done;
   }
   return done;

@@ -5,7 +5,9 @@
 // Robust to a server restart: transport failures are retried with back-off (a run in
 // progress keeps running); a lease the server no longer knows (409) stops the run and drops
 // its result. A job's failure (Error from run_job) is reported with its code and message;
-// a cancel arrives in a heartbeat reply and stops the run at its next progress call.
+// a cancel arrives in a heartbeat reply and stops the run at its next progress call. A job
+// whose lease names an initial_state_job runs from that job's result, fetched with
+// GET /jobs/{id}/result into the work directory (no shared file system needed).
 #pragma once
 
 #include <atomic>
@@ -21,6 +23,12 @@ using JobRunner =
     std::function<nlohmann::json(const nlohmann::json& canonical_spec,
                                  const std::string& result_path, const ProgressCallback& progress)>;
 
+// Runs a job that starts from another job's final state (/run/initial_state): `state_result`
+// is that job's result, fetched from the server; `source` names it for the record.
+using StateJobRunner = std::function<nlohmann::json(
+    const nlohmann::json& canonical_spec, const std::string& result_path,
+    const ProgressCallback& progress, const std::string& state_result, const std::string& source)>;
+
 struct WorkerOptions {
   std::string server_url;
   std::string token;
@@ -30,6 +38,7 @@ struct WorkerOptions {
   double give_up_s = 600.0;           // stop when the server has been unreachable this long
   std::string work_dir;               // where results are written before upload; empty: $TMPDIR
   JobRunner run;                      // run_job in production
+  StateJobRunner run_from_state;      // run_job_from_state in production
   std::atomic<bool>* stop = nullptr;  // set from a signal handler: finish nothing more
 };
 

@@ -89,6 +89,61 @@ TEST(Queue, ClaimsOldestFirstAndNeverTheSameJobTwice) {
   EXPECT_EQ(q.job(2)->attempts, 1);
 }
 
+// A job that starts from another's final state (/run/initial_state/settle_spec_hash).
+json dependent_spec(int seed, const std::string& settle_hash) {
+  return json{{"run", {{"seed", seed}, {"initial_state", {{"settle_spec_hash", settle_hash}}}}}};
+}
+
+TEST(Queue, JobWithAnInitialStateWaitsUntilTheJobThatProducesItSucceeded) {
+  ManualClock clock;
+  Queue q(":memory:", options(clock));
+  const std::string settle_hash = spec_hash(spec(1));
+  q.submit_job(spec(1), false);
+  q.submit_job(dependent_spec(2, settle_hash), false);
+  q.submit_job(spec(3), false);
+  const auto settle = q.claim("w1");
+  ASSERT_TRUE(settle);
+  EXPECT_EQ(settle->job_id, 1);
+  EXPECT_EQ(settle->initial_state_job, 0);
+  const auto other = q.claim("w2");  // job 2 waits: the next runnable one is job 3
+  ASSERT_TRUE(other);
+  EXPECT_EQ(other->job_id, 3);
+  EXPECT_FALSE(q.claim("w3").has_value());
+  EXPECT_EQ(q.job(2)->state, JobState::kQueued);
+  ASSERT_TRUE(q.complete(settle->token, "results/1.h5", json::object()));
+  const auto dependent = q.claim("w3");
+  ASSERT_TRUE(dependent);
+  EXPECT_EQ(dependent->job_id, 2);
+  EXPECT_EQ(dependent->initial_state_job, 1);  // whose result the worker fetches
+}
+
+TEST(Queue, JobWithAnInitialStateFailsWithTheReasonWhenItsProducerFails) {
+  ManualClock clock;
+  Queue q(":memory:", options(clock));
+  q.submit_job(spec(1), false);
+  q.submit_job(dependent_spec(2, spec_hash(spec(1))), false);
+  const auto settle = q.claim("w1");
+  ASSERT_TRUE(settle);
+  ASSERT_TRUE(q.fail(settle->token, "non_finite", "non_finite at step 7: position"));
+  const JobRecord j = *q.job(2);
+  EXPECT_EQ(j.state, JobState::kFailed);
+  EXPECT_EQ(j.error_code, "initial_state_failed");
+  EXPECT_NE(j.error_message.find("job 1 failed: non_finite at step 7: position"), std::string::npos)
+      << j.error_message;
+  EXPECT_FALSE(q.claim("w2").has_value());
+}
+
+TEST(Queue, JobNamingAnInitialStateNoJobProducesFailsAtOnce) {
+  ManualClock clock;
+  Queue q(":memory:", options(clock));
+  const SubmitOutcome out = q.submit_job(dependent_spec(2, std::string(64, 'a')), false);
+  EXPECT_EQ(out.state, JobState::kFailed);
+  const JobRecord j = *q.job(out.job_id);
+  EXPECT_EQ(j.state, JobState::kFailed);
+  EXPECT_EQ(j.error_code, "initial_state_failed");
+  EXPECT_NE(j.error_message.find("no job with that spec hash was submitted"), std::string::npos);
+}
+
 TEST(Queue, ExpiredLeaseRequeuesThenFailsAfterMaxAttempts) {
   ManualClock clock;
   Queue q(":memory:", options(clock, 2));
