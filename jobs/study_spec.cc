@@ -11,6 +11,7 @@
 #include "core/number_text.h"
 #include "jobs/job_spec.h"
 #include "jobs/json_input.h"
+#include "jobs/spec_hash.h"
 
 namespace magbrush {
 namespace {
@@ -468,6 +469,26 @@ StudySpec parse_study_spec(const json& j, const std::string& base_dir) {
   return s;
 }
 
+namespace {
+
+// The method whose settle job a run with `method` starts from: that of the first run of the
+// study (reference, convergence checks, variants) on the same scene (scene_key), or `method`
+// itself when there is none yet (a study being parsed).
+const json& settle_method(const StudySpec& study, const json& method) {
+  const std::string key = scene_key(study, method);
+  if (!study.reference.method.is_null() && scene_key(study, study.reference.method) == key) {
+    return study.reference.method;
+  }
+  for (const auto* list : {&study.convergence, &study.variants}) {
+    for (const StudyRun& r : *list) {
+      if (scene_key(study, r.method) == key) return r.method;
+    }
+  }
+  return method;
+}
+
+}  // namespace
+
 nlohmann::json study_job_spec(const StudySpec& study, const json& method, std::int64_t seed,
                               int threads) {
   json job = study.base;
@@ -478,6 +499,9 @@ nlohmann::json study_job_spec(const StudySpec& study, const json& method, std::i
   run["seed"] = seed;
   run["stability_check"] = "monitor";
   if (threads > 0) run["threads"] = threads;
+  run["initial_state"] = {{"settle_spec_hash", spec_hash(canonical_job_spec(study_settle_spec(
+                                                   study, settle_method(study, method), threads)))},
+                          {"perturbation_relative", study.perturbation_relative}};
   json& out = job["outputs"];
   out["field_map"]["enabled"] = false;
   out["snapshot_interval_s"] = study.window_s;
@@ -497,7 +521,116 @@ nlohmann::json study_settle_spec(const StudySpec& study, const json& method, int
   job["outputs"]["field_map"]["enabled"] = false;
   job["outputs"]["snapshot_interval_s"] = study.settle_s;
   job["outputs"]["checkpoint_interval_s"] = study.settle_s;
+  job["outputs"]["final_checkpoint"] = true;
   return job;
+}
+
+std::vector<StudyJob> study_jobs(const StudySpec& study, int threads) {
+  std::vector<const StudyRun*> runs{&study.reference};
+  for (const auto& r : study.convergence) runs.push_back(&r);
+  for (const auto& r : study.variants) runs.push_back(&r);
+  std::vector<StudyJob> jobs;
+  std::set<std::string> scenes;
+  for (const StudyRun* run : runs) {
+    const std::string key = scene_key(study, run->method);
+    if (!scenes.insert(key).second) continue;
+    StudyJob j;
+    j.scene = key;
+    j.spec = canonical_job_spec(study_settle_spec(study, run->method, threads));
+    j.spec_hash = spec_hash(j.spec);
+    jobs.push_back(std::move(j));
+  }
+  for (const StudyRun* run : runs) {
+    const std::size_t seeds = run == &study.reference
+                                  ? study.seeds.size()
+                                  : static_cast<std::size_t>(study.variant_seeds);
+    for (std::size_t k = 0; k < seeds; ++k) {
+      StudyJob j;
+      j.run = run;
+      j.scene = scene_key(study, run->method);
+      j.seed = study.seeds[k];
+      j.spec = canonical_job_spec(study_job_spec(study, run->method, j.seed, threads));
+      j.spec_hash = spec_hash(j.spec);
+      jobs.push_back(std::move(j));
+    }
+  }
+  return jobs;
+}
+
+}  // namespace magbrush
+
+namespace magbrush {
+namespace {
+
+// The leaves (through objects; arrays as a whole) in which `spec` differs from `base`.
+void differing_fields(const json& base, const json& spec, const std::string& at,
+                      std::set<std::string>& out) {
+  if (base.is_object() && spec.is_object()) {
+    for (const auto& [key, v] : spec.items()) {
+      const std::string p = (json::json_pointer(at.empty() ? "" : at) / key).to_string();
+      if (base.contains(key)) {
+        differing_fields(base[key], v, p, out);
+      } else {
+        out.insert(p);
+      }
+    }
+    return;
+  }
+  if (base != spec) out.insert(at);
+}
+
+}  // namespace
+
+nlohmann::json study_sweep_spec(const StudySpec& study, const json& study_spec, int threads) {
+  const std::vector<StudyJob> jobs = study_jobs(study, threads);
+  std::set<std::string> fields;
+  for (const StudyJob& j : jobs) differing_fields(jobs.front().spec, j.spec, "", fields);
+  json axes = json::array();
+  for (const std::string& p : fields) {
+    json values = json::array();
+    for (const StudyJob& j : jobs) values.push_back(j.spec.at(json::json_pointer(p)));
+    axes.push_back({{"pointer", p}, {"values", values}});
+  }
+  json inline_spec = study_spec;
+  inline_spec["base"] = study.base;
+  const std::string description = study_spec.is_object() && study_spec.contains("description") &&
+                                          study_spec["description"].is_string()
+                                      ? study_spec["description"].get<std::string>()
+                                      : "";
+  return {
+      {"name", "method study of " + study.base_source},
+      {"description", description},
+      {"mode", "zip"},
+      {"base", jobs.front().spec},
+      {"axes", axes},
+      {"study", {{"spec", inline_spec}, {"threads", threads}, {"base_source", study.base_source}}}};
+}
+
+std::shared_ptr<const SweepStudy> sweep_study(const json& field) {
+  if (!field.is_object() || !field.contains("spec") || !field.contains("threads") ||
+      !field["threads"].is_number_integer() || field["threads"].get<std::int64_t>() < 0 ||
+      field["threads"].get<std::int64_t>() > 1024 ||
+      (field.contains("base_source") && !field["base_source"].is_string())) {
+    invalid("/study",
+            "study must be {\"spec\": a study spec with its base inline, \"threads\": 0..1024, "
+            "\"base_source\": text}, got " +
+                shown(field));
+  }
+  auto out = std::make_shared<SweepStudy>();
+  if (!field["spec"].is_object() || !field["spec"].contains("base") ||
+      !field["spec"]["base"].is_object()) {
+    invalid("/study/spec/base", "the study spec's base must be inline (a job spec object)");
+  }
+  try {
+    out->study = parse_study_spec(field["spec"], "");
+  } catch (const Error& e) {
+    if (e.code() != Code::kInvalidInput) throw;
+    invalid("/study/spec" + e.where().pointer, e.message());
+  }
+  out->study.base_source = field.value("base_source", std::string("inline"));
+  out->threads = field["threads"].get<int>();
+  out->jobs = study_jobs(out->study, out->threads);
+  return out;
 }
 
 }  // namespace magbrush

@@ -43,6 +43,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -85,13 +86,44 @@ StudySpec parse_study_spec(const nlohmann::json& spec, const std::string& base_d
 // The job spec of one run of the study (not canonical): the base with the run's method,
 // duration settle + reequilibrate + window, warm-up settle + reequilibrate, the seed, the
 // threads (0: the base's), /run/stability_check "monitor" (variants may go past the
-// estimate: the run-time monitor stops them), no field map and one snapshot per window.
+// estimate: the run-time monitor stops them), no field map and one snapshot per window, and
+// /run/initial_state: the final checkpoint of its scene's settle job (study_settle_spec with
+// the same method and threads, named by its spec hash), perturbed by perturbation_relative.
 nlohmann::json study_job_spec(const StudySpec& study, const nlohmann::json& method,
                               std::int64_t seed, int threads);
 
 // The job spec that settles a scene: the base with `method` at the base's own time step,
-// for settle_s.
+// for settle_s, with /outputs/final_checkpoint (the state the runs start from).
 nlohmann::json study_settle_spec(const StudySpec& study, const nlohmann::json& method, int threads);
+
+// Every job of a study, in the order the local study runs them and the service's sweep holds
+// them: one settle job per scene (scene_key), then the reference's seeds, each convergence
+// check and each variant with the first variant_seeds seeds.
+struct StudyJob {
+  const StudyRun* run = nullptr;  // nullptr for a settle job
+  std::string scene;              // scene_key of the run (or of the settle)
+  std::int64_t seed = 0;          // 0 for a settle job
+  nlohmann::json spec;            // canonical
+  std::string spec_hash;
+};
+std::vector<StudyJob> study_jobs(const StudySpec& study, int threads);
+
+// A study submitted to the service (`magbrush study --submit`): its jobs as one sweep
+// (jobs/sweep.h) in "zip" mode: the first job's canonical spec as the base, one axis per field
+// in which the jobs differ, and "study": {"spec": the study spec with its base inlined,
+// "threads": T (0: the base's), "base_source": where the base came from}, from which the
+// service and `magbrush study --collect` rebuild the study and know each job's role.
+nlohmann::json study_sweep_spec(const StudySpec& study, const nlohmann::json& study_spec,
+                                int threads);
+
+// The study of a sweep's "study" field, with its jobs (in the sweep's order). Throws
+// Error(kInvalidInput) pointing below /study when it is not one.
+struct SweepStudy {
+  StudySpec study;
+  int threads = 0;
+  std::vector<StudyJob> jobs;  // point into `study`: a SweepStudy is not copied or moved
+};
+std::shared_ptr<const SweepStudy> sweep_study(const nlohmann::json& study_field);
 
 // Runs with equal keys start from the same settled state: the method's scene keys
 // (supply_layer_thickness_m, sector_half_width_deg) that differ from the reference's, as text

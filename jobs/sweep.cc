@@ -115,8 +115,10 @@ bool is_prefix_pointer(const std::string& prefix, const std::string& pointer) {
 SweepSpec parse_sweep_spec(const json& spec, std::size_t max_jobs) {
   if (!spec.is_object())
     fail("", std::string("a sweep spec must be an object, got ") + type_name(spec));
-  reject_unknown_keys(spec, {"$schema", "name", "description", "base", "mode", "axes"}, "");
+  reject_unknown_keys(spec, {"$schema", "name", "description", "base", "mode", "axes", "study"},
+                      "");
   SweepSpec sweep;
+  if (spec.contains("study")) sweep.study = spec["study"];
   if (spec.contains("$schema")) require_string(spec, "$schema", "");
   if (spec.contains("name")) sweep.name = require_string(spec, "name", "");
   if (spec.contains("description")) sweep.description = require_string(spec, "description", "");

@@ -44,6 +44,8 @@ struct SweepSpec {
   nlohmann::json base = nlohmann::json::object();
   SweepMode mode = SweepMode::kGrid;
   std::vector<SweepAxis> axes;
+  // A method study's sweep (jobs/study_spec.h, study_sweep_spec): its "study" field, or null.
+  nlohmann::json study;
 };
 
 // A sweep with more jobs than allowed. An Error (kInvalidInput) of its own type so the server

@@ -1,4 +1,6 @@
 // Routes of sweeps: submit, list, show, cancel, and the summary table of a sweep (JSON or CSV).
+#include "jobs/spec_hash.h"
+#include "jobs/study_spec.h"
 #include "server/http/route.h"
 
 namespace magbrush::http {
@@ -36,6 +38,28 @@ std::string csv_field(const json& v) {
   return out + "\"";
 }
 
+// A method study's sweep (jobs/study_spec.h): its jobs must be the study's, in order, so that
+// the study page and `magbrush study --collect` know each job's role.
+void check_study_sweep(const SweepSpec& sweep, const std::vector<SweepJob>& jobs) {
+  const std::shared_ptr<const SweepStudy> study = sweep_study(sweep.study);
+  if (study->jobs.size() != jobs.size()) {
+    throw HttpError(422, "invalid_spec",
+                    "the study has " + std::to_string(study->jobs.size()) +
+                        " jobs, the sweep's axes give " + std::to_string(jobs.size()),
+                    "/study");
+  }
+  for (std::size_t k = 0; k < jobs.size(); ++k) {
+    if (spec_hash(jobs[k].spec) != study->jobs[k].spec_hash) {
+      throw HttpError(422, "invalid_spec",
+                      "job " + std::to_string(k) + " of the sweep is not the study's job " +
+                          std::to_string(k) +
+                          " (its spec hash differs; submit studies with magbrush study --submit "
+                          "of the same magbrush version)",
+                      "/study");
+    }
+  }
+}
+
 }  // namespace
 
 void add_sweep_routes(std::vector<Route>& r, Queue* q, const ApiOptions* o) {
@@ -48,6 +72,7 @@ void add_sweep_routes(std::vector<Route>& r, Queue* q, const ApiOptions* o) {
     const bool rerun = query_flag(req, "rerun");
     const SweepSpec sweep = parse_sweep_spec(spec, o->max_sweep_jobs);
     const std::vector<SweepJob> jobs = expand_sweep(sweep, o->validate);
+    if (!sweep.study.is_null()) check_study_sweep(sweep, jobs);
     std::vector<SubmitOutcome> outcomes;
     const std::int64_t id = q->submit_sweep(sweep, spec, jobs, rerun, &outcomes);
     json list = json::array();

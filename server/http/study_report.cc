@@ -1,4 +1,4 @@
-#include "server/cli/study_report.h"
+#include "server/http/study_report.h"
 
 #include <algorithm>
 #include <cmath>
@@ -26,8 +26,8 @@ const std::vector<double>* series_of(const StudyRunResult& r, const std::string&
   if (metric == "development_roll_drag_per_contact_uN") {
     return &s.development_roll_drag_per_contact_uN;
   }
-  if (metric == "brush_speed_ratio_nip") return &r.speed_ratio_nip;
-  if (metric == "brush_speed_ratio_upstream") return &r.speed_ratio_upstream;
+  if (metric == "brush_speed_ratio_nip") return &s.speed_ratio_nip;
+  if (metric == "brush_speed_ratio_upstream") return &s.speed_ratio_upstream;
   return nullptr;
 }
 
@@ -204,12 +204,6 @@ std::string outcome_text(const StudyEntry& e) {
          (f.error_step >= 0 ? " at step " + std::to_string(f.error_step) : "");
 }
 
-void write_file(const std::string& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary);
-  out << text;
-  if (!out) throw Error(Code::kIo, "cannot write '" + path + "'");
-}
-
 }  // namespace
 
 void analyse(StudyResults& res) {
@@ -282,7 +276,7 @@ void analyse(StudyResults& res) {
   res.recommendation = why.str();
 }
 
-void write_study_csv(const StudyResults& res, const std::string& path) {
+std::string study_csv_text(const StudyResults& res) {
   std::ostringstream out;
   out << "name,kind,changes,seeds,outcome,failed_code,failed_check,failed_step,failed_message,"
          "threads,dt_s,wall_s,wall_s_per_simulated_ms,particle_steps_per_s,"
@@ -319,10 +313,10 @@ void write_study_csv(const StudyResults& res, const std::string& path) {
     }
     out << "\n";
   }
-  write_file(path, out.str());
+  return out.str();
 }
 
-void write_noise_csv(const StudyResults& res, const std::string& path) {
+std::string noise_csv_text(const StudyResults& res) {
   std::ostringstream out;
   out << "metric,seed,block_samples,block_length_s,blocks,stderr,stderr_uncertainty,plateau\n";
   for (const MetricNoise& n : res.noise) {
@@ -339,7 +333,7 @@ void write_noise_csv(const StudyResults& res, const std::string& path) {
       }
     }
   }
-  write_file(path, out.str());
+  return out.str();
 }
 
 void write_study_chart(const StudyResults& res, const std::string& path) {
@@ -388,7 +382,7 @@ void write_study_chart(const StudyResults& res, const std::string& path) {
   render_scatter_chart(c, path);
 }
 
-void write_study_report(const StudyResults& res, const std::string& path) {
+std::string study_report_text(const StudyResults& res) {
   const StudySpec& s = *res.study;
   std::ostringstream o;
   o << "# Method study\n\n";
@@ -514,7 +508,7 @@ void write_study_report(const StudyResults& res, const std::string& path) {
   o << "The noise line of `study.svg` (" << num(res.noise_line_percent, 3)
     << " %) is the median over the compared metrics of the smallest deviation a one-seed "
        "variant can tell from noise; deviations below it are not errors.\n";
-  write_file(path, o.str());
+  return o.str();
 }
 
 }  // namespace magbrush

@@ -1,4 +1,5 @@
-// The method study's arithmetic and outputs (`magbrush study`, server/cli/study.cc).
+// The method study's arithmetic and outputs (`magbrush study`, server/cli/study.cc; the
+// service's studies, study_outputs.h).
 //
 // Noise. For each metric with a time series (the summary's block-averaged statistics), each
 // run's standard error is the plateau of its standard error against block length
@@ -49,10 +50,9 @@ struct StudyRunResult {
   std::int64_t seed = 0;
   bool ok = false;
   nlohmann::json summary;
+  // The series of the run's result (statistics/, read_statistics_series); the brush speed
+  // ratios' per-row series are speed_ratio_nip and speed_ratio_upstream.
   NipStatistics statistics;
-  // Per statistics row: the mean brush speed / v_s over the bins in the nip window, and over
-  // the bins upstream of it (the summary's brush_speed_ratio_* aggregate the same bins).
-  std::vector<double> speed_ratio_nip, speed_ratio_upstream;
   std::string error_code, error_check, error_message;
   std::int64_t error_step = -1;
   double wall_s = 0.0;
@@ -113,15 +113,16 @@ struct StudyResults {
 // recommendation.
 void analyse(StudyResults& results);
 
-// DIR/study.csv: one row for the reference, each convergence check and each variant.
+// study.csv: one row for the reference, each convergence check and each variant.
 // Deterministic for the same study spec and threads except the columns wall_s,
 // wall_s_per_simulated_ms and particle_steps_per_s.
-void write_study_csv(const StudyResults& results, const std::string& path);
-// DIR/noise.csv: the standard error against block length of each series metric and seed.
-void write_noise_csv(const StudyResults& results, const std::string& path);
-// DIR/study.svg: error against cost, log axes, the front, failed runs on the top edge.
+std::string study_csv_text(const StudyResults& results);
+// noise.csv: the standard error against block length of each series metric and seed.
+std::string noise_csv_text(const StudyResults& results);
+// study.svg (or .png, by the extension): error against cost, log axes, the front, failed runs
+// on the top edge.
 void write_study_chart(const StudyResults& results, const std::string& path);
-// DIR/report.md: noise, convergence, the table, the front, the recommendation.
-void write_study_report(const StudyResults& results, const std::string& path);
+// report.md: noise, convergence, the table, the front, the recommendation.
+std::string study_report_text(const StudyResults& results);
 
 }  // namespace magbrush

@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "jobs/job_spec.h"
 #include "jobs/json_input.h"
+#include "jobs/sweep.h"
 
 namespace magbrush {
 namespace {
@@ -231,6 +232,62 @@ TEST(StudySpec, JobModelRefusalPointsAtTheVariant) {
   spec = small_study();
   spec["base"] = {{"carriers", {{"count", -5}}}};
   EXPECT_EQ(pointer_of(spec), "/base/carriers/count");
+}
+
+}  // namespace
+}  // namespace magbrush
+
+namespace magbrush {
+namespace {
+
+// The tiny study's jobs: one settle job (its final state kept), then the reference's two
+// seeds, the convergence check and the five variants, each starting from the settle job's
+// final state, named by its spec hash.
+TEST(StudySpec, JobsStartFromTheirSceneSettleJobNamedByItsHash) {
+  const StudySpec s = parse_study_spec(read_json_file(kExamples + "/study-tiny.json"), kExamples);
+  const std::vector<StudyJob> jobs = study_jobs(s, 1);
+  ASSERT_EQ(jobs.size(), 1u + 2u + 1u + 5u);
+  EXPECT_EQ(jobs[0].run, nullptr);
+  EXPECT_TRUE(jobs[0].spec["outputs"]["final_checkpoint"].get<bool>());
+  EXPECT_EQ(jobs[0].spec["run"]["initial_state"]["settle_spec_hash"], "");
+  EXPECT_EQ(jobs[1].run, &s.reference);
+  EXPECT_EQ(jobs[2].run, &s.reference);
+  EXPECT_EQ(jobs[2].seed, s.seeds[1]);
+  for (std::size_t k = 1; k < jobs.size(); ++k) {
+    EXPECT_EQ(jobs[k].spec["run"]["initial_state"]["settle_spec_hash"], jobs[0].spec_hash) << k;
+    EXPECT_EQ(jobs[k].spec["run"]["initial_state"]["perturbation_relative"],
+              s.perturbation_relative);
+    EXPECT_FALSE(jobs[k].spec["outputs"]["final_checkpoint"].get<bool>());
+    EXPECT_EQ(jobs[k].spec["run"]["threads"], 1);
+  }
+  // The variants, then the combination, last.
+  EXPECT_EQ(jobs.back().run->kind, "combination");
+}
+
+// The sweep of a submitted study expands back into exactly the study's jobs, and its "study"
+// field rebuilds the study.
+TEST(StudySpec, SweepOfAStudyExpandsIntoItsJobs) {
+  const json spec = read_json_file(kExamples + "/study-tiny.json");
+  const StudySpec s = parse_study_spec(spec, kExamples);
+  const json sweep_json = study_sweep_spec(s, spec, 1);
+  const SweepSpec sweep = parse_sweep_spec(sweep_json);
+  const std::vector<SweepJob> expanded = expand_sweep(sweep, canonical_job_spec);
+  const std::vector<StudyJob> jobs = study_jobs(s, 1);
+  ASSERT_EQ(expanded.size(), jobs.size());
+  for (std::size_t k = 0; k < jobs.size(); ++k) EXPECT_EQ(expanded[k].spec, jobs[k].spec) << k;
+  const auto back = sweep_study(sweep.study);
+  ASSERT_EQ(back->jobs.size(), jobs.size());
+  for (std::size_t k = 0; k < jobs.size(); ++k) {
+    EXPECT_EQ(back->jobs[k].spec_hash, jobs[k].spec_hash) << k;
+  }
+  json bad = sweep.study;
+  bad["threads"] = "one";
+  try {
+    (void)sweep_study(bad);
+    ADD_FAILURE() << "a bad study field was accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.where().pointer, "/study");
+  }
 }
 
 }  // namespace
