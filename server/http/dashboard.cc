@@ -116,6 +116,17 @@ void Dashboard::attach(httplib::Server& server) {
   server.Get("/sweeps/([^/]*)", [q](const httplib::Request& req, httplib::Response& res) {
     answer(res, [&] { return http::sweep_page(*q, req, req.matches[1]); });
   });
+  server.Get("/studies/([^/]*)", [q, data](const httplib::Request& req, httplib::Response& res) {
+    answer(res, [&] { return http::study_page(*q, *data, req.matches[1]); });
+  });
+  server.Get("/studies/([^/]*)/(study\\.svg|study\\.csv|noise\\.csv|report\\.md)",
+             [q, data](const httplib::Request& req, httplib::Response& res) {
+               try {
+                 http::study_file(*q, *data, req.matches[1], req.matches[2], res);
+               } catch (...) {
+                 answer_picture_error(res, std::current_exception());
+               }
+             });
   server.Get("/jobs/([^/]*)", [q, data](const httplib::Request& req, httplib::Response& res) {
     answer(res, [&] { return http::job_page(*q, *data, req, req.matches[1]); });
   });

@@ -4,6 +4,9 @@
 //                 jobs with progress, simulated time, steps per second and ETA
 //   /sweeps/{id}  a sweep: state, the summary table (sortable, CSV and JSON links), the
 //                 paper's charts (Figs 10, 11, 14, Table I) and any parameter against any metric
+//   /studies/{id} a method study's sweep (`magbrush study --submit`): its chart (study.svg),
+//                 its table and recommendation, analysed from the finished jobs, with
+//                 /studies/{id}/study.svg, study.csv, noise.csv and report.md
 //   /jobs/{id}    a job: state, attempts, errors, summary, downloads, canonical spec
 //   /static/...   the embedded CSS and JavaScript (web_assets.h)
 // Pages are drawn by the server from the Queue (charts as inline SVG, dashboard_chart.h); the

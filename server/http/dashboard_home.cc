@@ -122,8 +122,11 @@ PageReply home_page(Queue& q, const httplib::Request&) {
       b += std::string("<th>") + state_name(JobState(i)) + "</th>";
     b += "<th>progress</th><th>ETA</th></tr></thead><tbody>";
     for (const SweepRecord& s : sweeps) {
-      b += "<tr><td>" + sweep_link(s.id) + "</td><td>" + html::escape(s.name) + "</td>" +
-           td_num(std::to_string(s.job_count));
+      const bool study = s.spec.is_object() && s.spec.contains("study");
+      b += "<tr><td>" + sweep_link(s.id) + "</td><td>" + html::escape(s.name) +
+           (study ? " (<a href=\"/studies/" + std::to_string(s.id) + "\">method study</a>)"
+                  : std::string()) +
+           "</td>" + td_num(std::to_string(s.job_count));
       for (int i = 0; i < kJobStateCount; ++i) b += td_num(std::to_string(s.counts[i]));
       const bool open = s.counts[int(JobState::kQueued)] + s.counts[int(JobState::kRunning)] > 0;
       b += "<td>" + html::progress_bar(s.progress) + "</td>" +

@@ -1,5 +1,5 @@
 // The pages of the dashboard (dashboard.h), one file each: dashboard_home.cc,
-// dashboard_sweep.cc, dashboard_job.cc. Internal to server/http/.
+// dashboard_sweep.cc, dashboard_study.cc, dashboard_job.cc. Internal to server/http/.
 //
 // A page function returns the whole document; it throws HttpError for an answer with another
 // status (404 for an unknown id), which Dashboard turns into an error page.
@@ -31,6 +31,12 @@ std::string job_eta_text(const JobRecord& job, double now_s);
 
 PageReply home_page(Queue& queue, const httplib::Request& req);
 PageReply sweep_page(Queue& queue, const httplib::Request& req, const std::string& id_text);
+// The study page of a sweep submitted by `magbrush study --submit` (dashboard_study.cc), and
+// its files ("study.svg", "study.csv", "noise.csv", "report.md"); HttpError 404 for a sweep
+// that is not a study, 409 for a file before the reference's seeds have finished.
+PageReply study_page(Queue& queue, const std::string& data_dir, const std::string& id_text);
+void study_file(Queue& queue, const std::string& data_dir, const std::string& id_text,
+                const std::string& name, httplib::Response& res);
 PageReply job_page(Queue& queue, const std::string& data_dir, const httplib::Request& req,
                    const std::string& id_text);
 

@@ -278,6 +278,10 @@ PageReply sweep_page(Queue& q, const httplib::Request& req, const std::string& i
   if (!sw.description.empty()) b += "<p>" + html::escape(sw.description) + "</p>\n";
   b += "<p class=\"muted\">" + html::escape(sw.mode) + " sweep over " +
        html::escape(list_text(sw.axes)) + "; " + std::to_string(sw.job_count) + " jobs.</p>\n";
+  if (sw.spec.is_object() && sw.spec.contains("study")) {
+    b += "<p>A method study: its chart, table and recommendation on <a href=\"/studies/" + sid +
+         "\">study " + sid + "</a>.</p>\n";
+  }
 
   // State: counts, progress, jobs.
   b += "<div id=\"sweep-state\" data-live><p>";

@@ -4,13 +4,15 @@
 // Checks: every page loads without console errors; each chart has one point per job; the
 // running job's progress advances between two loads and on the home page without a reload;
 // the failed job shows its reason; a sweep named <script> shows as text; unknown ids give
-// 404 pages and unknown metrics a message with 400; every page passes html-validate. A
+// 404 pages and unknown metrics a message with 400; the tiny method study submitted with
+// `magbrush study --submit` has its page (chart, table, failed row); every page passes
+// html-validate. A
 // screenshot of every page is kept under build/browser-test/screenshots/.
 //
 //   node tests/browser/dashboard_test.mjs            (after building build/magbrush)
 //   MAGBRUSH_DOCS_SCREENSHOTS=docs/dashboard node tests/browser/dashboard_test.mjs
 //     also writes the small screenshots of docs/dashboard.md there.
-import { spawn } from "node:child_process";
+import { spawn, spawnSync } from "node:child_process";
 import { mkdirSync, readFileSync, rmSync, writeFileSync } from "node:fs";
 import { dirname, join } from "node:path";
 import { createInterface } from "node:readline";
@@ -105,6 +107,12 @@ try {
   failing.run.dt_s = 2e-6;  // beyond the critical time step: the run is refused
   const failJob = await api("POST", "/jobs", failing);
   const longJob = await api("POST", "/jobs", tinySpec(0.05));
+  // The tiny method study (schemas/examples/study-tiny.json) as one sweep: its jobs run after
+  // the others; its page is checked while it runs and when it has finished.
+  const submitted = spawnSync(binary, ["study", join(root, "schemas/examples/study-tiny.json"), "--submit",
+    "--threads", "1", "--server", url], { encoding: "utf8" });
+  const studyId = (submitted.stdout.match(/^study sweep (\d+):/) || [])[1];
+  check(submitted.status === 0 && studyId, "magbrush study --submit prints the sweep id", submitted.stdout + submitted.stderr);
 
   await until("the sweep to finish", async () => (await api("GET", "/sweeps/" + sweep.id)).finished, 240000);
   await until("the failing job to fail", async () => (await api("GET", "/jobs/" + failJob.id)).state === "failed", 60000);
@@ -231,19 +239,45 @@ try {
   const noJob = await visit("job-unknown", "/jobs/%3Cscript%3E", 404);
   check((await noJob.locator("main .error").innerText()).includes('no job "<script>"'), "unknown job id: a page that says so");
 
+  // The study page: while it runs (a note or a partial chart), then finished: the chart (the
+  // same SVG as study.svg), a row per run with the failed variant, linked from the home page.
+  await visit("study-running", "/studies/" + studyId);
+  await api("POST", "/jobs/" + longJob.id + "/cancel", {});
+  await until("the study to finish", async () => (await api("GET", "/sweeps/" + studyId)).finished, 600000);
+  const st = await visit("study", "/studies/" + studyId);
+  const chart = st.locator("#fig-study img");
+  await until("the study chart to load", async () => chart.evaluate((i) => i.complete), 60000);
+  check((await chart.evaluate((i) => i.naturalWidth)) > 0, "study: the chart is drawn");
+  const svgReply = await fetch(url + (await chart.getAttribute("src")));
+  const svgText = await svgReply.text();
+  check(svgReply.ok && svgText.includes("<svg") && (svgText.match(/rgb\(80%,10%,10%\)/g) || []).length === 1,
+    "study: the chart is study.svg with the failed variant on the edge");
+  const studyRows = await st.locator("table.study tbody tr").allInnerTexts();
+  check(studyRows.length === 8, "study: a row for the reference, the convergence check and each variant", studyRows.length + " rows");
+  check(studyRows.filter((r) => r.includes("failed:")).length === 1 && studyRows.some((r) => r.includes("dt_s=1e-06")),
+    "study: the failed variant is a failed row with its reason");
+  const studyCsv = await fetch(url + "/studies/" + studyId + "/study.csv");
+  check(studyCsv.ok && (await studyCsv.text()).split("\n").filter(Boolean).length === 9, "study: the study.csv link");
+  const homeAgain = await visit("home-with-study", "/");
+  check((await homeAgain.locator(`#sweeps a[href="/studies/${studyId}"]`).count()) === 1, "home: the study is linked");
+  const notStudy = await visit("study-not-a-study", "/studies/" + sweep.id, 404);
+  check((await notStudy.locator("main .error").innerText()).includes("is not a method study"), "study: a plain sweep has no study page");
+
   // The probes at the root and the old paths.
   for (const path of ["/healthz", "/api/v1/healthz"]) {
     const r = await fetch(url + path);
     check(r.ok && (await r.json()).status === "ok", path + " answers ok");
   }
+  const nSucceeded = (await api("GET", "/jobs?state=succeeded")).jobs.length;  // the sweep's and the study's
   for (const path of ["/metrics", "/api/v1/metrics"]) {
     const r = await fetch(url + path);
-    check(r.ok && (await r.text()).includes('magbrush_jobs{state="succeeded"} 3'), path + " has the job counts");
+    check(r.ok && (await r.text()).includes(`magbrush_jobs{state="succeeded"} ${nSucceeded}`), path + " has the job counts");
   }
   // The small screenshots of docs/dashboard.md: half scale, the top of each page.
   if (docsShots) {
     const docs = await browser.newContext({ viewport: { width: 1200, height: 760 }, deviceScaleFactor: 0.5 });
     for (const [name, path, height] of [["home", "/", 620], ["sweep", "/sweeps/" + sweep.id, 1500],
+      ["study", "/studies/" + studyId, 1100],
       ["job", "/jobs/" + succeeded[1], 1900], ["running", "/jobs/" + longJob.id, 520]]) {
       const page = await docs.newPage();
       await page.setViewportSize({ width: 1200, height });
@@ -253,7 +287,6 @@ try {
     }
     await docs.close();
   }
-  await api("POST", "/jobs/" + longJob.id + "/cancel", {});
 } catch (e) {
   check(false, "browser test ran to the end", e.stack || String(e));
   console.log(serverLog.slice(-2000));
