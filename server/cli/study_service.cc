@@ -56,7 +56,8 @@ void submit_study(const StudyCommand& o) {
   const std::filesystem::path spec_path(o.spec_path);
   const json j = read_json_file(o.spec_path);
   const StudySpec s = parse_study_spec(j, spec_path.parent_path().string());
-  const json sweep = study_sweep_spec(s, j, o.threads);
+  json sweep = study_sweep_spec(s, j, o.threads);
+  sweep["name"] = "method study " + spec_path.filename().string();
   ApiClient client = o.client.connect();
   const HttpReply r = client.post("/sweeps", sweep);
   if (r.status != 201) {

@@ -145,7 +145,11 @@ PageReply study_page(Queue& q, const std::string& data_dir, const std::string& i
     }
     b += "</tbody></table>";
     if (!st.outputs.recommendation.empty()) {
-      b += "<p id=\"recommendation\">" + html::escape(st.outputs.recommendation) + "</p>";
+      std::string text = st.outputs.recommendation;  // Markdown of report.md: no emphasis here
+      for (auto at = text.find("**"); at != std::string::npos; at = text.find("**", at)) {
+        text.erase(at, 2);
+      }
+      b += "<p id=\"recommendation\">" + html::escape(text) + "</p>";
     }
   } else {
     b += "<p class=\"note\">The table appears when the reference's seeds have finished.</p>";

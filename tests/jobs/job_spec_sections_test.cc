@@ -224,6 +224,8 @@ TEST(JobSpecHash, NewDefaultedFieldKeepsTheCacheKeys) {
   json before = now;
   before["run"].erase("stability_check");
   before.erase("fidelity");  // added later still (issue 11), left out at its default too
+  before["run"].erase("initial_state");  // and the study's state (issue 11 part 1)
+  before["outputs"].erase("final_checkpoint");
   EXPECT_EQ(spec_hash(now, "0"), spec_hash(before, "0"));
   EXPECT_EQ(spec_hash_form(now), before);
 

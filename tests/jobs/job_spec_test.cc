@@ -315,7 +315,8 @@ TEST(JobSpecSchema, SchemaUsesOnlyDraft2020Keywords) {
                                          "exclusiveMaximum",
                                          "enum",
                                          "default",
-                                         "minLength"};
+                                         "minLength",
+                                         "pattern"};
   std::function<void(const json&, const std::string&)> walk = [&](const json& s,
                                                                   const std::string& ptr) {
     for (const auto& [k, v] : s.items()) {
