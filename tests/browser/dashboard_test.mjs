@@ -277,7 +277,6 @@ try {
   if (docsShots) {
     const docs = await browser.newContext({ viewport: { width: 1200, height: 760 }, deviceScaleFactor: 0.5 });
     for (const [name, path, height] of [["home", "/", 620], ["sweep", "/sweeps/" + sweep.id, 1500],
-      ["study", "/studies/" + studyId, 1100],
       ["job", "/jobs/" + succeeded[1], 1900], ["running", "/jobs/" + longJob.id, 520]]) {
       const page = await docs.newPage();
       await page.setViewportSize({ width: 1200, height });
