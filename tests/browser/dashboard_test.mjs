@@ -253,11 +253,11 @@ try {
   check(svgReply.ok && svgText.includes("<svg") && (svgText.match(/rgb\(80%,10%,10%\)/g) || []).length === 1,
     "study: the chart is study.svg with the failed variant on the edge");
   const studyRows = await st.locator("table.study tbody tr").allInnerTexts();
-  check(studyRows.length === 8, "study: a row for the reference, the convergence check and each variant", studyRows.length + " rows");
+  check(studyRows.length === 1 + 1 + 5, "study: a row for the reference, the convergence check and each variant", studyRows.length + " rows");
   check(studyRows.filter((r) => r.includes("failed:")).length === 1 && studyRows.some((r) => r.includes("dt_s=1e-06")),
     "study: the failed variant is a failed row with its reason");
   const studyCsv = await fetch(url + "/studies/" + studyId + "/study.csv");
-  check(studyCsv.ok && (await studyCsv.text()).split("\n").filter(Boolean).length === 9, "study: the study.csv link");
+  check(studyCsv.ok && (await studyCsv.text()).split("\n").filter(Boolean).length === 1 + 7, "study: the study.csv link (a header and a line per run)");
   const homeAgain = await visit("home-with-study", "/");
   check((await homeAgain.locator(`#sweeps a[href="/studies/${studyId}"]`).count()) === 1, "home: the study is linked");
   const notStudy = await visit("study-not-a-study", "/studies/" + sweep.id, 404);
