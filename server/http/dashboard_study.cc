@@ -94,9 +94,11 @@ PageReply study_page(Queue& q, const std::string& data_dir, const std::string& i
                       (s.convergence.size() + s.variants.size()) *
                           static_cast<std::size_t>(s.variant_seeds)) +
        " settle, " + std::to_string(s.seeds.size()) + " reference seeds, " +
-       std::to_string(s.convergence.size()) + " convergence checks, " +
-       std::to_string(s.variants.size()) + " variants; the jobs and the summary table on <a " +
-       "href=\"/sweeps/" + sid + "\">sweep " + sid + "</a>.</p>\n";
+       std::to_string(s.convergence.size()) + " convergence check" +
+       (s.convergence.size() == 1 ? "" : "s") + ", " + std::to_string(s.variants.size()) +
+       " variant" + (s.variants.size() == 1 ? "" : "s") +
+       "; the jobs and the summary table on <a " + "href=\"/sweeps/" + sid + "\">sweep " + sid +
+       "</a>.</p>\n";
 
   b += "<div id=\"study-state\" data-live><p>";
   for (int i = 0; i < kJobStateCount; ++i)
