@@ -31,6 +31,7 @@ add_library(magbrush_fuzz_code STATIC
   ${src}/jobs/json_input.cc
   ${src}/jobs/job_spec.cc
   ${src}/jobs/fidelity.cc
+  ${src}/jobs/study_spec.cc
   ${src}/jobs/sweep.cc
   ${src}/jobs/queue.cc
   ${src}/jobs/sqlite.cc
