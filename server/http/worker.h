@@ -5,7 +5,9 @@
 // Robust to a server restart: transport failures are retried with back-off (a run in
 // progress keeps running); a lease the server no longer knows (409) stops the run and drops
 // its result. A job's failure (Error from run_job) is reported with its code and message;
-// a cancel arrives in a heartbeat reply and stops the run at its next progress call.
+// a cancel arrives in a heartbeat reply and stops the run at its next progress call. A job
+// whose lease names an initial_state_job runs from that job's result, fetched with
+// GET /jobs/{id}/result into the work directory (no shared file system needed).
 //
 // A stop (*stop set by SIGTERM or SIGINT: Slurm's scancel, preemption or time limit, systemd's
 // stop) is not a cancel: the run stops at a step boundary (at its next scheduled checkpoint
@@ -24,7 +26,8 @@
 
 namespace magbrush {
 
-// Runs one job (run_job_with_extras in production); `extras` carries only the shutdown.
+// Runs one job (run_job_with_extras in production); `extras` carries the shutdown and, for a
+// spec with /run/initial_state, the state it starts from.
 using JobRunner = std::function<nlohmann::json(
     const nlohmann::json& canonical_spec, const std::string& result_path,
     const ProgressCallback& progress, const RunExtras& extras)>;
