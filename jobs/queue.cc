@@ -74,6 +74,13 @@ CREATE TABLE workers (
   jobs_claimed INTEGER NOT NULL DEFAULT 0
 );
 )sql",
+    // 2: the status of a 100,000-job sweep from one index: the counts by state and the runs
+    // of the ETA (finished, not cache hits, with their start) without reading a row. It
+    // extends jobs_by_sweep (sweep_id, state), which it replaces.
+    R"sql(
+CREATE INDEX jobs_by_sweep_run ON jobs(sweep_id, state, cache_source_job, started_at_s);
+DROP INDEX jobs_by_sweep;
+)sql",
 };
 constexpr int kSchemaVersion = int(sizeof kMigrations / sizeof kMigrations[0]);
 
@@ -169,6 +176,26 @@ json column_value(const Stmt& s, int index) {
   }
 }
 
+// synchronous=FULL for one transaction: its commit fsyncs the WAL, so what it wrote survives
+// a power loss too (the connection's NORMAL only survives a crash of the process). For the
+// submissions: a job the server answered 201 for is never lost. The pragma cannot change
+// inside a transaction: construct before the Transaction, destroy after its commit.
+class DurableCommit {
+ public:
+  explicit DurableCommit(Db& db) : db_(db) { db_.exec("PRAGMA synchronous=FULL"); }
+  ~DurableCommit() {
+    try {
+      db_.exec("PRAGMA synchronous=NORMAL");
+    } catch (...) {  // the connection stays FULL: slower, never less durable
+    }
+  }
+  DurableCommit(const DurableCommit&) = delete;
+  DurableCommit& operator=(const DurableCommit&) = delete;
+
+ private:
+  Db& db_;
+};
+
 }  // namespace
 
 const char* state_name(JobState state) {
@@ -206,6 +233,12 @@ Queue::Queue(const std::string& path, QueueOptions options) : options_(std::move
   }
   require_positive("lease_s", options_.lease_s);
   db_ = std::make_unique<Db>(path, options_.busy_timeout_ms);
+  // A checkpoint (WAL -> database, two fsyncs) every 10,000 pages (40 MB) instead of SQLite's
+  // 1,000: the index pages that every claim and completion rewrite are copied once per
+  // checkpoint, not once per 80 transactions. With synchronous=NORMAL this only widens what a
+  // power loss may roll back of leases and completions (a rolled-back lease expires, a
+  // rolled-back completion runs again); a submission is fsynced at its commit (DurableCommit).
+  db_->exec("PRAGMA wal_autocheckpoint=10000");
   migrate();
   Stmt s(*db_, "SELECT name FROM pragma_table_info('summaries')");
   while (s.step()) summary_columns_.push_back(s.text(0));
@@ -276,6 +309,9 @@ JobRecord Queue::read_job(Stmt& s) {
 }
 
 void Queue::ensure_summary_column(const std::string& name) {
+  // Every completion names every metric again: the exact name is the common case.
+  if (std::find(summary_columns_.begin(), summary_columns_.end(), name) != summary_columns_.end())
+    return;
   const std::string l = lower(name);
   for (const auto& c : summary_columns_) {
     if (c == name) return;
@@ -387,6 +423,7 @@ SubmitOutcome Queue::insert_job(const json& spec, const std::string& hash, const
 
 SubmitOutcome Queue::submit_job(const json& canonical_spec, bool rerun) {
   std::lock_guard lock(mutex_);
+  DurableCommit durable(*db_);
   Transaction t(*db_);
   SubmitOutcome out =
       insert_job(canonical_spec, spec_hash(canonical_spec), json::object(), 0, 0, rerun);
@@ -408,6 +445,7 @@ std::int64_t Queue::submit_sweep(const SweepSpec& sweep, const json& sweep_spec,
     axes.push_back(sweep.axes[i].pointer);
   }
   std::lock_guard lock(mutex_);
+  DurableCommit durable(*db_);
   Transaction t(*db_);
   Stmt& ins = db_->cached(
       "INSERT INTO sweeps (name, description, spec, mode, axes, job_count, created_at_s) "
@@ -473,20 +511,21 @@ std::optional<SweepRecord> Queue::sweep(std::int64_t id) {
   }
   double work_done = 0.0;
   {
-    Stmt& s = db_->cached(
-        "SELECT state, COUNT(*), SUM(progress) FROM jobs WHERE sweep_id = ? GROUP BY state");
+    // Counted in the index jobs_by_sweep_run (sweep_id, state, ...) alone, without reading a row;
+    // the progress of the running jobs (few) from their rows.
+    Stmt& s = db_->cached("SELECT state, COUNT(*) FROM jobs WHERE sweep_id = ? GROUP BY state");
     s.bind(1, id);
     while (s.step()) {
       const int state = int(s.int64(0));
       if (state < 0 || state >= kJobStateCount) continue;
       r.counts[state] = s.int64(1);
-      if (is_finished(JobState(state))) {
-        work_done += double(s.int64(1));
-      } else if (JobState(state) == JobState::kRunning) {
-        work_done += s.real(2);
-      }
+      if (is_finished(JobState(state))) work_done += double(s.int64(1));
     }
     s.reset();
+    Stmt& p = db_->cached("SELECT TOTAL(progress) FROM jobs WHERE sweep_id = ? AND state = 1");
+    p.bind(1, id);
+    if (p.step()) work_done += p.real(0);
+    p.reset();
   }
   r.progress = r.job_count ? work_done / double(r.job_count) : 1.0;
   {
@@ -505,6 +544,15 @@ std::optional<SweepRecord> Queue::sweep(std::int64_t id) {
   if (r.counts[int(JobState::kQueued)] + r.counts[int(JobState::kRunning)] == 0) r.eta_s = 0.0;
   t.commit();
   return r;
+}
+
+bool Queue::sweep_exists(std::int64_t id) {
+  std::lock_guard lock(mutex_);
+  Stmt& s = db_->cached("SELECT 1 FROM sweeps WHERE id = ?");
+  s.bind(1, id);
+  const bool found = s.step();
+  s.reset();
+  return found;
 }
 
 std::vector<SweepRecord> Queue::sweeps(std::int64_t limit, std::int64_t offset) {
@@ -597,7 +645,6 @@ std::optional<Lease> Queue::claim(const std::string& owner) {
   std::lock_guard lock(mutex_);
   Transaction t(*db_);
   end_leases(nullptr, "expired");
-  touch_worker(owner, false);
   // Oldest queued job, skipping one whose twin (same hash) is running: it will reuse that
   // result. A rerun never waits.
   Stmt& s = db_->cached(
@@ -606,6 +653,7 @@ std::optional<Lease> Queue::claim(const std::string& owner) {
       "ORDER BY id LIMIT 1");
   if (!s.step()) {
     s.reset();
+    touch_worker(owner, false);
     t.commit();
     return std::nullopt;
   }
@@ -791,21 +839,33 @@ std::optional<std::int64_t> Queue::cancel_sweep(std::int64_t id) {
   return n;
 }
 
-SummaryTable Queue::summary_table(std::int64_t sweep_id) {
+SummaryTable Queue::summary_table(std::int64_t sweep_id, std::int64_t after_job_id,
+                                  std::int64_t limit) {
   std::lock_guard lock(mutex_);
+  // One read transaction: the columns and the page see the same snapshot.
+  Transaction t(*db_, Transaction::Kind::kDeferred);
   SummaryTable table;
+  // Separate statements for a sweep and for the jobs alone, so both use summaries_by_sweep
+  // (an OR of the two conditions would scan the table). The index holds (sweep_id, job_id):
+  // a page is a range scan from after_job_id.
+  const std::string of_sweep = sweep_id ? "sweep_id = ?1" : "sweep_id IS NULL AND ?1 = 0";
   Stmt s(*db_,
-         "SELECT * FROM summaries WHERE (?1 = 0 AND sweep_id IS NULL) OR sweep_id = ?1 "
-         "ORDER BY job_id");
-  s.bind(1, sweep_id);
-  std::vector<std::vector<json>> all;
+         "SELECT * FROM summaries WHERE " + of_sweep + " AND job_id > ?2 ORDER BY job_id LIMIT ?3");
+  s.bind(1, sweep_id).bind(2, after_job_id).bind(3, limit < 0 ? std::int64_t(-1) : limit + 1);
+  std::vector<std::vector<json>> page;
   while (s.step()) {
     std::vector<json> row;
     for (int c = 0; c < s.columns(); ++c) row.push_back(column_value(s, c));
-    all.push_back(std::move(row));
+    page.push_back(std::move(row));
   }
-  // Keep job_id, the sweep's axes (in order) and the metrics any row has; drop sweep_id and
-  // the columns other sweeps added.
+  if (limit >= 0 && std::int64_t(page.size()) > limit) {
+    page.resize(std::size_t(limit));
+    table.next_after = page.empty() ? after_job_id : page.back()[0].get<std::int64_t>();
+  }
+  // Keep job_id, the sweep's axes (in order) and the metrics any row of the sweep has; drop
+  // sweep_id and the columns other sweeps added. A metric is in the table when one row of the
+  // sweep has it (EXISTS stops at the first such row, so a metric every job reports costs one
+  // index step, not a scan of the sweep).
   std::vector<std::string> axes;
   if (sweep_id) {
     Stmt a(*db_, "SELECT axes FROM sweeps WHERE id = ?");
@@ -824,16 +884,23 @@ SummaryTable Queue::summary_table(std::int64_t sweep_id) {
   for (int c = 2; c < n; ++c) {
     const std::string name = s.column_name(c);
     if (name.empty() || name[0] == '/') continue;
-    const bool used =
-        std::any_of(all.begin(), all.end(), [&](const auto& row) { return !row[c].is_null(); });
+    bool used = std::any_of(page.begin(), page.end(),
+                            [&](const auto& row) { return !row[std::size_t(c)].is_null(); });
+    if (!used) {
+      Stmt e(*db_, "SELECT EXISTS (SELECT 1 FROM summaries WHERE " + of_sweep + " AND " +
+                       quote_identifier(name) + " IS NOT NULL)");
+      e.bind(1, sweep_id);
+      used = e.step() && e.int64(0) != 0;
+    }
     if (used) keep.push_back(c);
   }
   for (int c : keep) table.columns.push_back(s.column_name(c));
-  for (const auto& row : all) {
+  for (const auto& row : page) {
     std::vector<json> out;
-    for (int c : keep) out.push_back(row[c]);
+    for (int c : keep) out.push_back(row[std::size_t(c)]);
     table.rows.push_back(std::move(out));
   }
+  t.commit();
   return table;
 }
 

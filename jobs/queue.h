@@ -122,6 +122,9 @@ enum class HeartbeatReply { kContinue, kCancel, kLost };
 struct SummaryTable {
   std::vector<std::string> columns;               // job_id, params..., metrics...
   std::vector<std::vector<nlohmann::json>> rows;  // one per succeeded job, by job id
+  // With a limit: the last job id of this page when more rows follow (the `after` of the next
+  // page), 0 when this page ends the table.
+  std::int64_t next_after = 0;
 };
 
 // A worker seen in the last two lease lengths, with the job it holds a lease on (0 if none).
@@ -164,6 +167,7 @@ class Queue {
   std::vector<JobRecord> jobs(std::int64_t sweep_id, std::optional<JobState> state,
                               std::int64_t limit, std::int64_t offset);
   std::optional<SweepRecord> sweep(std::int64_t id);
+  bool sweep_exists(std::int64_t id);
   std::vector<SweepRecord> sweeps(std::int64_t limit, std::int64_t offset);
 
   // Gives the oldest runnable job to `owner`; nullopt when none. Expires stale leases first.
@@ -194,7 +198,11 @@ class Queue {
   // Ends every lease of `owner` now as if expired (the server saw that local worker die).
   int release_owner(const std::string& owner);
 
-  SummaryTable summary_table(std::int64_t sweep_id);
+  // The summary rows of a sweep (0: the jobs submitted alone) with job id > after_job_id, by
+  // job id, at most `limit` of them (negative: all). The columns are the same on every page:
+  // job_id, the sweep's axes, and the metrics any row of the sweep has.
+  SummaryTable summary_table(std::int64_t sweep_id, std::int64_t after_job_id = 0,
+                             std::int64_t limit = -1);
   QueueStats stats();
   // The workers stats() counts (seen in the last two lease lengths), by name.
   std::vector<WorkerRecord> workers();

@@ -223,6 +223,91 @@ TEST(Queue, SummaryRowsHaveParameterAndMetricColumnsForPlainSql) {
   EXPECT_DOUBLE_EQ(r->progress, 1.0);
 }
 
+TEST(Queue, SummaryPagesFollowTheCursorAndKeepTheSweepsColumns) {
+  ManualClock clock;
+  Queue q(":memory:", options(clock));
+  const json sweep_json = json::parse(
+      R"({"name": "s", "base": {}, "axes": [{"pointer": "/a", "values": [1, 2, 3, 4, 5]}]})");
+  const SweepSpec sweep = parse_sweep_spec(sweep_json);
+  const auto jobs = expand_sweep(sweep, [](const json& s) { return s; });
+  const auto sweep_id = q.submit_sweep(sweep, sweep_json, jobs, false, nullptr);
+  // A job alone with a metric of its own: not a column of the sweep's table.
+  q.submit_job(spec(99), false);
+  for (int i = 0; i < 6; ++i) {
+    auto lease = q.claim("w");
+    ASSERT_TRUE(lease);
+    json summary{{"m", double(lease->job_id)}};
+    if (lease->job_id == 5) summary["late"] = 1;  // only the last job of the sweep has it
+    if (lease->job_id == 6) summary = json{{"other", 1}};
+    ASSERT_TRUE(q.complete(lease->token, "r.h5", summary));
+  }
+  const SummaryTable all = q.summary_table(sweep_id);
+  EXPECT_EQ(all.columns, (std::vector<std::string>{"job_id", "/a", "m", "late"}));
+  ASSERT_EQ(all.rows.size(), 5u);
+  EXPECT_EQ(all.next_after, 0);
+  // Pages of 2: the same columns on every page (page 1 has no "late" value, still a column),
+  // next_after the last job id of a page that has more after it, 0 on the last page.
+  std::vector<std::vector<json>> rows;
+  std::vector<std::int64_t> cursors;
+  std::int64_t after = 0;
+  do {
+    const SummaryTable page = q.summary_table(sweep_id, after, 2);
+    EXPECT_EQ(page.columns, all.columns);
+    EXPECT_LE(page.rows.size(), 2u);
+    rows.insert(rows.end(), page.rows.begin(), page.rows.end());
+    after = page.next_after;
+    cursors.push_back(after);
+  } while (after != 0 && cursors.size() < 10);
+  EXPECT_EQ(cursors, (std::vector<std::int64_t>{2, 4, 0}));
+  EXPECT_EQ(rows, all.rows);
+  EXPECT_TRUE(all.rows[0][3].is_null());
+  EXPECT_EQ(all.rows[4][3], 1);
+  // The jobs submitted alone (sweep 0) have their own columns.
+  EXPECT_EQ(q.summary_table(0).columns, (std::vector<std::string>{"job_id", "other"}));
+  // A page exactly at the end: no next page.
+  EXPECT_EQ(q.summary_table(sweep_id, 4, 1).next_after, 0);
+  EXPECT_EQ(q.summary_table(sweep_id, 3, 1).next_after, 4);
+}
+
+// Issue 14: the status of a 100,000-job sweep is counted in an index, never by reading rows.
+TEST(Queue, Issue14SweepStatusIsCountedFromACoveringIndex) {
+  TempDir dir;
+  { Queue q(dir.file("q.db")); }
+  Db db(dir.file("q.db"), 1000);
+  for (const char* sql :
+       {"SELECT state, COUNT(*) FROM jobs WHERE sweep_id = 1 GROUP BY state",
+        "SELECT COUNT(*), MIN(started_at_s) FROM jobs WHERE sweep_id = 1 AND state IN (2, 3) "
+        "AND cache_source_job IS NULL AND started_at_s IS NOT NULL"}) {
+    Stmt plan(db, std::string("EXPLAIN QUERY PLAN ") + sql);
+    std::string detail;
+    while (plan.step()) detail += plan.text(3) + "\n";
+    EXPECT_NE(detail.find("COVERING INDEX jobs_by_sweep_run"), std::string::npos) << sql << "\n"
+                                                                                  << detail;
+  }
+}
+
+TEST(Queue, SchemaVersionOneDatabaseGetsTheSweepIndexAndKeepsItsJobs) {
+  TempDir dir;
+  {
+    Queue q(dir.file("q.db"));
+    q.submit_job(spec(1), false);
+  }
+  {  // Back to version 1 as it was released: its index, its version number.
+    Db db(dir.file("q.db"), 1000);
+    db.exec(
+        "DROP INDEX jobs_by_sweep_run; CREATE INDEX jobs_by_sweep ON jobs(sweep_id, state);"
+        "UPDATE schema_version SET version = 1");
+  }
+  Queue q(dir.file("q.db"));
+  EXPECT_EQ(q.schema_version(), Queue::schema_version_supported());
+  EXPECT_EQ(q.job(1)->spec, spec(1));
+  Db db(dir.file("q.db"), 1000);
+  Stmt s(db, "SELECT name FROM sqlite_master WHERE type = 'index' AND name LIKE 'jobs_by_sweep%'");
+  std::vector<std::string> names;
+  while (s.step()) names.push_back(s.text(0));
+  EXPECT_EQ(names, (std::vector<std::string>{"jobs_by_sweep_run"}));
+}
+
 TEST(Queue, BadMetricNameIsRefusedAndChangesNothing) {
   ManualClock clock;
   Queue q(":memory:", options(clock));
