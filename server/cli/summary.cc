@@ -18,22 +18,34 @@ struct SummaryFlags {
   bool csv = false;
 };
 
-void summary(const SummaryFlags& f) {
-  ApiClient c = f.client.connect();
-  const std::string path = "/summary?sweep=" + f.id + (f.csv ? "&format=csv" : "");
-  const HttpReply r = c.get(path);
+HttpReply get_or_throw(ApiClient& c, const std::string& path) {
+  HttpReply r = c.get(path);
   if (r.status == 404 || r.status == 400) throw Error(Code::kInvalidInput, r.error_message());
   if (r.status != 200)
     throw Error(Code::kIo,
                 "GET " + path + ": HTTP " + std::to_string(r.status) + ": " + r.error_message());
+  return r;
+}
+
+void summary(const SummaryFlags& f) {
+  ApiClient c = f.client.connect();
   if (f.csv) {
-    std::fputs(r.body.c_str(), stdout);
+    std::fputs(get_or_throw(c, "/summary?sweep=" + f.id + "&format=csv").body.c_str(), stdout);
     return;
   }
-  const json t = r.json();
+  // JSON comes in pages of 10,000 rows; follow next_after to the end.
+  std::vector<std::string> columns;
   std::vector<std::vector<json>> rows;
-  for (const auto& row : t["rows"]) rows.push_back(std::vector<json>(row.begin(), row.end()));
-  std::fputs(text_table(t["columns"].get<std::vector<std::string>>(), rows).c_str(), stdout);
+  json after = 0;
+  while (!after.is_null()) {
+    const json t = get_or_throw(c, "/summary?sweep=" + f.id + "&limit=10000&after=" +
+                                       std::to_string(after.get<std::int64_t>()))
+                       .json();
+    columns = t["columns"].get<std::vector<std::string>>();
+    for (const auto& row : t["rows"]) rows.push_back(std::vector<json>(row.begin(), row.end()));
+    after = t.value("next_after", json());
+  }
+  std::fputs(text_table(columns, rows).c_str(), stdout);
 }
 
 const CommandRegistrar reg("summary", [](CLI::App& app) {

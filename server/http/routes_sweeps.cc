@@ -94,9 +94,18 @@ void add_sweep_routes(std::vector<Route>& r, Queue* q, const ApiOptions* o) {
       throw HttpError(400, "bad_request",
                       "format must be json or csv, got \"" + printable(format, 40) + "\"");
     }
-    if (!q->sweep(id)) throw HttpError(404, "not_found", "no sweep " + std::to_string(id));
-    const SummaryTable t = q->summary_table(id);
-    if (format == "csv") {
+    if (!q->sweep_exists(id)) throw HttpError(404, "not_found", "no sweep " + std::to_string(id));
+    // JSON comes in pages (limit rows after the job id `after`; `next_after` names the next
+    // page, null on the last), CSV as the whole table: it is the export for spreadsheets.
+    const bool csv = format == "csv";
+    const std::int64_t limit = csv ? -1 : query_int(req, "limit", 1000, 10000);
+    if (!csv && limit < 1) {
+      throw HttpError(400, "bad_request",
+                      "query parameter limit must be at least 1, got " + std::to_string(limit));
+    }
+    const std::int64_t after = query_int(req, "after", 0, INT64_MAX / 2);
+    const SummaryTable t = q->summary_table(id, after, limit);
+    if (csv) {
       std::string out;
       const auto append_row = [&out](const std::vector<json>& row) {
         for (std::size_t c = 0; c < row.size(); ++c) {
@@ -111,7 +120,13 @@ void add_sweep_routes(std::vector<Route>& r, Queue* q, const ApiOptions* o) {
       res.set_content(out, "text/csv; header=present");
       return;
     }
-    send_json(res, 200, {{"sweep_id", id}, {"columns", t.columns}, {"rows", t.rows}});
+    send_json(res, 200,
+              {{"sweep_id", id},
+               {"columns", t.columns},
+               {"rows", t.rows},
+               {"limit", limit},
+               {"after", after},
+               {"next_after", t.next_after ? json(t.next_after) : json()}});
   });
 }
 

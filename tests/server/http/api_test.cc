@@ -236,6 +236,15 @@ TEST_F(ApiTest, WorkerProtocolCarriesProgressUploadAndSummary) {
             "job_id,/magnets/counter_magnet/installed,/magnets/counter_magnet/angle_deg,"
             "carriers_in_nip,contacts\r\n1,0,0.0,12.5,3\r\n");
   EXPECT_EQ(get("/summary?sweep=1&format=xml")->status, 400);
+  // Pages: one row, so no next page; after it, none; a limit out of 1..10000 refused.
+  EXPECT_TRUE(table["next_after"].is_null());
+  EXPECT_EQ(table["limit"], 1000);
+  const json rest = body(get("/summary?sweep=1&after=1"));
+  EXPECT_EQ(rest["columns"], table["columns"]);
+  EXPECT_TRUE(rest["rows"].empty());
+  EXPECT_EQ(get("/summary?sweep=1&limit=0")->status, 400);
+  EXPECT_EQ(get("/summary?sweep=1&limit=10001")->status, 400);
+  EXPECT_EQ(get("/summary?sweep=99")->status, 404);
   // A failure keeps its code and message.
   const json second = body(post("/leases", json{{"worker", "test-worker"}}));
   ASSERT_EQ(post("/leases/" + second["lease"].get<std::string>() + "/fail",
