@@ -74,12 +74,46 @@ CREATE TABLE workers (
   jobs_claimed INTEGER NOT NULL DEFAULT 0
 );
 )sql",
-    // 2: the status of a 100,000-job sweep from one index: the counts by state and the runs
-    // of the ETA (finished, not cache hits, with their start) without reading a row. It
-    // extends jobs_by_sweep (sweep_id, state), which it replaces.
+    // 2: the status of a 100,000-job sweep without counting it. sweep_counts holds the jobs of
+    // each sweep by state, and how many of them are runs (not cache hits, started: the ETA's
+    // rate), kept by triggers on every insert, state change and delete of a job, whatever
+    // code makes it. jobs_by_sweep_run finds the ETA's first start in the index and extends
+    // jobs_by_sweep (sweep_id, state), which it replaces.
     R"sql(
 CREATE INDEX jobs_by_sweep_run ON jobs(sweep_id, state, cache_source_job, started_at_s);
 DROP INDEX jobs_by_sweep;
+CREATE TABLE sweep_counts (
+  sweep_id INTEGER NOT NULL,
+  state INTEGER NOT NULL,
+  jobs INTEGER NOT NULL,
+  runs INTEGER NOT NULL,
+  PRIMARY KEY (sweep_id, state)
+) WITHOUT ROWID;
+INSERT INTO sweep_counts (sweep_id, state, jobs, runs)
+  SELECT sweep_id, state, COUNT(*), TOTAL(cache_source_job IS NULL AND started_at_s IS NOT NULL)
+  FROM jobs WHERE sweep_id IS NOT NULL GROUP BY sweep_id, state;
+CREATE TRIGGER jobs_count_insert AFTER INSERT ON jobs WHEN NEW.sweep_id IS NOT NULL BEGIN
+  INSERT INTO sweep_counts (sweep_id, state, jobs, runs)
+    VALUES (NEW.sweep_id, NEW.state, 1,
+            NEW.cache_source_job IS NULL AND NEW.started_at_s IS NOT NULL)
+    ON CONFLICT (sweep_id, state) DO UPDATE SET jobs = jobs + 1, runs = runs + excluded.runs;
+END;
+CREATE TRIGGER jobs_count_update
+AFTER UPDATE OF sweep_id, state, cache_source_job, started_at_s ON jobs BEGIN
+  UPDATE sweep_counts
+    SET jobs = jobs - 1, runs = runs - (OLD.cache_source_job IS NULL AND OLD.started_at_s IS NOT NULL)
+    WHERE OLD.sweep_id IS NOT NULL AND sweep_id = OLD.sweep_id AND state = OLD.state;
+  INSERT INTO sweep_counts (sweep_id, state, jobs, runs)
+    SELECT NEW.sweep_id, NEW.state, 1,
+           NEW.cache_source_job IS NULL AND NEW.started_at_s IS NOT NULL
+    WHERE NEW.sweep_id IS NOT NULL
+    ON CONFLICT (sweep_id, state) DO UPDATE SET jobs = jobs + 1, runs = runs + excluded.runs;
+END;
+CREATE TRIGGER jobs_count_delete AFTER DELETE ON jobs WHEN OLD.sweep_id IS NOT NULL BEGIN
+  UPDATE sweep_counts
+    SET jobs = jobs - 1, runs = runs - (OLD.cache_source_job IS NULL AND OLD.started_at_s IS NOT NULL)
+    WHERE sweep_id = OLD.sweep_id AND state = OLD.state;
+END;
 )sql",
 };
 constexpr int kSchemaVersion = int(sizeof kMigrations / sizeof kMigrations[0]);
@@ -510,16 +544,19 @@ std::optional<SweepRecord> Queue::sweep(std::int64_t id) {
     s.reset();
   }
   double work_done = 0.0;
+  std::int64_t runs_ended = 0;  // succeeded or failed runs (not cache hits)
   {
-    // Counted in the index jobs_by_sweep_run (sweep_id, state, ...) alone, without reading a row;
+    // The counts kept by the triggers of migration 2 (a few rows, whatever the sweep's size);
     // the progress of the running jobs (few) from their rows.
-    Stmt& s = db_->cached("SELECT state, COUNT(*) FROM jobs WHERE sweep_id = ? GROUP BY state");
+    Stmt& s = db_->cached("SELECT state, jobs, runs FROM sweep_counts WHERE sweep_id = ?");
     s.bind(1, id);
     while (s.step()) {
       const int state = int(s.int64(0));
       if (state < 0 || state >= kJobStateCount) continue;
       r.counts[state] = s.int64(1);
       if (is_finished(JobState(state))) work_done += double(s.int64(1));
+      if (JobState(state) == JobState::kSucceeded || JobState(state) == JobState::kFailed)
+        runs_ended += s.int64(2);
     }
     s.reset();
     Stmt& p = db_->cached("SELECT TOTAL(progress) FROM jobs WHERE sweep_id = ? AND state = 1");
@@ -528,18 +565,25 @@ std::optional<SweepRecord> Queue::sweep(std::int64_t id) {
     p.reset();
   }
   r.progress = r.job_count ? work_done / double(r.job_count) : 1.0;
-  {
-    // Rate of runs that ended (succeeded or failed, not cache hits) since the first started.
-    Stmt& s = db_->cached(
-        "SELECT COUNT(*), MIN(started_at_s) FROM jobs WHERE sweep_id = ? AND state IN (2, 3) "
-        "AND cache_source_job IS NULL AND started_at_s IS NOT NULL");
-    s.bind(1, id);
-    if (s.step() && s.int64(0) > 0) {
-      const double elapsed_s = now() - s.real(1);
-      const double remaining = double(r.job_count) - work_done;
-      if (elapsed_s > 0) r.eta_s = remaining / (double(s.int64(0)) / elapsed_s);
+  if (runs_ended > 0) {
+    // Rate of runs that ended since the first of them started: that start is the first entry
+    // of each state's range in jobs_by_sweep_run (an index step, not a scan).
+    double first_start_s = 0.0;
+    bool found = false;
+    for (int state : {int(JobState::kSucceeded), int(JobState::kFailed)}) {
+      Stmt& s = db_->cached(
+          "SELECT started_at_s FROM jobs WHERE sweep_id = ? AND state = ? AND cache_source_job "
+          "IS NULL AND started_at_s IS NOT NULL ORDER BY started_at_s LIMIT 1");
+      s.bind(1, id).bind(2, state);
+      if (s.step() && (!found || s.real(0) < first_start_s)) {
+        first_start_s = s.real(0);
+        found = true;
+      }
+      s.reset();
     }
-    s.reset();
+    const double elapsed_s = now() - first_start_s;
+    const double remaining = double(r.job_count) - work_done;
+    if (found && elapsed_s > 0) r.eta_s = remaining / (double(runs_ended) / elapsed_s);
   }
   if (r.counts[int(JobState::kQueued)] + r.counts[int(JobState::kRunning)] == 0) r.eta_s = 0.0;
   t.commit();

@@ -269,34 +269,80 @@ TEST(Queue, SummaryPagesFollowTheCursorAndKeepTheSweepsColumns) {
   EXPECT_EQ(q.summary_table(sweep_id, 3, 1).next_after, 4);
 }
 
-// Issue 14: the status of a 100,000-job sweep is counted in an index, never by reading rows.
-TEST(Queue, Issue14SweepStatusIsCountedFromACoveringIndex) {
+// Issue 14: the status of a 100,000-job sweep is never counted row by row. The counts the
+// triggers keep equal a recount after every kind of state change, and the ETA's first start
+// is an index step.
+TEST(Queue, Issue14SweepCountsKeptByTriggersEqualARecount) {
   TempDir dir;
-  { Queue q(dir.file("q.db")); }
+  ManualClock clock;
+  Queue q(dir.file("q.db"), options(clock, 1));
+  const json sweep_json = json::parse(
+      R"({"name": "s", "base": {}, "axes": [{"pointer": "/a", "values": [1, 2, 3, 4, 5, 6]}]})");
+  const SweepSpec sweep = parse_sweep_spec(sweep_json);
+  const auto jobs = expand_sweep(sweep, [](const json& s) { return s; });
+  const auto sweep_id = q.submit_sweep(sweep, sweep_json, jobs, false, nullptr);
   Db db(dir.file("q.db"), 1000);
-  for (const char* sql :
-       {"SELECT state, COUNT(*) FROM jobs WHERE sweep_id = 1 GROUP BY state",
-        "SELECT COUNT(*), MIN(started_at_s) FROM jobs WHERE sweep_id = 1 AND state IN (2, 3) "
-        "AND cache_source_job IS NULL AND started_at_s IS NOT NULL"}) {
-    Stmt plan(db, std::string("EXPLAIN QUERY PLAN ") + sql);
-    std::string detail;
-    while (plan.step()) detail += plan.text(3) + "\n";
-    EXPECT_NE(detail.find("COVERING INDEX jobs_by_sweep_run"), std::string::npos) << sql << "\n"
-                                                                                  << detail;
-  }
+  const auto expect_recount = [&](const char* when) {
+    const auto r = q.sweep(sweep_id);
+    ASSERT_TRUE(r);
+    std::int64_t recount[kJobStateCount] = {};
+    Stmt s(db, "SELECT state, COUNT(*) FROM jobs WHERE sweep_id = ? GROUP BY state");
+    s.bind(1, sweep_id);
+    while (s.step()) recount[s.int64(0)] = s.int64(1);
+    for (int i = 0; i < kJobStateCount; ++i) EXPECT_EQ(r->counts[i], recount[i]) << when << i;
+  };
+  expect_recount("submitted");
+  auto a = q.claim("w"), b = q.claim("w"), c = q.claim("w"), d = q.claim("w");
+  ASSERT_TRUE(a && b && c && d);
+  expect_recount("claimed");
+  clock.t += 1.0;
+  ASSERT_TRUE(q.complete(a->token, "r.h5", json{{"m", 1}}));
+  ASSERT_TRUE(q.fail(b->token, "non_finite", "NaN"));
+  q.cancel_job(c->job_id);
+  ASSERT_EQ(q.heartbeat(c->token, 0.5, json()), HeartbeatReply::kCancel);
+  ASSERT_TRUE(q.fail(c->token, "cancelled", "cancelled"));
+  expect_recount("completed, failed, cancelled");
+  clock.t += 100.0;  // d's lease expires; one attempt only: it fails
+  EXPECT_EQ(q.expire_leases(), 1);
+  q.cancel_sweep(sweep_id);
+  expect_recount("expired, sweep cancelled");
+  const auto r = q.sweep(sweep_id);
+  EXPECT_EQ(r->counts[int(JobState::kSucceeded)], 1);
+  EXPECT_EQ(r->counts[int(JobState::kFailed)], 2);
+  EXPECT_EQ(r->counts[int(JobState::kCancelled)], 3);
+  ASSERT_TRUE(r->eta_s);
+  EXPECT_EQ(*r->eta_s, 0.0);
+  Stmt plan(db,
+            "EXPLAIN QUERY PLAN SELECT started_at_s FROM jobs WHERE sweep_id = 1 AND state = 2 "
+            "AND cache_source_job IS NULL AND started_at_s IS NOT NULL ORDER BY started_at_s "
+            "LIMIT 1");
+  std::string detail;
+  while (plan.step()) detail += plan.text(3) + "\n";
+  EXPECT_NE(detail.find("COVERING INDEX jobs_by_sweep_run"), std::string::npos) << detail;
+  EXPECT_EQ(detail.find("TEMP B-TREE"), std::string::npos) << detail;  // no sort: index order
 }
 
 TEST(Queue, SchemaVersionOneDatabaseGetsTheSweepIndexAndKeepsItsJobs) {
   TempDir dir;
+  const json sweep_json =
+      json::parse(R"({"name": "s", "base": {}, "axes": [{"pointer": "/a", "values": [1, 2]}]})");
   {
     Queue q(dir.file("q.db"));
     q.submit_job(spec(1), false);
+    const SweepSpec sweep = parse_sweep_spec(sweep_json);
+    q.submit_sweep(sweep, sweep_json, expand_sweep(sweep, [](const json& s) { return s; }), false,
+                   nullptr);
+    auto lease = q.claim("w");  // job 1, alone
+    ASSERT_TRUE(q.complete(lease->token, "r.h5", json{{"m", 1}}));
+    lease = q.claim("w");  // job 2, the sweep's first
+    ASSERT_TRUE(q.complete(lease->token, "r.h5", json{{"m", 2}}));
   }
   {  // Back to version 1 as it was released: its index, its version number.
     Db db(dir.file("q.db"), 1000);
     db.exec(
-        "DROP INDEX jobs_by_sweep_run; CREATE INDEX jobs_by_sweep ON jobs(sweep_id, state);"
-        "UPDATE schema_version SET version = 1");
+        "DROP TRIGGER jobs_count_insert; DROP TRIGGER jobs_count_update; DROP TRIGGER "
+        "jobs_count_delete; DROP TABLE sweep_counts; DROP INDEX jobs_by_sweep_run; CREATE INDEX "
+        "jobs_by_sweep ON jobs(sweep_id, state); UPDATE schema_version SET version = 1");
   }
   Queue q(dir.file("q.db"));
   EXPECT_EQ(q.schema_version(), Queue::schema_version_supported());
@@ -306,6 +352,13 @@ TEST(Queue, SchemaVersionOneDatabaseGetsTheSweepIndexAndKeepsItsJobs) {
   std::vector<std::string> names;
   while (s.step()) names.push_back(s.text(0));
   EXPECT_EQ(names, (std::vector<std::string>{"jobs_by_sweep_run"}));
+  // The sweep's counts were filled from its jobs by the migration.
+  const auto r = q.sweep(1);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->counts[int(JobState::kSucceeded)], 1);
+  EXPECT_EQ(r->counts[int(JobState::kQueued)], 1);
+  EXPECT_DOUBLE_EQ(r->progress, 0.5);
+  ASSERT_TRUE(r->eta_s);
 }
 
 TEST(Queue, BadMetricNameIsRefusedAndChangesNothing) {
