@@ -1,16 +1,25 @@
-// `magbrush bench queue`: how fast the service takes a sweep and hands out leases.
+// `magbrush bench queue`: how fast the service takes a sweep, hands out leases and answers the
+// status and summary of a big sweep (docs/performance.md, "Service").
 //
-//   sweep submission: a 1,000-job sweep (the small scene over 1,000 seeds) through
+//   sweep submission: a --jobs sweep (the small scene over that many seeds) through
 //     POST /api/v1/sweeps on a live loopback server: parse, validate every job with the real
 //     job-spec parser, hash, insert in one transaction; wall time per submission (median of
 //     --repeats, each into a fresh database).
-//   lease claims: --clients HTTP clients claim and complete jobs until the queue is empty;
-//     claims per second over the whole drain (each claim is one BEGIN IMMEDIATE transaction);
-//     also measured directly on the Queue without HTTP.
+//   status at scale: GET /api/v1/sweeps/{id} and GET /api/v1/summary?sweep=ID (its first page,
+//     and the whole table as CSV) with every job queued, then with every job succeeded and its
+//     summary row filled (--requests each, medians).
+//   lease claims over HTTP: --clients HTTP clients claim, upload a result byte and complete
+//     jobs (--http-claims of them from the big queue); claims per second over that drain.
+//   lease claims on the Queue: --clients threads claim and complete the remaining jobs on the
+//     same database without HTTP; claims per second.
 //
-// The database is a file in a temp dir (WAL, synchronous=NORMAL) on this machine's disk.
+// Every job completes with a summary of the engine's 22 metric names, so the summaries table
+// has the width of a real study's. The database is a file in a temp dir (WAL,
+// synchronous=NORMAL) on this machine's disk.
 #include <unistd.h>
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -48,16 +57,71 @@ json small_spec(const std::string& schemas) {
   return json::parse(in);
 }
 
+// A job summary with the metric names run_summary.cc writes, values varying with the job.
+json bench_summary(std::int64_t job_id) {
+  static const char* const kMetrics[] = {"carriers_in_nip_mean",
+                                         "carriers_in_nip_stderr",
+                                         "shear_per_contact_uN_mean",
+                                         "shear_per_contact_uN_stderr",
+                                         "development_roll_contacts_mean",
+                                         "development_roll_contacts_stderr",
+                                         "development_roll_torque_N_m_mean",
+                                         "development_roll_torque_N_m_stderr",
+                                         "brush_speed_ratio_nip_mean",
+                                         "brush_speed_ratio_upstream_mean",
+                                         "field_fluctuation_relative_std",
+                                         "field_mean_enhancement",
+                                         "statistics_samples",
+                                         "block_length_s",
+                                         "carriers",
+                                         "recycled_carriers",
+                                         "supply_max_waiting",
+                                         "steps",
+                                         "resumed_from_step",
+                                         "simulated_time_s",
+                                         "critical_time_step_s",
+                                         "wall_time_s"};
+  json s = json::object();
+  double v = double(job_id);
+  for (const char* name : kMetrics) s[name] = (v = v * 1.000001 + 0.5);
+  return s;
+}
+
+// Median wall time in ms of `n` GETs of `path`; throws unless each answers 200.
+double median_get_ms(httplib::Client& client, const std::string& path, int n, std::size_t* bytes) {
+  std::vector<double> ms;
+  for (int i = 0; i < std::max(1, n); ++i) {
+    const auto t0 = Clock::now();
+    auto res = client.Get(path.c_str());
+    ms.push_back(1e3 * seconds_since(t0));
+    if (!res || res->status != 200)
+      throw std::runtime_error("GET " + path + " failed: " + (res ? res->body : "no reply"));
+    if (bytes) *bytes = res->body.size();
+  }
+  return median(ms);
+}
+
 const BenchRegistrar reg("queue", [](CLI::App& bench) {
   auto jobs = std::make_shared<int>(1000);
   auto repeats = std::make_shared<int>(3);
   auto clients = std::make_shared<int>(8);
+  auto http_claims = std::make_shared<int>(10000);
+  auto requests = std::make_shared<int>(7);
   auto schemas = std::make_shared<std::string>(std::string("schemas"));
-  CLI::App* c = bench.add_subcommand("queue", "Sweep submission time and lease claims per second");
-  c->add_option("--jobs", *jobs, "Jobs in the submitted sweep")->capture_default_str();
+  CLI::App* c = bench.add_subcommand(
+      "queue", "Sweep submission, lease claims per second, sweep status and summary at scale");
+  c->add_option("--jobs", *jobs, "Jobs in the submitted sweep (e.g. 100000)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 10000000));
   c->add_option("--repeats", *repeats, "Submissions timed (median reported)")
       ->capture_default_str();
-  c->add_option("--clients", *clients, "Concurrent HTTP clients claiming leases")
+  c->add_option("--clients", *clients, "Concurrent claimers (HTTP clients, then Queue threads)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 256));
+  c->add_option("--http-claims", *http_claims,
+                "Jobs claimed and completed over HTTP (the rest directly on the Queue)")
+      ->capture_default_str();
+  c->add_option("--requests", *requests, "GETs timed per status/summary figure (median)")
       ->capture_default_str();
   c->add_option("--schemas", *schemas, "schemas/ directory (for examples/small.json)")
       ->capture_default_str();
@@ -70,25 +134,38 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
          {{{"pointer", "/run/seed"}, {"range", {{"start", 1}, {"stop", *jobs}, {"step", 1}}}}}}};
     const std::string body = sweep.dump();
     std::vector<double> submit_s;
-    double http_claims_per_s = 0.0, queue_claims_per_s = 0.0;
+    json out = bench_environment(*clients);
+    out["bench"] = "queue";
+    out["sweep_jobs"] = *jobs;
     for (int r = 0; r < std::max(1, *repeats); ++r) {
       TempDir dir;
       Queue queue((dir.path / "q.db").string());
       ApiOptions o;
       o.data_dir = (dir.path / "data").string();
       o.validate = canonical_job_spec;
+      o.max_sweep_jobs = std::size_t(*jobs);
       ListenOptions l;
       l.port = 0;
       ApiServer server(queue, o, l);
       server.start();
       httplib::Client client("127.0.0.1", server.port());
+      client.set_read_timeout(600);
       const auto t0 = Clock::now();
       auto res = client.Post("/api/v1/sweeps", body, "application/json");
       submit_s.push_back(seconds_since(t0));
       if (!res || res->status != 201)
         throw std::runtime_error("sweep submission failed: " + (res ? res->body : "no reply"));
       if (r > 0) continue;
-      // Drain the queue with concurrent HTTP clients: claim, upload a token byte, complete.
+      const std::int64_t id = json::parse(res->body)["id"];
+      const std::string sweep_path = "/api/v1/sweeps/" + std::to_string(id);
+      const std::string summary_path = "/api/v1/summary?sweep=" + std::to_string(id);
+      std::size_t page_bytes = 0, csv_bytes = 0;
+      out["queued_get_sweep_ms_median"] = median_get_ms(client, sweep_path, *requests, nullptr);
+      out["queued_get_summary_ms_median"] =
+          median_get_ms(client, summary_path, *requests, &page_bytes);
+
+      // Claim, upload a token byte and complete over HTTP with concurrent clients.
+      std::atomic<int> left(std::min(*http_claims, *jobs));
       const auto t1 = Clock::now();
       std::vector<std::thread> threads;
       std::vector<int> claimed(std::size_t(*clients), 0);
@@ -96,13 +173,15 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
         threads.emplace_back([&, w] {
           httplib::Client cl("127.0.0.1", server.port());
           const std::string who = "{\"worker\": \"bench-" + std::to_string(w) + "\"}";
-          for (;;) {
+          while (left.fetch_sub(1) > 0) {
             auto lease = cl.Post("/api/v1/leases", who, "application/json");
             if (!lease || lease->status != 200) break;
-            const std::string token = json::parse(lease->body)["lease"];
+            const json l = json::parse(lease->body);
+            const std::string token = l["lease"];
+            const json done{{"summary", bench_summary(l["job_id"])}};
             cl.Put(("/api/v1/leases/" + token + "/result").c_str(), "x",
                    "application/octet-stream");
-            cl.Post(("/api/v1/leases/" + token + "/complete").c_str(), "{\"summary\": {}}",
+            cl.Post(("/api/v1/leases/" + token + "/complete").c_str(), done.dump(),
                     "application/json");
             ++claimed[std::size_t(w)];
           }
@@ -111,31 +190,39 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
       for (auto& t : threads) t.join();
       int total = 0;
       for (int n : claimed) total += n;
-      http_claims_per_s = total / seconds_since(t1);
-      // The same on the Queue alone (one thread): claim + complete, no HTTP.
-      server.stop();
-      Queue direct((dir.path / "direct.db").string());
-      {
-        std::vector<SubmitOutcome> out;
-        const SweepSpec s = parse_sweep_spec(sweep);
-        direct.submit_sweep(s, sweep, expand_sweep(s, canonical_job_spec), false, &out);
-      }
+      out["http_clients"] = *clients;
+      out["http_claims"] = total;
+      out["http_lease_claims_per_s"] = total / seconds_since(t1);
+
+      // The rest on the Queue itself, from as many threads: claim + complete, no HTTP.
+      threads.clear();
+      std::atomic<int> direct(0);
       const auto t2 = Clock::now();
-      int n = 0;
-      while (auto lease = direct.claim("bench")) {
-        direct.complete(lease->token, "r.h5", json::object());
-        ++n;
+      for (int w = 0; w < *clients; ++w) {
+        threads.emplace_back([&, w] {
+          const std::string who = "direct-" + std::to_string(w);
+          while (auto lease = queue.claim(who)) {
+            queue.complete(lease->token, "r.h5", bench_summary(lease->job_id));
+            ++direct;
+          }
+        });
       }
-      queue_claims_per_s = n / seconds_since(t2);
+      for (auto& t : threads) t.join();
+      out["queue_threads"] = *clients;
+      out["queue_claims"] = direct.load();
+      out["queue_lease_claims_per_s"] = direct.load() / seconds_since(t2);
+
+      out["succeeded_get_sweep_ms_median"] = median_get_ms(client, sweep_path, *requests, nullptr);
+      out["succeeded_get_summary_ms_median"] =
+          median_get_ms(client, summary_path, *requests, &page_bytes);
+      out["succeeded_summary_page_bytes"] = page_bytes;
+      out["succeeded_get_summary_csv_all_ms_median"] = median_get_ms(
+          client, summary_path + "&format=csv", std::max(1, *requests / 2), &csv_bytes);
+      out["succeeded_summary_csv_all_bytes"] = csv_bytes;
+      server.stop();
     }
-    json out = bench_environment(*clients);
-    out["bench"] = "queue";
-    out["sweep_jobs"] = *jobs;
     out["sweep_submit_s_median"] = median(submit_s);
     out["sweep_submit_s"] = submit_s;
-    out["http_clients"] = *clients;
-    out["http_lease_claims_per_s"] = http_claims_per_s;
-    out["queue_lease_claims_per_s"] = queue_claims_per_s;
     std::printf("%s\n", out.dump().c_str());
   });
 });
