@@ -2,9 +2,8 @@
 # `magbrush worker` that claims jobs from the server's Service and uploads every result to it
 # over HTTP (so the workers need no access to the server's volume).
 #   kubectl apply -f deploy/k8s/workers.yaml      (after server.yaml and the Secret)
-# Each pod stops after --max-jobs jobs; with completions = parallelism = N the Job has done
-# up to N x K jobs; submit the sweep first, size N x K to it, or delete the Job when the
-# sweep is done (`kubectl delete job magbrush-workers`). docs/deploy.md has the details.
+# Submit the sweep first: each pod takes job after job and exits 0 when the queue has been
+# empty for --idle-exit-s, so the Job completes with the sweep. docs/deploy.md has the details.
 apiVersion: v1
 kind: PersistentVolumeClaim
 metadata:
@@ -47,8 +46,8 @@ spec:
         fsGroup: 10001
         seccompProfile:
           type: RuntimeDefault
-      # SIGTERM (eviction, preemption, scale-down) gives the lease back; the grace period
-      # lets the worker write its checkpoint first.
+      # SIGTERM (eviction, preemption, scale-down): the worker runs on to its next checkpoint
+      # for at most --stop-grace-s, gives the job back and exits; the grace period is longer.
       terminationGracePeriodSeconds: 60
       containers:
         - name: worker
@@ -58,8 +57,10 @@ spec:
             - worker
             - --name
             - k8s-w$(WORKER_INDEX)
-            - --max-jobs
-            - "25"
+            - --idle-exit-s
+            - "120"
+            - --stop-grace-s
+            - "45"
             - --work-dir
             - /work
           env:

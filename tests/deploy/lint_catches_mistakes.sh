@@ -29,7 +29,7 @@ cases=(
   "k8s/server.yaml|s/path: \/healthz/path: \/health/|on /healthz"
   "k8s/workers.yaml|s/completionMode: Indexed/completionMod: Indexed/|completionMod is not a field"
   "k8s/workers.yaml|s#http://magbrush-server:8080#http://magbrush:8080#|is the Service"
-  "k8s/workers.yaml|s/- --max-jobs/- --max-job/|has no flag --max-job"
+  "k8s/workers.yaml|s/- --idle-exit-s/- --idle-exit/|has no flag --idle-exit"
 )
 
 cp -r deploy "$tmp/ok"
