@@ -184,7 +184,8 @@ function lintContainerfile() {
   const runs = (s) => s.ins.filter((i) => i.op === "RUN").map((i) => i.arg).join(" && ");
   // The -dev packages and tools of scripts/setup the build needs (not the test-only ones).
   const testOnly = new Set(["git", "libgtest-dev", "sqlite3", "hdf5-tools", "curl", "python3",
-    "clang-format", "clang", "libclang-rt-14-dev", "chromium", "fonts-dejavu-core", "systemd"]);
+    "clang-format", "clang", "libclang-rt-14-dev", "chromium", "fonts-dejavu-core", "systemd",
+    "slurm-wlm", "munge"]);
   const buildPkgs = new Set(aptPackages(runs(build)));
   for (const p of setupPackages().filter((p) => !testOnly.has(p)))
     check(buildPkgs.has(p), `Containerfile build stage installs ${p} (scripts/setup has it)`);
