@@ -80,6 +80,47 @@ CREATE TABLE workers (
 ALTER TABLE jobs ADD COLUMN needs_hash TEXT;
 CREATE INDEX jobs_by_need ON jobs(needs_hash, state) WHERE needs_hash IS NOT NULL;
 )sql",
+    // 3: the status of a 100,000-job sweep without counting it. sweep_counts holds the jobs of
+    // each sweep by state, and how many of them are runs (not cache hits, started: the ETA's
+    // rate), kept by triggers on every insert, state change and delete of a job, whatever
+    // code makes it. jobs_by_sweep_run finds the ETA's first start in the index and extends
+    // jobs_by_sweep (sweep_id, state), which it replaces.
+    R"sql(
+CREATE INDEX jobs_by_sweep_run ON jobs(sweep_id, state, cache_source_job, started_at_s);
+DROP INDEX jobs_by_sweep;
+CREATE TABLE sweep_counts (
+  sweep_id INTEGER NOT NULL,
+  state INTEGER NOT NULL,
+  jobs INTEGER NOT NULL,
+  runs INTEGER NOT NULL,
+  PRIMARY KEY (sweep_id, state)
+) WITHOUT ROWID;
+INSERT INTO sweep_counts (sweep_id, state, jobs, runs)
+  SELECT sweep_id, state, COUNT(*), TOTAL(cache_source_job IS NULL AND started_at_s IS NOT NULL)
+  FROM jobs WHERE sweep_id IS NOT NULL GROUP BY sweep_id, state;
+CREATE TRIGGER jobs_count_insert AFTER INSERT ON jobs WHEN NEW.sweep_id IS NOT NULL BEGIN
+  INSERT INTO sweep_counts (sweep_id, state, jobs, runs)
+    VALUES (NEW.sweep_id, NEW.state, 1,
+            NEW.cache_source_job IS NULL AND NEW.started_at_s IS NOT NULL)
+    ON CONFLICT (sweep_id, state) DO UPDATE SET jobs = jobs + 1, runs = runs + excluded.runs;
+END;
+CREATE TRIGGER jobs_count_update
+AFTER UPDATE OF sweep_id, state, cache_source_job, started_at_s ON jobs BEGIN
+  UPDATE sweep_counts
+    SET jobs = jobs - 1, runs = runs - (OLD.cache_source_job IS NULL AND OLD.started_at_s IS NOT NULL)
+    WHERE OLD.sweep_id IS NOT NULL AND sweep_id = OLD.sweep_id AND state = OLD.state;
+  INSERT INTO sweep_counts (sweep_id, state, jobs, runs)
+    SELECT NEW.sweep_id, NEW.state, 1,
+           NEW.cache_source_job IS NULL AND NEW.started_at_s IS NOT NULL
+    WHERE NEW.sweep_id IS NOT NULL
+    ON CONFLICT (sweep_id, state) DO UPDATE SET jobs = jobs + 1, runs = runs + excluded.runs;
+END;
+CREATE TRIGGER jobs_count_delete AFTER DELETE ON jobs WHEN OLD.sweep_id IS NOT NULL BEGIN
+  UPDATE sweep_counts
+    SET jobs = jobs - 1, runs = runs - (OLD.cache_source_job IS NULL AND OLD.started_at_s IS NOT NULL)
+    WHERE sweep_id = OLD.sweep_id AND state = OLD.state;
+END;
+)sql",
 };
 constexpr int kSchemaVersion = int(sizeof kMigrations / sizeof kMigrations[0]);
 
@@ -182,6 +223,26 @@ json column_value(const Stmt& s, int index) {
   }
 }
 
+// synchronous=FULL for one transaction: its commit fsyncs the WAL, so what it wrote survives
+// a power loss too (the connection's NORMAL only survives a crash of the process). For the
+// submissions: a job the server answered 201 for is never lost. The pragma cannot change
+// inside a transaction: construct before the Transaction, destroy after its commit.
+class DurableCommit {
+ public:
+  explicit DurableCommit(Db& db) : db_(db) { db_.exec("PRAGMA synchronous=FULL"); }
+  ~DurableCommit() {
+    try {
+      db_.exec("PRAGMA synchronous=NORMAL");
+    } catch (...) {  // the connection stays FULL: slower, never less durable
+    }
+  }
+  DurableCommit(const DurableCommit&) = delete;
+  DurableCommit& operator=(const DurableCommit&) = delete;
+
+ private:
+  Db& db_;
+};
+
 }  // namespace
 
 const char* state_name(JobState state) {
@@ -219,6 +280,12 @@ Queue::Queue(const std::string& path, QueueOptions options) : options_(std::move
   }
   require_positive("lease_s", options_.lease_s);
   db_ = std::make_unique<Db>(path, options_.busy_timeout_ms);
+  // A checkpoint (WAL -> database, two fsyncs) every 10,000 pages (40 MB) instead of SQLite's
+  // 1,000: the index pages that every claim and completion rewrite are copied once per
+  // checkpoint, not once per 80 transactions. With synchronous=NORMAL this only widens what a
+  // power loss may roll back of leases and completions (a rolled-back lease expires, a
+  // rolled-back completion runs again); a submission is fsynced at its commit (DurableCommit).
+  db_->exec("PRAGMA wal_autocheckpoint=10000");
   migrate();
   Stmt s(*db_, "SELECT name FROM pragma_table_info('summaries')");
   while (s.step()) summary_columns_.push_back(s.text(0));
@@ -289,6 +356,9 @@ JobRecord Queue::read_job(Stmt& s) {
 }
 
 void Queue::ensure_summary_column(const std::string& name) {
+  // Every completion names every metric again: the exact name is the common case.
+  if (std::find(summary_columns_.begin(), summary_columns_.end(), name) != summary_columns_.end())
+    return;
   const std::string l = lower(name);
   for (const auto& c : summary_columns_) {
     if (c == name) return;
@@ -423,6 +493,7 @@ int Queue::fail_orphaned_dependents() {
 
 SubmitOutcome Queue::submit_job(const json& canonical_spec, bool rerun) {
   std::lock_guard lock(mutex_);
+  DurableCommit durable(*db_);
   Transaction t(*db_);
   SubmitOutcome out =
       insert_job(canonical_spec, spec_hash(canonical_spec), json::object(), 0, 0, rerun);
@@ -450,6 +521,7 @@ std::int64_t Queue::submit_sweep(const SweepSpec& sweep, const json& sweep_spec,
     axes.push_back(sweep.axes[i].pointer);
   }
   std::lock_guard lock(mutex_);
+  DurableCommit durable(*db_);
   Transaction t(*db_);
   Stmt& ins = db_->cached(
       "INSERT INTO sweeps (name, description, spec, mode, axes, job_count, created_at_s) "
@@ -522,39 +594,59 @@ std::optional<SweepRecord> Queue::sweep(std::int64_t id) {
     s.reset();
   }
   double work_done = 0.0;
+  std::int64_t runs_ended = 0;  // succeeded or failed runs (not cache hits)
   {
-    Stmt& s = db_->cached(
-        "SELECT state, COUNT(*), SUM(progress) FROM jobs WHERE sweep_id = ? GROUP BY state");
+    // The counts kept by the triggers of migration 2 (a few rows, whatever the sweep's size);
+    // the progress of the running jobs (few) from their rows.
+    Stmt& s = db_->cached("SELECT state, jobs, runs FROM sweep_counts WHERE sweep_id = ?");
     s.bind(1, id);
     while (s.step()) {
       const int state = int(s.int64(0));
       if (state < 0 || state >= kJobStateCount) continue;
       r.counts[state] = s.int64(1);
-      if (is_finished(JobState(state))) {
-        work_done += double(s.int64(1));
-      } else if (JobState(state) == JobState::kRunning) {
-        work_done += s.real(2);
-      }
+      if (is_finished(JobState(state))) work_done += double(s.int64(1));
+      if (JobState(state) == JobState::kSucceeded || JobState(state) == JobState::kFailed)
+        runs_ended += s.int64(2);
     }
     s.reset();
+    Stmt& p = db_->cached("SELECT TOTAL(progress) FROM jobs WHERE sweep_id = ? AND state = 1");
+    p.bind(1, id);
+    if (p.step()) work_done += p.real(0);
+    p.reset();
   }
   r.progress = r.job_count ? work_done / double(r.job_count) : 1.0;
-  {
-    // Rate of runs that ended (succeeded or failed, not cache hits) since the first started.
-    Stmt& s = db_->cached(
-        "SELECT COUNT(*), MIN(started_at_s) FROM jobs WHERE sweep_id = ? AND state IN (2, 3) "
-        "AND cache_source_job IS NULL AND started_at_s IS NOT NULL");
-    s.bind(1, id);
-    if (s.step() && s.int64(0) > 0) {
-      const double elapsed_s = now() - s.real(1);
-      const double remaining = double(r.job_count) - work_done;
-      if (elapsed_s > 0) r.eta_s = remaining / (double(s.int64(0)) / elapsed_s);
+  if (runs_ended > 0) {
+    // Rate of runs that ended since the first of them started: that start is the first entry
+    // of each state's range in jobs_by_sweep_run (an index step, not a scan).
+    double first_start_s = 0.0;
+    bool found = false;
+    for (int state : {int(JobState::kSucceeded), int(JobState::kFailed)}) {
+      Stmt& s = db_->cached(
+          "SELECT started_at_s FROM jobs WHERE sweep_id = ? AND state = ? AND cache_source_job "
+          "IS NULL AND started_at_s IS NOT NULL ORDER BY started_at_s LIMIT 1");
+      s.bind(1, id).bind(2, state);
+      if (s.step() && (!found || s.real(0) < first_start_s)) {
+        first_start_s = s.real(0);
+        found = true;
+      }
+      s.reset();
     }
-    s.reset();
+    const double elapsed_s = now() - first_start_s;
+    const double remaining = double(r.job_count) - work_done;
+    if (found && elapsed_s > 0) r.eta_s = remaining / (double(runs_ended) / elapsed_s);
   }
   if (r.counts[int(JobState::kQueued)] + r.counts[int(JobState::kRunning)] == 0) r.eta_s = 0.0;
   t.commit();
   return r;
+}
+
+bool Queue::sweep_exists(std::int64_t id) {
+  std::lock_guard lock(mutex_);
+  Stmt& s = db_->cached("SELECT 1 FROM sweeps WHERE id = ?");
+  s.bind(1, id);
+  const bool found = s.step();
+  s.reset();
+  return found;
 }
 
 std::vector<SweepRecord> Queue::sweeps(std::int64_t limit, std::int64_t offset) {
@@ -649,7 +741,6 @@ std::optional<Lease> Queue::claim(const std::string& owner) {
   std::lock_guard lock(mutex_);
   Transaction t(*db_);
   if (end_leases(nullptr, "expired") > 0) fail_orphaned_dependents();
-  touch_worker(owner, false);
   // Oldest queued job, skipping one whose twin (same hash) is running: it will reuse that
   // result. A rerun never waits. A job that needs another's final state waits until a job
   // with that hash succeeded; the lease names that job.
@@ -661,6 +752,7 @@ std::optional<Lease> Queue::claim(const std::string& owner) {
       "j.needs_hash AND d.state = 2)) ORDER BY id LIMIT 1");
   if (!s.step()) {
     s.reset();
+    touch_worker(owner, false);
     t.commit();
     return std::nullopt;
   }
@@ -867,21 +959,33 @@ std::optional<std::int64_t> Queue::cancel_sweep(std::int64_t id) {
   return n;
 }
 
-SummaryTable Queue::summary_table(std::int64_t sweep_id) {
+SummaryTable Queue::summary_table(std::int64_t sweep_id, std::int64_t after_job_id,
+                                  std::int64_t limit) {
   std::lock_guard lock(mutex_);
+  // One read transaction: the columns and the page see the same snapshot.
+  Transaction t(*db_, Transaction::Kind::kDeferred);
   SummaryTable table;
+  // Separate statements for a sweep and for the jobs alone, so both use summaries_by_sweep
+  // (an OR of the two conditions would scan the table). The index holds (sweep_id, job_id):
+  // a page is a range scan from after_job_id.
+  const std::string of_sweep = sweep_id ? "sweep_id = ?1" : "sweep_id IS NULL AND ?1 = 0";
   Stmt s(*db_,
-         "SELECT * FROM summaries WHERE (?1 = 0 AND sweep_id IS NULL) OR sweep_id = ?1 "
-         "ORDER BY job_id");
-  s.bind(1, sweep_id);
-  std::vector<std::vector<json>> all;
+         "SELECT * FROM summaries WHERE " + of_sweep + " AND job_id > ?2 ORDER BY job_id LIMIT ?3");
+  s.bind(1, sweep_id).bind(2, after_job_id).bind(3, limit < 0 ? std::int64_t(-1) : limit + 1);
+  std::vector<std::vector<json>> page;
   while (s.step()) {
     std::vector<json> row;
     for (int c = 0; c < s.columns(); ++c) row.push_back(column_value(s, c));
-    all.push_back(std::move(row));
+    page.push_back(std::move(row));
   }
-  // Keep job_id, the sweep's axes (in order) and the metrics any row has; drop sweep_id and
-  // the columns other sweeps added.
+  if (limit >= 0 && std::int64_t(page.size()) > limit) {
+    page.resize(std::size_t(limit));
+    table.next_after = page.empty() ? after_job_id : page.back()[0].get<std::int64_t>();
+  }
+  // Keep job_id, the sweep's axes (in order) and the metrics any row of the sweep has; drop
+  // sweep_id and the columns other sweeps added. A metric is in the table when one row of the
+  // sweep has it (EXISTS stops at the first such row, so a metric every job reports costs one
+  // index step, not a scan of the sweep).
   std::vector<std::string> axes;
   if (sweep_id) {
     Stmt a(*db_, "SELECT axes FROM sweeps WHERE id = ?");
@@ -900,16 +1004,23 @@ SummaryTable Queue::summary_table(std::int64_t sweep_id) {
   for (int c = 2; c < n; ++c) {
     const std::string name = s.column_name(c);
     if (name.empty() || name[0] == '/') continue;
-    const bool used =
-        std::any_of(all.begin(), all.end(), [&](const auto& row) { return !row[c].is_null(); });
+    bool used = std::any_of(page.begin(), page.end(),
+                            [&](const auto& row) { return !row[std::size_t(c)].is_null(); });
+    if (!used) {
+      Stmt e(*db_, "SELECT EXISTS (SELECT 1 FROM summaries WHERE " + of_sweep + " AND " +
+                       quote_identifier(name) + " IS NOT NULL)");
+      e.bind(1, sweep_id);
+      used = e.step() && e.int64(0) != 0;
+    }
     if (used) keep.push_back(c);
   }
   for (int c : keep) table.columns.push_back(s.column_name(c));
-  for (const auto& row : all) {
+  for (const auto& row : page) {
     std::vector<json> out;
-    for (int c : keep) out.push_back(row[c]);
+    for (int c : keep) out.push_back(row[std::size_t(c)]);
     table.rows.push_back(std::move(out));
   }
+  t.commit();
   return table;
 }
 
