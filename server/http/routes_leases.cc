@@ -1,12 +1,61 @@
 // The worker protocol: claim a lease, heartbeat, upload the result, complete or fail.
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
-#include <fstream>
 
 #include "server/http/route.h"
 
 namespace magbrush::http {
 
 namespace fs = std::filesystem;
+
+namespace {
+
+// The HDF5 signature (\x89 H D F \r \n \x1a \n) and the superblock version byte after it: an
+// upload that does not start so is refused before it replaces anything.
+const std::string kHdf5Head("\x89HDF\r\n\x1a\n\0", 9);
+
+// The part file of an upload, written with write(2) so that a full disk is seen as ENOSPC
+// (a stream would only say that it failed). close() returns the first errno, 0 if none.
+class UploadFile {
+ public:
+  explicit UploadFile(const fs::path& path)
+      : fd_(::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644)) {
+    if (fd_ < 0) errno_ = errno;
+  }
+  ~UploadFile() { close(); }
+  UploadFile(const UploadFile&) = delete;
+  UploadFile& operator=(const UploadFile&) = delete;
+  void write(const char* data, std::size_t n) {
+    while (errno_ == 0 && n > 0) {
+      const ssize_t w = ::write(fd_, data, n);
+      if (w < 0 && errno == EINTR) continue;
+      if (w < 0) {
+        errno_ = errno;
+        return;
+      }
+      data += w;
+      n -= std::size_t(w);
+    }
+  }
+  int close() {
+    if (fd_ >= 0) {
+      if (errno_ == 0 && ::fsync(fd_) != 0) errno_ = errno;
+      if (::close(fd_) != 0 && errno_ == 0) errno_ = errno;
+      fd_ = -1;
+    }
+    return errno_;
+  }
+
+ private:
+  int fd_ = -1;
+  int errno_ = 0;
+};
+
+}  // namespace
 
 void add_lease_routes(std::vector<Route>& r, Queue* q, const ApiOptions* o) {
   const auto lease_or_409 = [q](const std::string& token) {
@@ -73,30 +122,48 @@ void add_lease_routes(std::vector<Route>& r, Queue* q, const ApiOptions* o) {
         const std::string token = req.matches[1];
         const fs::path final_path = upload_path(token);
         const fs::path part = final_path.string() + ".part";
-        std::ofstream out(part, std::ios::binary | std::ios::trunc);
+        UploadFile out(part);
         std::size_t bytes = 0;
         bool too_large = false;
+        std::string head;  // the first bytes, for the HDF5 signature
         const bool complete = reader([&](const char* data, std::size_t n) {
           bytes += n;
           if (bytes > o->max_upload_bytes) too_large = true;
-          if (!too_large) out.write(data, std::streamsize(n));
+          if (head.size() < kHdf5Head.size())
+            head.append(data, std::min(n, kHdf5Head.size() - head.size()));
+          if (!too_large) out.write(data, n);
           return true;  // keep reading: the connection stays usable
         });
-        out.close();
+        const int write_errno = out.close();
+        const auto refuse = [&part](int status, const char* code, const std::string& message) {
+          std::error_code ec;
+          fs::remove(part, ec);
+          throw HttpError(status, code, message);
+        };
         if (!complete) {  // the client stopped mid-body (a truncated chunked upload): keep nothing
-          fs::remove(part);
-          throw HttpError(400, "truncated_upload",
-                          "the result upload ended before its last byte; nothing was stored");
+          refuse(400, "truncated_upload",
+                 "the result upload ended before its last byte; nothing was stored");
         }
         if (too_large) {
-          fs::remove(part);
-          throw HttpError(
-              413, "body_too_large",
-              "result upload exceeds " + std::to_string(o->max_upload_bytes) + " bytes");
+          refuse(413, "body_too_large",
+                 "result upload exceeds the limit of " + std::to_string(o->max_upload_bytes) +
+                     " bytes; nothing was stored");
         }
-        if (!out) {
-          fs::remove(part);
-          throw HttpError(500, "io", "could not store the uploaded result");
+        if (head.size() < kHdf5Head.size() || head.compare(0, 8, kHdf5Head, 0, 8) != 0 ||
+            std::uint8_t(head[8]) > 3) {
+          refuse(422, "invalid_result",
+                 "the uploaded result (" + std::to_string(bytes) +
+                     " bytes) is not an HDF5 file: it does not start with the HDF5 signature "
+                     "and a superblock version 0-3; nothing was stored");
+        }
+        if (write_errno == ENOSPC || write_errno == EDQUOT) {
+          refuse(507, "no_space",
+                 "no space left on device: the server's data directory (" + o->data_dir +
+                     ") is full; the result was not stored");
+        }
+        if (write_errno != 0) {
+          refuse(500, "io",
+                 "could not store the uploaded result: " + std::string(std::strerror(write_errno)));
         }
         lease_or_409(token);  // refuse an upload for a lease that is gone
         fs::rename(part, final_path);

@@ -83,7 +83,9 @@ TEST(ServeProcess, ServerKilledAndRestartedLosesNothingAndRunsNothingTwice) {
   EXPECT_EQ(c.get("/jobs/1").json()["progress"], 0.4);
   // The remote worker carries on against the restarted server with its lease.
   ASSERT_EQ(c.post("/leases/" + lease + "/heartbeat", {{"fraction", 0.9}}).status, 200);
-  ASSERT_EQ(c.put_file("/leases/" + lease + "/result", kExamples + "small.json").status, 200);
+  const std::string placeholder = dir.file("placeholder.h5");  // what the server checks
+  std::ofstream(placeholder, std::ios::binary) << std::string("\x89HDF\r\n\x1a\n\0 bytes", 15);
+  ASSERT_EQ(c.put_file("/leases/" + lease + "/result", placeholder).status, 200);
   ASSERT_EQ(c.post("/leases/" + lease + "/complete", {{"summary", {{"m", 1.0}}}}).status, 200);
   const json job = c.get("/jobs/1").json();
   EXPECT_EQ(job["state"], "succeeded");

@@ -21,6 +21,10 @@ using nlohmann::json;
 using testing::load_example;
 using testing::TempDir;
 
+// A placeholder result for the protocol tests: the HDF5 signature and a superblock version (what
+// the server checks of an upload), then bytes that are no HDF5 file.
+const std::string kHdf5Bytes("\x89HDF\r\n\x1a\n\0placeholder", 20);
+
 class ApiTest : public ::testing::Test {
  protected:
   void start(const std::string& token = "", std::size_t max_body = 1 << 20,
@@ -208,8 +212,9 @@ TEST_F(ApiTest, WorkerProtocolCarriesProgressUploadAndSummary) {
   EXPECT_EQ(body(get("/jobs/1"))["progress_detail"]["phase"], "statistics");
   // Completing before uploading is refused.
   EXPECT_EQ(post(base + "/complete", json{{"summary", json::object()}})->status, 409);
+  // The HDF5 signature and superblock version first: the server refuses anything else.
   const std::string bytes =
-      std::string("placeholder bytes\0\x01\x02", 20) + std::string(300000, 'x');
+      std::string("\x89HDF\r\n\x1a\n\0placeholder\0\x01\x02", 23) + std::string(300000, 'x');
   auto up = client().Put(("/api/v1" + base + "/result").c_str(), bytes, "application/x-hdf5");
   ASSERT_EQ(up->status, 200) << up->body;
   auto done =
@@ -252,9 +257,10 @@ TEST_F(ApiTest, ResubmittingASucceededSpecIsACacheHitUnlessRerun) {
   ASSERT_EQ(post("/jobs", load_example("small.json"))->status, 201);
   const json lease = body(post("/leases", json{{"worker", "w"}}));
   const std::string base = "/leases/" + lease["lease"].get<std::string>();
-  ASSERT_EQ(
-      client().Put(("/api/v1" + base + "/result").c_str(), "bytes", "application/x-hdf5")->status,
-      200);
+  ASSERT_EQ(client()
+                .Put(("/api/v1" + base + "/result").c_str(), kHdf5Bytes, "application/x-hdf5")
+                ->status,
+            200);
   ASSERT_EQ(post(base + "/complete", json{{"summary", {{"m", 1.0}}}})->status, 200);
   // The same spec with numbers written differently.
   json again = load_example("small.json");
@@ -264,7 +270,7 @@ TEST_F(ApiTest, ResubmittingASucceededSpecIsACacheHitUnlessRerun) {
   EXPECT_TRUE(hit["cache"]["hit"].get<bool>());
   EXPECT_EQ(hit["cache"]["source_job"], 1);
   EXPECT_EQ(hit["state"], "succeeded");
-  EXPECT_EQ(get("/jobs/" + std::to_string(hit["id"].get<int>()) + "/result")->body, "bytes");
+  EXPECT_EQ(get("/jobs/" + std::to_string(hit["id"].get<int>()) + "/result")->body, kHdf5Bytes);
   auto rerun = client().Post("/api/v1/jobs?rerun=true", again.dump(), "application/json");
   EXPECT_FALSE(body(rerun)["cache"]["hit"].get<bool>());
   EXPECT_EQ(body(rerun)["cache"]["note"], "not cached: rerun requested");
@@ -303,7 +309,7 @@ TEST_F(ApiTest, EightHttpWorkersRacingFor200JobsNeverShareOne) {
         const json lease = json::parse(r->body);
         claimed[w].push_back(lease["job_id"].get<int>());
         const std::string base = "/api/v1/leases/" + lease["lease"].get<std::string>();
-        c.Put((base + "/result").c_str(), "r", "application/x-hdf5");
+        c.Put((base + "/result").c_str(), kHdf5Bytes, "application/x-hdf5");
         c.Post((base + "/complete").c_str(), R"({"summary": {}})", "application/json");
       }
     });

@@ -53,12 +53,14 @@ class DashboardTest : public ::testing::Test {
     return json::parse(r->body);
   }
   // Plays a worker: claims the next job and completes it with `summary` (placeholder bytes
-  // as the result file).
+  // after the HDF5 signature as the result file).
   std::int64_t complete_next(const json& summary) {
     const json lease = post("/leases", {{"worker", "test-worker"}});
     const std::string base = "/api/v1/leases/" + lease["lease"].get<std::string>();
     httplib::Client c("127.0.0.1", server_->port());
-    EXPECT_EQ(c.Put((base + "/result").c_str(), "not an HDF5 file", "application/x-hdf5")->status,
+    EXPECT_EQ(c.Put((base + "/result").c_str(),
+                    std::string("\x89HDF\r\n\x1a\n\0not an HDF5 file", 25), "application/x-hdf5")
+                  ->status,
               200);
     EXPECT_EQ(
         c.Post((base + "/complete").c_str(), json{{"summary", summary}}.dump(), "application/json")
