@@ -192,13 +192,23 @@ int run_worker(const WorkerOptions& opts) {
           return client.post("/leases/" + token + "/complete", {{"summary", summary}});
         });
       }
-      if (fin.status != 200) {
+      if (fin.status == 200) {
+        std::fprintf(stderr, "worker %s: job %lld succeeded\n", o.name.c_str(), (long long)job_id);
+      } else {
         std::fprintf(stderr, "worker %s: job %lld: completion refused: HTTP %d: %s\n",
                      o.name.c_str(), (long long)job_id, fin.status, fin.error_message().c_str());
-        if (fin.status == 422) {
+        // Refused for good (a bad summary; a result the server cannot store, e.g. its disk is
+        // full: 507): the job fails with the server's reason instead of its lease expiring and
+        // the job running again into the same refusal. 409: the lease is gone, nothing to say.
+        if (fin.status != 409) {
+          const bool stored = up.status == 200;
+          const std::string message = stored ? fin.error_message()
+                                             : "the server did not store the result (HTTP " +
+                                                   std::to_string(up.status) +
+                                                   "): " + up.error_message();
           with_retry(o, [&] {
             return client.post("/leases/" + token + "/fail",
-                               {{"code", "invalid_summary"}, {"message", fin.error_message()}});
+                               {{"code", stored ? "invalid_summary" : "io"}, {"message", message}});
           });
         }
       }
