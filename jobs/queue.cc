@@ -769,6 +769,28 @@ std::optional<JobState> Queue::cancel_job(std::int64_t id) {
   return state;
 }
 
+std::optional<JobState> Queue::retry_job(std::int64_t id) {
+  std::lock_guard lock(mutex_);
+  Transaction t(*db_);
+  Stmt& s = db_->cached("SELECT state FROM jobs WHERE id = ?");
+  s.bind(1, id);
+  if (!s.step()) {
+    s.reset();
+    return std::nullopt;
+  }
+  const JobState state = JobState(s.int64(0));
+  s.reset();
+  if (state == JobState::kFailed || state == JobState::kCancelled) {
+    Stmt& u = db_->cached(
+        "UPDATE jobs SET state = 0, attempts = 0, cancel_requested = 0, lease_owner = NULL, "
+        "lease_token = NULL, lease_expires_at_s = NULL, progress = 0, progress_detail = NULL, "
+        "started_at_s = NULL, finished_at_s = NULL WHERE id = ?1 AND state IN (3, 4)");
+    u.bind(1, id).run();
+  }
+  t.commit();
+  return state;
+}
+
 std::optional<std::int64_t> Queue::cancel_sweep(std::int64_t id) {
   std::lock_guard lock(mutex_);
   Transaction t(*db_);

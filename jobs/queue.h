@@ -185,6 +185,10 @@ class Queue {
   // Cancels a queued job at once, asks a running one to stop at its next heartbeat. Returns
   // the state after the call; nullopt if no such job. A finished job is left as it is.
   std::optional<JobState> cancel_job(std::int64_t id);
+  // Puts a failed or cancelled job back in the queue with its attempts reset (the error of the
+  // failed run is shown until the job succeeds). Returns the state before the call (only a
+  // failed or cancelled one changed); nullopt if no such job.
+  std::optional<JobState> retry_job(std::int64_t id);
   // Cancels every unfinished job of the sweep; nullopt if no such sweep, else jobs affected.
   std::optional<std::int64_t> cancel_sweep(std::int64_t id);
 

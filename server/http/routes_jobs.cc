@@ -1,4 +1,4 @@
-// Routes of single jobs: submit, list, show, download the result, cancel.
+// Routes of single jobs: submit, list, show, download the result, cancel, retry.
 #include <filesystem>
 
 #include "jobs/spec_hash.h"
@@ -112,6 +112,18 @@ void add_job_routes(std::vector<Route>& r, Queue* q, const ApiOptions* o) {
               {{"id", id},
                {"state", state_name(*state)},
                {"cancel_requested", *state == JobState::kRunning}});
+  });
+  // A failed or cancelled job runs again (once the cause, e.g. a full disk, is gone).
+  add("POST", "/jobs/{id}/retry", [q](const auto& req, auto& res) {
+    const std::int64_t id = path_id(req);
+    const auto state = q->retry_job(id);
+    if (!state) throw HttpError(404, "not_found", "no job " + std::to_string(id));
+    if (*state != JobState::kFailed && *state != JobState::kCancelled) {
+      throw HttpError(409, "not_retryable",
+                      "job " + std::to_string(id) + " is " + state_name(*state) +
+                          ": only a failed or cancelled job can be retried");
+    }
+    send_json(res, 200, {{"id", id}, {"state", "queued"}, {"was", state_name(*state)}});
   });
 }
 
