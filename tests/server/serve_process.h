@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <string>
 
 #include "process.h"
@@ -12,15 +13,17 @@ namespace magbrush::testing {
 
 class ServeProcess {
  public:
-  // Starts `magbrush serve --port 0 ...extra` and waits for its "listening on URL" line.
+  // Starts `magbrush serve --port 0 ...extra` and waits for its "listening on URL" line. The
+  // database and data directory are in `dir` unless `extra` names them (--db, --data).
   ServeProcess(const std::string& dir, std::vector<std::string> extra,
                std::vector<std::string> env = {}) {
-    std::vector<std::string> argv = {
-        MAGBRUSH_BINARY, "serve",
-        "--port",        "0",
-        "--db",          dir + "/magbrush.db",
-        "--data",        dir + "/data",
-        "--schemas",     std::string(MAGBRUSH_SOURCE_DIR) + "/schemas"};
+    std::vector<std::string> argv = {MAGBRUSH_BINARY, "serve", "--port", "0", "--schemas",
+                                     std::string(MAGBRUSH_SOURCE_DIR) + "/schemas"};
+    const auto given = [&extra](const char* flag) {
+      return std::find(extra.begin(), extra.end(), flag) != extra.end();
+    };
+    if (!given("--db")) argv.insert(argv.end(), {"--db", dir + "/magbrush.db"});
+    if (!given("--data")) argv.insert(argv.end(), {"--data", dir + "/data"});
     argv.insert(argv.end(), extra.begin(), extra.end());
     process_ = std::make_unique<Process>(argv, env, dir + "/serve.log");
     const auto line = process_->read_line(30.0);
