@@ -51,6 +51,32 @@ void write_text_atomically(const std::string& path, const std::string& text) {
   }
 }
 
+// The copy of the partial file taken right after the last checkpoint's flush: the one state of
+// it known to be whole. A process killed between flushes leaves its live partial file in any
+// state, because HDF5 rewrites metadata in place and reuses freed space: a worker killed in
+// the soak (scripts/soak) left files whose adopted snapshot rows pointed at another dataset's
+// chunks, or whose chunks no longer inflated. Only this copy is ever resumed.
+std::string resume_path(const std::string& result_path) { return result_path + ".resume"; }
+
+// Copies `from` to `to` through `<to>.part-<pid>` and a rename; Error(kIo), saying so when the
+// file system is full, with nothing left behind.
+void copy_atomically(const std::string& from, const std::string& to) {
+  const std::string part = to + ".part-" + std::to_string(::getpid());
+  std::error_code ec;
+  fs::copy_file(from, part, fs::copy_options::overwrite_existing, ec);
+  if (!ec) fs::rename(part, to, ec);
+  if (ec) {
+    std::error_code ignored;
+    fs::remove(part, ignored);
+    const bool full = ec == std::errc::no_space_on_device || ec.value() == EDQUOT;
+    throw Error(Code::kIo,
+                full ? std::string(kNoSpaceLeft) + " (the file system holding '" + part +
+                           "' is full): cannot keep the checkpoint's copy of '" + from + "'"
+                     : "cannot copy '" + from + "' to '" + to + "': " + ec.message(),
+                Where{.model = "result_writer"});
+  }
+}
+
 // Every group below `g` (recursively, `g` included) that is an H5MD time series.
 void find_series(const H5Group& g, std::vector<std::string>& out, const std::string& path) {
   if (g.contains("step") && g.contains("time") && g.contains("value")) out.push_back(path);
@@ -123,24 +149,26 @@ ResultWriter::ResultWriter(const std::string& result_path, const std::string& pa
 ResultWriter::~ResultWriter() = default;  // AtomicFile removes an uncommitted temp file
 
 std::unique_ptr<ResultWriter> ResultWriter::resume(const std::string& result_path) {
-  std::vector<std::string> candidates = AtomicFile::partial_files(result_path);
-  // Newest first: the most recent checkpoint wins.
-  std::sort(candidates.begin(), candidates.end(), [](const std::string& a, const std::string& b) {
-    return fs::last_write_time(a) > fs::last_write_time(b);
-  });
-  for (const std::string& c : candidates) {
-    bool usable = false;
-    try {
-      const H5File f = H5File::open_read_only(c);
-      usable = has_checkpoint(f);
-    } catch (const Error&) {
-      usable = false;  // not HDF5 or damaged: not resumable
-    }
-    if (usable) {
-      return std::unique_ptr<ResultWriter>(new ResultWriter(result_path, c, Resume{}));
-    }
+  std::error_code ec;
+  // The live partial files of earlier processes are not trusted (resume_path): they go.
+  for (const std::string& c : AtomicFile::partial_files(result_path)) fs::remove(c, ec);
+  const std::string copy = resume_path(result_path);
+  if (!fs::exists(copy, ec)) return nullptr;
+  bool usable = false;
+  try {
+    const H5File f = H5File::open_read_only(copy);
+    usable = has_checkpoint(f);
+  } catch (const Error&) {
+    usable = false;  // not HDF5 or damaged: not resumable
   }
-  return nullptr;
+  if (!usable) {
+    fs::remove(copy, ec);
+    return nullptr;
+  }
+  // Adopted as a copy: the checkpoint stays resumable until this run has written its next one.
+  const std::string adopted = result_path + ".tmp-adopt-" + std::to_string(::getpid());
+  copy_atomically(copy, adopted);
+  return std::unique_ptr<ResultWriter>(new ResultWriter(result_path, adopted, Resume{}));
 }
 
 void ResultWriter::set_status(const std::string& status) {
@@ -288,6 +316,7 @@ void ResultWriter::write_checkpoint(const Checkpoint& c) {
   H5File& f = file();
   magbrush::write_checkpoint(f, c);
   f.flush();
+  copy_atomically(atomic_->temp_path(), resume_path(result_path_));
 }
 
 void ResultWriter::cut_series_after(std::int64_t step) {
@@ -318,6 +347,8 @@ void ResultWriter::finish(const nlohmann::json& summary) {
       header_.write_xdmf ? result_xdmf(f, fs::path(result_path_).filename().string()) : "";
   atomic_->commit();
   done_ = true;
+  std::error_code ec;
+  fs::remove(resume_path(result_path_), ec);
   if (!header_.write_xdmf) return;
   try {
     write_text_atomically(xdmf_path(result_path_), xdmf);
@@ -334,6 +365,8 @@ void ResultWriter::fail(const Error& error) {
   if (xdmf_failed_) return;  // finish() threw after the rename and removed the result
   if (done_) misuse("fail after finish/fail");
   done_ = true;
+  std::error_code ec;
+  fs::remove(resume_path(result_path_), ec);  // a failed run is not resumed
   // A full disk has no room for the record, and what HDF5 could not write is lost: the partial
   // file would mislead, so it goes. So does one whose record cannot be written for any reason.
   if (is_no_space_left(error)) {

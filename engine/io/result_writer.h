@@ -12,10 +12,12 @@
 // `<result_path>.failed.h5` with the error recorded, so a failed run never looks valid; when
 // the error is a full disk (is_no_space_left), or the record cannot be written, fail() removes
 // the temporary file instead and keeps nothing.
-// An interrupted run resumes with ResultWriter::resume(): the partial file of the earlier
-// process is adopted, every time-series row with step >= the checkpoint's step is cut, and the
-// engine continues from resumed_from() at that step (what it appends again is identical, the
-// engine being deterministic).
+// An interrupted run resumes with ResultWriter::resume(): each checkpoint also keeps a copy of
+// the file as flushed with it (`<result_path>.resume`; a killed process's live partial file may
+// be in any state), the copy is adopted, every time-series row with step >= the checkpoint's
+// step is cut, and the engine continues from resumed_from() at that step (what it appends again
+// is identical, the engine being deterministic). finish() and fail() remove the copy; a writer
+// destroyed without either (a run stopped or killed) leaves it to be resumed.
 //
 // Time series (H5MD "time-dependent elements"): groups with datasets value [T, ...], step [T]
 // (int64) and time [T] (s), extendable along T and chunked. Not thread-safe.
@@ -70,8 +72,9 @@ class ResultWriter {
   ResultWriter(const ResultWriter&) = delete;
   ResultWriter& operator=(const ResultWriter&) = delete;
 
-  // Resumes the newest partial file left for `result_path` that holds a complete checkpoint;
-  // nullptr when there is none. Series rows past the checkpoint's step are cut.
+  // Resumes from the copy of the last checkpoint left for `result_path` (`.resume`); nullptr
+  // when there is none or it is not readable. Series rows past the checkpoint's step are cut.
+  // The live partial files (`.tmp-*`) of earlier processes are removed.
   static std::unique_ptr<ResultWriter> resume(const std::string& result_path);
   // The checkpoint the writer resumed from (resume() only).
   const std::optional<Checkpoint>& resumed_from() const { return resumed_from_; }
@@ -91,7 +94,8 @@ class ResultWriter {
   H5Group fields();
   // engine/: settings (JSON text and attributes) and timings (attributes, seconds).
   void write_engine(const nlohmann::json& settings, const nlohmann::json& timings_s);
-  // Replaces checkpoint/ and flushes the file, so that a crash after it can resume.
+  // Replaces checkpoint/, flushes the file and copies it to `<result_path>.resume`, so that a
+  // crash after it can resume.
   void write_checkpoint(const Checkpoint& c);
 
   // Writes the summary (a flat JSON object: metric -> number, string or boolean) as attributes
