@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <filesystem>
 
@@ -55,6 +56,21 @@ class UploadFile {
   int errno_ = 0;
 };
 
+// Removes the uploads of leases that ended without completing (a worker killed between its
+// upload and its completion; the soak found them left for good). Only files older than a lease
+// length: a completion in flight has a live lease and a fresh upload.
+void remove_orphan_uploads(Queue& q, const fs::path& dir, double min_age_s) {
+  std::error_code ec;
+  const auto now = fs::file_time_type::clock::now();
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string name = e.path().filename().string();
+    const std::string token = name.substr(0, name.find('.'));
+    const auto age = std::chrono::duration<double>(now - e.last_write_time(ec)).count();
+    if (ec || age < min_age_s || q.lease_job(token)) continue;
+    fs::remove(e.path(), ec);
+  }
+}
+
 }  // namespace
 
 void add_lease_routes(std::vector<Route>& r, Queue* q, const ApiOptions* o) {
@@ -85,6 +101,7 @@ void add_lease_routes(std::vector<Route>& r, Queue* q, const ApiOptions* o) {
                       "/worker");
     }
     const auto lease = q->claim(body["worker"].get<std::string>());
+    remove_orphan_uploads(*q, fs::path(o->data_dir) / "uploads", o->lease_s);
     if (!lease) {
       res.status = 204;
       return;

@@ -201,14 +201,15 @@ int run_worker(const WorkerOptions& opts) {
         // full: 507): the job fails with the server's reason instead of its lease expiring and
         // the job running again into the same refusal. 409: the lease is gone, nothing to say.
         if (fin.status != 409) {
-          const bool stored = up.status == 200;
-          const std::string message = stored ? fin.error_message()
-                                             : "the server did not store the result (HTTP " +
-                                                   std::to_string(up.status) +
-                                                   "): " + up.error_message();
+          const bool bad_summary = up.status == 200 && fin.status == 422;
+          const std::string message = bad_summary ? fin.error_message()
+                                                  : "the server did not take the result (HTTP " +
+                                                        std::to_string(fin.status) +
+                                                        "): " + fin.error_message();
           with_retry(o, [&] {
-            return client.post("/leases/" + token + "/fail",
-                               {{"code", stored ? "invalid_summary" : "io"}, {"message", message}});
+            return client.post(
+                "/leases/" + token + "/fail",
+                {{"code", bad_summary ? "invalid_summary" : "io"}, {"message", message}});
           });
         }
       }
