@@ -2,6 +2,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstring>
@@ -137,6 +138,18 @@ void add_lease_routes(std::vector<Route>& r, Queue* q, const ApiOptions* o) {
       [lease_or_409, upload_path, o](const auto& req, auto& res,
                                      const httplib::ContentReader& reader) {
         const std::string token = req.matches[1];
+        const std::string limit_message = "result upload exceeds the limit of " +
+                                          std::to_string(o->max_upload_bytes) +
+                                          " bytes; nothing was stored";
+        // Declared too large: refused before a byte is read (httplib would stop reading at the
+        // limit, which looked like a truncated upload).
+        const std::string length = req.get_header_value("Content-Length");
+        if (!length.empty() && length.size() <= 18 &&
+            std::all_of(length.begin(), length.end(), ::isdigit) &&
+            std::stoull(length) > o->max_upload_bytes) {
+          res.set_header("Connection", "close");
+          throw HttpError(413, "body_too_large", limit_message);
+        }
         const fs::path final_path = upload_path(token);
         const fs::path part = final_path.string() + ".part";
         UploadFile out(part);
@@ -161,11 +174,7 @@ void add_lease_routes(std::vector<Route>& r, Queue* q, const ApiOptions* o) {
           refuse(400, "truncated_upload",
                  "the result upload ended before its last byte; nothing was stored");
         }
-        if (too_large) {
-          refuse(413, "body_too_large",
-                 "result upload exceeds the limit of " + std::to_string(o->max_upload_bytes) +
-                     " bytes; nothing was stored");
-        }
+        if (too_large) refuse(413, "body_too_large", limit_message);  // chunked, past the limit
         if (head.size() < kHdf5Head.size() || head.compare(0, 8, kHdf5Head, 0, 8) != 0 ||
             std::uint8_t(head[8]) > 3) {
           refuse(422, "invalid_result",
