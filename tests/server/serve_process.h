@@ -17,8 +17,10 @@ class ServeProcess {
   // database and data directory are in `dir` unless `extra` names them (--db, --data).
   ServeProcess(const std::string& dir, std::vector<std::string> extra,
                std::vector<std::string> env = {}) {
-    std::vector<std::string> argv = {MAGBRUSH_BINARY, "serve", "--port", "0", "--schemas",
-                                     std::string(MAGBRUSH_SOURCE_DIR) + "/schemas"};
+    std::vector<std::string> argv = {
+        MAGBRUSH_BINARY, "serve",
+        "--port",        "0",
+        "--schemas",     std::string(MAGBRUSH_SOURCE_DIR) + "/schemas"};
     const auto given = [&extra](const char* flag) {
       return std::find(extra.begin(), extra.end(), flag) != extra.end();
     };
