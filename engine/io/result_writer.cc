@@ -151,13 +151,15 @@ ResultWriter::~ResultWriter() = default;  // AtomicFile removes an uncommitted t
 std::unique_ptr<ResultWriter> ResultWriter::resume(const std::string& result_path) {
   std::error_code ec;
   // The live partial files of earlier processes are not trusted (resume_path): they go, and so
-  // do copies that a process killed while copying left unfinished.
+  // do the checkpoint copies and XDMF sidecars that a process killed while writing them left.
   for (const std::string& c : AtomicFile::partial_files(result_path)) fs::remove(c, ec);
   const std::string copy = resume_path(result_path);
   const fs::path parent = fs::path(copy).has_parent_path() ? fs::path(copy).parent_path() : ".";
   const std::string unfinished = fs::path(copy).filename().string() + ".part-";
+  const std::string sidecar = fs::path(xdmf_path(result_path)).filename().string() + ".tmp-";
   for (const auto& e : fs::directory_iterator(parent, ec)) {
-    if (e.path().filename().string().rfind(unfinished, 0) == 0) fs::remove(e.path(), ec);
+    const std::string name = e.path().filename().string();
+    if (name.rfind(unfinished, 0) == 0 || name.rfind(sidecar, 0) == 0) fs::remove(e.path(), ec);
   }
   if (!fs::exists(copy, ec)) return nullptr;
   bool usable = false;
