@@ -3,10 +3,12 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <chrono>
 #include <cstring>
 #include <filesystem>
+#include <memory>
 
 #include "server/http/route.h"
 
@@ -59,7 +61,7 @@ class UploadFile {
 
 // Removes the uploads of leases that ended without completing (a worker killed between its
 // upload and its completion; the soak found them left for good). Only files older than a lease
-// length: a completion in flight has a live lease and a fresh upload.
+// length: a completion in flight has a live lease and a fresh upload. Run from claims.
 void remove_orphan_uploads(Queue& q, const fs::path& dir, double min_age_s) {
   std::error_code ec;
   const auto now = fs::file_time_type::clock::now();
@@ -92,7 +94,9 @@ void add_lease_routes(std::vector<Route>& r, Queue* q, const ApiOptions* o) {
     add_route(r, method, path, std::move(h));
   };
 
-  add("POST", "/leases", [q, o](const auto& req, auto& res) {
+  // Uploads are swept at most once a second: claims must stay cheap (thousands a second).
+  auto last_sweep = std::make_shared<std::atomic<std::int64_t>>(0);
+  add("POST", "/leases", [q, o, last_sweep](const auto& req, auto& res) {
     const json body = parse_body(req, o->max_body_bytes);
     if (!body.is_object() || !body.contains("worker") || !body["worker"].is_string() ||
         body["worker"].get<std::string>().empty() ||
@@ -102,7 +106,12 @@ void add_lease_routes(std::vector<Route>& r, Queue* q, const ApiOptions* o) {
                       "/worker");
     }
     const auto lease = q->claim(body["worker"].get<std::string>());
-    remove_orphan_uploads(*q, fs::path(o->data_dir) / "uploads", o->lease_s);
+    const std::int64_t now_s = std::chrono::duration_cast<std::chrono::seconds>(
+                                   std::chrono::steady_clock::now().time_since_epoch())
+                                   .count();
+    std::int64_t last = last_sweep->load();
+    if (now_s > last && last_sweep->compare_exchange_strong(last, now_s))
+      remove_orphan_uploads(*q, fs::path(o->data_dir) / "uploads", o->lease_s);
     if (!lease) {
       res.status = 204;
       return;
