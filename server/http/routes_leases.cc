@@ -3,12 +3,9 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cerrno>
-#include <chrono>
 #include <cstring>
 #include <filesystem>
-#include <memory>
 
 #include "server/http/route.h"
 
@@ -60,17 +57,13 @@ class UploadFile {
 };
 
 // Removes the uploads of leases that ended without completing (a worker killed between its
-// upload and its completion; the soak found them left for good). Only files older than a lease
-// length: a completion in flight has a live lease and a fresh upload. Run from claims.
-void remove_orphan_uploads(Queue& q, const fs::path& dir, double min_age_s) {
+// upload and its completion; the soak found them left for good). An upload of a live lease
+// (a completion in flight) stays; one whose lease ended could never be completed.
+void remove_orphan_uploads(Queue& q, const fs::path& dir) {
   std::error_code ec;
-  const auto now = fs::file_time_type::clock::now();
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     const std::string name = e.path().filename().string();
-    const std::string token = name.substr(0, name.find('.'));
-    const auto age = std::chrono::duration<double>(now - e.last_write_time(ec)).count();
-    if (ec || age < min_age_s || q.lease_job(token)) continue;
-    fs::remove(e.path(), ec);
+    if (!q.lease_job(name.substr(0, name.find('.')))) fs::remove(e.path(), ec);
   }
 }
 
@@ -94,9 +87,7 @@ void add_lease_routes(std::vector<Route>& r, Queue* q, const ApiOptions* o) {
     add_route(r, method, path, std::move(h));
   };
 
-  // Uploads are swept at most once a second: claims must stay cheap (thousands a second).
-  auto last_sweep = std::make_shared<std::atomic<std::int64_t>>(0);
-  add("POST", "/leases", [q, o, last_sweep](const auto& req, auto& res) {
+  add("POST", "/leases", [q, o](const auto& req, auto& res) {
     const json body = parse_body(req, o->max_body_bytes);
     if (!body.is_object() || !body.contains("worker") || !body["worker"].is_string() ||
         body["worker"].get<std::string>().empty() ||
@@ -106,12 +97,9 @@ void add_lease_routes(std::vector<Route>& r, Queue* q, const ApiOptions* o) {
                       "/worker");
     }
     const auto lease = q->claim(body["worker"].get<std::string>());
-    const std::int64_t now_s = std::chrono::duration_cast<std::chrono::seconds>(
-                                   std::chrono::steady_clock::now().time_since_epoch())
-                                   .count();
-    std::int64_t last = last_sweep->load();
-    if (now_s > last && last_sweep->compare_exchange_strong(last, now_s))
-      remove_orphan_uploads(*q, fs::path(o->data_dir) / "uploads", o->lease_s);
+    // The claim has just ended the expired leases: their uploads go at once, before the job
+    // runs again (a listing of a directory that is nearly always empty).
+    remove_orphan_uploads(*q, fs::path(o->data_dir) / "uploads");
     if (!lease) {
       res.status = 204;
       return;
