@@ -10,25 +10,10 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/lanes.h"
 #include "core/vec.h"
 
 namespace magbrush {
-
-// Arithmetic on one lane type T: double here; the pair loop adds a 4-lane AVX2 type. A law's
-// coefficients and the Voigt force below are written once on T, so that every lane of a
-// SIMD evaluation does exactly the operations, in exactly the order, of the scalar code.
-template <class T>
-struct Lanes;
-
-template <>
-struct Lanes<double> {
-  static double splat(double x) { return x; }
-  static double sqrt(double x) { return std::sqrt(x); }
-  static double abs(double x) { return std::abs(x); }
-  static double min(double a, double b) { return std::min(a, b); }  // b < a ? b : a
-  static double max(double a, double b) { return std::max(a, b); }  // a < b ? b : a
-  static double select(bool m, double a, double b) { return m ? a : b; }
-};
 
 // Stiffness (N/m) and dashpot (N s/m) of one contact, normal and tangential.
 template <class T>

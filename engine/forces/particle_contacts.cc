@@ -12,6 +12,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/lanes_avx2.h"
 #include "forces/linear_contact.h"
 #include "forces/voigt_contact.h"
 
@@ -230,60 +231,7 @@ template <bool kVdw, class Law>
 // transposed into lanes instead of gathered value by value. Every lane runs lane_geometry()
 // and lane_law(), the code of the baseline pass, and AVX2 without fused multiply-adds rounds each
 // operation as SSE2 does, so the results do not depend on the CPU.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__AVX2__)
-#define MAGBRUSH_CONTACT_AVX2 1
-}  // namespace magbrush
-#include <immintrin.h>
-namespace magbrush {
-
-// Four doubles as a generic GCC vector: the operators and selects below need no target
-// option, so lane_geometry() and lane_law() on it can be inlined into the AVX2 pass (and compiled
-// for AVX2 there).
-using D4 = double __attribute__((vector_size(32)));
-using I4 = std::int64_t __attribute__((vector_size(32)));
-
-template <>
-struct Lanes<D4> {
-  [[gnu::always_inline]] static D4 splat(double x) { return D4{x, x, x, x}; }
-  // Correctly rounded per lane, as std::sqrt (vsqrtpd once inlined).
-  [[gnu::always_inline]] static D4 sqrt(D4 x) {
-    return D4{__builtin_sqrt(x[0]), __builtin_sqrt(x[1]), __builtin_sqrt(x[2]),
-              __builtin_sqrt(x[3])};
-  }
-  [[gnu::always_inline]] static D4 abs(D4 x) {
-    constexpr std::int64_t kNoSign = 0x7fffffffffffffff;
-    return reinterpret_cast<D4>(reinterpret_cast<I4>(x) & I4{kNoSign, kNoSign, kNoSign, kNoSign});
-  }
-  [[gnu::always_inline]] static D4 select(I4 m, D4 a, D4 b) { return m ? a : b; }
-  [[gnu::always_inline]] static D4 min(D4 a, D4 b) { return select(b < a, b, a); }  // std::min
-  [[gnu::always_inline]] static D4 max(D4 a, D4 b) { return select(a < b, b, a); }  // std::max
-};
-
-// Columns c0..c3 of the 4 x 4 matrix whose rows are r0..r3.
-__attribute__((target("avx2"), always_inline)) inline void transpose4(__m256d r0, __m256d r1,
-                                                                      __m256d r2, __m256d r3,
-                                                                      __m256d& c0, __m256d& c1,
-                                                                      __m256d& c2, __m256d& c3) {
-  const __m256d t0 = _mm256_unpacklo_pd(r0, r1), t1 = _mm256_unpackhi_pd(r0, r1);
-  const __m256d t2 = _mm256_unpacklo_pd(r2, r3), t3 = _mm256_unpackhi_pd(r2, r3);
-  c0 = _mm256_permute2f128_pd(t0, t2, 0x20);
-  c1 = _mm256_permute2f128_pd(t1, t3, 0x20);
-  c2 = _mm256_permute2f128_pd(t0, t2, 0x31);
-  c3 = _mm256_permute2f128_pd(t1, t3, 0x31);
-}
-
-// x, y, z of four 3-vectors (masked loads: the fourth double may lie past the array).
-__attribute__((target("avx2"), always_inline)) inline void load_vec3x4(
-    const double* base, std::uint32_t a, std::uint32_t b, std::uint32_t c, std::uint32_t d,
-    __m256d& x, __m256d& y, __m256d& z) {
-  const __m256i mask = _mm256_set_epi64x(0, -1, -1, -1);
-  __m256d unused;
-  transpose4(_mm256_maskload_pd(base + 3 * std::size_t{a}, mask),
-             _mm256_maskload_pd(base + 3 * std::size_t{b}, mask),
-             _mm256_maskload_pd(base + 3 * std::size_t{c}, mask),
-             _mm256_maskload_pd(base + 3 * std::size_t{d}, mask), x, y, z, unused);
-}
-
+#if defined(MAGBRUSH_AVX2_KERNELS)
 // The inputs of the four pairs at k0 in lanes.
 struct PairGroup {
   D4 xi, yi, zi, ri, xj, yj, zj, rj, inv_mi, inv_mj;
@@ -379,21 +327,12 @@ __attribute__((target("avx2"), noinline)) std::uint32_t pair_pass_avx2(
 #endif
 
 namespace {
-
-std::atomic<bool> g_baseline_only{false};
-
-bool use_avx2() {
-#if defined(MAGBRUSH_CONTACT_AVX2)
-  static const bool avx2 = __builtin_cpu_supports("avx2");
-  return avx2 && !g_baseline_only.load(std::memory_order_relaxed);
-#else
-  return false;
-#endif
-}
-
+bool use_avx2() { return use_avx2_kernels(); }
 }  // namespace
 
-void set_pair_kernel(PairKernel kernel) { g_baseline_only = kernel == PairKernel::kBaseline; }
+void set_pair_kernel(PairKernel kernel) {
+  g_baseline_kernels_only = kernel == PairKernel::kBaseline;
+}
 
 const char* pair_kernel_name() { return use_avx2() ? "avx2" : "baseline"; }
 
@@ -401,7 +340,7 @@ template <bool kVdw, class Law>
 std::uint32_t pair_pass_dispatch(bool avx2, const Law& law, const VanDerWaals& vdw, double dt,
                                  const PairInputs& in, std::uint32_t s0, std::uint32_t s1,
                                  PairResults& out) {
-#if defined(MAGBRUSH_CONTACT_AVX2)
+#if defined(MAGBRUSH_AVX2_KERNELS)
   if (avx2) return pair_pass_avx2<kVdw>(law, vdw, dt, in, s0, s1, out);
 #endif
   (void)avx2;

@@ -113,7 +113,8 @@ class ParticleContacts final : public ForceModel {
 
 // Which build of the pair pass runs: the CPU's best (AVX2 where the build is for the x86-64
 // baseline and the CPU has it) or the baseline build (SSE2 on x86-64). Both give the same
-// bits; the choice is process-wide and exists for tests and benchmarks.
+// bits; the choice is process-wide (core/lanes.h: it also picks the build of the dipole forces
+// between solves) and exists for tests and benchmarks.
 enum class PairKernel { kAuto, kBaseline };
 void set_pair_kernel(PairKernel kernel);
 // The build the pair pass uses now: "avx2" or "baseline".

@@ -1,3 +1,5 @@
+// A 32-byte vector passed by value outside AVX2 code (core/lanes_avx2.h): never, all inlined.
+#pragma GCC diagnostic ignored "-Wpsabi"
 #include "magnetics/dipole_coupling.h"
 
 #include <algorithm>
@@ -5,6 +7,7 @@
 #include <limits>
 #include <numeric>
 
+#include "core/lanes_avx2.h"
 #include "magnetics/dipole_pair.h"
 
 namespace magbrush {
@@ -113,27 +116,37 @@ inline std::uint32_t block_geometry(const PairInput& in, std::uint32_t i, std::u
   return m;
 }
 
+// The mutual part of eq. (9) for one pair in lanes (moments m_i, m_j, unit vector n from j to
+// i, 1 / r), dipole_pair.h:
+//   F_ij = (3 k / r^4) [(m_i.n) m_j + (m_j.n) m_i + (m_i.m_j - 5 (m_i.n)(m_j.n)) n]
+// (the same operations in the same order as dipole_pair_force_N, so the same bits), written
+// once on a lane type for the scalar and the AVX2 loops.
+template <class T>
+[[gnu::always_inline]] inline void lane_pair_force(T mi0, T mi1, T mi2, T mj0, T mj1, T mj2, T nx,
+                                                   T ny, T nz, T ir, T& g0, T& g1, T& g2) {
+  using L = Lanes<T>;
+  const T mi_n = mi0 * nx + mi1 * ny + mi2 * nz;
+  const T mj_n = mj0 * nx + mj1 * ny + mj2 * nz;
+  const T mi_mj = mi0 * mj0 + mi1 * mj1 + mi2 * mj2;
+  const T ir2 = ir * ir;
+  const T pre = L::splat(3.0 * kMu0Over4Pi) * ir2 * ir2;
+  const T along = mi_mj - L::splat(5.0) * (mi_n * mj_n);
+  g0 = pre * (mi_n * mj0 + mj_n * mi0 + along * nx);
+  g1 = pre * (mi_n * mj1 + mj_n * mi1 + along * ny);
+  g2 = pre * (mi_n * mj2 + mj_n * mi2 + along * nz);
+}
+
 // The mutual part of eq. (9) for pairs q in [0, count) of row i (geometry g, moments m):
 // F_ij added to f (row i's running sum, in pair order) and subtracted from acc[j].
-// dipole_pair.h: F_ij = (3 k / r^4) [(m_i.n) m_j + (m_j.n) m_i + (m_i.m_j - 5 (m_i.n)(m_j.n)) n]
-// (the same operations in the same order as dipole_pair_force_N, so the same bits).
 inline void add_pair_forces(const Vec3& mi, const PairView& g, std::uint32_t count, const Vec3* m,
                             double f[3], Vec3* acc) {
   const double mi0 = mi.x(), mi1 = mi.y(), mi2 = mi.z();
   double f0 = f[0], f1 = f[1], f2 = f[2];
   for (std::uint32_t q = 0; q < count; ++q) {
     const std::uint32_t j = g.col[q];
-    const double nx = g.nx[q], ny = g.ny[q], nz = g.nz[q], ir = g.inv_r[q];
-    const double mj0 = m[j].x(), mj1 = m[j].y(), mj2 = m[j].z();
-    const double mi_n = mi0 * nx + mi1 * ny + mi2 * nz;
-    const double mj_n = mj0 * nx + mj1 * ny + mj2 * nz;
-    const double mi_mj = mi0 * mj0 + mi1 * mj1 + mi2 * mj2;
-    const double ir2 = ir * ir;
-    const double pre = 3.0 * kMu0Over4Pi * ir2 * ir2;
-    const double along = mi_mj - 5.0 * (mi_n * mj_n);
-    const double g0 = pre * (mi_n * mj0 + mj_n * mi0 + along * nx);
-    const double g1 = pre * (mi_n * mj1 + mj_n * mi1 + along * ny);
-    const double g2 = pre * (mi_n * mj2 + mj_n * mi2 + along * nz);
+    double g0, g1, g2;
+    lane_pair_force<double>(mi0, mi1, mi2, m[j].x(), m[j].y(), m[j].z(), g.nx[q], g.ny[q], g.nz[q],
+                            g.inv_r[q], g0, g1, g2);
     f0 += g0;
     f1 += g1;
     f2 += g2;
@@ -146,6 +159,315 @@ inline void add_pair_forces(const Vec3& mi, const PairView& g, std::uint32_t cou
   f[1] = f1;
   f[2] = f2;
 }
+
+// Row i's forces between solves (pair_forces_at()) over its listed slots [s0, s1): geometry
+// and force in one pass per slot, the pairs beyond the cutoff (in the skin) left out.
+void row_forces_baseline(const PairInput& in, std::uint32_t i, std::uint32_t s0, std::uint32_t s1,
+                         const Vec3* m, double f[3], Vec3* acc) {
+  // A block's geometry in buffers on the stack, used at once and not kept.
+  std::uint32_t col[kBlock];
+  double nx[kBlock], ny[kBlock], nz[kBlock], ir[kBlock];
+  const PairGeometry g{col, nx, ny, nz, ir};
+  for (std::uint32_t b0 = s0; b0 < s1; b0 += kBlock) {
+    const std::uint32_t b1 = std::min(b0 + kBlock, s1);
+    const std::uint32_t count = block_geometry<false>(in, i, b0, b1, g);
+    add_pair_forces(m[i], g, count, m, f, acc);
+  }
+}
+
+#if defined(MAGBRUSH_AVX2_KERNELS)
+// The same for AVX2, four listed slots per iteration: the partners' positions and moments
+// loaded whole and transposed into lanes, the geometry (minimum image and cutoff test as in
+// block_geometry<false>) and lane_pair_force() in lanes, then the forces of the four added in
+// slot order, those of the pairs in the skin as +0 (which changes no sum: x - 0 = x, and the
+// row's own sum starts at +0). The last slots of the row (fewer than four) go the baseline way.
+__attribute__((target("avx2"), noinline)) void row_forces_avx2(const PairInput& in, std::uint32_t i,
+                                                               std::uint32_t s0, std::uint32_t s1,
+                                                               const Vec3* m, double f[3],
+                                                               Vec3* acc) {
+  using L = Lanes<D4>;
+  const double* pos = in.pos[0].data();
+  const double* mom = m[0].data();
+  const D4 xi = L::splat(in.pos[i].x()), yi = L::splat(in.pos[i].y()), zi = L::splat(in.pos[i].z()),
+           ri = L::splat(in.rad[i]);
+  const D4 mi0 = L::splat(m[i].x()), mi1 = L::splat(m[i].y()), mi2 = L::splat(m[i].z());
+  const D4 period[3] = {L::splat(in.period[0]), L::splat(in.period[1]), L::splat(in.period[2])};
+  const D4 half[3] = {L::splat(in.half[0]), L::splat(in.half[1]), L::splat(in.half[2])};
+  const D4 zero = L::splat(0.0), scale = L::splat(in.cutoff_scale), one = L::splat(1.0);
+  double f0 = f[0], f1 = f[1], f2 = f[2];
+  std::uint32_t s = s0;
+  for (; s + 4 <= s1; s += 4) {
+    const std::uint32_t* j = in.listed + s;
+    __m256d c0, c1, c2;
+    load_vec3x4(pos, j[0], j[1], j[2], j[3], c0, c1, c2);
+    D4 d[3] = {xi - D4(c0), yi - D4(c1), zi - D4(c2)};
+    for (int a = 0; a < 3; ++a) {
+      d[a] -= L::select(d[a] > half[a], period[a], zero);
+      d[a] += L::select(d[a] < -half[a], period[a], zero);
+    }
+    const D4 dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    const D4 rj = D4(_mm256_set_pd(in.rad[j[3]], in.rad[j[2]], in.rad[j[1]], in.rad[j[0]]));
+    const D4 cut = scale * (ri + rj);
+    const I4 coupled = dd < cut * cut;
+    const D4 inv_r = one / L::sqrt(dd);
+    load_vec3x4(mom, j[0], j[1], j[2], j[3], c0, c1, c2);
+    D4 g0, g1, g2;
+    lane_pair_force<D4>(mi0, mi1, mi2, D4(c0), D4(c1), D4(c2), d[0] * inv_r, d[1] * inv_r,
+                        d[2] * inv_r, inv_r, g0, g1, g2);
+    g0 = L::select(coupled, g0, zero);
+    g1 = L::select(coupled, g1, zero);
+    g2 = L::select(coupled, g2, zero);
+    for (int l = 0; l < 4; ++l) {
+      f0 += g0[l];
+      f1 += g1[l];
+      f2 += g2[l];
+      Vec3& aj = acc[j[l]];
+      aj.x() -= g0[l];
+      aj.y() -= g1[l];
+      aj.z() -= g2[l];
+    }
+  }
+  f[0] = f0;
+  f[1] = f1;
+  f[2] = f2;
+  if (s < s1) row_forces_baseline(in, i, s, s1, m, f, acc);
+}
+#endif
+
+// K_ij applied both ways for one coupled pair in lanes (coefficient c = beta s_i s_j / r^3,
+// unit vector n, the unknowns x_i and x_j): t = K_ij x_j (to row i), u = K_ij x_i (to row j),
+// K_ij v = c (3 n (n . v) - v).
+template <class T>
+[[gnu::always_inline]] inline void lane_product(T c, T nx, T ny, T nz, T xi0, T xi1, T xi2, T xj0,
+                                                T xj1, T xj2, T& t0, T& t1, T& t2, T& u0, T& u1,
+                                                T& u2) {
+  using L = Lanes<T>;
+  const T pj = L::splat(3.0) * c * (nx * xj0 + ny * xj1 + nz * xj2);
+  t0 = pj * nx - c * xj0;
+  t1 = pj * ny - c * xj1;
+  t2 = pj * nz - c * xj2;
+  const T pi = L::splat(3.0) * c * (nx * xi0 + ny * xi1 + nz * xi2);
+  u0 = pi * nx - c * xi0;
+  u1 = pi * ny - c * xi1;
+  u2 = pi * nz - c * xi2;
+}
+
+// What a product's row reads: the coupled pairs' geometry, the scales s and the unknowns x.
+struct ProductInput {
+  PairView g;
+  const double* s;
+  const double* x;
+  double beta;
+};
+
+// Row i's part of K x over its coupled pairs [k0, k1): K_ij x_j added to a (in pair order),
+// K_ij x_i to acc[j].
+inline void row_product_baseline(const ProductInput& in, std::uint32_t i, std::uint32_t k0,
+                                 std::uint32_t k1, double a[3], Vec3* acc) {
+  const double* x = in.x;
+  const double xi0 = x[3 * i], xi1 = x[3 * i + 1], xi2 = x[3 * i + 2];
+  const double bsi = in.beta * in.s[i];
+  double a0 = a[0], a1 = a[1], a2 = a[2];
+  for (std::uint32_t q = k0; q < k1; ++q) {
+    const std::uint32_t j = in.g.col[q];
+    const double ir = in.g.inv_r[q];
+    const double c = bsi * in.s[j] * (ir * ir * ir);  // beta s_i s_j / r^3
+    double t0, t1, t2, u0, u1, u2;
+    lane_product<double>(c, in.g.nx[q], in.g.ny[q], in.g.nz[q], xi0, xi1, xi2, x[3 * j],
+                         x[3 * j + 1], x[3 * j + 2], t0, t1, t2, u0, u1, u2);
+    a0 += t0;
+    a1 += t1;
+    a2 += t2;
+    Vec3& aj = acc[j];
+    aj.x() += u0;
+    aj.y() += u1;
+    aj.z() += u2;
+  }
+  a[0] = a0;
+  a[1] = a1;
+  a[2] = a2;
+}
+
+// Row i's coupled pairs among its listed slots [s0, s1) and their geometry (block_geometry<true>),
+// written at the front of `out`; returns their count.
+inline std::uint32_t row_geometry_baseline(const PairInput& in, std::uint32_t i, std::uint32_t s0,
+                                           std::uint32_t s1, const PairGeometry& out) {
+  std::uint32_t k = 0;
+  for (std::uint32_t b0 = s0; b0 < s1; b0 += kBlock) {
+    const std::uint32_t b1 = std::min(b0 + kBlock, s1);
+    const PairGeometry at{out.col + k, out.nx + k, out.ny + k, out.nz + k, out.inv_r + k};
+    k += block_geometry<true>(in, i, b0, b1, at);
+  }
+  return k;
+}
+
+// The stored-geometry forces at the solve (pair_forces()) for row i's coupled pairs [0, count).
+inline void row_stored_forces_baseline(const PairView& g, std::uint32_t count, const Vec3* m,
+                                       std::uint32_t i, double f[3], Vec3* acc) {
+  add_pair_forces(m[i], g, count, m, f, acc);
+}
+
+#if defined(MAGBRUSH_AVX2_KERNELS)
+// row_product_baseline() for AVX2: four coupled pairs per iteration (their geometry loaded
+// from the arrays, the partners' unknowns transposed into lanes), lane_product() in lanes, the
+// results then added in pair order as there; the last pairs the baseline way.
+__attribute__((target("avx2"), noinline)) void row_product_avx2(const ProductInput& in,
+                                                                std::uint32_t i, std::uint32_t k0,
+                                                                std::uint32_t k1, double a[3],
+                                                                Vec3* acc) {
+  using L = Lanes<D4>;
+  const double* x = in.x;
+  const D4 xi0 = L::splat(x[3 * i]), xi1 = L::splat(x[3 * i + 1]), xi2 = L::splat(x[3 * i + 2]);
+  const D4 bsi = L::splat(in.beta * in.s[i]);
+  double a0 = a[0], a1 = a[1], a2 = a[2];
+  std::uint32_t q = k0;
+  for (; q + 4 <= k1; q += 4) {
+    const std::uint32_t* j = in.g.col + q;
+    const D4 ir = D4(_mm256_loadu_pd(in.g.inv_r + q));
+    const D4 sj = D4(_mm256_set_pd(in.s[j[3]], in.s[j[2]], in.s[j[1]], in.s[j[0]]));
+    const D4 c = bsi * sj * (ir * ir * ir);
+    __m256d c0, c1, c2;
+    load_vec3x4(x, j[0], j[1], j[2], j[3], c0, c1, c2);
+    D4 t0, t1, t2, u0, u1, u2;
+    lane_product<D4>(c, D4(_mm256_loadu_pd(in.g.nx + q)), D4(_mm256_loadu_pd(in.g.ny + q)),
+                     D4(_mm256_loadu_pd(in.g.nz + q)), xi0, xi1, xi2, D4(c0), D4(c1), D4(c2), t0,
+                     t1, t2, u0, u1, u2);
+    for (int l = 0; l < 4; ++l) {
+      a0 += t0[l];
+      a1 += t1[l];
+      a2 += t2[l];
+      Vec3& aj = acc[j[l]];
+      aj.x() += u0[l];
+      aj.y() += u1[l];
+      aj.z() += u2[l];
+    }
+  }
+  a[0] = a0;
+  a[1] = a1;
+  a[2] = a2;
+  if (q < k1) row_product_baseline(in, i, q, k1, a, acc);
+}
+
+// row_geometry_baseline() for AVX2: four listed slots per iteration in lanes (the operations of
+// block_geometry<true>), the coupled ones then written at the front of `out` in slot order.
+__attribute__((target("avx2"), noinline)) std::uint32_t row_geometry_avx2(const PairInput& in,
+                                                                          std::uint32_t i,
+                                                                          std::uint32_t s0,
+                                                                          std::uint32_t s1,
+                                                                          const PairGeometry& out) {
+  using L = Lanes<D4>;
+  const double* pos = in.pos[0].data();
+  const D4 xi = L::splat(in.pos[i].x()), yi = L::splat(in.pos[i].y()), zi = L::splat(in.pos[i].z()),
+           ri = L::splat(in.rad[i]);
+  const D4 period[3] = {L::splat(in.period[0]), L::splat(in.period[1]), L::splat(in.period[2])};
+  const D4 half[3] = {L::splat(in.half[0]), L::splat(in.half[1]), L::splat(in.half[2])};
+  const D4 zero = L::splat(0.0), scale = L::splat(in.cutoff_scale), one = L::splat(1.0);
+  std::uint32_t k = 0;
+  std::uint32_t s = s0;
+  for (; s + 4 <= s1; s += 4) {
+    const std::uint32_t* j = in.listed + s;
+    __m256d c0, c1, c2;
+    load_vec3x4(pos, j[0], j[1], j[2], j[3], c0, c1, c2);
+    D4 d[3] = {xi - D4(c0), yi - D4(c1), zi - D4(c2)};
+    for (int a = 0; a < 3; ++a) {
+      d[a] -= L::select(d[a] > half[a], period[a], zero);
+      d[a] += L::select(d[a] < -half[a], period[a], zero);
+    }
+    const D4 dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    const D4 t = ri + D4(_mm256_set_pd(in.rad[j[3]], in.rad[j[2]], in.rad[j[1]], in.rad[j[0]]));
+    const D4 cut = scale * t;
+    const I4 coupled = dd < cut * cut;
+    const D4 inv_r = one / L::sqrt(dd);
+    const D4 nx = d[0] * inv_r, ny = d[1] * inv_r, nz = d[2] * inv_r;
+    // Overlapping beads couple as if touching (block_geometry<true>).
+    const D4 ir = L::select(dd < t * t, one / t, inv_r);
+    for (int l = 0; l < 4; ++l) {
+      out.col[k] = j[l];
+      out.nx[k] = nx[l];
+      out.ny[k] = ny[l];
+      out.nz[k] = nz[l];
+      out.inv_r[k] = ir[l];
+      k += coupled[l] ? 1 : 0;
+    }
+  }
+  if (s < s1) {
+    const PairGeometry at{out.col + k, out.nx + k, out.ny + k, out.nz + k, out.inv_r + k};
+    k += row_geometry_baseline(in, i, s, s1, at);
+  }
+  return k;
+}
+
+// row_stored_forces_baseline() for AVX2: lane_pair_force() on four coupled pairs at a time.
+__attribute__((target("avx2"), noinline)) void row_stored_forces_avx2(const PairView& g,
+                                                                      std::uint32_t count,
+                                                                      const Vec3* m,
+                                                                      std::uint32_t i, double f[3],
+                                                                      Vec3* acc) {
+  using L = Lanes<D4>;
+  const double* mom = m[0].data();
+  const D4 mi0 = L::splat(m[i].x()), mi1 = L::splat(m[i].y()), mi2 = L::splat(m[i].z());
+  double f0 = f[0], f1 = f[1], f2 = f[2];
+  std::uint32_t q = 0;
+  for (; q + 4 <= count; q += 4) {
+    const std::uint32_t* j = g.col + q;
+    __m256d c0, c1, c2;
+    load_vec3x4(mom, j[0], j[1], j[2], j[3], c0, c1, c2);
+    D4 g0, g1, g2;
+    lane_pair_force<D4>(mi0, mi1, mi2, D4(c0), D4(c1), D4(c2), D4(_mm256_loadu_pd(g.nx + q)),
+                        D4(_mm256_loadu_pd(g.ny + q)), D4(_mm256_loadu_pd(g.nz + q)),
+                        D4(_mm256_loadu_pd(g.inv_r + q)), g0, g1, g2);
+    for (int l = 0; l < 4; ++l) {
+      f0 += g0[l];
+      f1 += g1[l];
+      f2 += g2[l];
+      Vec3& aj = acc[j[l]];
+      aj.x() -= g0[l];
+      aj.y() -= g1[l];
+      aj.z() -= g2[l];
+    }
+  }
+  f[0] = f0;
+  f[1] = f1;
+  f[2] = f2;
+  if (q < count) {
+    const PairView rest{g.col + q, g.nx + q, g.ny + q, g.nz + q, g.inv_r + q};
+    row_stored_forces_baseline(rest, count - q, m, i, f, acc);
+  }
+}
+#endif
+
+// The kernels of this CPU (AVX2 where built and available, else the baseline).
+struct Kernels {
+  bool avx2 = use_avx2_kernels();
+  void product(const ProductInput& in, std::uint32_t i, std::uint32_t k0, std::uint32_t k1,
+               double a[3], Vec3* acc) const {
+#if defined(MAGBRUSH_AVX2_KERNELS)
+    if (avx2) return row_product_avx2(in, i, k0, k1, a, acc);
+#endif
+    row_product_baseline(in, i, k0, k1, a, acc);
+  }
+  std::uint32_t geometry(const PairInput& in, std::uint32_t i, std::uint32_t s0, std::uint32_t s1,
+                         const PairGeometry& out) const {
+#if defined(MAGBRUSH_AVX2_KERNELS)
+    if (avx2) return row_geometry_avx2(in, i, s0, s1, out);
+#endif
+    return row_geometry_baseline(in, i, s0, s1, out);
+  }
+  void stored_forces(const PairView& g, std::uint32_t count, const Vec3* m, std::uint32_t i,
+                     double f[3], Vec3* acc) const {
+#if defined(MAGBRUSH_AVX2_KERNELS)
+    if (avx2) return row_stored_forces_avx2(g, count, m, i, f, acc);
+#endif
+    row_stored_forces_baseline(g, count, m, i, f, acc);
+  }
+  void forces_at(const PairInput& in, std::uint32_t i, std::uint32_t s0, std::uint32_t s1,
+                 const Vec3* m, double f[3], Vec3* acc) const {
+#if defined(MAGBRUSH_AVX2_KERNELS)
+    if (avx2) return row_forces_avx2(in, i, s0, s1, m, f, acc);
+#endif
+    row_forces_baseline(in, i, s0, s1, m, f, acc);
+  }
+};
 
 }  // namespace
 
@@ -177,18 +499,22 @@ void DipoleCoupling::build_impl(const ParticleStore& p, const Box& box, const Ne
   partition_.reset(list.offsets(), omp_get_max_threads());
   sum_.resize(n);
   const PairInput in(p, box, list, cutoff_scale);
+  const Kernels kernels;
+  const ProductInput product{
+      PairView{col_.data(), nx_.data(), ny_.data(), nz_.data(), inv_r_.data()}, scale_.data(), x,
+      beta_};
   auto row = [&](std::uint32_t i, std::vector<Vec3>& acc) {
-    // The pairs within the cutoff are packed at the front of the row's slots, a block of
-    // listed slots at a time.
-    std::uint32_t k = offsets_[i];
-    for (std::uint32_t b0 = offsets_[i]; b0 < offsets_[i + 1]; b0 += kBlock) {
-      const std::uint32_t b1 = std::min(b0 + kBlock, offsets_[i + 1]);
-      const PairGeometry out{col_.data() + k, nx_.data() + k, ny_.data() + k, nz_.data() + k,
-                             inv_r_.data() + k};
-      k += block_geometry<true>(in, i, b0, b1, out);
-    }
+    // The pairs within the cutoff are packed at the front of the row's slots.
+    const std::uint32_t k0 = offsets_[i];
+    const PairGeometry out{col_.data() + k0, nx_.data() + k0, ny_.data() + k0, nz_.data() + k0,
+                           inv_r_.data() + k0};
+    const std::uint32_t k = k0 + kernels.geometry(in, i, k0, offsets_[i + 1], out);
     row_end_[i] = k;
-    if constexpr (kApply) row_product(i, offsets_[i], k, x, acc);
+    if constexpr (kApply) {
+      double a[3] = {0.0, 0.0, 0.0};
+      kernels.product(product, i, k0, k, a, acc.data());
+      acc[i] += Vec3(a[0], a[1], a[2]);
+    }
   };
   for_each_pair_scatter(partition_, n, row, sum_.data());  // sums zeros without kApply
   if constexpr (kApply) finish_product(x, y);
@@ -196,31 +522,6 @@ void DipoleCoupling::build_impl(const ParticleStore& p, const Box& box, const Ne
   for (std::size_t i = 0; i < n; ++i) coupled += row_end_[i] - offsets_[i];
   coupled_pairs_ = coupled;
   applications_ = 0;
-}
-
-void DipoleCoupling::row_product(std::uint32_t i, std::uint32_t k0, std::uint32_t k1,
-                                 const double* x, std::vector<Vec3>& acc) const {
-  const double xi0 = x[3 * i], xi1 = x[3 * i + 1], xi2 = x[3 * i + 2];
-  const double* s = scale_.data();
-  const double bsi = beta_ * s[i];
-  double a0 = 0.0, a1 = 0.0, a2 = 0.0;
-  for (std::uint32_t q = k0; q < k1; ++q) {
-    // K_ij v = c (3 n (n . v) - v): K_ij x_j to row i, K_ij x_i to row j.
-    const std::uint32_t j = col_[q];
-    const double nx = nx_[q], ny = ny_[q], nz = nz_[q], ir = inv_r_[q];
-    const double c = bsi * s[j] * (ir * ir * ir);  // beta s_i s_j / r^3
-    const double xj0 = x[3 * j], xj1 = x[3 * j + 1], xj2 = x[3 * j + 2];
-    const double pj = 3.0 * c * (nx * xj0 + ny * xj1 + nz * xj2);
-    a0 += pj * nx - c * xj0;
-    a1 += pj * ny - c * xj1;
-    a2 += pj * nz - c * xj2;
-    const double pi = 3.0 * c * (nx * xi0 + ny * xi1 + nz * xi2);
-    Vec3& aj = acc[j];
-    aj.x() += pi * nx - c * xi0;
-    aj.y() += pi * ny - c * xi1;
-    aj.z() += pi * nz - c * xi2;
-  }
-  acc[i] += Vec3(a0, a1, a2);
 }
 
 void DipoleCoupling::finish_product(const double* x, double* y) const {
@@ -234,8 +535,13 @@ void DipoleCoupling::finish_product(const double* x, double* y) const {
 void DipoleCoupling::apply(const double* x, double* y) const {
   const std::size_t n = size();
   ++applications_;
+  const Kernels kernels;
+  const ProductInput in{PairView{col_.data(), nx_.data(), ny_.data(), nz_.data(), inv_r_.data()},
+                        scale_.data(), x, beta_};
   auto row = [&](std::uint32_t i, std::vector<Vec3>& acc) {
-    row_product(i, offsets_[i], row_end_[i], x, acc);
+    double a[3] = {0.0, 0.0, 0.0};
+    kernels.product(in, i, offsets_[i], row_end_[i], a, acc.data());
+    acc[i] += Vec3(a[0], a[1], a[2]);
   };
   for_each_pair_scatter(partition_, n, row, sum_.data());
   finish_product(x, y);
@@ -244,12 +550,13 @@ void DipoleCoupling::apply(const double* x, double* y) const {
 void DipoleCoupling::pair_forces(const std::vector<Vec3>& m, std::vector<Vec3>& out) const {
   const std::size_t n = size();
   out.resize(n);
+  const Kernels kernels;
   auto row = [&](std::uint32_t i, std::vector<Vec3>& acc) {
     double f[3] = {0.0, 0.0, 0.0};
     const std::uint32_t k0 = offsets_[i];
     const PairView g{col_.data() + k0, nx_.data() + k0, ny_.data() + k0, nz_.data() + k0,
                      inv_r_.data() + k0};
-    add_pair_forces(m[i], g, row_end_[i] - k0, m.data(), f, acc.data());
+    kernels.stored_forces(g, row_end_[i] - k0, m.data(), i, f, acc.data());
     acc[i] += Vec3(f[0], f[1], f[2]);
   };
   for_each_pair_scatter(partition_, n, row, out.data());
@@ -267,17 +574,10 @@ void DipoleCoupling::pair_forces_at(const ParticleStore& p, const Box& box,
   out.resize(n);
   const std::uint32_t* offsets = list.offsets().data();
   const PairInput in(p, box, list, cutoff_scale);
+  const Kernels kernels;
   auto row = [&](std::uint32_t i, std::vector<Vec3>& acc) {
-    // A block's geometry in buffers on the stack, used at once and not kept.
-    std::uint32_t col[kBlock];
-    double nx[kBlock], ny[kBlock], nz[kBlock], ir[kBlock];
-    const PairGeometry g{col, nx, ny, nz, ir};
     double f[3] = {0.0, 0.0, 0.0};
-    for (std::uint32_t b0 = offsets[i]; b0 < offsets[i + 1]; b0 += kBlock) {
-      const std::uint32_t b1 = std::min(b0 + kBlock, offsets[i + 1]);
-      const std::uint32_t count = block_geometry<false>(in, i, b0, b1, g);
-      add_pair_forces(m[i], g, count, m.data(), f, acc.data());
-    }
+    kernels.forces_at(in, i, offsets[i], offsets[i + 1], m.data(), f, acc.data());
     acc[i] += Vec3(f[0], f[1], f[2]);
   };
   for_each_pair_scatter(force_partition_, n, row, out.data());

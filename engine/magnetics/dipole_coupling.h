@@ -136,10 +136,6 @@ class DipoleCoupling {
   template <bool kApply>
   void build_impl(const ParticleStore& p, const Box& box, const NeighborList& list,
                   double cutoff_scale, const double* x, double* y);
-  // Adds the part of K x from row i's coupled pairs k in [k0, k1): K_ij x_j to acc[i] and
-  // K_ij x_i to acc[j].
-  void row_product(std::uint32_t i, std::uint32_t k0, std::uint32_t k1, const double* x,
-                   std::vector<Vec3>& acc) const;
   // y = x - sum_, the last step of a product.
   void finish_product(const double* x, double* y) const;
 
