@@ -23,9 +23,12 @@
 // at the positions of the solve without another square root. apply() runs the half list once:
 // each pair adds K_ij x_j to row i and K_ij x_i to row j, rows split into fixed partitions of
 // about equal pair counts, one scatter buffer per partition, summed in partition order: the
-// result is bit-identical for a fixed thread count. build() works on blocks of a row's slots:
-// distances and the cutoff test in one loop, then the square roots and divisions of the
-// block's coupled pairs in another that vectorises (two pairs per SSE2 instruction).
+// result is bit-identical for a fixed thread count. The row kernels (the geometry of build(),
+// the products, the forces at the solve and between solves) are written once on a lane type
+// (core/lanes.h) and compiled for the x86-64 baseline and for AVX2, picked at run time: on
+// AVX2 four pairs per iteration, the partners' positions, unknowns or moments loaded whole and
+// transposed into lanes, the results added to the sums in pair order; the same bits on either
+// build.
 //
 // Thread safety: apply() is const but uses internal scratch buffers: one call at a time.
 #pragma once

@@ -9,6 +9,7 @@
 #include "core/units.h"
 #include "core/vec_array.h"
 #include "forces/gravity.h"
+#include "particles/spatial_sort.h"
 #include "scene/scene_builder.h"
 
 namespace magbrush {
@@ -111,6 +112,7 @@ NipScene::NipScene(const JobSpec& spec)
   }
   sim_->add(std::make_unique<Gravity>(Vec3(0.0, -9.81, 0.0)));
   sim_->setup();
+  reorder_every_ = std::max<std::int64_t>(1, std::llround(kReorderInterval_s / s.dt_s));
 }
 
 void NipScene::fill() {
@@ -253,6 +255,56 @@ void NipScene::recycle() {
 void NipScene::step() {
   sim_->step();
   if (spec_.supply.recycle && sim_->step_index() % recycle_every_ == 0) recycle();
+  if (reorder_every_ > 0 && sim_->step_index() % reorder_every_ == 0) reorder();
+}
+
+void NipScene::reorder() {
+  // Through the scene's checkpoint: everything a resumed run needs is in it, so the run goes on
+  // as it would from the checkpoint, only in the new order.
+  Checkpoint c = checkpoint();
+  const std::vector<std::uint32_t> order =
+      sort_spatially(sim_->particles(), sim_->box(), 2.0 * spec_.carriers.max_diameter_m());
+  reorder_checkpoint(c, order);
+  restore(c);
+  ++reorders_;
+}
+
+void reorder_checkpoint(Checkpoint& c, const std::vector<std::uint32_t>& order) {
+  const std::size_t n = c.position_m.size();
+  if (order.size() != n) throw Error(Code::kInternal, "reorder_checkpoint: permutation size");
+  std::vector<std::int64_t> new_index(n);
+  for (std::size_t k = 0; k < n; ++k) new_index[order[k]] = static_cast<std::int64_t>(k);
+  auto permute = [&](auto& v, std::size_t width) {
+    if (v.size() != n * width) return;
+    const auto old = v;
+    for (std::size_t k = 0; k < n; ++k) {
+      for (std::size_t w = 0; w < width; ++w) v[width * k + w] = old[width * order[k] + w];
+    }
+  };
+  permute(c.id, 1);
+  permute(c.position_m, 1);
+  permute(c.velocity_m_per_s, 1);
+  permute(c.angular_velocity_rad_per_s, 1);
+  permute(c.radius_m, 1);
+  for (const char* key : {"force", "torque", "induced_dipole.moments", "induced_dipole.y",
+                          "induced_dipole.y_previous"}) {
+    if (auto it = c.extra.find(key); it != c.extra.end()) permute(it->second, 3);
+  }
+  if (auto it = c.extra.find("induced_dipole.moment_ids"); it != c.extra.end()) {
+    permute(it->second, 1);
+  }
+  // Contact pairs (i < j, spring xi of i relative to j; swapped: -xi) and walls (j < 0).
+  for (std::size_t k = 0; k < c.contact_tangential_m.size(); ++k) {
+    std::int64_t& i = c.contact_pairs[2 * k];
+    std::int64_t& j = c.contact_pairs[2 * k + 1];
+    i = new_index[static_cast<std::size_t>(i)];
+    if (j < 0) continue;
+    j = new_index[static_cast<std::size_t>(j)];
+    if (i > j) {
+      std::swap(i, j);
+      c.contact_tangential_m[k] = -c.contact_tangential_m[k];
+    }
+  }
 }
 
 NipObservation NipScene::observe() const {

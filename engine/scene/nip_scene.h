@@ -18,6 +18,13 @@
 //     no spot anywhere: the carrier waits at rest (counted) and is placed at a later recycle.
 //     No spot is within a carrier's radius of the development roll.
 // Deterministic in the spec's seed and thread count.
+//
+// Spatial order: every kReorderInterval_s of simulated time (at the steps that are multiples of
+// that interval in steps, so a resumed run reorders at the same steps) the carriers are sorted
+// by the cell of 2 largest diameters they lie in (particles/spatial_sort.h), every per-carrier
+// array and model state with them (through the scene's own checkpoint), so that neighbours in
+// space stay neighbours in memory as the brush flows and the supply recycles carriers. Outputs
+// name carriers by their ids, which the reorder keeps; indices change at each reorder.
 #pragma once
 
 #include <memory>
@@ -99,6 +106,15 @@ class NipScene {
   // Throws Error(kInvalidInput) when the carrier count differs.
   void start_from(const Checkpoint& c, double perturbation_relative);
 
+  // Simulated time between spatial reorders (see the header comment), s.
+  static constexpr double kReorderInterval_s = 2.0e-5;
+  // Sorts the carriers in space now (step() calls it every kReorderInterval_s).
+  void reorder();
+  std::int64_t reorders() const { return reorders_; }
+  // Steps between reorders (0: never; the default is kReorderInterval_s in steps): for
+  // benchmarks that time the fill order.
+  void set_reorder_interval_steps(std::int64_t steps) { reorder_every_ = steps; }
+
  private:
   // The walls, in the order NipScene adds them (indices into WallContacts::loads(), springs()).
   static constexpr std::size_t kMagnetSleeveWall = 0;
@@ -125,6 +141,14 @@ class NipScene {
   std::int64_t placed_above_layer_ = 0;
   std::int64_t max_waiting_ = 0;
   int recycle_every_ = 20;
+  std::int64_t reorder_every_ = 0;  // steps between reorders (0: never)
+  std::int64_t reorders_ = 0;
 };
+
+// Applies a permutation of the carriers (new index k holds the carrier that was at old index
+// order[k], as particles/spatial_sort.h returns it) to a checkpoint: every per-carrier array,
+// the model states saved per carrier (forces, torques, moments and their warm starts) and the
+// carrier indices of the contact springs (a pair whose order flips gets its spring negated).
+void reorder_checkpoint(Checkpoint& c, const std::vector<std::uint32_t>& order);
 
 }  // namespace magbrush

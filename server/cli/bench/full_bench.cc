@@ -32,7 +32,7 @@ struct FullBenchOptions {
   std::string spec_patch;
   std::string cache_dir;
   double settle_s = 3.0e-4;
-  bool spatial_order = false;
+  bool fill_order = false;
 };
 
 double process_cpu_seconds() {
@@ -58,12 +58,14 @@ void run_full_bench(const FullBenchOptions& o) {
   NipScene scene(spec);  // as a run: fill, models, initial forces (the set-up of a run)
   const double setup_s = omp_get_wtime() - t0;
   Simulation& sim = scene.simulation();
-  if (o.spatial_order) {
-    Checkpoint sorted = settled.checkpoint;
-    sort_settled_state(sorted, sim.box(), 2.0 * spec.carriers.max_diameter_m());
-    scene.restore(sorted);
+  scene.restore(settled.checkpoint);
+  // A run's carriers are never more than NipScene::kReorderInterval_s from their last spatial
+  // reorder; the settled state (cached, possibly from before the scene reordered) is put in
+  // that order first, unless --fill-order asks to time the carriers in their fill order.
+  if (o.fill_order) {
+    scene.set_reorder_interval_steps(0);
   } else {
-    scene.restore(settled.checkpoint);
+    scene.reorder();
   }
   const double n = static_cast<double>(sim.particles().size());
 
@@ -212,7 +214,8 @@ void run_full_bench(const FullBenchOptions& o) {
   out["max_metric_error_percent"] =
       error.percent ? nlohmann::json(*error.percent) : nlohmann::json();
   out["max_metric_error_source"] = error.source;
-  out["spatial_order"] = o.spatial_order;
+  out["fill_order"] = o.fill_order;
+  out["reorders"] = scene.reorders();
   out["settled_state"] = settled.path;
   out["settle_s"] = o.settle_s;
   out["settle_from_cache"] = settled.from_cache;
@@ -237,8 +240,9 @@ const BenchRegistrar kFullBench("full", [](CLI::App& bench) {
                 "settled states (default $XDG_CACHE_HOME/magbrush or ~/.cache/magbrush)");
   c->add_option("--settle-s", o->settle_s, "simulated time of the settle from the initial fill")
       ->check(CLI::Range(1e-9, 1.0));
-  c->add_flag("--spatial-order", o->spatial_order,
-              "reorder the settled carriers in space first (what spatial ordering would gain)");
+  c->add_flag("--fill-order", o->fill_order,
+              "time the settled carriers in their fill order, without the scene's spatial reorder "
+              "(what the reorder gains)");
   c->callback([o] { run_full_bench(*o); });
 });
 

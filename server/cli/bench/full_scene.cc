@@ -16,7 +16,6 @@
 #include "jobs/fidelity.h"
 #include "jobs/job_spec.h"
 #include "jobs/spec_hash.h"
-#include "particles/spatial_sort.h"
 #include "scene/nip_scene.h"
 
 namespace magbrush {
@@ -136,46 +135,6 @@ SettledState settled_state(const nlohmann::json& settle_spec, double settle_s,
   out.checkpoint.step = 1;
   out.checkpoint.time_s = 0.0;
   return out;
-}
-
-void sort_settled_state(Checkpoint& c, const Box& box, double cell_m) {
-  const std::size_t n = c.position_m.size();
-  ParticleStore p;
-  for (std::size_t i = 0; i < n; ++i) p.add(c.position_m[i], c.radius_m[i], 1.0);
-  const std::vector<std::uint32_t> order = sort_spatially(p, box, cell_m);  // new k <- old
-  std::vector<std::int64_t> new_index(n);
-  for (std::size_t k = 0; k < n; ++k) new_index[order[k]] = static_cast<std::int64_t>(k);
-  auto permute = [&](auto& v, std::size_t width) {
-    if (v.size() != n * width) return;
-    auto old = v;
-    for (std::size_t k = 0; k < n; ++k) {
-      for (std::size_t w = 0; w < width; ++w) v[width * k + w] = old[width * order[k] + w];
-    }
-  };
-  permute(c.id, 1);
-  permute(c.position_m, 1);
-  permute(c.velocity_m_per_s, 1);
-  permute(c.angular_velocity_rad_per_s, 1);
-  permute(c.radius_m, 1);
-  for (const char* key : {"force", "torque", "induced_dipole.moments", "induced_dipole.y",
-                          "induced_dipole.y_previous"}) {
-    if (auto it = c.extra.find(key); it != c.extra.end()) permute(it->second, 3);
-  }
-  if (auto it = c.extra.find("induced_dipole.moment_ids"); it != c.extra.end()) {
-    permute(it->second, 1);
-  }
-  // Contact pairs (i < j, spring xi of i relative to j; swapped: -xi) and walls (j < 0).
-  for (std::size_t k = 0; k < c.contact_tangential_m.size(); ++k) {
-    std::int64_t& i = c.contact_pairs[2 * k];
-    std::int64_t& j = c.contact_pairs[2 * k + 1];
-    i = new_index[static_cast<std::size_t>(i)];
-    if (j < 0) continue;
-    j = new_index[static_cast<std::size_t>(j)];
-    if (i > j) {
-      std::swap(i, j);
-      c.contact_tangential_m[k] = -c.contact_tangential_m[k];
-    }
-  }
 }
 
 MetricError max_metric_error_percent(const FullSceneSpecs& specs) {

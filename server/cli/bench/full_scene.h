@@ -76,12 +76,6 @@ struct SettledState {
 SettledState settled_state(const nlohmann::json& settle_spec, double settle_s,
                            const std::string& cache_dir);
 
-// Reorders the carriers of a settled state in space (particles/spatial_sort.h, cells of
-// cell_m in `box`), with every per-carrier array and the contact pairs' indices: a measurement
-// of what spatial ordering would gain, since the nip scene keeps its fill order (sites shuffled
-// within each layer) and recycled carriers keep their index wherever they re-enter.
-void sort_settled_state(Checkpoint& c, const Box& box, double cell_m);
-
 // The largest deviation of the summary metrics from the reference, in percent, for the timed
 // spec's method settings, from the table in full_scene.cc (the study's figures when they
 // exist); nullopt when the table does not know the settings or the scene was patched.

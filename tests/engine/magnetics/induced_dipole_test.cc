@@ -8,6 +8,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "core/lanes.h"
 #include "core/units.h"
 #include "magnetics/dipole_pair.h"
 
@@ -406,6 +407,39 @@ TEST(InducedDipole, RerunIsBitIdentical) {
     return run(model, p, kOpenBox).force;
   };
   EXPECT_EQ(once(), once());
+}
+
+// The pair loops (the solve's geometry, products and forces, and the forces between solves)
+// are compiled for the x86-64 baseline and for AVX2, picked at run time (core/lanes.h): every
+// lane does the baseline's operations in its order, so the moments and forces are the same
+// bits, here over steps that solve and steps between solves, across a periodic face.
+TEST(InducedDipole, BaselineAndAvx2KernelsGiveTheSameBits) {
+  ParticleStore bed = random_cluster(400, 0.35, 21);
+  Box box;
+  box.lo = Vec3(0, 0, 0);
+  box.hi = Vec3::Constant(kRadius_m * std::cbrt(400 * 4.0 / 3.0 * kPi / 0.35));
+  box.periodic = {true, false, true};
+  auto run_steps = [&](bool baseline) {
+    g_baseline_kernels_only = baseline;
+    ParticleStore p = bed;
+    InducedDipoleOptions o = mutual(DipoleSolver::kKrylov, 2.5, 1e-6);
+    o.update_interval_steps = 3;
+    InducedDipoleModel model(uniform(Vec3(0.02, 0.01, kField_T)), o);
+    std::vector<std::vector<Vec3>> out;
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> u(-0.01 * kRadius_m, 0.01 * kRadius_m);
+    for (int step = 0; step < 7; ++step) {
+      out.push_back(run(model, p, box, step).force);
+      out.push_back(model.moments());
+      for (Vec3& x : p.position) {
+        x += Vec3(u(rng), u(rng), u(rng));
+        box.wrap(x);
+      }
+    }
+    g_baseline_kernels_only = false;
+    return out;
+  };
+  EXPECT_EQ(run_steps(true), run_steps(false));
 }
 
 TEST(InducedDipole, NonConvergenceWithinMaxIterationsIsAnError) {

@@ -3,8 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 
 #include "core/units.h"
+#include "particles/spatial_sort.h"
 
 namespace magbrush {
 namespace {
@@ -141,6 +143,70 @@ TEST(NipScene, HeightProfileIsTheHighestCarrierTop) {
       EXPECT_NEAR(h[b], top + p.radius[0], 1e-12);
     }
   }
+}
+
+// The spatial reorder (every NipScene::kReorderInterval_s) moves carriers in memory, not in
+// space: every carrier keeps, by id, its position, velocity, spin, moment and contact springs
+// bit for bit, and afterwards the carriers lie in cell order.
+TEST(NipScene, ReorderKeepsEveryCarriersStateByIdAndSortsThemInSpace) {
+  NipScene scene(small_spec());
+  for (int k = 0; k < 30; ++k) scene.step();
+  auto by_id = [](NipScene& s) {
+    const ParticleStore& p = s.simulation().particles();
+    std::map<std::int64_t, std::vector<double>> out;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      std::vector<double>& v = out[p.id[i]];
+      for (const Vec3* a :
+           {&p.position[i], &p.velocity[i], &p.angular_velocity[i], &s.dipoles()->moments()[i]}) {
+        v.insert(v.end(), a->data(), a->data() + 3);
+      }
+      v.push_back(p.radius[i]);
+    }
+    return out;
+  };
+  auto springs_by_id = [](NipScene& s) {
+    const Checkpoint c = s.checkpoint();
+    std::map<std::pair<std::int64_t, std::int64_t>, Vec3> out;
+    for (std::size_t k = 0; k < c.contact_tangential_m.size(); ++k) {
+      const std::int64_t i = c.id[c.contact_pairs[2 * k]];
+      const std::int64_t j = c.contact_pairs[2 * k + 1];
+      if (j < 0) {
+        out[{i, j}] = c.contact_tangential_m[k];
+      } else if (i < c.id[j]) {
+        out[{i, c.id[j]}] = c.contact_tangential_m[k];
+      } else {
+        out[{c.id[j], i}] = -c.contact_tangential_m[k];
+      }
+    }
+    return out;
+  };
+  const auto before = by_id(scene);
+  const auto springs_before = springs_by_id(scene);
+  const std::vector<std::int64_t> ids_before = scene.simulation().particles().id;
+  ASSERT_GT(springs_before.size(), 0u);
+  scene.reorder();
+  EXPECT_EQ(scene.reorders(), 1);
+  EXPECT_NE(scene.simulation().particles().id, ids_before);  // the order did change
+  EXPECT_EQ(by_id(scene), before);
+  EXPECT_EQ(springs_by_id(scene), springs_before);
+  // Sorted: the cell keys of particles/spatial_sort.h never decrease along the indices.
+  ParticleStore sorted = scene.simulation().particles();
+  const std::vector<std::uint32_t> order = sort_spatially(
+      sorted, scene.simulation().box(), 2.0 * scene.spec().carriers.max_diameter_m());
+  for (std::size_t k = 0; k < order.size(); ++k) EXPECT_EQ(order[k], k);
+  // And it runs on.
+  for (int k = 0; k < 10; ++k) scene.step();
+  EXPECT_EQ(scene.simulation().particles().size(), 400u);
+}
+
+// The scene reorders on its own at the steps that are multiples of the interval.
+TEST(NipScene, ReordersEveryIntervalOfSimulatedTime) {
+  NipScene scene(small_spec());
+  const auto every = std::llround(NipScene::kReorderInterval_s / scene.simulation().dt_s());
+  for (std::int64_t k = 0; k < every - 1; ++k) scene.step();
+  EXPECT_EQ(scene.reorders(), 0);
+  scene.step();
+  EXPECT_EQ(scene.reorders(), 1);
 }
 
 TEST(NipScene, RefusesMoreCarriersThanTheSectorHolds) {
