@@ -150,7 +150,8 @@ TEST(NipScene, HeightProfileIsTheHighestCarrierTop) {
 // bit for bit, and afterwards the carriers lie in cell order.
 TEST(NipScene, ReorderKeepsEveryCarriersStateByIdAndSortsThemInSpace) {
   NipScene scene(small_spec());
-  for (int k = 0; k < 30; ++k) scene.step();
+  for (int k = 0; k < 300; ++k) scene.step();  // before the first reorder of its own (400)
+  ASSERT_EQ(scene.reorders(), 0);
   auto by_id = [](NipScene& s) {
     const ParticleStore& p = s.simulation().particles();
     std::map<std::int64_t, std::vector<double>> out;
