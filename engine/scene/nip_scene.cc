@@ -254,8 +254,11 @@ void NipScene::recycle() {
 
 void NipScene::step() {
   sim_->step();
-  if (spec_.supply.recycle && sim_->step_index() % recycle_every_ == 0) recycle();
+  // The reorder goes first: its checkpoint must hold the springs of the contacts as the step's
+  // forces left them; a carrier recycled in this step still holds springs of its old contacts
+  // (zeroed at the next force pass), which a checkpoint cannot place at its new position.
   if (reorder_every_ > 0 && sim_->step_index() % reorder_every_ == 0) reorder();
+  if (spec_.supply.recycle && sim_->step_index() % recycle_every_ == 0) recycle();
 }
 
 void NipScene::reorder() {
