@@ -176,6 +176,23 @@ void row_forces_baseline(const PairInput& in, std::uint32_t i, std::uint32_t s0,
 }
 
 #if defined(MAGBRUSH_AVX2_KERNELS)
+// The scatter of four pairs' results in pair order, as the scalar loops do it: t added to the
+// row's sums a, u to the partners' accumulators acc[j]. (The forces pass u = -g: x + (-g) is
+// x - g exactly.)
+[[gnu::always_inline]] inline void add_lanes(D4 t0, D4 t1, D4 t2, D4 u0, D4 u1, D4 u2,
+                                             const std::uint32_t* j, double& a0, double& a1,
+                                             double& a2, Vec3* acc) {
+  for (int l = 0; l < 4; ++l) {
+    a0 += t0[l];
+    a1 += t1[l];
+    a2 += t2[l];
+    Vec3& aj = acc[j[l]];
+    aj.x() += u0[l];
+    aj.y() += u1[l];
+    aj.z() += u2[l];
+  }
+}
+
 // The same for AVX2, four listed slots per iteration: the partners' positions and moments
 // loaded whole and transposed into lanes, the geometry (minimum image and cutoff test as in
 // block_geometry<false>) and lane_pair_force() in lanes, then the forces of the four added in
@@ -217,15 +234,7 @@ __attribute__((target("avx2"), noinline)) void row_forces_avx2(const PairInput& 
     g0 = L::select(coupled, g0, zero);
     g1 = L::select(coupled, g1, zero);
     g2 = L::select(coupled, g2, zero);
-    for (int l = 0; l < 4; ++l) {
-      f0 += g0[l];
-      f1 += g1[l];
-      f2 += g2[l];
-      Vec3& aj = acc[j[l]];
-      aj.x() -= g0[l];
-      aj.y() -= g1[l];
-      aj.z() -= g2[l];
-    }
+    add_lanes(g0, g1, g2, -g0, -g1, -g2, j, f0, f1, f2, acc);
   }
   f[0] = f0;
   f[1] = f1;
@@ -332,15 +341,7 @@ __attribute__((target("avx2"), noinline)) void row_product_avx2(const ProductInp
     lane_product<D4>(c, D4(_mm256_loadu_pd(in.g.nx + q)), D4(_mm256_loadu_pd(in.g.ny + q)),
                      D4(_mm256_loadu_pd(in.g.nz + q)), xi0, xi1, xi2, D4(c0), D4(c1), D4(c2), t0,
                      t1, t2, u0, u1, u2);
-    for (int l = 0; l < 4; ++l) {
-      a0 += t0[l];
-      a1 += t1[l];
-      a2 += t2[l];
-      Vec3& aj = acc[j[l]];
-      aj.x() += u0[l];
-      aj.y() += u1[l];
-      aj.z() += u2[l];
-    }
+    add_lanes(t0, t1, t2, u0, u1, u2, j, a0, a1, a2, acc);
   }
   a[0] = a0;
   a[1] = a1;
@@ -416,15 +417,7 @@ __attribute__((target("avx2"), noinline)) void row_stored_forces_avx2(const Pair
     lane_pair_force<D4>(mi0, mi1, mi2, D4(c0), D4(c1), D4(c2), D4(_mm256_loadu_pd(g.nx + q)),
                         D4(_mm256_loadu_pd(g.ny + q)), D4(_mm256_loadu_pd(g.nz + q)),
                         D4(_mm256_loadu_pd(g.inv_r + q)), g0, g1, g2);
-    for (int l = 0; l < 4; ++l) {
-      f0 += g0[l];
-      f1 += g1[l];
-      f2 += g2[l];
-      Vec3& aj = acc[j[l]];
-      aj.x() -= g0[l];
-      aj.y() -= g1[l];
-      aj.z() -= g2[l];
-    }
+    add_lanes(g0, g1, g2, -g0, -g1, -g2, j, f0, f1, f2, acc);
   }
   f[0] = f0;
   f[1] = f1;
