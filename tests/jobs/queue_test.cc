@@ -397,7 +397,8 @@ TEST(Queue, SchemaVersionOneDatabaseGetsTheSweepIndexAndKeepsItsJobs) {
     db.exec(
         "DROP TRIGGER jobs_count_insert; DROP TRIGGER jobs_count_update; DROP TRIGGER "
         "jobs_count_delete; DROP TABLE sweep_counts; DROP INDEX jobs_by_sweep_run; CREATE INDEX "
-        "jobs_by_sweep ON jobs(sweep_id, state); UPDATE schema_version SET version = 1");
+        "jobs_by_sweep ON jobs(sweep_id, state); DROP INDEX jobs_by_need; ALTER TABLE jobs DROP "
+        "COLUMN needs_hash; UPDATE schema_version SET version = 1");
   }
   Queue q(dir.file("q.db"));
   EXPECT_EQ(q.schema_version(), Queue::schema_version_supported());
