@@ -513,6 +513,15 @@ void NipScene::restore_springs(const Checkpoint& c) {
     const std::uint32_t lo = list.offsets()[i], hi = list.offsets()[i + 1];
     const auto* it = std::lower_bound(row + lo, row + hi, static_cast<std::uint32_t>(j));
     if (it == row + hi || *it != static_cast<std::uint32_t>(j)) {
+      // A carrier recycled at the checkpoint's step still holds the springs of the contacts it
+      // left (the next force pass zeroes them: a tangential spring lives while its pair overlaps);
+      // its old partners are far now, and the spring goes as it would in the run.
+      Vec3 d = p.position[static_cast<std::size_t>(j)] - p.position[static_cast<std::size_t>(i)];
+      sim_->box().minimum_image(d);
+      if (d.norm() >
+          p.radius[static_cast<std::size_t>(i)] + p.radius[static_cast<std::size_t>(j)]) {
+        continue;
+      }
       throw Error(Code::kIo,
                   "checkpoint contact " + std::to_string(i) + "-" + std::to_string(j) +
                       " is not a neighbour pair at the stored positions",

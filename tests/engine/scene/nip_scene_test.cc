@@ -200,6 +200,58 @@ TEST(NipScene, ReorderKeepsEveryCarriersStateByIdAndSortsThemInSpace) {
   EXPECT_EQ(scene.simulation().particles().size(), 400u);
 }
 
+// A checkpoint taken right after a recycle: the recycled carrier still holds the spring of a
+// contact it left (zeroed only at the next force pass). Restoring it must drop that spring,
+// as the run does, and keep the others. Here carrier i of a spring pair trades places with
+// the carrier farthest from it, as a recycle moves it to the upstream edge.
+TEST(NipScene, RestoreDropsTheSpringsOfACarrierMovedAwayFromItsContacts) {
+  NipScene scene(small_spec());
+  Checkpoint c;
+  std::size_t pick = 0;
+  for (int k = 0; k < 4000; ++k) {  // until chains touch (the fill leaves carriers apart)
+    scene.step();
+    if (k % 100 != 99) continue;
+    c = scene.checkpoint();
+    for (pick = 0; pick < c.contact_tangential_m.size(); ++pick) {
+      if (c.contact_pairs[2 * pick + 1] >= 0) break;
+    }
+    if (pick < c.contact_tangential_m.size()) break;
+  }
+  ASSERT_LT(pick, c.contact_tangential_m.size()) << "no particle pair with a spring";
+  const auto i = static_cast<std::size_t>(c.contact_pairs[2 * pick]);
+  const auto j = static_cast<std::size_t>(c.contact_pairs[2 * pick + 1]);
+  std::size_t far = i;
+  for (std::size_t m = 0; m < c.position_m.size(); ++m) {
+    if ((c.position_m[m] - c.position_m[i]).norm() > (c.position_m[far] - c.position_m[i]).norm()) {
+      far = m;
+    }
+  }
+  std::swap(c.position_m[i], c.position_m[far]);
+  const std::int64_t id_i = c.id[i], id_j = c.id[j];
+  scene.restore(c);  // threw "checkpoint contact i-j is not a neighbour pair" before
+  const Checkpoint after = scene.checkpoint();
+  std::size_t pairs_before = 0, pairs_after = 0;
+  for (std::size_t k = 0; k < c.contact_tangential_m.size(); ++k) {
+    const std::int64_t a = c.contact_pairs[2 * k], b = c.contact_pairs[2 * k + 1];
+    if (b >= 0 && a != std::int64_t(i) && b != std::int64_t(i) && a != std::int64_t(far) &&
+        b != std::int64_t(far)) {
+      ++pairs_before;
+    }
+  }
+  for (std::size_t k = 0; k < after.contact_tangential_m.size(); ++k) {
+    const std::int64_t a = after.contact_pairs[2 * k], b = after.contact_pairs[2 * k + 1];
+    if (b < 0) continue;
+    EXPECT_FALSE((after.id[a] == id_i && after.id[b] == id_j) ||
+                 (after.id[a] == id_j && after.id[b] == id_i));
+    if (a != std::int64_t(i) && b != std::int64_t(i) && a != std::int64_t(far) &&
+        b != std::int64_t(far)) {
+      ++pairs_after;
+    }
+  }
+  EXPECT_EQ(pairs_after, pairs_before);       // the springs of the carriers that stayed are kept
+  for (int k = 0; k < 10; ++k) scene.step();  // and it runs on
+}
+
 // The scene reorders on its own at the steps that are multiples of the interval.
 TEST(NipScene, ReordersEveryIntervalOfSimulatedTime) {
   NipScene scene(small_spec());
