@@ -46,11 +46,12 @@ add_library(magbrush_fuzz_code STATIC
   ${src}/server/http/routes_leases.cc
   ${src}/server/http/error_status.cc)
 add_dependencies(magbrush_fuzz_code magbrush_build_info)
-# The contact pass has an AVX2 path selected at run time; clang refuses its vector arguments in
-# functions compiled without AVX. Only the critical-step estimate is reached (automatic
-# fidelity's time step), on machines that have AVX2 like every one this project runs on.
-set_source_files_properties(${src}/engine/forces/particle_contacts.cc PROPERTIES
-  COMPILE_OPTIONS "-mavx2;-mfma")
+# The contact pass and the dipole pair loops have AVX2 paths selected at run time; clang
+# refuses their vector arguments in functions compiled without AVX. Only the critical-step
+# estimate and the spec checks are reached (automatic fidelity's time step), on machines that
+# have AVX2 like every one this project runs on.
+set_source_files_properties(${src}/engine/forces/particle_contacts.cc
+  ${src}/engine/magnetics/dipole_coupling.cc PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
 target_include_directories(magbrush_fuzz_code PUBLIC ${src} ${src}/engine)
 target_compile_options(magbrush_fuzz_code PUBLIC ${MAGBRUSH_FUZZ_FLAGS} PRIVATE -fsanitize=fuzzer-no-link)
 target_link_options(magbrush_fuzz_code PUBLIC -fsanitize=address,undefined)
