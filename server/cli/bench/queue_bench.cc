@@ -169,6 +169,7 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
       const auto t1 = Clock::now();
       std::vector<std::thread> threads;
       std::vector<int> claimed(std::size_t(*clients), 0);
+      std::atomic<int> failed_cycles(0);
       for (int w = 0; w < *clients; ++w) {
         threads.emplace_back([&, w] {
           httplib::Client cl("127.0.0.1", server.port());
@@ -179,10 +180,17 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
             const json l = json::parse(lease->body);
             const std::string token = l["lease"];
             const json done{{"summary", bench_summary(l["job_id"])}};
-            cl.Put(("/api/v1/leases/" + token + "/result").c_str(), "x",
-                   "application/octet-stream");
-            cl.Post(("/api/v1/leases/" + token + "/complete").c_str(), done.dump(),
-                    "application/json");
+            // The smallest body the server stores as a result: the HDF5 signature and a
+            // superblock version (uploads are checked before they replace anything).
+            const std::string result("\x89HDF\r\n\x1a\n\0", 9);
+            auto put = cl.Put(("/api/v1/leases/" + token + "/result").c_str(), result,
+                              "application/octet-stream");
+            auto complete = cl.Post(("/api/v1/leases/" + token + "/complete").c_str(), done.dump(),
+                                    "application/json");
+            if (!put || put->status != 200 || !complete || complete->status != 200) {
+              ++failed_cycles;  // counted apart: a failed cycle is not a claim rate
+              break;
+            }
             ++claimed[std::size_t(w)];
           }
         });
@@ -193,6 +201,11 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
       out["http_clients"] = *clients;
       out["http_claims"] = total;
       out["http_lease_claims_per_s"] = total / seconds_since(t1);
+      if (failed_cycles > 0) {
+        throw Error(Code::kIo, std::to_string(failed_cycles.load()) +
+                                   " claim cycles over HTTP failed (upload or completion "
+                                   "refused): no claim rate to report");
+      }
 
       // The rest on the Queue itself, from as many threads: claim + complete, no HTTP.
       threads.clear();
