@@ -491,18 +491,23 @@ int Queue::fail_orphaned_dependents() {
   return db_->changes();
 }
 
+// The state of job `id`, none when there is no such job. Caller holds the mutex.
+std::optional<JobState> Queue::state_of(std::int64_t id) {
+  Stmt& s = db_->cached("SELECT state FROM jobs WHERE id = ?");
+  s.bind(1, id);
+  std::optional<JobState> state;
+  if (s.step()) state = JobState(s.int64(0));
+  s.reset();
+  return state;
+}
+
 SubmitOutcome Queue::submit_job(const json& canonical_spec, bool rerun) {
   std::lock_guard lock(mutex_);
   DurableCommit durable(*db_);
   Transaction t(*db_);
   SubmitOutcome out =
       insert_job(canonical_spec, spec_hash(canonical_spec), json::object(), 0, 0, rerun);
-  if (fail_orphaned_dependents() > 0) {
-    Stmt& st = db_->cached("SELECT state FROM jobs WHERE id = ?");
-    st.bind(1, out.job_id);
-    if (st.step()) out.state = JobState(st.int64(0));
-    st.reset();
-  }
+  if (fail_orphaned_dependents() > 0) out.state = state_of(out.job_id).value_or(out.state);
   t.commit();
   return out;
 }
@@ -539,12 +544,7 @@ std::int64_t Queue::submit_sweep(const SweepSpec& sweep, const json& sweep_spec,
     if (outcomes) outcomes->push_back(std::move(o));
   }
   if (fail_orphaned_dependents() > 0 && outcomes) {
-    for (SubmitOutcome& o : *outcomes) {
-      Stmt& st = db_->cached("SELECT state FROM jobs WHERE id = ?");
-      st.bind(1, o.job_id);
-      if (st.step()) o.state = JobState(st.int64(0));
-      st.reset();
-    }
+    for (SubmitOutcome& o : *outcomes) o.state = state_of(o.job_id).value_or(o.state);
   }
   t.commit();
   return sweep_id;
@@ -913,14 +913,9 @@ bool Queue::release(const std::string& token, const std::string& message) {
 std::optional<JobState> Queue::cancel_job(std::int64_t id) {
   std::lock_guard lock(mutex_);
   Transaction t(*db_);
-  Stmt& s = db_->cached("SELECT state FROM jobs WHERE id = ?");
-  s.bind(1, id);
-  if (!s.step()) {
-    s.reset();
-    return std::nullopt;
-  }
-  JobState state = JobState(s.int64(0));
-  s.reset();
+  const std::optional<JobState> found = state_of(id);
+  if (!found) return std::nullopt;
+  JobState state = *found;
   if (state == JobState::kQueued) {
     Stmt& u = db_->cached(
         "UPDATE jobs SET state = 4, error_code = 'cancelled', error_message = 'cancelled before "
@@ -939,14 +934,9 @@ std::optional<JobState> Queue::cancel_job(std::int64_t id) {
 std::optional<JobState> Queue::retry_job(std::int64_t id) {
   std::lock_guard lock(mutex_);
   Transaction t(*db_);
-  Stmt& s = db_->cached("SELECT state FROM jobs WHERE id = ?");
-  s.bind(1, id);
-  if (!s.step()) {
-    s.reset();
-    return std::nullopt;
-  }
-  const JobState state = JobState(s.int64(0));
-  s.reset();
+  const std::optional<JobState> found = state_of(id);
+  if (!found) return std::nullopt;
+  const JobState state = *found;
   if (state == JobState::kFailed || state == JobState::kCancelled) {
     Stmt& u = db_->cached(
         "UPDATE jobs SET state = 0, attempts = 0, cancel_requested = 0, lease_owner = NULL, "

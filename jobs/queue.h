@@ -238,6 +238,7 @@ class Queue {
                           const nlohmann::json& summary);
   void ensure_summary_column(const std::string& name);
   int end_leases(const std::string* owner, const std::string& why);
+  std::optional<JobState> state_of(std::int64_t id);  // caller holds the mutex
   int fail_orphaned_dependents();
   void touch_worker(const std::string& owner, bool claimed);
 
