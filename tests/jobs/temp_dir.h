@@ -1,8 +1,11 @@
-// A fresh directory under $TMPDIR (or /tmp), removed with its contents at scope exit.
+// A fresh directory under $TMPDIR (or /tmp), removed with its contents at scope exit, and the
+// whole text of a file the test wrote.
 #pragma once
 
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <string>
 
 namespace magbrush::testing {
@@ -27,5 +30,11 @@ class TempDir {
  private:
   std::filesystem::path path_;
 };
+
+// The bytes of the file at `path` ("" when it cannot be read).
+inline std::string file_text(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
 
 }  // namespace magbrush::testing

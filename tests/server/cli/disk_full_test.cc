@@ -21,6 +21,7 @@ namespace {
 
 using nlohmann::json;
 using testing::eventually;
+using testing::file_text;
 using testing::Process;
 using testing::ServeProcess;
 using testing::SmallTmpfs;
@@ -36,11 +37,6 @@ json tiny_spec(double duration_s) {
   spec["outputs"]["snapshot_interval_s"] = 1e-4;
   spec["outputs"]["checkpoint_interval_s"] = 1e-4;
   return spec;
-}
-
-std::string read_file(const std::string& path) {
-  std::ifstream in(path);
-  return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
 bool empty_dir(const std::string& dir) {
@@ -59,7 +55,7 @@ TEST(DiskFullCli, RunOnAFullFileSystemExitsThreeSaysSoAndLeavesNothing) {
   while (p.read_line(120.0)) {
   }
   const int status = p.wait(120.0);
-  const std::string err = read_file(log);
+  const std::string err = file_text(log);
   ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << WTERMSIG(status) << "\n" << err;
   EXPECT_EQ(WEXITSTATUS(status), 3) << err;
   EXPECT_NE(err.find("no space left on device"), std::string::npos) << err;
@@ -86,7 +82,7 @@ TEST(DiskFullCli, WorkerRecordsTheJobFailedWithNoSpaceAndRunsTheNextOneOnceSpace
       },
       120.0))
       << job.dump() << "\n"
-      << read_file(dir.file("worker.log"));
+      << file_text(dir.file("worker.log"));
   // Failed, not released: every worker of this results directory would find it full too.
   const std::string message = job["error"]["message"].get<std::string>();
   EXPECT_EQ(job["error"]["code"], "io");
@@ -99,11 +95,11 @@ TEST(DiskFullCli, WorkerRecordsTheJobFailedWithNoSpaceAndRunsTheNextOneOnceSpace
   ASSERT_EQ(c.post("/jobs", tiny_spec(2e-4)).status, 201);
   ASSERT_TRUE(eventually([&] { return c.get("/jobs/2").json()["state"] == "succeeded"; }, 180.0))
       << c.get("/jobs/2").json().dump() << "\n"
-      << read_file(dir.file("worker.log"));
+      << file_text(dir.file("worker.log"));
   const int status = worker.wait(60.0);  // --max-jobs 2: it ends by itself
   ASSERT_TRUE(WIFEXITED(status)) << "worker killed by signal " << WTERMSIG(status) << "\n"
-                                 << read_file(dir.file("worker.log"));
-  EXPECT_EQ(WEXITSTATUS(status), 0) << read_file(dir.file("worker.log"));
+                                 << file_text(dir.file("worker.log"));
+  EXPECT_EQ(WEXITSTATUS(status), 0) << file_text(dir.file("worker.log"));
 }
 
 }  // namespace

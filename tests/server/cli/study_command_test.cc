@@ -16,13 +16,7 @@ namespace magbrush {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using testing::file_text;
 
 // CSV rows as cells (no quoted commas in the columns read here but the message, which is last
 // of the failure columns and quoted: split honouring quotes).
@@ -93,11 +87,11 @@ TEST(StudyCommand, TinyStudyWritesCsvChartReportWithOneEntryPerVariant) {
   ASSERT_TRUE(fs::exists(MAGBRUSH_BINARY)) << "build the magbrush executable first";
   testing::TempDir t;
   const fs::path out = t.path() / "study";
-  ASSERT_EQ(run_study(out, 1), 0) << slurp(out.string() + ".err");
+  ASSERT_EQ(run_study(out, 1), 0) << file_text(out.string() + ".err");
 
   // study.csv: the reference, the convergence check and the five variants.
   const auto rows = read_csv(out / "study.csv");
-  ASSERT_EQ(rows.size(), 1u + 1u + 1u + 5u) << slurp(out / "study.csv");
+  ASSERT_EQ(rows.size(), 1u + 1u + 1u + 5u) << file_text(out / "study.csv");
   const auto& header = rows[0];
   auto col = [&](const std::string& name) {
     for (std::size_t c = 0; c < header.size(); ++c) {
@@ -137,13 +131,13 @@ TEST(StudyCommand, TinyStudyWritesCsvChartReportWithOneEntryPerVariant) {
 
   // The chart: one marker per variant, in the variants' colours (cairo writes one path per
   // marker with its colour; failed runs in red on the top edge).
-  const std::string svg = slurp(out / "study.svg");
+  const std::string svg = file_text(out / "study.svg");
   ASSERT_NE(svg.find("<svg"), std::string::npos);
   EXPECT_EQ(count(svg, "rgb(10%,30%,70%)"), 4u) << "one marker per ok variant";
   EXPECT_EQ(count(svg, "rgb(80%,10%,10%)"), 1u) << "one marker for the failed variant";
 
   // The report: the noise, the convergence, every variant, the recommendation.
-  const std::string report = slurp(out / "report.md");
+  const std::string report = file_text(out / "report.md");
   for (const char* part :
        {"## Noise", "## The reference's convergence", "## Variants", "## Pareto front",
         "## Recommended settings", "dt_s=1e-06", "failed: "}) {
@@ -158,7 +152,7 @@ TEST(StudyCommand, TinyStudyWritesCsvChartReportWithOneEntryPerVariant) {
 
   // Deterministic: the same study again gives the same CSV but for the wall-time columns.
   const fs::path again = t.path() / "again";
-  ASSERT_EQ(run_study(again, 1), 0) << slurp(again.string() + ".err");
+  ASSERT_EQ(run_study(again, 1), 0) << file_text(again.string() + ".err");
   EXPECT_EQ(without_wall_columns(read_csv(again / "study.csv")), without_wall_columns(rows));
 }
 

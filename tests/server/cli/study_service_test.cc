@@ -21,18 +21,12 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 using testing::eventually;
+using testing::file_text;
 using testing::Process;
 using testing::ServeProcess;
 using testing::TempDir;
 
 const std::string kTiny = std::string(MAGBRUSH_SOURCE_DIR) + "/schemas/examples/study-tiny.json";
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 // Runs the CLI to completion (stderr to `log`); returns exit status and stdout.
 std::pair<int, std::string> run_cli(std::vector<std::string> args, const std::string& log,
@@ -96,13 +90,13 @@ TEST(StudyService, TinyStudyViaTheServiceGivesTheLocalStudysNumbers) {
   const auto [submit_status, submit_out] =
       run_cli({"study", kTiny, "--submit", "--threads", "1", "--server", serve.url()},
               d + "/submit.err", 60.0);
-  ASSERT_EQ(submit_status, 0) << slurp(d + "/submit.err");
+  ASSERT_EQ(submit_status, 0) << file_text(d + "/submit.err");
   ASSERT_EQ(submit_out.rfind("study sweep ", 0), 0u) << submit_out;
   const std::string id = submit_out.substr(12, submit_out.find(':') - 12);
 
   const auto [local_status, local_out] =
       run_cli({"study", kTiny, "-o", d + "/local", "--threads", "1"}, d + "/local.err");
-  ASSERT_EQ(local_status, 0) << slurp(d + "/local.err");
+  ASSERT_EQ(local_status, 0) << file_text(d + "/local.err");
 
   ApiClient client(serve.url(), "");
   ASSERT_TRUE(eventually(
@@ -111,7 +105,7 @@ TEST(StudyService, TinyStudyViaTheServiceGivesTheLocalStudysNumbers) {
         return r.status == 200 && r.json()["finished"].get<bool>();
       },
       560.0))
-      << slurp(d + "/serve.log");
+      << file_text(d + "/serve.log");
 
   // The dependency: every run started after the settle job (index 0) had succeeded, from its
   // final state (named by its spec hash).
@@ -129,22 +123,22 @@ TEST(StudyService, TinyStudyViaTheServiceGivesTheLocalStudysNumbers) {
   const auto [collect_status, collect_out] =
       run_cli({"study", "--collect", id, "-o", d + "/service", "--server", serve.url()},
               d + "/collect.err", 120.0);
-  ASSERT_EQ(collect_status, 0) << slurp(d + "/collect.err");
+  ASSERT_EQ(collect_status, 0) << file_text(d + "/collect.err");
   for (const char* f : {"study.csv", "noise.csv", "study.svg", "study.png", "report.md"}) {
     EXPECT_TRUE(fs::exists(fs::path(d) / "service" / f)) << f;
   }
 
   // Same specs, seeds, threads and initial state: the same numbers, the failed variant as a
   // failed row with the same check, step and message.
-  const std::string local_csv = slurp(d + "/local/study.csv");
-  const std::string service_csv = slurp(d + "/service/study.csv");
+  const std::string local_csv = file_text(d + "/local/study.csv");
+  const std::string service_csv = file_text(d + "/service/study.csv");
   const auto local_rows = cells_of(local_csv), service_rows = cells_of(service_csv);
   ASSERT_EQ(local_rows.size(), 1u + 1u + 1u + 5u) << local_csv;
   EXPECT_EQ(without_wall_columns(service_rows), without_wall_columns(local_rows))
       << "local:\n"
       << local_csv << "\nservice:\n"
       << service_csv;
-  EXPECT_EQ(slurp(d + "/service/noise.csv"), slurp(d + "/local/noise.csv"));
+  EXPECT_EQ(file_text(d + "/service/noise.csv"), file_text(d + "/local/noise.csv"));
   EXPECT_NE(service_csv.find(",failed,"), std::string::npos) << service_csv;
 
   // The dashboard analyses the same jobs: the same study.csv as --collect, wall columns too
@@ -177,12 +171,12 @@ TEST(StudyService, TinyStudyViaTheServiceGivesTheLocalStudysNumbers) {
   const auto [refused, refused_out] =
       run_cli({"run", d + "/ref.json", "-o", d + "/ref.h5"}, d + "/refused.err", 60.0);
   EXPECT_NE(refused, 0);
-  EXPECT_NE(slurp(d + "/refused.err").find("--initial-state"), std::string::npos)
-      << slurp(d + "/refused.err");
+  EXPECT_NE(file_text(d + "/refused.err").find("--initial-state"), std::string::npos)
+      << file_text(d + "/refused.err");
   const auto [ran, ran_out] = run_cli(
       {"run", d + "/ref.json", "-o", d + "/ref.h5", "--initial-state", d + "/local/settle.h5"},
       d + "/ran.err", 120.0);
-  ASSERT_EQ(ran, 0) << slurp(d + "/ran.err");
+  ASSERT_EQ(ran, 0) << file_text(d + "/ran.err");
   const json summary = json::parse(ran_out);
   for (const char* key : {"carriers_in_nip_mean", "shear_per_contact_uN_mean",
                           "development_roll_contacts_mean", "brush_speed_ratio_nip_mean"}) {
@@ -193,7 +187,8 @@ TEST(StudyService, TinyStudyViaTheServiceGivesTheLocalStudysNumbers) {
       run_cli({"run", d + "/ref.json", "-o", d + "/wrong.h5", "--initial-state", d + "/ref.h5"},
               d + "/wrong.err", 60.0);
   EXPECT_NE(wrong, 0);
-  EXPECT_NE(slurp(d + "/wrong.err").find("not of"), std::string::npos) << slurp(d + "/wrong.err");
+  EXPECT_NE(file_text(d + "/wrong.err").find("not of"), std::string::npos)
+      << file_text(d + "/wrong.err");
 }
 
 }  // namespace

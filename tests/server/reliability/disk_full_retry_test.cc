@@ -26,6 +26,7 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 using testing::eventually;
+using testing::file_text;
 using testing::Process;
 using testing::ServeProcess;
 using testing::SmallTmpfs;
@@ -44,11 +45,6 @@ json small_run(int seed) {
   spec["outputs"]["observables_interval_s"] = 1e-6;
   spec["outputs"]["checkpoint_interval_s"] = 2e-5;
   return spec;
-}
-
-std::string read_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
 std::string integrity(const std::string& db_path) {
@@ -88,7 +84,7 @@ TEST(DiskFullRetry, ResultsDirectoryFullFailsJobsClearlyAndRetrySucceedsOnceSpac
       },
       180.0))
       << c.get("/jobs/1").body << "\n"
-      << read_file(dir.file("worker.log"));
+      << file_text(dir.file("worker.log"));
   EXPECT_EQ(result_answers_200, 0);
   for (int id : {1, 2}) {
     const json job = c.get("/jobs/" + std::to_string(id)).json();
@@ -125,7 +121,7 @@ TEST(DiskFullRetry, ResultsDirectoryFullFailsJobsClearlyAndRetrySucceedsOnceSpac
       },
       180.0))
       << c.get("/jobs/1").body << "\n"
-      << read_file(dir.file("worker.log"));
+      << file_text(dir.file("worker.log"));
   EXPECT_EQ(c.post("/jobs/1/retry", json::object()).status, 409);  // succeeded: nothing to retry
   for (int id : {1, 2}) {
     const json job = c.get("/jobs/" + std::to_string(id)).json();
