@@ -237,9 +237,10 @@ JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record) {
     const Largest a = largest(fid.metrics, &MetricCoefficients::dt_pct);
     const double fraction =
         std::min(a.value > 0 ? share.dt * T / a.value : kMaxDtFraction, kMaxDtFraction);
-    // A whole number of steps per observables row.
+    // A whole number of steps per observables row, at least one: a row shorter than the
+    // rule's step makes the step the row (check_consistency then refuses a run of too many).
     const double row_s = spec.outputs.observables_interval_s;
-    const double dt = row_s / std::ceil(row_s / (fraction * dt_c) - 1e-9);
+    const double dt = row_s / std::max(1.0, std::ceil(row_s / (fraction * dt_c) - 1e-9));
     const std::string reason =
         "dt = " + num(share.dt) + " T / " + num(a.value) + " % x dt_c = " + num(fraction) + " x " +
         num(dt_c, 4) + " s (contact critical step; coefficient of " + a.metric + "; at most " +

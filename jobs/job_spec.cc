@@ -1028,6 +1028,9 @@ void check_consistency(const JobSpec& s) {
     invalid("/run/warmup_s", "warmup_s = " + num(r.warmup_s) +
                                  " s must be below duration_s = " + num(r.duration_s) + " s");
   }
+  if (!(std::isfinite(r.dt_s) && r.dt_s > 0)) {  // a step the automatic fidelity chose
+    invalid("/run/dt_s", "dt_s = " + num(r.dt_s) + " s is not a positive finite time step");
+  }
   if (r.dt_s > r.duration_s) {
     invalid("/run/dt_s",
             "dt_s = " + num(r.dt_s) + " s is longer than duration_s = " + num(r.duration_s) + " s");

@@ -267,6 +267,23 @@ TEST(FidelityCanonical, AutoSpecsAreAFixedPoint) {
   }
 }
 
+// An observables row shorter than the rule's step: the step is the row (one step a row), never
+// the -inf of a zero division that the canonical form then wrote as null (found by fuzzing:
+// tests/fuzz/regressions/job_spec/auto-fidelity-tiny-row.json). 3 ms at 1e-16 s steps is
+// 3e13 steps, over the 1e12 limit: refused at /run/dt_s, and a fixed point below it.
+TEST(FidelityCanonical, ARowShorterThanTheRulesStepSetsTheStep) {
+  json spec = with_fidelity(example("small.json"), {{"mode", "auto"}, {"given", json::array()}});
+  spec["outputs"]["observables_interval_s"] = 1e-16;
+  const Error e = error_of(spec);
+  EXPECT_EQ(e.where().pointer, "/run/dt_s") << e.what();
+  EXPECT_NE(std::string(e.what()).find("limit of 1e12"), std::string::npos) << e.what();
+
+  spec["outputs"]["observables_interval_s"] = 1e-9;  // 3e6 steps of 1e-9 s
+  const json once = canonical_job_spec(spec);
+  EXPECT_EQ(once["run"]["dt_s"], 1e-9);
+  EXPECT_EQ(canonical_job_spec(once), once);
+}
+
 // Manual specs keep their cache keys (the /fidelity section at its default is left out of
 // the hash, like /run/stability_check); auto specs hash their choices, so the key changes
 // when the rule's choices do.

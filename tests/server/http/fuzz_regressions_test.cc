@@ -50,10 +50,23 @@ TEST(FuzzRegressions, JobSpecInputsAreRefusedOrCanonical) {
   const auto files = inputs("job_spec");
   ASSERT_FALSE(files.empty());
   for (const auto& [name, text] : files) {
-    std::string what;
-    EXPECT_TRUE(
-        only_error_escapes([&] { canonical_job_spec(parse_json_text(text, {}, name)); }, &what))
-        << name << ": " << what;
+    json canonical;
+    try {
+      canonical = canonical_job_spec(parse_json_text(text, {}, name));
+    } catch (const Error&) {
+      continue;  // refused: fine
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << name << ": " << e.what();
+      continue;
+    }
+    // As the harness: an accepted spec's canonical text parses back to itself (an automatic
+    // step once came out as -inf, dumped as null, refused on the way back).
+    try {
+      const json reread = parse_json_text(dump_json(canonical), {}, name + " (canonical)");
+      EXPECT_EQ(canonical_job_spec(reread), canonical) << name;
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << name << ": the canonical form is refused: " << e.what();
+    }
   }
 }
 
