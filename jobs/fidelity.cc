@@ -241,6 +241,12 @@ JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record) {
     // rule's step makes the step the row (check_consistency then refuses a run of too many).
     const double row_s = spec.outputs.observables_interval_s;
     const double dt = row_s / std::max(1.0, std::ceil(row_s / (fraction * dt_c) - 1e-9));
+    if (!(dt > 0)) {  // a tolerance so small that the step fraction underflows to zero
+      throw Error(Code::kInvalidInput,
+                  "tolerance_percent = " + num(T) + " gives no time step: the rule's step, " +
+                      num(fraction) + " of the critical step, is zero",
+                  Where{.pointer = "/fidelity/tolerance_percent"});
+    }
     const std::string reason =
         "dt = " + num(share.dt) + " T / " + num(a.value) + " % x dt_c = " + num(fraction) + " x " +
         num(dt_c, 4) + " s (contact critical step; coefficient of " + a.metric + "; at most " +
@@ -312,8 +318,11 @@ JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record) {
                               std::abs(spec.motion.development_roll_speed_m_per_s));
     const double travel_per_step = v * out.run.dt_s / d;                    // diameters
     const double allowed = b.value > 0 ? share.update * T / b.value : 1e9;  // diameters
-    const auto n = static_cast<std::int64_t>(std::clamp(std::floor(allowed / travel_per_step), 1.0,
-                                                        static_cast<double>(kMaxUpdateInterval)));
+    // Surfaces at rest (v = 0): no travel, the longest interval.
+    const double steps = travel_per_step > 0 ? std::floor(allowed / travel_per_step)
+                                             : static_cast<double>(kMaxUpdateInterval);
+    const auto n =
+        static_cast<std::int64_t>(std::clamp(steps, 1.0, static_cast<double>(kMaxUpdateInterval)));
     const std::string reason = "n = " + num(share.update) + " T / " + num(b.value) +
                                " % / (v dt / d) with v = " + num(v) + " m/s: carriers travel " +
                                num(travel_per_step * static_cast<double>(n)) +

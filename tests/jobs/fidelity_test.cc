@@ -284,6 +284,18 @@ TEST(FidelityCanonical, ARowShorterThanTheRulesStepSetsTheStep) {
   EXPECT_EQ(canonical_job_spec(once), once);
 }
 
+// The smallest positive tolerance (a denormal) makes the rule's step zero: refused at the
+// tolerance, not a zero step and a 0/0 update interval (found by a fuzz corpus:
+// tests/fuzz/regressions/job_spec/auto-fidelity-denormal-tolerance.json).
+TEST(FidelitySection, AToleranceThatGivesNoStepIsRefusedAtTheTolerance) {
+  const json spec =
+      with_fidelity(example("small.json"),
+                    {{"mode", "auto"}, {"tolerance_percent", 5e-324}, {"given", json::array()}});
+  const Error e = error_of(spec);
+  EXPECT_EQ(e.where().pointer, "/fidelity/tolerance_percent") << e.what();
+  EXPECT_NE(std::string(e.what()).find("gives no time step"), std::string::npos) << e.what();
+}
+
 // Manual specs keep their cache keys (the /fidelity section at its default is left out of
 // the hash, like /run/stability_check); auto specs hash their choices, so the key changes
 // when the rule's choices do.
