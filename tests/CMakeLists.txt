@@ -24,9 +24,15 @@ function(magbrush_test_exe name)
     MAGBRUSH_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     MAGBRUSH_BINARY="${CMAKE_BINARY_DIR}/magbrush")
   # Some tests run the real executable, so building a test binary builds `magbrush` too (not
-  # in the sanitizer build: scripts/test runs those tests in the Release pass only).
+  # in the sanitizer build: scripts/test runs those tests in the Release pass only). With Ninja
+  # only the test binary's link waits for it, not its sources (add_dependencies holds back
+  # every compile of the target until magbrush is linked); Make needs the target dependency.
   if(NOT MAGBRUSH_SANITIZE)
-    add_dependencies(${name} magbrush)
+    if(CMAKE_GENERATOR MATCHES "Ninja")
+      set_property(TARGET ${name} APPEND PROPERTY LINK_DEPENDS $<TARGET_FILE:magbrush>)
+    else()
+      add_dependencies(${name} magbrush)
+    endif()
   endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
@@ -52,3 +58,8 @@ if(NOT MAGBRUSH_SANITIZE)
   set_tests_properties(SlurmArray.ScancelledTaskResumesOnAnotherTaskAndEveryJobSucceedsOnce
     PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 endif()
+
+# After every gtest_discover_tests above: the costs of the long tests, so that ctest -j starts
+# them first (tests/test_costs.cmake).
+set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES
+  ${CMAKE_CURRENT_SOURCE_DIR}/test_costs.cmake)
