@@ -13,6 +13,7 @@
 
 #include "core/error.h"
 #include "core/lanes_avx2.h"
+#include "core/phase_timer.h"
 #include "forces/linear_contact.h"
 #include "forces/voigt_contact.h"
 
@@ -477,6 +478,7 @@ void ParticleContacts<Law>::partition(int threads) {
 
 template <class Law>
 void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
+  PhaseScope timed_pass(Phase::kContactPass);
   const std::size_t n = p.size();
   const int threads = omp_get_max_threads();
   const Box& box = ctx.box;
@@ -487,6 +489,7 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   // the near list's filter (minimum image, branch-free).
   spheres_.resize(n);
   {
+    PhaseScope timed_list(Phase::kContactList);
     PaddedSphere* __restrict sph = spheres_.data();
     const Vec3* __restrict pos = p.position.data();
     const double* __restrict rad = p.radius.data();

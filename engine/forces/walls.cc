@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/phase_timer.h"
 #include "forces/linear_contact.h"
 #include "forces/particle_contacts.h"
 #include "forces/voigt_contact.h"
@@ -169,6 +170,7 @@ void WallContacts<Law>::build_near_lists(const ParticleStore& p) {
 
 template <class Law>
 void WallContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
+  PhaseScope timed(Phase::kWalls);
   const std::size_t n = p.size();
   const std::size_t nw = walls_.size();
   for (auto& s : springs_) s.resize(n, Vec3::Zero());

@@ -9,6 +9,7 @@
 
 #include "core/error.h"
 #include "core/number_text.h"
+#include "core/phase_timer.h"
 #include "core/units.h"
 #include "core/vec_array.h"
 #include "magnetics/dipole_operator.h"
@@ -60,6 +61,7 @@ InducedDipoleModel::InducedDipoleModel(std::shared_ptr<const ExternalField> fiel
 }
 
 void InducedDipoleModel::sample_field(const ParticleStore& p) {
+  PhaseScope timed(Phase::kFieldSample);
   const std::size_t n = p.size();
   sample_.resize(n);
   const std::size_t chunks = (n + kSampleChunk - 1) / kSampleChunk;
@@ -89,6 +91,7 @@ void InducedDipoleModel::set_external_moments(const ParticleStore& p) {
 }
 
 void InducedDipoleModel::update_list(const ParticleStore& p, const Box& box) {
+  PhaseScope timed(Phase::kDipoleList);
   if (!list_) {
     double r_max = 0.0;
     for (double r : p.radius) r_max = std::max(r_max, r);
@@ -114,10 +117,12 @@ void InducedDipoleModel::compute(const ParticleStore& p, ForceContext& ctx) {
                      ctx.step < last_solve_step_;
     update_list(p, ctx.box);
     if (due) {
+      PhaseScope timed(Phase::kDipoleSolverRest);
       solve_sampled(p, ctx.box, ctx.step);
       last_solve_step_ = ctx.step;
     }
   }
+  PhaseScope timed(Phase::kDipoleForces);
   add_forces(p, ctx.box, ctx.force);
 }
 
@@ -161,10 +166,12 @@ void InducedDipoleModel::solve_sampled(const ParticleStore& p, const Box& box, s
   // geometry from the same sweep over the pairs. The assembled-matrix path forms its own.
   sy0_current_ = b_norm != 0.0 && !options_.assemble_matrix;
   if (sy0_current_) {
+    PhaseScope timed(Phase::kDipoleGeometry);
     sy_.resize(3 * n);
     coupling_.build_and_apply(p, box, *list_, beta_, options_.cutoff_diameters, y_.data(),
                               sy_.data());
   } else {
+    PhaseScope timed(Phase::kDipoleGeometry);
     coupling_.build(p, box, *list_, beta_, options_.cutoff_diameters);
   }
   const std::vector<double>& s = coupling_.scale();
@@ -263,6 +270,7 @@ InducedDipoleModel::Attempt InducedDipoleModel::fixed_point(double omega, Eigen:
     if (sy0_current_) {
       sy0_current_ = false;  // sy_ = S y0, from build_and_apply()
     } else {
+      PhaseScope timed(Phase::kDipoleProducts);
       coupling_.apply(y.data(), sy_.data());
     }
     ++applies_;
@@ -302,6 +310,7 @@ InducedDipoleModel::Attempt InducedDipoleModel::conjugate_gradient(Eigen::Vector
   if (sy0_current_) {
     sy0_current_ = false;
   } else {
+    PhaseScope timed(Phase::kDipoleProducts);
     coupling_.apply(y.data(), sy_.data());
   }
   ++applies_;
@@ -320,7 +329,10 @@ InducedDipoleModel::Attempt InducedDipoleModel::conjugate_gradient(Eigen::Vector
   p_ = r_;
   Eigen::VectorXd& q = sy_;
   for (int it = 0; it < options_.max_iterations; ++it) {
-    coupling_.apply(p_.data(), q.data());
+    {
+      PhaseScope timed(Phase::kDipoleProducts);
+      coupling_.apply(p_.data(), q.data());
+    }
     ++applies_;
     ++a.iterations;
     const double pq = p_.dot(q);

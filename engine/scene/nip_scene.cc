@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/phase_timer.h"
 #include "core/units.h"
 #include "core/vec_array.h"
 #include "forces/gravity.h"
@@ -233,6 +234,7 @@ bool NipScene::outside_sector(std::size_t i) const {
 }
 
 void NipScene::recycle() {
+  PhaseScope timed(Phase::kRecycle);
   ParticleStore& p = sim_->particles();
   std::size_t waiting = 0;
   for (std::size_t i = 0; i < p.size(); ++i) {
@@ -262,6 +264,7 @@ void NipScene::step() {
 }
 
 void NipScene::reorder() {
+  PhaseScope timed(Phase::kReorder);
   // Through the scene's checkpoint: everything a resumed run needs is in it, so the run goes on
   // as it would from the checkpoint, only in the new order.
   Checkpoint c = checkpoint();

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/phase_timer.h"
 #include "integrate/velocity_verlet.h"
 
 namespace magbrush {
@@ -84,6 +85,7 @@ void Simulation::compute_forces() {
 
 void Simulation::settle() const {
   if (!kick_pending_) return;
+  PhaseScope timed(Phase::kIntegrate);
   const double t0 = omp_get_wtime();
   kick(particles_, settings_.dt_s);
   kick_pending_ = false;
@@ -94,7 +96,10 @@ void Simulation::step() {
   if (!set_up_) throw Error(Code::kInternal, "Simulation::step() before setup()");
   const double dt = settings_.dt_s;
   const double t0 = omp_get_wtime();
-  kick_drift(particles_, box_, dt, body_accel_m_per_s2_, kick_pending_);
+  {
+    PhaseScope timed(Phase::kIntegrate);
+    kick_drift(particles_, box_, dt, body_accel_m_per_s2_, kick_pending_);
+  }
   kick_pending_ = false;
   integrate_seconds_ += omp_get_wtime() - t0;
   ++step_;
@@ -107,6 +112,7 @@ void Simulation::step() {
 void Simulation::check_stability() {
   if (!set_up_) throw Error(Code::kInternal, "Simulation::check_stability() before setup()");
   settle();
+  PhaseScope timed(Phase::kMonitor);
   std::vector<const ForceModel*> models;
   for (const auto& m : models_) models.push_back(m.get());
   monitor_.check_now(particles_, box_, models, step_, settings_.dt_s, critical_dt_s_);

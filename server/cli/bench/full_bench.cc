@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "core/phase_timer.h"
 #include "io/result_writer.h"
 #include "jobs/json_input.h"
 #include "scene/electric_coupling.h"
@@ -33,6 +34,7 @@ struct FullBenchOptions {
   std::string cache_dir;
   double settle_s = 3.0e-4;
   bool fill_order = false;
+  bool phases = false;
 };
 
 double process_cpu_seconds() {
@@ -102,6 +104,8 @@ void run_full_bench(const FullBenchOptions& o) {
   const ContactStatistics contacts0 = scene.contacts().statistics();
   double step_wall_s = 0.0, electric_s = 0.0, electric_cpu_s = 0.0;
   int electric_solves = 0;
+  PhaseTimes::reset();
+  PhaseTimes::enable(o.phases);
   const double cpu0 = process_cpu_seconds();
   for (int k = 0; k < o.steps; ++k) {
     t0 = omp_get_wtime();
@@ -117,6 +121,7 @@ void run_full_bench(const FullBenchOptions& o) {
     }
   }
   const double cpu_s = process_cpu_seconds() - cpu0 - electric_cpu_s;
+  PhaseTimes::enable(false);
   if (electric && electric_solves == 0) {
     // None fell due in the window: one warm-started solve after the timed steps.
     t0 = omp_get_wtime();
@@ -184,6 +189,18 @@ void run_full_bench(const FullBenchOptions& o) {
   }
   by_part["integrate"] = (sim.integrate_seconds() - integrate0) * 1e9 / (o.steps * n);
   out["ns_per_particle_step_by_part"] = by_part;
+  if (o.phases) {
+    // Wall ms per step in each phase of the step; "other" is the rest of the step's time.
+    nlohmann::json phases = nlohmann::json::object();
+    double timed_s = 0.0;
+    for (int k = 0; k < static_cast<int>(Phase::kCount); ++k) {
+      const double s = PhaseTimes::seconds(static_cast<Phase>(k));
+      phases[phase_name(static_cast<Phase>(k))] = s * 1e3 / o.steps;
+      timed_s += s;
+    }
+    phases["other"] = (step_wall_s - timed_s) * 1e3 / o.steps;
+    out["ms_per_step_by_phase"] = phases;
+  }
   if (const InducedDipoleModel* d = scene.dipoles()) {
     const DipoleSolveStats& st = d->stats();
     const double sv = static_cast<double>(st.solves - stats0.solves);
@@ -243,6 +260,9 @@ const BenchRegistrar kFullBench("full", [](CLI::App& bench) {
   c->add_flag("--fill-order", o->fill_order,
               "time the settled carriers in their fill order, without the scene's spatial reorder "
               "(what the reorder gains)");
+  c->add_flag("--phases", o->phases,
+              "time the phases of a step (field sampling, lists, contacts, moment solve, dipole "
+              "forces, integration, recycling, ...): ms_per_step_by_phase");
   c->callback([o] { run_full_bench(*o); });
 });
 
