@@ -173,12 +173,12 @@ NipScene::Placement NipScene::place_in_supply(std::size_t i) {
   const double widest_deg = std::max(width_deg, 0.25 * sector_deg);
   const Vec3 dev_centre = rolls_.development_roll_centre_m();
   const double dev_clear = rolls_.development_roll_radius_m + 1.01 * r_i;
-  // The carriers in the widest window (plus a margin), to test candidate spots against.
+  // The carriers in the widest window (plus a margin), to test candidate spots against; their
+  // angles as recycle() keeps them (angle_deg of the current positions).
   std::vector<std::size_t> zone;
+  const double zone_end_deg = g.sector_start_deg + widest_deg + 4.0 * r_i / r0 / kDeg;
   for (std::size_t k = 0; k < p.size(); ++k) {
-    if (k == i) continue;
-    const double a = angle_deg(p.position[k]);
-    if (a < g.sector_start_deg + widest_deg + 4.0 * r_i / r0 / kDeg) zone.push_back(k);
+    if (k != i && angle_deg_[k] < zone_end_deg) zone.push_back(k);
   }
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const Box& box = sim_->box();
@@ -225,21 +225,32 @@ NipScene::Placement NipScene::place_in_supply(std::size_t i) {
   return where;
 }
 
-bool NipScene::outside_sector(std::size_t i) const {
-  const Vec3& x = sim_->particles().position[i];
+bool NipScene::outside_sector(const Vec3& x, double angle) const {
   const auto& g = spec_.geometry;
-  const double a = angle_deg(x);
-  return a > g.sector_end_deg || a < g.sector_start_deg - 1.0 ||
+  return angle > g.sector_end_deg || angle < g.sector_start_deg - 1.0 ||
          std::hypot(x.x(), x.y()) > outer_radius_m_;
 }
 
 void NipScene::recycle() {
   PhaseScope timed(Phase::kRecycle);
   ParticleStore& p = sim_->particles();
+  const std::size_t n = p.size();
+  // Every carrier's angle and whether it left, in parallel (the placements below move only the
+  // carriers they place, so these stay the values the serial scan would see; a placed carrier's
+  // angle is updated after its placement, for the zones of the next ones).
+  angle_deg_.resize(n);
+  leaving_.resize(n);
+  const Vec3* x = p.position.data();
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    angle_deg_[i] = angle_deg(x[i]);
+    leaving_[i] = outside_sector(x[i], angle_deg_[i]) ? 1 : 0;
+  }
   std::size_t waiting = 0;
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    if (!outside_sector(i)) continue;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!leaving_[i]) continue;
     const Placement where = place_in_supply(i);
+    angle_deg_[i] = angle_deg(p.position[i]);
     if (where == Placement::kWaiting) {
       // No free spot upstream: the carrier waits in the supply (the developer sump behind the
       // doctor blade). It stays where it left, at rest, and is placed at a later recycle.

@@ -124,7 +124,8 @@ class NipScene {
   enum class Placement { kLayer, kAboveLayer, kWaiting };
   void recycle();
   Placement place_in_supply(std::size_t i);
-  bool outside_sector(std::size_t i) const;
+  // Whether a carrier at x, at polar angle `angle` (angle_deg(x)), has left the sector.
+  bool outside_sector(const Vec3& x, double angle) const;
   // Restores the tangential springs of the checkpoint's contacts at the current positions.
   void restore_springs(const Checkpoint& c);
 
@@ -141,7 +142,9 @@ class NipScene {
   std::int64_t placed_above_layer_ = 0;
   std::int64_t max_waiting_ = 0;
   int recycle_every_ = 20;
-  std::int64_t reorder_every_ = 0;  // steps between reorders (0: never)
+  std::vector<double> angle_deg_;      // recycle(): the carriers' angles, deg
+  std::vector<std::uint8_t> leaving_;  // recycle(): 1 for the carriers that left the sector
+  std::int64_t reorder_every_ = 0;     // steps between reorders (0: never)
   std::int64_t reorders_ = 0;
 };
 
