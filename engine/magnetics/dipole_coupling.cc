@@ -490,7 +490,6 @@ void DipoleCoupling::build_impl(const ParticleStore& p, const Box& box, const Ne
   col_.resize(slots);
   row_end_.resize(n);
   partition_.reset(list.offsets(), omp_get_max_threads());
-  sum_.resize(n);
   const PairInput in(p, box, list, cutoff_scale);
   const Kernels kernels;
   const ProductInput product{
@@ -509,20 +508,16 @@ void DipoleCoupling::build_impl(const ParticleStore& p, const Box& box, const Ne
       acc[i] += Vec3(a[0], a[1], a[2]);
     }
   };
-  for_each_pair_scatter(partition_, n, row, sum_.data());  // sums zeros without kApply
-  if constexpr (kApply) finish_product(x, y);
+  // y = x - K x, the product's last step, as each particle's sum is formed.
+  for_each_pair_scatter(partition_, n, row, [x, y](std::size_t k, const Vec3& s) {
+    if constexpr (kApply) {
+      for (int c = 0; c < 3; ++c) y[3 * k + c] = x[3 * k + c] - s[c];
+    }
+  });
   std::size_t coupled = 0;
   for (std::size_t i = 0; i < n; ++i) coupled += row_end_[i] - offsets_[i];
   coupled_pairs_ = coupled;
   applications_ = 0;
-}
-
-void DipoleCoupling::finish_product(const double* x, double* y) const {
-  const std::size_t n = size();
-#pragma omp parallel for schedule(static)
-  for (std::size_t k = 0; k < n; ++k) {
-    for (int c = 0; c < 3; ++c) y[3 * k + c] = x[3 * k + c] - sum_[k][c];
-  }
 }
 
 void DipoleCoupling::apply(const double* x, double* y) const {
@@ -536,8 +531,9 @@ void DipoleCoupling::apply(const double* x, double* y) const {
     kernels.product(in, i, offsets_[i], row_end_[i], a, acc.data());
     acc[i] += Vec3(a[0], a[1], a[2]);
   };
-  for_each_pair_scatter(partition_, n, row, sum_.data());
-  finish_product(x, y);
+  for_each_pair_scatter(partition_, n, row, [x, y](std::size_t k, const Vec3& s) {
+    for (int c = 0; c < 3; ++c) y[3 * k + c] = x[3 * k + c] - s[c];  // y = x - K x
+  });
 }
 
 void DipoleCoupling::pair_forces(const std::vector<Vec3>& m, std::vector<Vec3>& out) const {
@@ -552,7 +548,8 @@ void DipoleCoupling::pair_forces(const std::vector<Vec3>& m, std::vector<Vec3>& 
     kernels.stored_forces(g, row_end_[i] - k0, m.data(), i, f, acc.data());
     acc[i] += Vec3(f[0], f[1], f[2]);
   };
-  for_each_pair_scatter(partition_, n, row, out.data());
+  Vec3* o = out.data();
+  for_each_pair_scatter(partition_, n, row, [o](std::size_t k, const Vec3& s) { o[k] = s; });
 }
 
 void DipoleCoupling::pair_forces_at(const ParticleStore& p, const Box& box,
@@ -573,7 +570,8 @@ void DipoleCoupling::pair_forces_at(const ParticleStore& p, const Box& box,
     kernels.forces_at(in, i, offsets[i], offsets[i + 1], m.data(), f, acc.data());
     acc[i] += Vec3(f[0], f[1], f[2]);
   };
-  for_each_pair_scatter(force_partition_, n, row, out.data());
+  Vec3* o = out.data();
+  for_each_pair_scatter(force_partition_, n, row, [o](std::size_t k, const Vec3& s) { o[k] = s; });
 }
 
 std::size_t DipoleCoupling::largest_cluster() const {

@@ -73,10 +73,12 @@ class RowPartition {
 
 // Runs row_fn(i, acc) for every row i, where acc is the buffer of i's partition (indexed by
 // particle) to which row_fn adds the contributions of i's pairs to both ends; then
-// out[k] = sum over partitions, in partition order, of their buffers at k. OpenMP over
-// partitions; the result depends on the partition count, not on the threads that ran it.
-template <class RowFn>
-void for_each_pair_scatter(RowPartition& part, std::size_t n, RowFn&& row_fn, Vec3* out) {
+// finish(k, s) for every particle k, s the sum over partitions, in partition order, of their
+// buffers at k (finish stores it, or uses it at once: the step after the sum needs no loop of
+// its own). One parallel region: the partitions, a barrier, the sums split over the threads;
+// the result depends on the partition count, not on the threads that ran it.
+template <class RowFn, class FinishFn>
+void for_each_pair_scatter(RowPartition& part, std::size_t n, RowFn&& row_fn, FinishFn&& finish) {
   const int parts = part.parts();
 #pragma omp parallel
   {
@@ -86,12 +88,13 @@ void for_each_pair_scatter(RowPartition& part, std::size_t n, RowFn&& row_fn, Ve
       for (std::size_t k = part.begin(q); k < n; ++k) acc[k].setZero();
       for (std::uint32_t i = part.begin(q); i < part.end(q); ++i) row_fn(i, acc);
     }
-  }
-#pragma omp parallel for schedule(static)
-  for (std::size_t k = 0; k < n; ++k) {
-    Vec3 s = Vec3::Zero();
-    for (int q = 0; q < parts && part.begin(q) <= k; ++q) s += part.buffer(q)[k];
-    out[k] = s;
+#pragma omp barrier
+#pragma omp for schedule(static)
+    for (std::size_t k = 0; k < n; ++k) {
+      Vec3 s = Vec3::Zero();
+      for (int q = 0; q < parts && part.begin(q) <= k; ++q) s += part.buffer(q)[k];
+      finish(k, s);
+    }
   }
 }
 
@@ -139,8 +142,6 @@ class DipoleCoupling {
   template <bool kApply>
   void build_impl(const ParticleStore& p, const Box& box, const NeighborList& list,
                   double cutoff_scale, const double* x, double* y);
-  // y = x - sum_, the last step of a product.
-  void finish_product(const double* x, double* y) const;
 
   const std::uint32_t* offsets_ = nullptr;  // the list's row starts, valid until it rebuilds
   std::vector<std::uint32_t> row_end_;      // row i's coupled pairs: [offsets_[i], row_end_[i])
@@ -154,7 +155,6 @@ class DipoleCoupling {
   mutable RowPartition partition_;
   RowPartition force_partition_;              // pair_forces_at(): of the list's rows
   std::int64_t force_partition_builds_ = -1;  // the list build it was made for
-  mutable std::vector<Vec3> sum_;
   mutable std::int64_t applications_ = 0;
 };
 
