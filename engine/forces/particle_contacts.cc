@@ -386,8 +386,9 @@ void ParticleContacts<Law>::filter_near_list(const ParticleStore& p, const Box& 
   const std::size_t n = p.size();
   const double skin = list_.settings().skin_m;
   const bool near_on = near_skin_m_ < skin;
-  // The springs back into the list's slots.
+  // The springs back into the list's slots (each slot at most once: in parallel).
   if (near_valid_) {
+#pragma omp parallel for schedule(static)
     for (std::size_t e = 0; e < near_slot_.size(); ++e) {
       spring_x_[near_slot_[e]] = near_sx_[e];
       spring_y_[near_slot_[e]] = near_sy_[e];
@@ -401,6 +402,7 @@ void ParticleContacts<Law>::filter_near_list(const ParticleStore& p, const Box& 
     const std::size_t pairs = list_.num_pairs();
     std::vector<double> mx(pairs, 0.0), my(pairs, 0.0), mz(pairs, 0.0);
     const auto& prev = list_.previous_slot();
+#pragma omp parallel for schedule(static)
     for (std::size_t s = 0; s < pairs; ++s) {
       if (prev[s] != NeighborList::kNoSlot && prev[s] < spring_x_.size()) {
         mx[s] = spring_x_[prev[s]];
@@ -421,13 +423,13 @@ void ParticleContacts<Law>::filter_near_list(const ParticleStore& p, const Box& 
   const auto& nbr = list_.neighbors();
   const double reach_extra = vdw_.reach_m() + (near_on ? near_skin_m_ : 0.0);
   near_offsets_.assign(n + 1, 0);
-  near_row_.clear();
-  near_partner_.clear();
-  near_slot_.clear();
-  near_sx_.clear();
-  near_sy_.clear();
-  near_sz_.clear();
+  near_keep_.resize(nbr.size());
+  // Three passes, the first and last in parallel over rows: which slots stay (the springs of
+  // the others zeroed) and how many per row; the rows' starts; the kept pairs copied out in
+  // slot order. The same near list as one serial pass, for any thread count.
+#pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
+    std::uint32_t kept = 0;
     for (std::uint32_t s = off[i]; s < off[i + 1]; ++s) {
       const std::uint32_t j = nbr[s];
       bool keep = true;
@@ -437,18 +439,34 @@ void ParticleContacts<Law>::filter_near_list(const ParticleStore& p, const Box& 
         const double reach = p.radius[i] + p.radius[j] + reach_extra;
         keep = d.squaredNorm() < reach * reach;
       }
-      if (!keep) {  // apart by more than near_skin: not touching now, so no spring
-        spring_x_[s] = spring_y_[s] = spring_z_[s] = 0.0;
-        continue;
-      }
-      near_row_.push_back(static_cast<std::uint32_t>(i));
-      near_partner_.push_back(j);
-      near_slot_.push_back(s);
-      near_sx_.push_back(spring_x_[s]);
-      near_sy_.push_back(spring_y_[s]);
-      near_sz_.push_back(spring_z_[s]);
+      near_keep_[s] = keep ? 1 : 0;
+      kept += keep ? 1 : 0;
+      // Apart by more than near_skin: not touching now, so no spring.
+      if (!keep) spring_x_[s] = spring_y_[s] = spring_z_[s] = 0.0;
     }
-    near_offsets_[i + 1] = static_cast<std::uint32_t>(near_row_.size());
+    near_offsets_[i + 1] = kept;
+  }
+  for (std::size_t i = 0; i < n; ++i) near_offsets_[i + 1] += near_offsets_[i];
+  const std::size_t near_pairs = near_offsets_[n];
+  near_row_.resize(near_pairs);
+  near_partner_.resize(near_pairs);
+  near_slot_.resize(near_pairs);
+  near_sx_.resize(near_pairs);
+  near_sy_.resize(near_pairs);
+  near_sz_.resize(near_pairs);
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint32_t e = near_offsets_[i];
+    for (std::uint32_t s = off[i]; s < off[i + 1]; ++s) {
+      if (!near_keep_[s]) continue;
+      near_row_[e] = static_cast<std::uint32_t>(i);
+      near_partner_[e] = nbr[s];
+      near_slot_[e] = s;
+      near_sx_[e] = spring_x_[s];
+      near_sy_[e] = spring_y_[s];
+      near_sz_[e] = spring_z_[s];
+      ++e;
+    }
   }
   // Displacements are then measured from here; without a near list, from the list's build.
   near_reference_ = near_on ? p.position : list_.positions_at_build();

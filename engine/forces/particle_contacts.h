@@ -86,6 +86,7 @@ class ParticleContacts final : public ForceModel {
   std::int64_t near_builds_ = 0;
   std::vector<std::uint32_t> near_offsets_, near_row_, near_partner_, near_slot_;
   std::vector<double> near_sx_, near_sy_, near_sz_;
+  std::vector<std::uint8_t> near_keep_;  // filter_near_list(): 1 for the listed slots it keeps
   std::vector<Vec3> near_reference_;
   void filter_near_list(const ParticleStore& p, const Box& box);
   std::vector<PaddedSphere> spheres_;

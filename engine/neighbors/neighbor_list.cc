@@ -103,6 +103,7 @@ void NeighborList::build(const ParticleStore& p, const Box& box) {
   cell_y_.resize(n);
   cell_z_.resize(n);
   cell_r_.resize(n);
+#pragma omp parallel for schedule(static) if (n >= 4096)
   for (std::size_t q = 0; q < n; ++q) {
     const std::uint32_t j = cell_particles_[q];
     cell_x_[q] = p.position[j].x();
@@ -214,6 +215,7 @@ void NeighborList::build(const ParticleStore& p, const Box& box) {
   // Pairs that may need the minimum image until the next rebuild (see needs_image()).
   std::vector<std::uint8_t> near_face(n, 0);
   const double margin = settings_.skin_m + 1e-12 * box.length().norm();
+#pragma omp parallel for schedule(static) if (n >= 4096)
   for (std::size_t i = 0; i < n; ++i) {
     for (int k = 0; k < 3; ++k) {
       if (!box.periodic[k]) continue;
