@@ -15,27 +15,31 @@ namespace {
 
 // The OpenMP wait policy the engine runs with unless the user chose one. GNU libgomp reads
 // OMP_WAIT_POLICY and GOMP_SPINCOUNT once, when it loads (before main, and before anything
-// main could set: an early setenv is undone by the C library's start-up), and has no call to
-// change them later. Its default spins up to 300,000 times at every barrier and at the end of
-// every parallel region: on a machine shared with other work a waiting thread then holds a
-// core while the partner it waits for is descheduled (two threads of the full scene 5-10 times
-// slower than passive waiting at load 8-12). Passive waiting (no spin) costs a futex wake-up
-// at each of the ~20 synchronisations of a step: about 1.2 times the time per step of a short spin
-// on an otherwise idle machine. A spin of 1,000 iterations (a few microseconds) keeps most of
-// the idle machine's speed and, measured at load 11, was no slower than passive waiting
-// (docs/performance.md "Full scene", the wait policy). So when neither variable is set, the
-// process sets GOMP_SPINCOUNT=1000 and replaces itself once with the same executable and
-// arguments (the variable, now set, ends the recursion and is inherited by local workers).
+// main could set: even a setenv in the executable's .preinit_array is undone by the C
+// library's start-up), and has no call to change them later. Its default spins up to 300,000
+// times at every barrier and at the end of every parallel region: on a machine shared with
+// other work a waiting thread then holds a core while the partner it waits for is descheduled
+// (two threads of the full scene 5-30 times slower than passive waiting at load 8-17). Passive
+// waiting (no spin) costs a futex wake-up at each of the ~20 synchronisations of a step: about
+// 1.2 times the time per step of a short spin when the machine is otherwise idle. No single
+// setting is best for both (docs/performance.md "Full scene", the wait policy), so when neither
+// variable is set the process picks one from the load at its start: a spin of 1,000
+// iterations when the 1-minute load average is below half the online processors, passive
+// waiting otherwise; it sets the variable and replaces itself once with the same executable
+// and arguments (the variable, now set, ends the recursion and is inherited by local workers).
 // MAGBRUSH_KEEP_OMP_WAIT=1 keeps libgomp's own default (and the process as started: debuggers,
 // valgrind).
-constexpr const char* kDefaultSpinCount = "1000";
-
 void default_omp_wait_policy(char** argv) {
   if (std::getenv("OMP_WAIT_POLICY") || std::getenv("GOMP_SPINCOUNT") ||
       std::getenv("MAGBRUSH_KEEP_OMP_WAIT")) {
     return;
   }
-  if (setenv("GOMP_SPINCOUNT", kDefaultSpinCount, 0) != 0) return;
+  double load = 0.0;
+  const long cpus = sysconf(_SC_NPROCESSORS_ONLN);
+  const bool idle = getloadavg(&load, 1) == 1 && cpus > 0 && load < 0.5 * static_cast<double>(cpus);
+  const int set =
+      idle ? setenv("GOMP_SPINCOUNT", "1000", 0) : setenv("OMP_WAIT_POLICY", "passive", 0);
+  if (set != 0) return;
   execv("/proc/self/exe", argv);
   // The exec failed (no /proc): run on under libgomp's default, which has read its variables.
 }

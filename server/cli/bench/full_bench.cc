@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <ctime>
 #include <filesystem>
 #include <iostream>
@@ -231,6 +232,12 @@ void run_full_bench(const FullBenchOptions& o) {
   out["max_metric_error_percent"] =
       error.percent ? nlohmann::json(*error.percent) : nlohmann::json();
   out["max_metric_error_source"] = error.source;
+  // The OpenMP wait policy this process runs under (the executable picks one when neither is
+  // set: server/cli/main.cc).
+  for (const char* var : {"OMP_WAIT_POLICY", "GOMP_SPINCOUNT"}) {
+    const char* v = std::getenv(var);
+    out[var] = v ? nlohmann::json(v) : nlohmann::json();
+  }
   out["fill_order"] = o.fill_order;
   out["reorders"] = scene.reorders();
   out["settled_state"] = settled.path;
