@@ -69,14 +69,27 @@ TEST(BenchFull, PrintsOneJsonLineWithTheProjectionAndCachesTheSettledState) {
   EXPECT_TRUE(first["max_metric_error_percent"].is_null());
   EXPECT_FALSE(first["settle_from_cache"].get<bool>());
   EXPECT_TRUE(fs::exists(first["settled_state"].get<std::string>()));
+  EXPECT_FALSE(first.contains("ms_per_step_by_phase"));  // --phases is off by default
+  // The executable runs under a wait policy of its choice when the environment sets none.
+  if (!std::getenv("MAGBRUSH_KEEP_OMP_WAIT")) {
+    EXPECT_TRUE(!first["OMP_WAIT_POLICY"].is_null() || !first["GOMP_SPINCOUNT"].is_null());
+  }
 
   // The second run reads the settled state from the cache, whatever the fidelity.
-  ASSERT_EQ(bench_full(args + " --fidelity auto", t.path(), &out), 0) << out;
+  ASSERT_EQ(bench_full(args + " --fidelity auto --phases", t.path(), &out), 0) << out;
   const nlohmann::json second = nlohmann::json::parse(out);
   EXPECT_TRUE(second["settle_from_cache"].get<bool>());
   EXPECT_EQ(second["settled_state"], first["settled_state"]);
   EXPECT_EQ(second["fidelity"], "auto");
   EXPECT_NE(second["fidelity_source"], "reference");
+  // The phases and the rest ("other") add up to the step's time.
+  const nlohmann::json& phases = second["ms_per_step_by_phase"];
+  double sum = 0.0;
+  for (const auto& [name, ms] : phases.items()) sum += ms.get<double>();
+  EXPECT_NEAR(sum, second["ms_per_step"].get<double>(), 1e-9 * sum);  // rounding of the sum
+  EXPECT_GT(phases["dipole_forces"].get<double>(), 0.0);
+  EXPECT_GT(phases["contact_pass"].get<double>(), 0.0);
+  EXPECT_GT(phases["integrate"].get<double>(), 0.0);
 }
 
 TEST(BenchFull, BadFidelityIsRefused) {
