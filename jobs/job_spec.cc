@@ -890,6 +890,17 @@ const Table<InducedDipoleOptions>& dipoles_table() {
              "with an error."),
       integer("update_interval_steps", &S::update_interval_steps, 1, 1000000000, "steps",
               "Moments are re-solved every this many steps; forces are evaluated every step."),
+      added_after_cache(
+          integer("far_update_factor", &S::far_update_factor, 1, 1000000, "",
+                  "1: off. Else the moments of the carriers outside the nip window plus "
+                  "far_margin_deg are re-solved only every this many x update_interval_steps "
+                  "steps, and their dipole forces among themselves held in between "
+                  "(docs/engine.md, \"Far from the nip\"); the near carriers see the far "
+                  "ones' held moments.")),
+      added_after_cache(number("far_margin_deg", &S::far_margin_deg, closed(0, 180), "deg",
+                               "far_update_factor: carriers within "
+                               "/outputs/nip_half_angle_deg plus this of the line of centres "
+                               "count as near.")),
       choice("predictor", &S::predictor,
              {{InducedDipoleOptions::Predictor::kPrevious, "previous"},
               {InducedDipoleOptions::Predictor::kLinear, "linear"}},

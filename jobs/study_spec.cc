@@ -43,6 +43,8 @@ const std::vector<MethodKey>& method_keys() {
       {"dipole_method", "choice", 0, 0, {"none", "external", "mutual"}, "/dipoles/method", false},
       {"cutoff_diameters", "number", 1, 1e6, {}, "/dipoles/cutoff_diameters", false},
       {"update_interval_steps", "integer", 1, 1e9, {}, "/dipoles/update_interval_steps", false},
+      {"far_update_factor", "integer", 1, 1e6, {}, "/dipoles/far_update_factor", false},
+      {"far_margin_deg", "number", 0, 180, {}, "/dipoles/far_margin_deg", false},
       {"solver", "choice", 0, 0, {"krylov", "fixed_point"}, "/dipoles/solver", false},
       {"tolerance", "number", 0, 0.5, {}, "/dipoles/tolerance", false},
       {"poisson_grid_spacing_m", "number", 0, 1e-3, {}, "/electric/grid_spacing_m", false},
@@ -135,6 +137,8 @@ void apply_method(json& job, const json& method) {
     }
     if (key == "cutoff_diameters") job["dipoles"]["cutoff_diameters"] = v;
     if (key == "update_interval_steps") job["dipoles"]["update_interval_steps"] = v;
+    if (key == "far_update_factor") job["dipoles"]["far_update_factor"] = v;
+    if (key == "far_margin_deg") job["dipoles"]["far_margin_deg"] = v;
     if (key == "solver") job["dipoles"]["solver"] = v;
     if (key == "tolerance") job["dipoles"]["tolerance"] = v;
     if (key == "poisson_grid_spacing_m") job["electric"]["grid_spacing_m"] = v;
@@ -383,7 +387,8 @@ StudySpec parse_study_spec(const json& j, const std::string& base_dir) {
                      "single changes in \"variants\" or \"sweeps\")");
     }
     const std::string dm = method.value("dipole_method", "mutual");
-    for (const char* key : {"cutoff_diameters", "update_interval_steps", "solver", "tolerance"}) {
+    for (const char* key : {"cutoff_diameters", "update_interval_steps", "far_update_factor",
+                            "far_margin_deg", "solver", "tolerance"}) {
       if (dm != "mutual" && changed.contains(key)) {
         invalid(key_ptr(key), "variant \"" + name + "\" changes " + key +
                                   ", which does nothing with dipole_method \"" + dm +

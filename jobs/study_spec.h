@@ -17,6 +17,8 @@
 //                             "external" or "mutual" (/dipoles/method)
 //   cutoff_diameters          /dipoles/cutoff_diameters
 //   update_interval_steps     /dipoles/update_interval_steps
+//   far_update_factor         /dipoles/far_update_factor
+//   far_margin_deg            /dipoles/far_margin_deg
 //   solver                    /dipoles/solver ("krylov", "fixed_point")
 //   tolerance                 /dipoles/tolerance
 //   poisson_grid_spacing_m    /electric/grid_spacing_m

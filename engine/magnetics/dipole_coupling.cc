@@ -41,8 +41,8 @@ struct PairInput {
   double period[3], half[3];  // minimum image: the period, and half of it (inf on open axes)
   double cutoff_scale;
 
-  PairInput(const ParticleStore& p, const Box& box, const NeighborList& list, double scale)
-      : listed(list.neighbors().data()),
+  PairInput(const ParticleStore& p, const Box& box, const PairRows& rows, double scale)
+      : listed(rows.neighbors->data()),
         pos(p.position.data()),
         rad(p.radius.data()),
         cutoff_scale(scale) {
@@ -464,34 +464,34 @@ struct Kernels {
 
 }  // namespace
 
-void DipoleCoupling::build(const ParticleStore& p, const Box& box, const NeighborList& list,
+void DipoleCoupling::build(const ParticleStore& p, const Box& box, const PairRows& rows,
                            double beta, double cutoff_scale) {
   beta_ = beta;
-  build_impl<false>(p, box, list, cutoff_scale, nullptr, nullptr);
+  build_impl<false>(p, box, rows, cutoff_scale, nullptr, nullptr);
 }
 
 void DipoleCoupling::build_and_apply(const ParticleStore& p, const Box& box,
                                      const NeighborList& list, double beta, double cutoff_scale,
                                      const double* x, double* y) {
   beta_ = beta;
-  build_impl<true>(p, box, list, cutoff_scale, x, y);
+  build_impl<true>(p, box, PairRows::of(list), cutoff_scale, x, y);
   applications_ = 1;
 }
 
 template <bool kApply>
-void DipoleCoupling::build_impl(const ParticleStore& p, const Box& box, const NeighborList& list,
+void DipoleCoupling::build_impl(const ParticleStore& p, const Box& box, const PairRows& rows,
                                 double cutoff_scale, const double* x, double* y) {
   const std::size_t n = p.size();
   scale_.resize(n);
   for (std::size_t i = 0; i < n; ++i) scale_[i] = p.radius[i] * std::sqrt(p.radius[i]);
-  offsets_ = list.offsets().data();
-  const std::size_t slots = list.num_pairs();
+  offsets_ = rows.offsets->data();
+  const std::size_t slots = rows.neighbors->size();
   for (auto* v : {&nx_, &ny_, &nz_, &inv_r_}) v->resize(slots);
   col_.resize(slots);
   row_end_.resize(n);
-  partition_.reset(list.offsets(), omp_get_max_threads());
+  partition_.reset(*rows.offsets, omp_get_max_threads());
   sum_.resize(n);
-  const PairInput in(p, box, list, cutoff_scale);
+  const PairInput in(p, box, rows, cutoff_scale);
   const Kernels kernels;
   const ProductInput product{
       PairView{col_.data(), nx_.data(), ny_.data(), nz_.data(), inv_r_.data()}, scale_.data(), x,
@@ -555,18 +555,18 @@ void DipoleCoupling::pair_forces(const std::vector<Vec3>& m, std::vector<Vec3>& 
   for_each_pair_scatter(partition_, n, row, out.data());
 }
 
-void DipoleCoupling::pair_forces_at(const ParticleStore& p, const Box& box,
-                                    const NeighborList& list, double cutoff_scale,
-                                    const std::vector<Vec3>& m, std::vector<Vec3>& out) {
+void DipoleCoupling::pair_forces_at(const ParticleStore& p, const Box& box, const PairRows& rows,
+                                    double cutoff_scale, const std::vector<Vec3>& m,
+                                    std::vector<Vec3>& out) {
   const std::size_t n = p.size();
-  if (list.builds() != force_partition_builds_ || force_partition_.parts() < 1 ||
+  if (rows.version != force_partition_builds_ || force_partition_.parts() < 1 ||
       force_partition_.end(force_partition_.parts() - 1) != n) {
-    force_partition_.reset(list.offsets(), omp_get_max_threads());
-    force_partition_builds_ = list.builds();
+    force_partition_.reset(*rows.offsets, omp_get_max_threads());
+    force_partition_builds_ = rows.version;
   }
   out.resize(n);
-  const std::uint32_t* offsets = list.offsets().data();
-  const PairInput in(p, box, list, cutoff_scale);
+  const std::uint32_t* offsets = rows.offsets->data();
+  const PairInput in(p, box, rows, cutoff_scale);
   const Kernels kernels;
   auto row = [&](std::uint32_t i, std::vector<Vec3>& acc) {
     double f[3] = {0.0, 0.0, 0.0};

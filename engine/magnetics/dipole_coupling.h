@@ -95,11 +95,29 @@ void for_each_pair_scatter(RowPartition& part, std::size_t n, RowFn&& row_fn, Ve
   }
 }
 
+// Rows of pairs in the layout of a NeighborList (row i's partners at neighbors[offsets[i] ..
+// offsets[i + 1]), n + 1 offsets): a list itself, or a subset of its slots kept by a caller
+// (InducedDipoleModel's near and far pairs). `version` changes whenever the rows do (a list's
+// builds()); the vectors must outlive every use of the coupling built from them.
+struct PairRows {
+  const std::vector<std::uint32_t>* offsets;
+  const std::vector<std::uint32_t>* neighbors;
+  std::int64_t version;
+  static PairRows of(const NeighborList& list) {
+    return {&list.offsets(), &list.neighbors(), list.builds()};
+  }
+};
+
 class DipoleCoupling {
  public:
   // Builds K for the current positions. `list` must be up to date for p and list a superset
   // of the pairs within cutoff_scale (r_i + r_j). beta in [0, 1).
   void build(const ParticleStore& p, const Box& box, const NeighborList& list, double beta,
+             double cutoff_scale) {
+    build(p, box, PairRows::of(list), beta, cutoff_scale);
+  }
+  // The same over the pairs of `rows` only (rows of the list, or a subset of their slots).
+  void build(const ParticleStore& p, const Box& box, const PairRows& rows, double beta,
              double cutoff_scale);
   // The same, and y = S x (as apply(x, y), bit for bit) in the same sweep over the pairs, so the
   // first product of a solve costs no extra pass over the pair storage. x and y hold 3 p.size()
@@ -126,6 +144,11 @@ class DipoleCoupling {
   // stored; the last build() is left as it was. Unlike build(), overlapping pairs are taken at
   // their true distance (the force of dipole_pair_force_N, bit for bit).
   void pair_forces_at(const ParticleStore& p, const Box& box, const NeighborList& list,
+                      double cutoff_scale, const std::vector<Vec3>& m, std::vector<Vec3>& out) {
+    pair_forces_at(p, box, PairRows::of(list), cutoff_scale, m, out);
+  }
+  // The same over the pairs of `rows` only.
+  void pair_forces_at(const ParticleStore& p, const Box& box, const PairRows& rows,
                       double cutoff_scale, const std::vector<Vec3>& m, std::vector<Vec3>& out);
 
   // The largest set of particles connected through pairs within the cutoff.
@@ -137,8 +160,8 @@ class DipoleCoupling {
 
  private:
   template <bool kApply>
-  void build_impl(const ParticleStore& p, const Box& box, const NeighborList& list,
-                  double cutoff_scale, const double* x, double* y);
+  void build_impl(const ParticleStore& p, const Box& box, const PairRows& rows, double cutoff_scale,
+                  const double* x, double* y);
   // y = x - sum_, the last step of a product.
   void finish_product(const double* x, double* y) const;
 
@@ -153,7 +176,7 @@ class DipoleCoupling {
   std::size_t coupled_pairs_ = 0;
   mutable RowPartition partition_;
   RowPartition force_partition_;              // pair_forces_at(): of the list's rows
-  std::int64_t force_partition_builds_ = -1;  // the list build it was made for
+  std::int64_t force_partition_builds_ = -1;  // the rows' version it was made for
   mutable std::vector<Vec3> sum_;
   mutable std::int64_t applications_ = 0;
 };

@@ -45,6 +45,8 @@ void validate(const InducedDipoleOptions& o) {
   require_positive("dipoles inner_tolerance_ratio", o.inner_tolerance_ratio);
   require_range("dipoles inner_tolerance_ratio", o.inner_tolerance_ratio, 0.0, 1.0);
   require_range("dipoles update_interval_steps", o.update_interval_steps, 1, 1.0e9);
+  require_range("dipoles far_update_factor", o.far_update_factor, 1, 1.0e6);
+  require_range("dipoles far_margin_deg", o.far_margin_deg, 0.0, 180.0);
 }
 
 InducedDipoleModel::InducedDipoleModel(std::shared_ptr<const ExternalField> field,
@@ -88,7 +90,7 @@ void InducedDipoleModel::set_external_moments(const ParticleStore& p) {
   moment_ids_ = p.id;
 }
 
-void InducedDipoleModel::update_list(const ParticleStore& p, const Box& box) {
+bool InducedDipoleModel::update_list(const ParticleStore& p, const Box& box) {
   if (!list_) {
     double r_max = 0.0;
     for (double r : p.radius) r_max = std::max(r_max, r);
@@ -96,7 +98,7 @@ void InducedDipoleModel::update_list(const ParticleStore& p, const Box& box) {
                                    .extra_m = 0.0,
                                    .skin_m = options_.skin_diameters * 2.0 * r_max});
   }
-  list_->update(p, box);
+  return list_->update(p, box);
 }
 
 void InducedDipoleModel::compute(const ParticleStore& p, ForceContext& ctx) {
@@ -112,13 +114,132 @@ void InducedDipoleModel::compute(const ParticleStore& p, ForceContext& ctx) {
     const bool due = !solved_ || !same_particles ||
                      ctx.step - last_solve_step_ >= options_.update_interval_steps ||
                      ctx.step < last_solve_step_;
-    update_list(p, ctx.box);
-    if (due) {
-      solve_sampled(p, ctx.box, ctx.step);
-      last_solve_step_ = ctx.step;
+    const bool rebuilt = update_list(p, ctx.box);
+    if (!far_enabled()) {
+      if (due) {
+        solve_sampled(p, ctx.box, ctx.step);
+        last_solve_step_ = ctx.step;
+      }
+    } else {
+      const bool far_due = due && (!solved_ || !same_particles || ctx.step < last_far_step_ ||
+                                   ctx.step - last_far_step_ >=
+                                       static_cast<std::int64_t>(options_.far_update_factor) *
+                                           options_.update_interval_steps);
+      far_refresh_ = far_refresh_ || rebuilt;
+      if (far_due) {
+        solve_sampled(p, ctx.box, ctx.step);
+        last_solve_step_ = last_far_step_ = ctx.step;
+        ++far_updates_;
+        far_refresh_ = true;
+      } else if (due) {
+        if (far_refresh_) refresh_far(p, ctx.box);
+        if (far_count_ > 0) {
+          solve_near(p, ctx.box, ctx.step);
+        } else {
+          solve_sampled(p, ctx.box, ctx.step);
+        }
+        last_solve_step_ = ctx.step;
+      }
+      // After the step's solve: the held far-far forces are those of the new moments.
+      if (far_refresh_) refresh_far(p, ctx.box);
+      if (far_count_ > 0) return add_forces_far(p, ctx.box, ctx.force);
     }
   }
   add_forces(p, ctx.box, ctx.force);
+}
+
+void InducedDipoleModel::refresh_far(const ParticleStore& p, const Box& box) {
+  const std::size_t n = p.size();
+  far_refresh_ = false;
+  ++rows_version_;
+  near_.resize(n);
+  far_count_ = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    near_[i] = std::abs(std::atan2(p.position[i].y(), p.position[i].x())) * (180.0 / kPi) <=
+               near_half_angle_deg_;
+    far_count_ += near_[i] ? 0 : 1;
+  }
+  if (far_count_ == 0) return;
+  // The list's slots split by their pairs: a near end, or both far.
+  const std::vector<std::uint32_t>& off = list_->offsets();
+  const std::vector<std::uint32_t>& nb = list_->neighbors();
+  near_offsets_.assign(n + 1, 0);
+  far_offsets_.assign(n + 1, 0);
+  near_slots_.clear();
+  far_slots_.clear();
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::uint32_t s = off[i]; s < off[i + 1]; ++s) {
+      const std::uint32_t j = nb[s];
+      (near_[i] || near_[j] ? near_slots_ : far_slots_).push_back(j);
+    }
+    near_offsets_[i + 1] = static_cast<std::uint32_t>(near_slots_.size());
+    far_offsets_[i + 1] = static_cast<std::uint32_t>(far_slots_.size());
+  }
+  far_coupling_.pair_forces_at(p, box, PairRows{&far_offsets_, &far_slots_, rows_version_},
+                               options_.cutoff_diameters, moments_, far_force_);
+}
+
+void InducedDipoleModel::add_forces_far(const ParticleStore& p, const Box& box,
+                                        std::vector<Vec3>& force) {
+  near_coupling_.pair_forces_at(p, box, PairRows{&near_offsets_, &near_slots_, rows_version_},
+                                options_.cutoff_diameters, moments_, near_force_);
+  const std::size_t n = p.size();
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    force[i] += sample_[i].grad_B_T_per_m * moments_[i] + (near_force_[i] + far_force_[i]);
+  }
+}
+
+void InducedDipoleModel::solve_near(const ParticleStore& p, const Box& box, std::int64_t step) {
+  const std::size_t n = p.size();
+  fill_rhs(p);
+  near_coupling_.build(p, box, PairRows{&near_offsets_, &near_slots_, rows_version_}, beta_,
+                       options_.cutoff_diameters);
+  b_near_ = b_;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!near_[i]) b_near_.segment<3>(3 * static_cast<Eigen::Index>(i)).setZero();
+  }
+  // S_NN restricted to the near rows: the product over the pairs with a near end gives, in the
+  // near rows, y_N - K_NN y_N - K_NF y_F; the far rows are set to 0, so that with b_N the
+  // residual is that of S_NN y_N = b_N + K_NF y_F and the iterates keep y_F.
+  auto apply = [&](const double* x, double* out) {
+    near_coupling_.apply(x, out);
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!near_[i]) out[3 * i] = out[3 * i + 1] = out[3 * i + 2] = 0.0;
+    }
+  };
+  applies_ = 0;
+  sy0_current_ = false;
+  Attempt a;
+  if (b_near_.norm() == 0.0) {
+    a.converged = true;
+  } else {
+    a = conjugate_gradient(y_, b_near_, apply);
+  }
+  stats_.last_solver = "cg_near";
+  if (!a.converged) {
+    fail("cg on the near carriers did not converge within max_iterations = " +
+             std::to_string(options_.max_iterations),
+         a, step);
+  }
+  have_previous_ = false;  // the history mixes near and full solves: no linear predictor
+  const std::vector<double>& s = near_coupling_.scale();
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!near_[i]) continue;
+    moments_[i] = s[i] * Vec3(y_[3 * i], y_[3 * i + 1], y_[3 * i + 2]);
+    if (!moments_[i].allFinite()) {
+      throw Error(
+          Code::kNonFinite, "induced magnetic moment",
+          Where{.step = step, .particle = static_cast<std::int64_t>(i), .model = "induced_dipole"});
+    }
+  }
+  ++near_solves_;
+  ++stats_.solves;
+  stats_.iterations += applies_;
+  stats_.last_iterations = static_cast<int>(applies_);
+  stats_.last_residual = a.residual;
+  stats_.last_coupled_pairs = near_coupling_.coupled_pairs();
 }
 
 void InducedDipoleModel::solve_moments(const ParticleStore& p, const Box& box, std::int64_t step) {
@@ -133,11 +254,9 @@ void InducedDipoleModel::solve_moments(const ParticleStore& p, const Box& box, s
   last_solve_step_ = step;
 }
 
-void InducedDipoleModel::solve_sampled(const ParticleStore& p, const Box& box, std::int64_t step) {
+void InducedDipoleModel::fill_rhs(const ParticleStore& p) {
   const std::size_t n = p.size();
   const double c = moment_factor(beta_);
-  const bool warm = moment_ids_ == p.id && moments_.size() == n && solved_;
-  if (!warm) have_previous_ = false;
   b_.resize(3 * n);
   for (std::size_t i = 0; i < n; ++i) {
     // b_i = m0_i / s_i = c r_i^3 B_ext / r_i^{3/2} = c s_i B_ext(x_i), s_i = r_i^{3/2} as in
@@ -145,6 +264,13 @@ void InducedDipoleModel::solve_sampled(const ParticleStore& p, const Box& box, s
     const Vec3 bi = c * (p.radius[i] * std::sqrt(p.radius[i])) * sample_[i].B_T;
     for (int k = 0; k < 3; ++k) b_[3 * i + k] = bi[k];
   }
+}
+
+void InducedDipoleModel::solve_sampled(const ParticleStore& p, const Box& box, std::int64_t step) {
+  const std::size_t n = p.size();
+  const bool warm = moment_ids_ == p.id && moments_.size() == n && solved_;
+  if (!warm) have_previous_ = false;
+  fill_rhs(p);
   // y_ still holds the last solution when warm.
   Eigen::VectorXd& last = y_last_;
   if (warm) {
@@ -289,7 +415,10 @@ InducedDipoleModel::Attempt InducedDipoleModel::fixed_point(double omega, Eigen:
   }
 }
 
-InducedDipoleModel::Attempt InducedDipoleModel::conjugate_gradient(Eigen::VectorXd& y) {
+template <class Apply>
+InducedDipoleModel::Attempt InducedDipoleModel::conjugate_gradient(Eigen::VectorXd& y,
+                                                                   const Eigen::VectorXd& b,
+                                                                   Apply&& apply) {
   // Conjugate gradients on S y = b with the identity preconditioner (= Jacobi, diag S = 1), the
   // iteration of Eigen's ConjugateGradient, but starting from the product S y0 that came with
   // the pair geometry, so that a solve of k iterations costs k + 1 products and k + 1 sweeps
@@ -302,11 +431,11 @@ InducedDipoleModel::Attempt InducedDipoleModel::conjugate_gradient(Eigen::Vector
   if (sy0_current_) {
     sy0_current_ = false;
   } else {
-    coupling_.apply(y.data(), sy_.data());
+    apply(y.data(), sy_.data());
   }
   ++applies_;
-  r_ = b_ - sy_;
-  const double b2 = b_.squaredNorm();
+  r_ = b - sy_;
+  const double b2 = b.squaredNorm();
   const double target = options_.tolerance * options_.inner_tolerance_ratio;
   const double threshold = std::max(target * target * b2, std::numeric_limits<double>::min());
   double r2 = r_.squaredNorm();
@@ -320,7 +449,7 @@ InducedDipoleModel::Attempt InducedDipoleModel::conjugate_gradient(Eigen::Vector
   p_ = r_;
   Eigen::VectorXd& q = sy_;
   for (int it = 0; it < options_.max_iterations; ++it) {
-    coupling_.apply(p_.data(), q.data());
+    apply(p_.data(), q.data());
     ++applies_;
     ++a.iterations;
     const double pq = p_.dot(q);
@@ -345,7 +474,10 @@ InducedDipoleModel::Attempt InducedDipoleModel::conjugate_gradient(Eigen::Vector
 InducedDipoleModel::Attempt InducedDipoleModel::krylov(Eigen::VectorXd& y, bool bicgstab) {
   Attempt a;
   stats_.last_solver = bicgstab ? "bicgstab" : "cg";
-  if (!bicgstab && !options_.assemble_matrix) return conjugate_gradient(y);
+  if (!bicgstab && !options_.assemble_matrix) {
+    return conjugate_gradient(y, b_,
+                              [this](const double* x, double* out) { coupling_.apply(x, out); });
+  }
   sy0_current_ = false;
   if (options_.inner_tolerance_ratio < 1.0) {
     // Does the guess already meet the tolerance? One product. (With a ratio of 1 the Krylov
@@ -479,6 +611,10 @@ void InducedDipoleModel::save_state(StateMap& out) const {
                       static_cast<double>(stats_.last_iterations),
                       stats_.last_residual,
                       stats_.last_damping};
+  if (far_enabled()) {
+    out[k + "far"] = {static_cast<double>(last_far_step_), static_cast<double>(near_solves_),
+                      static_cast<double>(far_updates_)};
+  }
 }
 
 void InducedDipoleModel::load_state(const StateMap& in) {
@@ -506,6 +642,11 @@ void InducedDipoleModel::load_state(const StateMap& in) {
   stats_.last_iterations = static_cast<int>(st[3]);
   stats_.last_residual = st[4];
   stats_.last_damping = st[5];
+  if (auto it = in.find("induced_dipole.far"); it != in.end() && it->second.size() == 3) {
+    last_far_step_ = static_cast<std::int64_t>(it->second[0]);
+    near_solves_ = static_cast<std::int64_t>(it->second[1]);
+    far_updates_ = static_cast<std::int64_t>(it->second[2]);
+  }
   invalidate_neighbors();
 }
 

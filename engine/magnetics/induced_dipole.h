@@ -27,6 +27,25 @@
 // forces are computed at every step from the current moments and the current positions.
 // With kExternal the moments follow the field at every step (its sample is needed anyway).
 //
+// Far from the region of interest (far_update_factor > 1: F = far_update_factor x
+// update_interval_steps, k = update_interval_steps; the near region set by set_near_region():
+// |angle about the z axis, from +x| <= a half-angle). At every F-th step (and whenever the dipole
+// list rebuilds or is invalidated) the carriers are classified near or far by their positions then,
+// and the pairs of the list split into those with a near end and the far-far ones. Then:
+//   - every F steps: the full solve above (all moments), and the far-far pair forces computed
+//     at the positions and moments of that step and held, per carrier, until the next such
+//     step (the held sum also stands for the far-far pairs that enter the cutoff meanwhile);
+//   - every k steps in between: only the near moments are re-solved, the far ones held as
+//     fixed sources: conjugate gradients on the principal block S_NN y_N = b_N + K_NF y_F (SPD
+//     whenever S is), to the same relative residual on |b_N|, warm-started from the last
+//     solution; the linear predictor is not used then (the solution history is mixed);
+//   - every step: the external part of eq. (9) for every carrier, and the mutual force of
+//     every pair with a near end at the current positions and current moments (true distance,
+//     as between solves), applied to both ends (near carriers see the far ones' held moments).
+// So the far carriers' moments are up to F steps old, and their mutual forces among
+// themselves are those of up to F steps ago at the positions of then. When no carrier is far
+// at the classification, the steps are exactly those of the default (bit for bit).
+//
 // Failure detection: with method kMutual the fixed-point iteration diverges for dense
 // arrangements at large mu_r (a touching hexagonal monolayer perpendicular to the field has a
 // mode with eigenvalue -beta S / 8 of the iteration matrix, S ~ 11.03, so plain iteration
@@ -48,6 +67,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -94,6 +114,14 @@ struct InducedDipoleOptions {
   DivergencePolicy on_divergence = DivergencePolicy::kKrylov;
   // Re-solve the moments every update_interval_steps steps; >= 1.
   int update_interval_steps = 1;
+  // Far carriers (see "Far from the region of interest" above): the moments of the carriers
+  // outside the near region are re-solved, and their mutual forces among themselves
+  // recomputed, every far_update_factor x update_interval_steps steps; >= 1. 1 = off: every
+  // carrier's moment re-solved every update_interval_steps (today's behaviour, bit for bit).
+  int far_update_factor = 1;
+  // The near region's margin beyond the scene's window of interest, deg (the nip scene: the
+  // nip window /outputs/nip_half_angle_deg plus this); in [0, 180].
+  double far_margin_deg = 5.0;
   // Initial guess of a solve: kPrevious = the last solution; kLinear = linear extrapolation
   // from the last two solutions, 2 m_n - m_{n-1} (second-order accurate in the time between
   // solves for smooth motion; falls back to kPrevious when only one solution is known).
@@ -162,7 +190,16 @@ class InducedDipoleModel final : public ForceModel {
   void load_state(const StateMap& in);
   void invalidate_neighbors() {
     if (list_) list_->invalidate();
+    far_refresh_ = true;
   }
+  // The near region of far_update_factor: carriers with |atan2(y, x)| <= half_angle_deg
+  // (the angle about the z axis through the origin, the magnet roll's axis). Unset: every
+  // carrier is near, so the option changes nothing.
+  void set_near_region(double half_angle_deg) { near_half_angle_deg_ = half_angle_deg; }
+  // Far-option counters: carriers far at the last classification, near-only solves, far updates.
+  std::size_t far_carriers() const { return far_count_; }
+  std::int64_t near_solves() const { return near_solves_; }
+  std::int64_t far_updates() const { return far_updates_; }
 
  private:
   struct Attempt {
@@ -175,14 +212,27 @@ class InducedDipoleModel final : public ForceModel {
   void sample_field(const ParticleStore& p);
   // eq. (12) with B_i = B_ext(x_i) (method kExternal), from sample_.
   void set_external_moments(const ParticleStore& p);
-  // Builds the dipole neighbour list on first use, then keeps it up to date.
-  void update_list(const ParticleStore& p, const Box& box);
+  // Builds the dipole neighbour list on first use, then keeps it up to date; true when built.
+  bool update_list(const ParticleStore& p, const Box& box);
   void solve_sampled(const ParticleStore& p, const Box& box, std::int64_t step);
   // Adds eq. (9) forces of the current moments at the current positions (sample_ current).
   void add_forces(const ParticleStore& p, const Box& box, std::vector<Vec3>& force);
   Attempt fixed_point(double omega, Eigen::VectorXd& y, double b_norm);
   Attempt krylov(Eigen::VectorXd& y, bool bicgstab);
-  Attempt conjugate_gradient(Eigen::VectorXd& y);  // matrix-free CG of krylov()
+  // Matrix-free CG of krylov() on S y = b, S applied by apply(x, out) (both 3 n doubles).
+  template <class Apply>
+  Attempt conjugate_gradient(Eigen::VectorXd& y, const Eigen::VectorXd& b, Apply&& apply);
+  // The right-hand side b_ of the current sample.
+  void fill_rhs(const ParticleStore& p);
+  bool far_enabled() const {
+    return options_.method == DipoleMethod::kMutual && options_.far_update_factor > 1;
+  }
+  // Classifies the carriers near or far, splits the list's pairs, and computes the held far-far
+  // forces at the current positions and moments.
+  void refresh_far(const ParticleStore& p, const Box& box);
+  // The near moments re-solved with the far ones held (see the header comment).
+  void solve_near(const ParticleStore& p, const Box& box, std::int64_t step);
+  void add_forces_far(const ParticleStore& p, const Box& box, std::vector<Vec3>& force);
   [[noreturn]] void fail(const std::string& what, const Attempt& a, std::int64_t step) const;
 
   std::shared_ptr<const ExternalField> field_;
@@ -206,6 +256,18 @@ class InducedDipoleModel final : public ForceModel {
   std::int64_t last_solve_step_ = 0;
   bool solved_ = false;
   DipoleSolveStats stats_;
+  // far_update_factor (see the header comment):
+  double near_half_angle_deg_ = std::numeric_limits<double>::infinity();
+  bool far_refresh_ = true;             // classify again at the next compute()
+  std::int64_t rows_version_ = 0;
+  std::int64_t last_far_step_ = 0;
+  std::vector<std::uint8_t> near_;  // per carrier, at the last classification
+  std::size_t far_count_ = 0;
+  std::vector<std::uint32_t> near_offsets_, near_slots_, far_offsets_, far_slots_;
+  DipoleCoupling near_coupling_, far_coupling_;
+  std::vector<Vec3> far_force_, near_force_;  // held far-far sums; scratch
+  Eigen::VectorXd b_near_;                    // b_ with the far rows zero
+  std::int64_t near_solves_ = 0, far_updates_ = 0;
 };
 
 }  // namespace magbrush

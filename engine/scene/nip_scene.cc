@@ -109,6 +109,8 @@ NipScene::NipScene(const JobSpec& spec)
   if (spec_.dipoles.relative_permeability > 1.0) {
     auto field = spec_sector_field(spec_, outer_radius_m_ - rolls_.magnet_roll_radius_m);
     dipoles_ = &sim_->add(std::make_unique<InducedDipoleModel>(field, spec_.dipoles));
+    // /dipoles/far_update_factor: near = the nip window plus the margin.
+    dipoles_->set_near_region(spec_.outputs.nip_half_angle_deg + spec_.dipoles.far_margin_deg);
   }
   sim_->add(std::make_unique<Gravity>(Vec3(0.0, -9.81, 0.0)));
   sim_->setup();

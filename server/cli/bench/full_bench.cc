@@ -33,6 +33,7 @@ struct FullBenchOptions {
   std::string cache_dir;
   double settle_s = 3.0e-4;
   bool fill_order = false;
+  int far_factor = 1;
 };
 
 double process_cpu_seconds() {
@@ -46,7 +47,8 @@ std::int64_t steps_of(double interval_s, double dt_s) {
 }
 
 void run_full_bench(const FullBenchOptions& o) {
-  FullSceneRequest request{.fidelity = o.fidelity, .threads = o.threads};
+  FullSceneRequest request{
+      .fidelity = o.fidelity, .threads = o.threads, .far_update_factor = o.far_factor};
   if (!o.spec_patch.empty()) request.user_patch = read_json_file(o.spec_patch);
   const FullSceneSpecs specs = full_scene_specs(request);
   const std::string cache_dir = o.cache_dir.empty() ? default_full_cache_dir() : o.cache_dir;
@@ -191,6 +193,8 @@ void run_full_bench(const FullBenchOptions& o) {
     out["dipole_products_per_solve"] =
         sv > 0 ? static_cast<double>(st.iterations - stats0.iterations) / sv : 0.0;
     out["dipole_coupled_pairs_per_particle"] = static_cast<double>(st.last_coupled_pairs) / n;
+    out["dipole_far_update_factor"] = d->options().far_update_factor;
+    out["dipole_far_carriers"] = d->far_carriers();
     out["dipole_neighbor_builds_per_1000_steps"] =
         1000.0 * static_cast<double>(d->neighbor_builds() - dipole_builds0) / o.steps;
   }
@@ -240,6 +244,10 @@ const BenchRegistrar kFullBench("full", [](CLI::App& bench) {
                 "settled states (default $XDG_CACHE_HOME/magbrush or ~/.cache/magbrush)");
   c->add_option("--settle-s", o->settle_s, "simulated time of the settle from the initial fill")
       ->check(CLI::Range(1e-9, 1.0));
+  c->add_option("--far-factor", o->far_factor,
+                "/dipoles/far_update_factor of the timed run (moments of carriers beyond the nip "
+                "window and far_margin_deg re-solved this many times less often)")
+      ->check(CLI::Range(1, 1000000));
   c->add_flag("--fill-order", o->fill_order,
               "time the settled carriers in their fill order, without the scene's spatial reorder "
               "(what the reorder gains)");

@@ -84,6 +84,9 @@ FullSceneSpecs full_scene_specs(const FullSceneRequest& request) {
     timed.merge_patch(auto_fidelity_section());
     out.fidelity_source = "spec /fidelity";
   }
+  if (request.far_update_factor > 1) {
+    timed["dipoles"]["far_update_factor"] = request.far_update_factor;
+  }
   out.timed = canonical_job_spec(timed);
   return out;
 }

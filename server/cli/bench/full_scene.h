@@ -45,6 +45,9 @@ struct FullSceneRequest {
   std::string fidelity = "reference";  // "reference" or "auto"
   nlohmann::json user_patch;           // --spec PATCH.json (JSON merge patch), or null
   int threads = 1;
+  // --far-factor: /dipoles/far_update_factor of the timed run only (the settle is the same
+  // state for every factor); 1 = the spec's own value.
+  int far_update_factor = 1;
 };
 
 struct FullSceneSpecs {
