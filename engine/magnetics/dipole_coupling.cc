@@ -176,13 +176,13 @@ void row_forces_baseline(const PairInput& in, std::uint32_t i, std::uint32_t s0,
 }
 
 #if defined(MAGBRUSH_AVX2_KERNELS)
-// The scatter of four pairs' results in pair order, as the scalar loops do it: t added to the
-// row's sums a, u to the partners' accumulators acc[j]. (The forces pass u = -g: x + (-g) is
-// x - g exactly.)
+// The scatter of the first `lanes` of four pairs' results in pair order, as the scalar loops do
+// it: t added to the row's sums a, u to the partners' accumulators acc[j]. (The forces pass
+// u = -g: x + (-g) is x - g exactly.)
 [[gnu::always_inline]] inline void add_lanes(D4 t0, D4 t1, D4 t2, D4 u0, D4 u1, D4 u2,
-                                             const std::uint32_t* j, double& a0, double& a1,
-                                             double& a2, Vec3* acc) {
-  for (int l = 0; l < 4; ++l) {
+                                             const std::uint32_t* j, int lanes, double& a0,
+                                             double& a1, double& a2, Vec3* acc) {
+  for (int l = 0; l < lanes; ++l) {
     a0 += t0[l];
     a1 += t1[l];
     a2 += t2[l];
@@ -193,53 +193,112 @@ void row_forces_baseline(const PairInput& in, std::uint32_t i, std::uint32_t s0,
   }
 }
 
-// The same for AVX2, four listed slots per iteration: the partners' positions and moments
-// loaded whole and transposed into lanes, the geometry (minimum image and cutoff test as in
-// block_geometry<false>) and lane_pair_force() in lanes, then the forces of the four added in
-// slot order, those of the pairs in the skin as +0 (which changes no sum: x - 0 = x, and the
-// row's own sum starts at +0). The last slots of the row (fewer than four) go the baseline way.
+// The last 1-3 partners of a row (count of them at j) as four: the missing lanes repeat the
+// last partner (a valid particle, so every load stays in its array); their results are
+// computed and left out of the scatter (add_lanes with `count` lanes), so the row's pairs go
+// through the lanes' arithmetic, the baseline's operations in its order, as the full groups.
+inline void pad_partners(const std::uint32_t* j, std::uint32_t count, std::uint32_t out[4]) {
+  for (std::uint32_t l = 0; l < 4; ++l) out[l] = j[std::min(l, count - 1)];
+}
+
+// The first `lanes` doubles at p, the others 0 (masked: nothing past them is read).
+__attribute__((target("avx2"), always_inline)) inline D4 load_lanes(const double* p, int lanes) {
+  if (lanes == 4) return D4(_mm256_loadu_pd(p));
+  const __m256i m =
+      _mm256_set_epi64x(lanes > 3 ? -1 : 0, lanes > 2 ? -1 : 0, lanes > 1 ? -1 : 0, -1);
+  return D4(_mm256_maskload_pd(p, m));
+}
+
+// What the AVX2 geometry of row i's listed slots starts from (row_forces_avx2,
+// row_geometry_avx2): x_i and r_i, the minimum image's period and half-period, the cutoff scale.
+struct RowLanes {
+  D4 xi, yi, zi, ri, period[3], half[3], zero, scale, one;
+};
+
+__attribute__((target("avx2"), always_inline)) inline RowLanes row_lanes(const PairInput& in,
+                                                                         std::uint32_t i) {
+  using L = Lanes<D4>;
+  RowLanes r;
+  r.xi = L::splat(in.pos[i].x());
+  r.yi = L::splat(in.pos[i].y());
+  r.zi = L::splat(in.pos[i].z());
+  r.ri = L::splat(in.rad[i]);
+  for (int a = 0; a < 3; ++a) {
+    r.period[a] = L::splat(in.period[a]);
+    r.half[a] = L::splat(in.half[a]);
+  }
+  r.zero = L::splat(0.0);
+  r.scale = L::splat(in.cutoff_scale);
+  r.one = L::splat(1.0);
+  return r;
+}
+
+// Four partners j of row i in lanes, as block_geometry does it per slot: d = x_i - x_j by
+// minimum image (subtract the period when d > half of it, add it when d < -half), dd = |d|^2,
+// t = r_i + r_j.
+__attribute__((target("avx2"), always_inline)) inline void lane_offsets(const PairInput& in,
+                                                                        const RowLanes& r,
+                                                                        const std::uint32_t* j,
+                                                                        D4 d[3], D4& dd, D4& t) {
+  using L = Lanes<D4>;
+  __m256d c0, c1, c2;
+  load_vec3x4(in.pos[0].data(), j[0], j[1], j[2], j[3], c0, c1, c2);
+  d[0] = r.xi - D4(c0);
+  d[1] = r.yi - D4(c1);
+  d[2] = r.zi - D4(c2);
+  for (int a = 0; a < 3; ++a) {
+    d[a] -= L::select(d[a] > r.half[a], r.period[a], r.zero);
+    d[a] += L::select(d[a] < -r.half[a], r.period[a], r.zero);
+  }
+  dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+  t = r.ri + D4(_mm256_set_pd(in.rad[j[3]], in.rad[j[2]], in.rad[j[1]], in.rad[j[0]]));
+}
+
+// Four listed slots (partners j) of row_forces_avx2: the geometry, lane_pair_force() for the
+// moments m, the forces of the pairs in the skin set to +0 (which changes no sum: x - 0 = x,
+// and the row's own sum starts at +0), then the first `lanes` added in slot order.
+__attribute__((target("avx2"), always_inline)) inline void forces_quad(
+    const PairInput& in, const RowLanes& r, D4 mi0, D4 mi1, D4 mi2, const double* mom,
+    const std::uint32_t* j, int lanes, double& f0, double& f1, double& f2, Vec3* acc) {
+  using L = Lanes<D4>;
+  D4 d[3], dd, t;
+  lane_offsets(in, r, j, d, dd, t);
+  const D4 cut = r.scale * t;
+  const I4 coupled = dd < cut * cut;
+  const D4 inv_r = r.one / L::sqrt(dd);
+  __m256d c0, c1, c2;
+  load_vec3x4(mom, j[0], j[1], j[2], j[3], c0, c1, c2);
+  D4 g0, g1, g2;
+  lane_pair_force<D4>(mi0, mi1, mi2, D4(c0), D4(c1), D4(c2), d[0] * inv_r, d[1] * inv_r,
+                      d[2] * inv_r, inv_r, g0, g1, g2);
+  g0 = L::select(coupled, g0, r.zero);
+  g1 = L::select(coupled, g1, r.zero);
+  g2 = L::select(coupled, g2, r.zero);
+  add_lanes(g0, g1, g2, -g0, -g1, -g2, j, lanes, f0, f1, f2, acc);
+}
+
+// The same for AVX2, four listed slots per iteration (forces_quad), the row's last 1-3 slots
+// as one more, padded (pad_partners).
 __attribute__((target("avx2"), noinline)) void row_forces_avx2(const PairInput& in, std::uint32_t i,
                                                                std::uint32_t s0, std::uint32_t s1,
                                                                const Vec3* m, double f[3],
                                                                Vec3* acc) {
   using L = Lanes<D4>;
-  const double* pos = in.pos[0].data();
+  const RowLanes r = row_lanes(in, i);
   const double* mom = m[0].data();
-  const D4 xi = L::splat(in.pos[i].x()), yi = L::splat(in.pos[i].y()), zi = L::splat(in.pos[i].z()),
-           ri = L::splat(in.rad[i]);
   const D4 mi0 = L::splat(m[i].x()), mi1 = L::splat(m[i].y()), mi2 = L::splat(m[i].z());
-  const D4 period[3] = {L::splat(in.period[0]), L::splat(in.period[1]), L::splat(in.period[2])};
-  const D4 half[3] = {L::splat(in.half[0]), L::splat(in.half[1]), L::splat(in.half[2])};
-  const D4 zero = L::splat(0.0), scale = L::splat(in.cutoff_scale), one = L::splat(1.0);
   double f0 = f[0], f1 = f[1], f2 = f[2];
   std::uint32_t s = s0;
-  for (; s + 4 <= s1; s += 4) {
-    const std::uint32_t* j = in.listed + s;
-    __m256d c0, c1, c2;
-    load_vec3x4(pos, j[0], j[1], j[2], j[3], c0, c1, c2);
-    D4 d[3] = {xi - D4(c0), yi - D4(c1), zi - D4(c2)};
-    for (int a = 0; a < 3; ++a) {
-      d[a] -= L::select(d[a] > half[a], period[a], zero);
-      d[a] += L::select(d[a] < -half[a], period[a], zero);
-    }
-    const D4 dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-    const D4 rj = D4(_mm256_set_pd(in.rad[j[3]], in.rad[j[2]], in.rad[j[1]], in.rad[j[0]]));
-    const D4 cut = scale * (ri + rj);
-    const I4 coupled = dd < cut * cut;
-    const D4 inv_r = one / L::sqrt(dd);
-    load_vec3x4(mom, j[0], j[1], j[2], j[3], c0, c1, c2);
-    D4 g0, g1, g2;
-    lane_pair_force<D4>(mi0, mi1, mi2, D4(c0), D4(c1), D4(c2), d[0] * inv_r, d[1] * inv_r,
-                        d[2] * inv_r, inv_r, g0, g1, g2);
-    g0 = L::select(coupled, g0, zero);
-    g1 = L::select(coupled, g1, zero);
-    g2 = L::select(coupled, g2, zero);
-    add_lanes(g0, g1, g2, -g0, -g1, -g2, j, f0, f1, f2, acc);
+  for (; s + 4 <= s1; s += 4)
+    forces_quad(in, r, mi0, mi1, mi2, mom, in.listed + s, 4, f0, f1, f2, acc);
+  if (s < s1) {
+    std::uint32_t j[4];
+    pad_partners(in.listed + s, s1 - s, j);
+    forces_quad(in, r, mi0, mi1, mi2, mom, j, static_cast<int>(s1 - s), f0, f1, f2, acc);
   }
   f[0] = f0;
   f[1] = f1;
   f[2] = f2;
-  if (s < s1) row_forces_baseline(in, i, s, s1, m, f, acc);
 }
 #endif
 
@@ -317,9 +376,26 @@ inline void row_stored_forces_baseline(const PairView& g, std::uint32_t count, c
 }
 
 #if defined(MAGBRUSH_AVX2_KERNELS)
-// row_product_baseline() for AVX2: four coupled pairs per iteration (their geometry loaded
-// from the arrays, the partners' unknowns transposed into lanes), lane_product() in lanes, the
-// results then added in pair order as there; the last pairs the baseline way.
+// Four coupled pairs q.. of row_product_avx2 (their partners j), the first `lanes` of them
+// real: the geometry loaded from the arrays (masked past them), the partners' unknowns
+// transposed into lanes, lane_product() in lanes, the results added in pair order.
+__attribute__((target("avx2"), always_inline)) inline void product_quad(
+    const ProductInput& in, std::uint32_t q, const std::uint32_t* j, int lanes, D4 xi0, D4 xi1,
+    D4 xi2, D4 bsi, double& a0, double& a1, double& a2, Vec3* acc) {
+  const D4 ir = load_lanes(in.g.inv_r + q, lanes);
+  const D4 sj = D4(_mm256_set_pd(in.s[j[3]], in.s[j[2]], in.s[j[1]], in.s[j[0]]));
+  const D4 c = bsi * sj * (ir * ir * ir);
+  __m256d c0, c1, c2;
+  load_vec3x4(in.x, j[0], j[1], j[2], j[3], c0, c1, c2);
+  D4 t0, t1, t2, u0, u1, u2;
+  lane_product<D4>(c, load_lanes(in.g.nx + q, lanes), load_lanes(in.g.ny + q, lanes),
+                   load_lanes(in.g.nz + q, lanes), xi0, xi1, xi2, D4(c0), D4(c1), D4(c2), t0, t1,
+                   t2, u0, u1, u2);
+  add_lanes(t0, t1, t2, u0, u1, u2, j, lanes, a0, a1, a2, acc);
+}
+
+// row_product_baseline() for AVX2: four coupled pairs per iteration (product_quad), the row's
+// last 1-3 pairs as one more, padded.
 __attribute__((target("avx2"), noinline)) void row_product_avx2(const ProductInput& in,
                                                                 std::uint32_t i, std::uint32_t k0,
                                                                 std::uint32_t k1, double a[3],
@@ -331,74 +407,79 @@ __attribute__((target("avx2"), noinline)) void row_product_avx2(const ProductInp
   double a0 = a[0], a1 = a[1], a2 = a[2];
   std::uint32_t q = k0;
   for (; q + 4 <= k1; q += 4) {
-    const std::uint32_t* j = in.g.col + q;
-    const D4 ir = D4(_mm256_loadu_pd(in.g.inv_r + q));
-    const D4 sj = D4(_mm256_set_pd(in.s[j[3]], in.s[j[2]], in.s[j[1]], in.s[j[0]]));
-    const D4 c = bsi * sj * (ir * ir * ir);
-    __m256d c0, c1, c2;
-    load_vec3x4(x, j[0], j[1], j[2], j[3], c0, c1, c2);
-    D4 t0, t1, t2, u0, u1, u2;
-    lane_product<D4>(c, D4(_mm256_loadu_pd(in.g.nx + q)), D4(_mm256_loadu_pd(in.g.ny + q)),
-                     D4(_mm256_loadu_pd(in.g.nz + q)), xi0, xi1, xi2, D4(c0), D4(c1), D4(c2), t0,
-                     t1, t2, u0, u1, u2);
-    add_lanes(t0, t1, t2, u0, u1, u2, j, a0, a1, a2, acc);
+    product_quad(in, q, in.g.col + q, 4, xi0, xi1, xi2, bsi, a0, a1, a2, acc);
+  }
+  if (q < k1) {
+    std::uint32_t j[4];
+    pad_partners(in.g.col + q, k1 - q, j);
+    product_quad(in, q, j, static_cast<int>(k1 - q), xi0, xi1, xi2, bsi, a0, a1, a2, acc);
   }
   a[0] = a0;
   a[1] = a1;
   a[2] = a2;
-  if (q < k1) row_product_baseline(in, i, q, k1, a, acc);
 }
 
-// row_geometry_baseline() for AVX2: four listed slots per iteration in lanes (the operations of
-// block_geometry<true>), the coupled ones then written at the front of `out` in slot order.
+// Four listed slots (partners j) of row_geometry_avx2 in lanes (the operations of
+// block_geometry<true>), the coupled ones among the first `lanes` written at out[k..] in slot
+// order; returns the new k.
+__attribute__((target("avx2"), always_inline)) inline std::uint32_t geometry_quad(
+    const PairInput& in, const RowLanes& r, const std::uint32_t* j, int lanes, std::uint32_t k,
+    const PairGeometry& out) {
+  using L = Lanes<D4>;
+  D4 d[3], dd, t;
+  lane_offsets(in, r, j, d, dd, t);
+  const D4 cut = r.scale * t;
+  const I4 coupled = dd < cut * cut;
+  const D4 inv_r = r.one / L::sqrt(dd);
+  const D4 nx = d[0] * inv_r, ny = d[1] * inv_r, nz = d[2] * inv_r;
+  // Overlapping beads couple as if touching (block_geometry<true>).
+  const D4 ir = L::select(dd < t * t, r.one / t, inv_r);
+  for (int l = 0; l < lanes; ++l) {
+    out.col[k] = j[l];
+    out.nx[k] = nx[l];
+    out.ny[k] = ny[l];
+    out.nz[k] = nz[l];
+    out.inv_r[k] = ir[l];
+    k += coupled[l] ? 1 : 0;
+  }
+  return k;
+}
+
+// row_geometry_baseline() for AVX2: four listed slots per iteration (geometry_quad), the row's
+// last 1-3 as one more, padded.
 __attribute__((target("avx2"), noinline)) std::uint32_t row_geometry_avx2(const PairInput& in,
                                                                           std::uint32_t i,
                                                                           std::uint32_t s0,
                                                                           std::uint32_t s1,
                                                                           const PairGeometry& out) {
-  using L = Lanes<D4>;
-  const double* pos = in.pos[0].data();
-  const D4 xi = L::splat(in.pos[i].x()), yi = L::splat(in.pos[i].y()), zi = L::splat(in.pos[i].z()),
-           ri = L::splat(in.rad[i]);
-  const D4 period[3] = {L::splat(in.period[0]), L::splat(in.period[1]), L::splat(in.period[2])};
-  const D4 half[3] = {L::splat(in.half[0]), L::splat(in.half[1]), L::splat(in.half[2])};
-  const D4 zero = L::splat(0.0), scale = L::splat(in.cutoff_scale), one = L::splat(1.0);
+  const RowLanes r = row_lanes(in, i);
   std::uint32_t k = 0;
   std::uint32_t s = s0;
-  for (; s + 4 <= s1; s += 4) {
-    const std::uint32_t* j = in.listed + s;
-    __m256d c0, c1, c2;
-    load_vec3x4(pos, j[0], j[1], j[2], j[3], c0, c1, c2);
-    D4 d[3] = {xi - D4(c0), yi - D4(c1), zi - D4(c2)};
-    for (int a = 0; a < 3; ++a) {
-      d[a] -= L::select(d[a] > half[a], period[a], zero);
-      d[a] += L::select(d[a] < -half[a], period[a], zero);
-    }
-    const D4 dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-    const D4 t = ri + D4(_mm256_set_pd(in.rad[j[3]], in.rad[j[2]], in.rad[j[1]], in.rad[j[0]]));
-    const D4 cut = scale * t;
-    const I4 coupled = dd < cut * cut;
-    const D4 inv_r = one / L::sqrt(dd);
-    const D4 nx = d[0] * inv_r, ny = d[1] * inv_r, nz = d[2] * inv_r;
-    // Overlapping beads couple as if touching (block_geometry<true>).
-    const D4 ir = L::select(dd < t * t, one / t, inv_r);
-    for (int l = 0; l < 4; ++l) {
-      out.col[k] = j[l];
-      out.nx[k] = nx[l];
-      out.ny[k] = ny[l];
-      out.nz[k] = nz[l];
-      out.inv_r[k] = ir[l];
-      k += coupled[l] ? 1 : 0;
-    }
-  }
+  for (; s + 4 <= s1; s += 4) k = geometry_quad(in, r, in.listed + s, 4, k, out);
   if (s < s1) {
-    const PairGeometry at{out.col + k, out.nx + k, out.ny + k, out.nz + k, out.inv_r + k};
-    k += row_geometry_baseline(in, i, s, s1, at);
+    std::uint32_t j[4];
+    pad_partners(in.listed + s, s1 - s, j);
+    k = geometry_quad(in, r, j, static_cast<int>(s1 - s), k, out);
   }
   return k;
 }
 
-// row_stored_forces_baseline() for AVX2: lane_pair_force() on four coupled pairs at a time.
+// Four coupled pairs q.. of row_stored_forces_avx2 (partners j, the first `lanes` real):
+// lane_pair_force() on the stored geometry (masked past them), added in pair order.
+__attribute__((target("avx2"), always_inline)) inline void stored_forces_quad(
+    const PairView& g, std::uint32_t q, const std::uint32_t* j, int lanes, const double* mom,
+    D4 mi0, D4 mi1, D4 mi2, double& f0, double& f1, double& f2, Vec3* acc) {
+  __m256d c0, c1, c2;
+  load_vec3x4(mom, j[0], j[1], j[2], j[3], c0, c1, c2);
+  D4 g0, g1, g2;
+  lane_pair_force<D4>(mi0, mi1, mi2, D4(c0), D4(c1), D4(c2), load_lanes(g.nx + q, lanes),
+                      load_lanes(g.ny + q, lanes), load_lanes(g.nz + q, lanes),
+                      load_lanes(g.inv_r + q, lanes), g0, g1, g2);
+  add_lanes(g0, g1, g2, -g0, -g1, -g2, j, lanes, f0, f1, f2, acc);
+}
+
+// row_stored_forces_baseline() for AVX2: lane_pair_force() on four coupled pairs at a time, the
+// row's last 1-3 as one more, padded.
 __attribute__((target("avx2"), noinline)) void row_stored_forces_avx2(const PairView& g,
                                                                       std::uint32_t count,
                                                                       const Vec3* m,
@@ -410,22 +491,16 @@ __attribute__((target("avx2"), noinline)) void row_stored_forces_avx2(const Pair
   double f0 = f[0], f1 = f[1], f2 = f[2];
   std::uint32_t q = 0;
   for (; q + 4 <= count; q += 4) {
-    const std::uint32_t* j = g.col + q;
-    __m256d c0, c1, c2;
-    load_vec3x4(mom, j[0], j[1], j[2], j[3], c0, c1, c2);
-    D4 g0, g1, g2;
-    lane_pair_force<D4>(mi0, mi1, mi2, D4(c0), D4(c1), D4(c2), D4(_mm256_loadu_pd(g.nx + q)),
-                        D4(_mm256_loadu_pd(g.ny + q)), D4(_mm256_loadu_pd(g.nz + q)),
-                        D4(_mm256_loadu_pd(g.inv_r + q)), g0, g1, g2);
-    add_lanes(g0, g1, g2, -g0, -g1, -g2, j, f0, f1, f2, acc);
+    stored_forces_quad(g, q, g.col + q, 4, mom, mi0, mi1, mi2, f0, f1, f2, acc);
+  }
+  if (q < count) {
+    std::uint32_t j[4];
+    pad_partners(g.col + q, count - q, j);
+    stored_forces_quad(g, q, j, static_cast<int>(count - q), mom, mi0, mi1, mi2, f0, f1, f2, acc);
   }
   f[0] = f0;
   f[1] = f1;
   f[2] = f2;
-  if (q < count) {
-    const PairView rest{g.col + q, g.nx + q, g.ny + q, g.nz + q, g.inv_r + q};
-    row_stored_forces_baseline(rest, count - q, m, i, f, acc);
-  }
 }
 #endif
 

@@ -41,10 +41,10 @@ InducedDipoleOptions options(int interval, int far_factor) {
   return o;
 }
 
-// A random bed of n carriers in a block 0.2 mm wide around (1 mm, 0, 0): angles about the z
-// axis from about -5.7 to +5.7 deg.
+// A random bed of n carriers (volume fraction 0.3 for 300) in a cube 0.4 mm wide around
+// (1 mm, 0, 0): angles about the z axis up to about +-14 deg.
 ParticleStore bed(int n, std::uint64_t seed) {
-  const double side = 2.0e-4;
+  const double side = 4.0e-4;
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(-0.5 * side, 0.5 * side);
   ParticleStore p;
@@ -85,7 +85,7 @@ TEST(InducedDipoleFar, NoCarrierOutsideTheNearRegionChangesNothingForAnyInterval
   const auto reference = history(options(2, 1), -1.0, 13);
   for (int far : {2, 3, 20}) {
     std::size_t far_count = 1;
-    EXPECT_EQ(history(options(2, far), 10.0, 13, &far_count), reference) << far;
+    EXPECT_EQ(history(options(2, far), 20.0, 13, &far_count), reference) << far;
     EXPECT_EQ(far_count, 0u);
   }
   // Unset region: every carrier is near.
@@ -94,7 +94,7 @@ TEST(InducedDipoleFar, NoCarrierOutsideTheNearRegionChangesNothingForAnyInterval
 
 TEST(InducedDipoleFar, SomeCarriersFarChangeTheResultAndAreCounted) {
   std::size_t far_count = 0;
-  const auto far = history(options(2, 4), 1.0, 13, &far_count);
+  const auto far = history(options(2, 4), 5.0, 13, &far_count);
   EXPECT_GT(far_count, 50u);
   EXPECT_LT(far_count, 250u);
   EXPECT_NE(far, history(options(2, 1), -1.0, 13));

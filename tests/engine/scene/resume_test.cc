@@ -23,24 +23,28 @@ namespace {
 namespace fs = std::filesystem;
 
 // 400 carriers on +-12 deg with the electric solve, 6,000 steps, a checkpoint every 1,000.
-nlohmann::json spec(int threads) {
-  return {{"geometry",
-           {{"axial_length_m", 3e-4}, {"sector_start_deg", -12.0}, {"sector_end_deg", 12.0}}},
-          {"carriers", {{"count", 400}}},
-          {"supply", {{"layer_thickness_m", 1.5e-4}}},
-          {"dipoles", {{"cutoff_diameters", 2.5}}},
-          {"electric", {{"region_half_height_m", 1e-3}, {"solve_every", 200}}},
-          {"run",
-           {{"duration_s", 3e-4},
-            {"warmup_s", 1e-4},
-            {"dt_s", 5e-8},
-            {"progress_interval_s", 0.02},
-            {"threads", threads}}},
-          {"outputs",
-           {{"snapshot_interval_s", 1e-4},
-            {"observables_interval_s", 1e-5},
-            {"checkpoint_interval_s", 5e-5},
-            {"field_map", {{"enabled", false}}}}}};
+// `dipoles` patches the dipole section.
+nlohmann::json spec(int threads, const nlohmann::json& dipoles = nlohmann::json::object()) {
+  nlohmann::json s = {
+      {"geometry",
+       {{"axial_length_m", 3e-4}, {"sector_start_deg", -12.0}, {"sector_end_deg", 12.0}}},
+      {"carriers", {{"count", 400}}},
+      {"supply", {{"layer_thickness_m", 1.5e-4}}},
+      {"dipoles", {{"cutoff_diameters", 2.5}}},
+      {"electric", {{"region_half_height_m", 1e-3}, {"solve_every", 200}}},
+      {"run",
+       {{"duration_s", 3e-4},
+        {"warmup_s", 1e-4},
+        {"dt_s", 5e-8},
+        {"progress_interval_s", 0.02},
+        {"threads", threads}}},
+      {"outputs",
+       {{"snapshot_interval_s", 1e-4},
+        {"observables_interval_s", 1e-5},
+        {"checkpoint_interval_s", 5e-5},
+        {"field_map", {{"enabled", false}}}}}};
+  s["dipoles"].merge_patch(dipoles);
+  return s;
 }
 
 int run_to_end(const std::string& spec_path, const std::string& out, const std::string& log) {
@@ -62,12 +66,13 @@ double reached_s(const std::string& log) {
   return t;
 }
 
-void expect_resume_gives_the_same_result(int threads) {
+void expect_resume_gives_the_same_result(int threads,
+                                         const nlohmann::json& dipoles = nlohmann::json::object()) {
   // Other tests share the cores: idle OpenMP threads that spin would starve each other.
   ::setenv("OMP_WAIT_POLICY", "passive", 1);
   testing::TempDir dir;
   const std::string spec_path = dir.file("spec.json");
-  std::ofstream(spec_path) << spec(threads).dump(1);
+  std::ofstream(spec_path) << spec(threads, dipoles).dump(1);
 
   ASSERT_EQ(run_to_end(spec_path, dir.file("a.h5"), dir.file("a.log")), 0);
 
@@ -133,6 +138,14 @@ TEST(ResumeSlow, KilledRunResumesFromItsCheckpointToTheSameResult) {
 // both runs rebuild every list at the step after a checkpoint.
 TEST(ResumeSlow, KilledTwoThreadRunResumesToTheSameResult) {
   expect_resume_gives_the_same_result(2);
+}
+
+// The far carriers' held state (moments, far-far forces, their classification) is rebuilt at
+// the step after each checkpoint in both runs: beyond +-10.5 deg (a margin of 0.5 deg), moments
+// every 2 steps near the nip and every 8 far from it.
+TEST(ResumeSlow, KilledRunWithFarDipolesResumesToTheSameResult) {
+  expect_resume_gives_the_same_result(
+      2, {{"update_interval_steps", 2}, {"far_update_factor", 4}, {"far_margin_deg", 0.5}});
 }
 
 }  // namespace
