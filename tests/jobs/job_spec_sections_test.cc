@@ -145,8 +145,11 @@ TEST(DipolesSection, EveryKeyIsReadAndWrittenBack) {
                   {"solver", "fixed_point"},  {"tolerance", 1e-8},
                   {"max_iterations", 77},     {"damping", 0.7},
                   {"on_divergence", "error"}, {"update_interval_steps", 10},
-                  {"predictor", "linear"},    {"inner_tolerance_ratio", 0.5}};
+                  {"predictor", "linear"},    {"inner_tolerance_ratio", 0.5},
+                  {"far_update_factor", 3},   {"far_margin_deg", 2.5}};
   const JobSpec s = parse_job_spec(dipoles(j));
+  EXPECT_EQ(s.dipoles.far_update_factor, 3);
+  EXPECT_EQ(s.dipoles.far_margin_deg, 2.5);
   EXPECT_EQ(s.dipoles.solver, DipoleSolver::kFixedPoint);
   EXPECT_EQ(s.dipoles.on_divergence, DivergencePolicy::kError);
   EXPECT_EQ(s.dipoles.update_interval_steps, 10);
@@ -168,6 +171,9 @@ TEST(DipolesSection, BadValuesNamePointerValueAndRange) {
   expect({{"tolerance", 0.0}}, "/dipoles/tolerance", "(0, 0.5]");
   expect({{"tolerance", -1.0}}, "/dipoles/tolerance", "(0, 0.5]");
   expect({{"update_interval_steps", 0}}, "/dipoles/update_interval_steps", "[1, 1000000000]");
+  expect({{"far_update_factor", 0}}, "/dipoles/far_update_factor",
+         "far_update_factor = 0 is outside the allowed range [1, 1000000]");
+  expect({{"far_margin_deg", -0.5}}, "/dipoles/far_margin_deg", "[0, 180]");
   expect({{"max_iterations", 2.5}}, "/dipoles/max_iterations", "max_iterations must be an integer");
   expect({{"solver", "gauss"}}, "/dipoles/solver", "\"krylov\", \"fixed_point\"");
   expect({{"cutoff", 3}}, "/dipoles/cutoff", "unknown key \"cutoff\"");
@@ -226,6 +232,8 @@ TEST(JobSpecHash, NewDefaultedFieldKeepsTheCacheKeys) {
   before.erase("fidelity");  // added later still (issue 11), left out at its default too
   before["run"].erase("initial_state");  // and the study's state (issue 11 part 1)
   before["outputs"].erase("final_checkpoint");
+  before["dipoles"].erase("far_update_factor");  // and the far carriers' (issue 11 part 4)
+  before["dipoles"].erase("far_margin_deg");
   EXPECT_EQ(spec_hash(now, "0"), spec_hash(before, "0"));
   EXPECT_EQ(spec_hash_form(now), before);
 

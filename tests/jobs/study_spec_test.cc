@@ -191,6 +191,26 @@ TEST(StudySpec, RefusesContradictoryVariants) {
   spec["variants"] = {
       {{"name", "n"}, {"method", {{"dipole_method", "none"}, {"update_interval_steps", 5}}}}};
   EXPECT_EQ(pointer_of(spec), "/variants/0/method/update_interval_steps");
+  // The far carriers' factor only matters for mutual dipoles.
+  spec = small_study();
+  spec["reference"]["dipole_method"] = "external";
+  spec["sweeps"]["far_update_factor"] = {4};
+  EXPECT_EQ(pointer_of(spec, &message), "/sweeps/far_update_factor/0");
+  EXPECT_NE(message.find("does nothing"), std::string::npos) << message;
+}
+
+TEST(StudySpec, FarExampleSweepsTheFarFactorIntoTheJobSpec) {
+  const StudySpec s = parse_study_spec(read_json_file(kExamples + "/study-far.json"), kExamples);
+  ASSERT_EQ(s.variants.size(), 1u);
+  EXPECT_EQ(s.variants[0].method["far_update_factor"], 4);
+  EXPECT_EQ(s.variant_seeds, 3);
+  // The settle, three reference seeds, three seeds of the variant; the variant's jobs carry
+  // the factor, the reference's do not.
+  const std::vector<StudyJob> jobs = study_jobs(s, 1);
+  ASSERT_EQ(jobs.size(), 1u + 3u + 3u);
+  EXPECT_EQ(jobs[1].spec["dipoles"].value("far_update_factor", 1), 1);
+  EXPECT_EQ(jobs.back().spec["dipoles"]["far_update_factor"], 4);
+  EXPECT_EQ(jobs.back().spec["dipoles"]["update_interval_steps"], 4);
 }
 
 TEST(StudySpec, RefusesValuesOutOfRange) {
