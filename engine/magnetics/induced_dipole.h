@@ -258,7 +258,7 @@ class InducedDipoleModel final : public ForceModel {
   DipoleSolveStats stats_;
   // far_update_factor (see the header comment):
   double near_half_angle_deg_ = std::numeric_limits<double>::infinity();
-  bool far_refresh_ = true;             // classify again at the next compute()
+  bool far_refresh_ = true;  // classify again at the next compute()
   std::int64_t rows_version_ = 0;
   std::int64_t last_far_step_ = 0;
   std::vector<std::uint8_t> near_;  // per carrier, at the last classification
