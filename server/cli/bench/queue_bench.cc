@@ -8,8 +8,12 @@
 //   status at scale: GET /api/v1/sweeps/{id} and GET /api/v1/summary?sweep=ID (its first page,
 //     and the whole table as CSV) with every job queued, then with every job succeeded and its
 //     summary row filled (--requests each, medians).
-//   lease claims over HTTP: --clients HTTP clients claim, upload a result byte and complete
-//     jobs (--http-claims of them from the big queue); claims per second over that drain.
+//   lease claims alone over HTTP: --clients HTTP clients POST /leases as fast as they can
+//     (--http-claims leases from the big queue, completed afterwards, untimed); claims per
+//     second. The rate the server hands out work at.
+//   whole worker cycles over HTTP: --clients HTTP clients claim, upload the smallest result the
+//     server accepts and complete (--http-claims more jobs); cycles per second. The clients open
+//     a connection per request, as the worker does, unless --keep-alive.
 //   lease claims on the Queue: --clients threads claim and complete the remaining jobs on the
 //     same database without HTTP; claims per second.
 //
@@ -24,6 +28,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <thread>
 
 #include "jobs/canonical_spec.h"
@@ -106,6 +111,7 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
   auto repeats = std::make_shared<int>(3);
   auto clients = std::make_shared<int>(8);
   auto http_claims = std::make_shared<int>(10000);
+  auto keep_alive = std::make_shared<bool>(false);
   auto requests = std::make_shared<int>(7);
   auto schemas = std::make_shared<std::string>(std::string("schemas"));
   CLI::App* c = bench.add_subcommand(
@@ -121,6 +127,8 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
   c->add_option("--http-claims", *http_claims,
                 "Jobs claimed and completed over HTTP (the rest directly on the Queue)")
       ->capture_default_str();
+  c->add_flag("--keep-alive", *keep_alive,
+              "HTTP clients keep their connection open between requests (the worker does not)");
   c->add_option("--requests", *requests, "GETs timed per status/summary figure (median)")
       ->capture_default_str();
   c->add_option("--schemas", *schemas, "schemas/ directory (for examples/small.json)")
@@ -164,19 +172,79 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
       out["queued_get_summary_ms_median"] =
           median_get_ms(client, summary_path, *requests, &page_bytes);
 
-      // Claim, upload a token byte and complete over HTTP with concurrent clients.
-      std::atomic<int> left(std::min(*http_claims, *jobs));
+      // Claims alone over HTTP: --clients clients POST /leases as fast as they can, --http-claims
+      // leases in all; the leases are completed afterwards on the Queue, untimed.
+      std::vector<std::vector<Lease>> held(static_cast<std::size_t>(*clients));
+      {
+        std::atomic<int> left(std::min(*http_claims, *jobs / 2));
+        std::atomic<int> refused(0);
+        std::vector<std::thread> threads;
+        const auto t1 = Clock::now();
+        for (int w = 0; w < *clients; ++w) {
+          threads.emplace_back([&, w] {
+            httplib::Client cl("127.0.0.1", server.port());
+            cl.set_keep_alive(*keep_alive);
+            const std::string who = "{\"worker\": \"bench-" + std::to_string(w) + "\"}";
+            while (left.fetch_sub(1) > 0) {
+              auto res = cl.Post("/api/v1/leases", who, "application/json");
+              if (!res || res->status != 200) {
+                ++refused;
+                break;
+              }
+              const json l = json::parse(res->body);
+              Lease lease;
+              lease.job_id = l["job_id"];
+              lease.token = l["lease"];
+              held[std::size_t(w)].push_back(std::move(lease));
+            }
+          });
+        }
+        for (auto& t : threads) t.join();
+        const double elapsed_s = seconds_since(t1);
+        std::size_t total = 0;
+        for (const auto& h : held) total += h.size();
+        out["http_claim_only_claims"] = total;
+        out["http_claim_only_per_s"] = double(total) / elapsed_s;
+        if (refused > 0) {
+          throw Error(Code::kIo, std::to_string(refused.load()) +
+                                     " claims over HTTP failed (no reply or not 200): no claim "
+                                     "rate to report");
+        }
+        for (const auto& h : held) {
+          for (const Lease& lease : h)
+            queue.complete(lease.token, "r.h5", bench_summary(lease.job_id));
+        }
+      }
+
+      // Whole worker cycles over HTTP with concurrent clients: claim, upload the smallest result
+      // the server accepts, complete (--http-claims of them).
+      std::atomic<int> left(std::min(*http_claims, *jobs / 2));
       const auto t1 = Clock::now();
       std::vector<std::thread> threads;
       std::vector<int> claimed(std::size_t(*clients), 0);
       std::atomic<int> failed_cycles(0);
+      std::mutex why_mutex;
+      std::string why;  // the first failure
       for (int w = 0; w < *clients; ++w) {
         threads.emplace_back([&, w] {
           httplib::Client cl("127.0.0.1", server.port());
+          cl.set_keep_alive(*keep_alive);
           const std::string who = "{\"worker\": \"bench-" + std::to_string(w) + "\"}";
+          const auto failure = [&](const char* what, const httplib::Result& r) {
+            ++failed_cycles;  // counted apart: a failed cycle is not a claim rate
+            const std::lock_guard lock(why_mutex);
+            if (why.empty()) {
+              why = std::string(what) + ": " +
+                    (r ? "HTTP " + std::to_string(r->status) + " " + r->body
+                       : "no reply (" + httplib::to_string(r.error()) + ")");
+            }
+          };
           while (left.fetch_sub(1) > 0) {
             auto lease = cl.Post("/api/v1/leases", who, "application/json");
-            if (!lease || lease->status != 200) break;
+            if (!lease || lease->status != 200) {
+              failure("claim", lease);
+              break;
+            }
             const json l = json::parse(lease->body);
             const std::string token = l["lease"];
             const json done{{"summary", bench_summary(l["job_id"])}};
@@ -185,10 +253,14 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
             const std::string result("\x89HDF\r\n\x1a\n\0", 9);
             auto put = cl.Put(("/api/v1/leases/" + token + "/result").c_str(), result,
                               "application/octet-stream");
+            if (!put || put->status != 200) {
+              failure("upload", put);
+              break;
+            }
             auto complete = cl.Post(("/api/v1/leases/" + token + "/complete").c_str(), done.dump(),
                                     "application/json");
-            if (!put || put->status != 200 || !complete || complete->status != 200) {
-              ++failed_cycles;  // counted apart: a failed cycle is not a claim rate
+            if (!complete || complete->status != 200) {
+              failure("completion", complete);
               break;
             }
             ++claimed[std::size_t(w)];
@@ -199,12 +271,13 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
       int total = 0;
       for (int n : claimed) total += n;
       out["http_clients"] = *clients;
+      out["http_keep_alive"] = *keep_alive;
       out["http_claims"] = total;
       out["http_lease_claims_per_s"] = total / seconds_since(t1);
       if (failed_cycles > 0) {
         throw Error(Code::kIo, std::to_string(failed_cycles.load()) +
-                                   " claim cycles over HTTP failed (upload or completion "
-                                   "refused): no claim rate to report");
+                                   " claim cycles over HTTP failed, the first: " + why +
+                                   ": no claim rate to report");
       }
 
       // The rest on the Queue itself, from as many threads: claim + complete, no HTTP.
