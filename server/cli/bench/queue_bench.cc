@@ -174,7 +174,10 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
 
       // Claims alone over HTTP: --clients clients POST /leases as fast as they can, --http-claims
       // leases in all; the leases are completed afterwards on the Queue, untimed.
+      std::mutex why_mutex;
+      std::string why;  // the first failed request of a phase
       std::vector<std::vector<Lease>> held(static_cast<std::size_t>(*clients));
+      std::vector<std::vector<double>> latency_ms(static_cast<std::size_t>(*clients));
       {
         std::atomic<int> left(std::min(*http_claims, *jobs / 2));
         std::atomic<int> refused(0);
@@ -184,11 +187,19 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
           threads.emplace_back([&, w] {
             httplib::Client cl("127.0.0.1", server.port());
             cl.set_keep_alive(*keep_alive);
+            cl.set_read_timeout(120, 0);  // as the worker (server/http/client.cc)
             const std::string who = "{\"worker\": \"bench-" + std::to_string(w) + "\"}";
             while (left.fetch_sub(1) > 0) {
+              const auto t = Clock::now();
               auto res = cl.Post("/api/v1/leases", who, "application/json");
+              latency_ms[std::size_t(w)].push_back(1e3 * seconds_since(t));
               if (!res || res->status != 200) {
                 ++refused;
+                const std::lock_guard lock(why_mutex);
+                if (why.empty()) {
+                  why = res ? "HTTP " + std::to_string(res->status) + " " + res->body
+                            : "no reply (" + httplib::to_string(res.error()) + ")";
+                }
                 break;
               }
               const json l = json::parse(res->body);
@@ -205,10 +216,19 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
         for (const auto& h : held) total += h.size();
         out["http_claim_only_claims"] = total;
         out["http_claim_only_per_s"] = double(total) / elapsed_s;
+        // The latency of one claim (a checkpoint or a loaded machine shows in the tail).
+        std::vector<double> all;
+        for (const auto& l : latency_ms) all.insert(all.end(), l.begin(), l.end());
+        std::sort(all.begin(), all.end());
+        if (!all.empty()) {
+          out["http_claim_only_ms_median"] = all[all.size() / 2];
+          out["http_claim_only_ms_p99"] = all[std::min(all.size() - 1, all.size() * 99 / 100)];
+          out["http_claim_only_ms_max"] = all.back();
+        }
         if (refused > 0) {
           throw Error(Code::kIo, std::to_string(refused.load()) +
-                                     " claims over HTTP failed (no reply or not 200): no claim "
-                                     "rate to report");
+                                     " claims over HTTP failed, the first: " + why +
+                                     ": no claim rate to report");
         }
         for (const auto& h : held) {
           for (const Lease& lease : h)
@@ -223,12 +243,11 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
       std::vector<std::thread> threads;
       std::vector<int> claimed(std::size_t(*clients), 0);
       std::atomic<int> failed_cycles(0);
-      std::mutex why_mutex;
-      std::string why;  // the first failure
       for (int w = 0; w < *clients; ++w) {
         threads.emplace_back([&, w] {
           httplib::Client cl("127.0.0.1", server.port());
           cl.set_keep_alive(*keep_alive);
+          cl.set_read_timeout(120, 0);  // as the worker (server/http/client.cc)
           const std::string who = "{\"worker\": \"bench-" + std::to_string(w) + "\"}";
           const auto failure = [&](const char* what, const httplib::Result& r) {
             ++failed_cycles;  // counted apart: a failed cycle is not a claim rate
