@@ -725,6 +725,7 @@ int Queue::expire_leases() {
   const int n = end_leases(nullptr, "expired");
   if (n > 0) fail_orphaned_dependents();
   t.commit();
+  leases_ended_.fetch_add(std::uint64_t(n), std::memory_order_release);
   return n;
 }
 
@@ -734,13 +735,15 @@ int Queue::release_owner(const std::string& owner) {
   const int n = end_leases(&owner, "ended: the worker process died");
   if (n > 0) fail_orphaned_dependents();
   t.commit();
+  leases_ended_.fetch_add(std::uint64_t(n), std::memory_order_release);
   return n;
 }
 
 std::optional<Lease> Queue::claim(const std::string& owner) {
   std::lock_guard lock(mutex_);
   Transaction t(*db_);
-  if (end_leases(nullptr, "expired") > 0) fail_orphaned_dependents();
+  const int ended = end_leases(nullptr, "expired");
+  if (ended > 0) fail_orphaned_dependents();
   // Oldest queued job, skipping one whose twin (same hash) is running: it will reuse that
   // result. A rerun never waits. A job that needs another's final state waits until a job
   // with that hash succeeded; the lease names that job.
@@ -754,11 +757,12 @@ std::optional<Lease> Queue::claim(const std::string& owner) {
     s.reset();
     touch_worker(owner, false);
     t.commit();
+    leases_ended_.fetch_add(std::uint64_t(ended), std::memory_order_release);
     return std::nullopt;
   }
   Lease lease;
   lease.job_id = s.int64(0);
-  lease.spec = parse_or_null(s.text(1));
+  lease.spec_json = s.text(1);
   lease.attempt = int(s.int64(2)) + 1;
   lease.initial_state_job = s.is_null(3) ? 0 : s.int64(3);
   s.reset();
@@ -774,6 +778,7 @@ std::optional<Lease> Queue::claim(const std::string& owner) {
   if (db_->changes() != 1) throw Error(Code::kInternal, "claimed job changed under the write lock");
   touch_worker(owner, true);
   t.commit();
+  leases_ended_.fetch_add(std::uint64_t(ended), std::memory_order_release);
   return lease;
 }
 

@@ -34,6 +34,7 @@
 // "initial_state_failed" and that job's error in their message.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -119,7 +120,9 @@ struct SweepRecord {
 struct Lease {
   std::int64_t job_id = 0;
   std::string token;
-  nlohmann::json spec;
+  // The canonical spec as stored (JSON text): the claim route sends it as it is, without a
+  // parse and a dump per claim.
+  std::string spec_json;
   int attempt = 0;
   double expires_at_s = 0.0;
   std::int64_t initial_state_job = 0;  // the succeeded job whose final state it starts from
@@ -215,6 +218,10 @@ class Queue {
   int expire_leases();
   // Ends every lease of `owner` now as if expired (the server saw that local worker die).
   int release_owner(const std::string& owner);
+  // How many leases expire_leases(), release_owner() and claim() have ended since the Queue was
+  // opened (lock-free). The claim route looks for the uploads of ended leases only when this
+  // changed, instead of listing the upload directory on every claim.
+  std::uint64_t leases_ended() const { return leases_ended_.load(std::memory_order_acquire); }
 
   // The summary rows of a sweep (0: the jobs submitted alone) with job id > after_job_id, by
   // job id, at most `limit` of them (negative: all). The columns are the same on every page:
@@ -245,7 +252,8 @@ class Queue {
   QueueOptions options_;
   std::mutex mutex_;
   std::unique_ptr<Db> db_;
-  std::vector<std::string> summary_columns_;  // lower-case names of existing columns
+  std::vector<std::string> summary_columns_;    // lower-case names of existing columns
+  std::atomic<std::uint64_t> leases_ended_{0};  // see leases_ended(); counted at commit
 };
 
 }  // namespace magbrush

@@ -4,8 +4,11 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <filesystem>
+#include <memory>
+#include <mutex>
 
 #include "server/http/route.h"
 
@@ -87,7 +90,18 @@ void add_lease_routes(std::vector<Route>& r, Queue* q, const ApiOptions* o) {
     add_route(r, method, path, std::move(h));
   };
 
-  add("POST", "/leases", [q, o](const auto& req, auto& res) {
+  // Leases ended (Queue::leases_ended) when the upload directory was last listed; the first
+  // claim lists it (uploads left by a server that was killed), later ones only when a lease
+  // ended since, or a second after the last listing (an upload renamed into place just after
+  // its lease expired). A claim no longer lists the directory each time.
+  struct UploadSweep {
+    std::mutex mutex;
+    bool done = false;
+    std::uint64_t ended = 0;
+    std::chrono::steady_clock::time_point at;
+  };
+  const auto sweep = std::make_shared<UploadSweep>();
+  add("POST", "/leases", [q, o, sweep](const auto& req, auto& res) {
     const json body = parse_body(req, o->max_body_bytes);
     if (!body.is_object() || !body.contains("worker") || !body["worker"].is_string() ||
         body["worker"].get<std::string>().empty() ||
@@ -98,18 +112,37 @@ void add_lease_routes(std::vector<Route>& r, Queue* q, const ApiOptions* o) {
     }
     const auto lease = q->claim(body["worker"].get<std::string>());
     // The claim has just ended the expired leases: their uploads go at once, before the job
-    // runs again (a listing of a directory that is nearly always empty).
-    remove_orphan_uploads(*q, fs::path(o->data_dir) / "uploads");
+    // runs again.
+    {
+      const std::lock_guard lock(sweep->mutex);
+      const std::uint64_t ended = q->leases_ended();
+      const auto now = std::chrono::steady_clock::now();
+      if (!sweep->done || ended != sweep->ended || now - sweep->at > std::chrono::seconds(1)) {
+        remove_orphan_uploads(*q, fs::path(o->data_dir) / "uploads");
+        sweep->done = true;
+        sweep->ended = ended;
+        sweep->at = now;
+      }
+    }
     if (!lease) {
       res.status = 204;
       return;
     }
-    json reply = {{"job_id", lease->job_id},   {"lease", lease->token},
-                  {"attempt", lease->attempt}, {"spec", lease->spec},
-                  {"lease_s", o->lease_s},     {"heartbeat_s", o->heartbeat_s}};
+    json reply = {{"job_id", lease->job_id},
+                  {"lease", lease->token},
+                  {"attempt", lease->attempt},
+                  {"lease_s", o->lease_s},
+                  {"heartbeat_s", o->heartbeat_s}};
     // A job that starts from another's final state: the job whose result holds it.
     if (lease->initial_state_job != 0) reply["initial_state_job"] = lease->initial_state_job;
-    send_json(res, 200, reply);
+    // The spec goes in as it is stored (JSON text the queue wrote with dump_json): parsing and
+    // dumping it again was a tenth of a claim's time.
+    std::string text = dump_json(reply);
+    text.back() = ',';
+    text += "\"spec\":" + (lease->spec_json.empty() ? std::string("null") : lease->spec_json);
+    text += "}\n";
+    res.status = 200;
+    res.set_content(text, kJsonType);
   });
   add("POST", "/leases/{lease}/heartbeat", [q, o](const auto& req, auto& res) {
     const std::string token = req.matches[1];
