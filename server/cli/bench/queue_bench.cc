@@ -20,6 +20,7 @@
 // Every job completes with a summary of the engine's 22 metric names, so the summaries table
 // has the width of a real study's. The database is a file in a temp dir (WAL,
 // synchronous=NORMAL) on this machine's disk.
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -44,6 +45,15 @@ using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// CPU seconds (user + system) of this process so far: server and clients together. Per claim,
+// a figure a loaded machine changes less than the wall time (2 cores / it bounds the rate).
+double process_cpu_s() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  const auto s = [](const timeval& t) { return double(t.tv_sec) + 1e-6 * double(t.tv_usec); };
+  return s(u.ru_utime) + s(u.ru_stime);
 }
 
 struct TempDir {
@@ -183,6 +193,7 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
         std::atomic<int> refused(0);
         std::vector<std::thread> threads;
         const auto t1 = Clock::now();
+        const double cpu1 = process_cpu_s();
         for (int w = 0; w < *clients; ++w) {
           threads.emplace_back([&, w] {
             httplib::Client cl("127.0.0.1", server.port());
@@ -216,6 +227,7 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
         for (const auto& h : held) total += h.size();
         out["http_claim_only_claims"] = total;
         out["http_claim_only_per_s"] = double(total) / elapsed_s;
+        out["http_claim_only_cpu_ms_per_claim"] = 1e3 * (process_cpu_s() - cpu1) / double(total);
         // The latency of one claim (a checkpoint or a loaded machine shows in the tail).
         std::vector<double> all;
         for (const auto& l : latency_ms) all.insert(all.end(), l.begin(), l.end());
@@ -240,6 +252,7 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
       // the server accepts, complete (--http-claims of them).
       std::atomic<int> left(std::min(*http_claims, *jobs / 2));
       const auto t1 = Clock::now();
+      const double cpu1 = process_cpu_s();
       std::vector<std::thread> threads;
       std::vector<int> claimed(std::size_t(*clients), 0);
       std::atomic<int> failed_cycles(0);
@@ -293,6 +306,7 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
       out["http_keep_alive"] = *keep_alive;
       out["http_claims"] = total;
       out["http_lease_claims_per_s"] = total / seconds_since(t1);
+      out["http_cycle_cpu_ms"] = 1e3 * (process_cpu_s() - cpu1) / std::max(total, 1);
       if (failed_cycles > 0) {
         throw Error(Code::kIo, std::to_string(failed_cycles.load()) +
                                    " claim cycles over HTTP failed, the first: " + why +
@@ -303,6 +317,7 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
       threads.clear();
       std::atomic<int> direct(0);
       const auto t2 = Clock::now();
+      const double cpu2 = process_cpu_s();
       for (int w = 0; w < *clients; ++w) {
         threads.emplace_back([&, w] {
           const std::string who = "direct-" + std::to_string(w);
@@ -316,6 +331,7 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
       out["queue_threads"] = *clients;
       out["queue_claims"] = direct.load();
       out["queue_lease_claims_per_s"] = direct.load() / seconds_since(t2);
+      out["queue_cycle_cpu_ms"] = 1e3 * (process_cpu_s() - cpu2) / std::max(direct.load(), 1);
 
       out["succeeded_get_sweep_ms_median"] = median_get_ms(client, sweep_path, *requests, nullptr);
       out["succeeded_get_summary_ms_median"] =
