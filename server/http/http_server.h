@@ -19,6 +19,10 @@ struct ListenOptions {
   int port = 8080;                 // 0: any free port
   int read_timeout_s = 30;         // a client that stops sending mid-request is dropped
   int write_timeout_s = 30;
+  // Connections the kernel queues before the server accepts them. Debian's compiled httplib
+  // listens with a backlog of 5: 8 workers connecting at once overflowed it, and each dropped
+  // connection waited a second for its SYN to be sent again (the 1.1 s claims of the bench).
+  int listen_backlog = 1024;
 };
 
 class ApiServer {
@@ -40,6 +44,7 @@ class ApiServer {
   Dashboard dashboard_;
   ListenOptions listen_;
   int port_ = 0;
+  int listen_fd_ = -1;  // the bound socket, seen by the socket-options hook
   std::thread thread_;
 };
 
