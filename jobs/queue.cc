@@ -477,6 +477,10 @@ SubmitOutcome Queue::insert_job(const json& spec, const std::string& hash, const
 // Fails the queued jobs whose initial state will never exist: no job with the spec hash they
 // need is queued, running or succeeded (it failed, was cancelled, or was never submitted).
 // Caller holds the mutex and a transaction.
+// `+state` keeps SQLite off jobs_by_state, which made this a walk over every queued job (134 ms
+// at 100,000 in memory, for every fail, cancel, submission and expired lease): the partial index
+// jobs_by_need holds only the jobs that need another's state (EXPLAIN QUERY PLAN: a covering
+// range of it; 0.3 ms).
 int Queue::fail_orphaned_dependents() {
   Stmt& u = db_->cached(
       "UPDATE jobs SET state = 3, error_code = 'initial_state_failed', error_message = "
@@ -484,7 +488,7 @@ int Queue::fail_orphaned_dependents() {
       "', will not exist: ' || COALESCE((SELECT 'job ' || d.id || CASE d.state WHEN 3 THEN "
       "' failed: ' ELSE ' was cancelled: ' END || COALESCE(d.error_message, '') FROM jobs AS d "
       "WHERE d.spec_hash = jobs.needs_hash ORDER BY d.id DESC LIMIT 1), 'no job with that spec "
-      "hash was submitted'), finished_at_s = ?1 WHERE needs_hash IS NOT NULL AND state = 0 AND "
+      "hash was submitted'), finished_at_s = ?1 WHERE needs_hash IS NOT NULL AND +state = 0 AND "
       "NOT EXISTS (SELECT 1 FROM jobs AS d WHERE d.spec_hash = jobs.needs_hash AND d.state IN "
       "(0, 1, 2))");
   u.bind(1, now()).run();

@@ -122,6 +122,7 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
   auto clients = std::make_shared<int>(8);
   auto http_claims = std::make_shared<int>(10000);
   auto keep_alive = std::make_shared<bool>(false);
+  auto rounds = std::make_shared<int>(1);
   auto requests = std::make_shared<int>(7);
   auto schemas = std::make_shared<std::string>(std::string("schemas"));
   CLI::App* c = bench.add_subcommand(
@@ -137,6 +138,10 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
   c->add_option("--http-claims", *http_claims,
                 "Jobs claimed and completed over HTTP (the rest directly on the Queue)")
       ->capture_default_str();
+  c->add_option("--rounds", *rounds,
+                "Rounds of the two HTTP claim measures on the same queue (medians reported)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100));
   c->add_flag("--keep-alive", *keep_alive,
               "HTTP clients keep their connection open between requests (the worker does not)");
   c->add_option("--requests", *requests, "GETs timed per status/summary figure (median)")
@@ -182,139 +187,153 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
       out["queued_get_summary_ms_median"] =
           median_get_ms(client, summary_path, *requests, &page_bytes);
 
-      // Claims alone over HTTP: --clients clients POST /leases as fast as they can, --http-claims
-      // leases in all; the leases are completed afterwards on the Queue, untimed.
-      std::mutex why_mutex;
-      std::string why;  // the first failed request of a phase
-      std::vector<std::vector<Lease>> held(static_cast<std::size_t>(*clients));
-      std::vector<std::vector<double>> latency_ms(static_cast<std::size_t>(*clients));
-      {
-        std::atomic<int> left(std::min(*http_claims, *jobs / 2));
-        std::atomic<int> refused(0);
-        std::vector<std::thread> threads;
+      // Each round: claims alone, then whole cycles; figures per round (NAME_rounds) and their
+      // median (NAME).
+      const auto rec = [&out](const char* name, double v) {
+        out[std::string(name) + "_rounds"].push_back(v);
+      };
+      for (int round = 0; round < std::max(1, *rounds); ++round) {
+        // Claims alone over HTTP: --clients clients POST /leases as fast as they can, --http-claims
+        // leases in all; the leases are completed afterwards on the Queue, untimed.
+        std::mutex why_mutex;
+        std::string why;  // the first failed request of a phase
+        std::vector<std::vector<Lease>> held(static_cast<std::size_t>(*clients));
+        std::vector<std::vector<double>> latency_ms(static_cast<std::size_t>(*clients));
+        {
+          std::atomic<int> left(std::min(*http_claims, *jobs / (2 * std::max(1, *rounds))));
+          std::atomic<int> refused(0);
+          std::vector<std::thread> threads;
+          const auto t1 = Clock::now();
+          const double cpu1 = process_cpu_s();
+          for (int w = 0; w < *clients; ++w) {
+            threads.emplace_back([&, w] {
+              httplib::Client cl("127.0.0.1", server.port());
+              cl.set_keep_alive(*keep_alive);
+              cl.set_read_timeout(120, 0);  // as the worker (server/http/client.cc)
+              const std::string who = "{\"worker\": \"bench-" + std::to_string(w) + "\"}";
+              while (left.fetch_sub(1) > 0) {
+                const auto t = Clock::now();
+                auto res = cl.Post("/api/v1/leases", who, "application/json");
+                latency_ms[std::size_t(w)].push_back(1e3 * seconds_since(t));
+                if (!res || res->status != 200) {
+                  ++refused;
+                  const std::lock_guard lock(why_mutex);
+                  if (why.empty()) {
+                    why = res ? "HTTP " + std::to_string(res->status) + " " + res->body
+                              : "no reply (" + httplib::to_string(res.error()) + ")";
+                  }
+                  break;
+                }
+                const json l = json::parse(res->body);
+                Lease lease;
+                lease.job_id = l["job_id"];
+                lease.token = l["lease"];
+                held[std::size_t(w)].push_back(std::move(lease));
+              }
+            });
+          }
+          for (auto& t : threads) t.join();
+          const double elapsed_s = seconds_since(t1);
+          std::size_t total = 0;
+          for (const auto& h : held) total += h.size();
+          rec("http_claim_only_claims", double(total));
+          rec("http_claim_only_per_s", double(total) / elapsed_s);
+          rec("http_claim_only_cpu_ms_per_claim", 1e3 * (process_cpu_s() - cpu1) / double(total));
+          // The latency of one claim (a checkpoint or a loaded machine shows in the tail).
+          std::vector<double> all;
+          for (const auto& l : latency_ms) all.insert(all.end(), l.begin(), l.end());
+          std::sort(all.begin(), all.end());
+          if (!all.empty()) {
+            rec("http_claim_only_ms_median", all[all.size() / 2]);
+            rec("http_claim_only_ms_p99", all[std::min(all.size() - 1, all.size() * 99 / 100)]);
+            rec("http_claim_only_ms_max", all.back());
+          }
+          if (refused > 0) {
+            throw Error(Code::kIo, std::to_string(refused.load()) +
+                                       " claims over HTTP failed, the first: " + why +
+                                       ": no claim rate to report");
+          }
+          for (const auto& h : held) {
+            for (const Lease& lease : h)
+              queue.complete(lease.token, "r.h5", bench_summary(lease.job_id));
+          }
+        }
+
+        // Whole worker cycles over HTTP with concurrent clients: claim, upload the smallest result
+        // the server accepts, complete (--http-claims of them).
+        std::atomic<int> left(std::min(*http_claims, *jobs / (2 * std::max(1, *rounds))));
         const auto t1 = Clock::now();
         const double cpu1 = process_cpu_s();
+        std::vector<std::thread> threads;
+        std::vector<int> claimed(std::size_t(*clients), 0);
+        std::atomic<int> failed_cycles(0);
         for (int w = 0; w < *clients; ++w) {
           threads.emplace_back([&, w] {
             httplib::Client cl("127.0.0.1", server.port());
             cl.set_keep_alive(*keep_alive);
             cl.set_read_timeout(120, 0);  // as the worker (server/http/client.cc)
             const std::string who = "{\"worker\": \"bench-" + std::to_string(w) + "\"}";
+            const auto failure = [&](const char* what, const httplib::Result& r) {
+              ++failed_cycles;  // counted apart: a failed cycle is not a claim rate
+              const std::lock_guard lock(why_mutex);
+              if (why.empty()) {
+                why = std::string(what) + ": " +
+                      (r ? "HTTP " + std::to_string(r->status) + " " + r->body
+                         : "no reply (" + httplib::to_string(r.error()) + ")");
+              }
+            };
             while (left.fetch_sub(1) > 0) {
-              const auto t = Clock::now();
-              auto res = cl.Post("/api/v1/leases", who, "application/json");
-              latency_ms[std::size_t(w)].push_back(1e3 * seconds_since(t));
-              if (!res || res->status != 200) {
-                ++refused;
-                const std::lock_guard lock(why_mutex);
-                if (why.empty()) {
-                  why = res ? "HTTP " + std::to_string(res->status) + " " + res->body
-                            : "no reply (" + httplib::to_string(res.error()) + ")";
-                }
+              auto lease = cl.Post("/api/v1/leases", who, "application/json");
+              if (!lease || lease->status != 200) {
+                failure("claim", lease);
                 break;
               }
-              const json l = json::parse(res->body);
-              Lease lease;
-              lease.job_id = l["job_id"];
-              lease.token = l["lease"];
-              held[std::size_t(w)].push_back(std::move(lease));
+              const json l = json::parse(lease->body);
+              const std::string token = l["lease"];
+              const json done{{"summary", bench_summary(l["job_id"])}};
+              // The smallest body the server stores as a result: the HDF5 signature and a
+              // superblock version (uploads are checked before they replace anything).
+              const std::string result("\x89HDF\r\n\x1a\n\0", 9);
+              auto put = cl.Put(("/api/v1/leases/" + token + "/result").c_str(), result,
+                                "application/octet-stream");
+              if (!put || put->status != 200) {
+                failure("upload", put);
+                break;
+              }
+              auto complete = cl.Post(("/api/v1/leases/" + token + "/complete").c_str(),
+                                      done.dump(), "application/json");
+              if (!complete || complete->status != 200) {
+                failure("completion", complete);
+                break;
+              }
+              ++claimed[std::size_t(w)];
             }
           });
         }
         for (auto& t : threads) t.join();
-        const double elapsed_s = seconds_since(t1);
-        std::size_t total = 0;
-        for (const auto& h : held) total += h.size();
-        out["http_claim_only_claims"] = total;
-        out["http_claim_only_per_s"] = double(total) / elapsed_s;
-        out["http_claim_only_cpu_ms_per_claim"] = 1e3 * (process_cpu_s() - cpu1) / double(total);
-        // The latency of one claim (a checkpoint or a loaded machine shows in the tail).
-        std::vector<double> all;
-        for (const auto& l : latency_ms) all.insert(all.end(), l.begin(), l.end());
-        std::sort(all.begin(), all.end());
-        if (!all.empty()) {
-          out["http_claim_only_ms_median"] = all[all.size() / 2];
-          out["http_claim_only_ms_p99"] = all[std::min(all.size() - 1, all.size() * 99 / 100)];
-          out["http_claim_only_ms_max"] = all.back();
-        }
-        if (refused > 0) {
-          throw Error(Code::kIo, std::to_string(refused.load()) +
-                                     " claims over HTTP failed, the first: " + why +
+        int total = 0;
+        for (int n : claimed) total += n;
+        out["http_clients"] = *clients;
+        out["http_keep_alive"] = *keep_alive;
+        rec("http_claims", double(total));
+        rec("http_lease_claims_per_s", total / seconds_since(t1));
+        rec("http_cycle_cpu_ms", 1e3 * (process_cpu_s() - cpu1) / std::max(total, 1));
+        if (failed_cycles > 0) {
+          throw Error(Code::kIo, std::to_string(failed_cycles.load()) +
+                                     " claim cycles over HTTP failed, the first: " + why +
                                      ": no claim rate to report");
         }
-        for (const auto& h : held) {
-          for (const Lease& lease : h)
-            queue.complete(lease.token, "r.h5", bench_summary(lease.job_id));
-        }
+      }
+      for (const char* name :
+           {"http_claim_only_claims", "http_claim_only_per_s", "http_claim_only_cpu_ms_per_claim",
+            "http_claim_only_ms_median", "http_claim_only_ms_p99", "http_claim_only_ms_max",
+            "http_claims", "http_lease_claims_per_s", "http_cycle_cpu_ms"}) {
+        const std::string key = std::string(name) + "_rounds";
+        if (out.contains(key)) out[name] = median(out[key].get<std::vector<double>>());
       }
 
-      // Whole worker cycles over HTTP with concurrent clients: claim, upload the smallest result
-      // the server accepts, complete (--http-claims of them).
-      std::atomic<int> left(std::min(*http_claims, *jobs / 2));
-      const auto t1 = Clock::now();
-      const double cpu1 = process_cpu_s();
       std::vector<std::thread> threads;
-      std::vector<int> claimed(std::size_t(*clients), 0);
-      std::atomic<int> failed_cycles(0);
-      for (int w = 0; w < *clients; ++w) {
-        threads.emplace_back([&, w] {
-          httplib::Client cl("127.0.0.1", server.port());
-          cl.set_keep_alive(*keep_alive);
-          cl.set_read_timeout(120, 0);  // as the worker (server/http/client.cc)
-          const std::string who = "{\"worker\": \"bench-" + std::to_string(w) + "\"}";
-          const auto failure = [&](const char* what, const httplib::Result& r) {
-            ++failed_cycles;  // counted apart: a failed cycle is not a claim rate
-            const std::lock_guard lock(why_mutex);
-            if (why.empty()) {
-              why = std::string(what) + ": " +
-                    (r ? "HTTP " + std::to_string(r->status) + " " + r->body
-                       : "no reply (" + httplib::to_string(r.error()) + ")");
-            }
-          };
-          while (left.fetch_sub(1) > 0) {
-            auto lease = cl.Post("/api/v1/leases", who, "application/json");
-            if (!lease || lease->status != 200) {
-              failure("claim", lease);
-              break;
-            }
-            const json l = json::parse(lease->body);
-            const std::string token = l["lease"];
-            const json done{{"summary", bench_summary(l["job_id"])}};
-            // The smallest body the server stores as a result: the HDF5 signature and a
-            // superblock version (uploads are checked before they replace anything).
-            const std::string result("\x89HDF\r\n\x1a\n\0", 9);
-            auto put = cl.Put(("/api/v1/leases/" + token + "/result").c_str(), result,
-                              "application/octet-stream");
-            if (!put || put->status != 200) {
-              failure("upload", put);
-              break;
-            }
-            auto complete = cl.Post(("/api/v1/leases/" + token + "/complete").c_str(), done.dump(),
-                                    "application/json");
-            if (!complete || complete->status != 200) {
-              failure("completion", complete);
-              break;
-            }
-            ++claimed[std::size_t(w)];
-          }
-        });
-      }
-      for (auto& t : threads) t.join();
-      int total = 0;
-      for (int n : claimed) total += n;
-      out["http_clients"] = *clients;
-      out["http_keep_alive"] = *keep_alive;
-      out["http_claims"] = total;
-      out["http_lease_claims_per_s"] = total / seconds_since(t1);
-      out["http_cycle_cpu_ms"] = 1e3 * (process_cpu_s() - cpu1) / std::max(total, 1);
-      if (failed_cycles > 0) {
-        throw Error(Code::kIo, std::to_string(failed_cycles.load()) +
-                                   " claim cycles over HTTP failed, the first: " + why +
-                                   ": no claim rate to report");
-      }
-
       // The rest on the Queue itself, from as many threads: claim + complete, no HTTP.
-      threads.clear();
       std::atomic<int> direct(0);
       const auto t2 = Clock::now();
       const double cpu2 = process_cpu_s();
