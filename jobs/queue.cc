@@ -121,6 +121,12 @@ CREATE TRIGGER jobs_count_delete AFTER DELETE ON jobs WHEN OLD.sweep_id IS NOT N
     WHERE sweep_id = OLD.sweep_id AND state = OLD.state;
 END;
 )sql",
+    // 4: the expiry scan of every claim (state = 1 AND lease_expires_at_s < now) read every
+    // running job's row through jobs_by_state: 6.4 ms a claim with 5,000 leases out (bench
+    // queue's claims alone); on this index it is a range of the expired ones (5 us).
+    R"sql(
+CREATE INDEX jobs_by_expiry ON jobs(state, lease_expires_at_s);
+)sql",
 };
 constexpr int kSchemaVersion = int(sizeof kMigrations / sizeof kMigrations[0]);
 

@@ -395,7 +395,8 @@ TEST(Queue, SchemaVersionOneDatabaseGetsTheSweepIndexAndKeepsItsJobs) {
   {  // Back to version 1 as it was released: its index, its version number.
     Db db(dir.file("q.db"), 1000);
     db.exec(
-        "DROP TRIGGER jobs_count_insert; DROP TRIGGER jobs_count_update; DROP TRIGGER "
+        "DROP INDEX jobs_by_expiry; DROP TRIGGER jobs_count_insert; DROP TRIGGER "
+        "jobs_count_update; DROP TRIGGER "
         "jobs_count_delete; DROP TABLE sweep_counts; DROP INDEX jobs_by_sweep_run; CREATE INDEX "
         "jobs_by_sweep ON jobs(sweep_id, state); DROP INDEX jobs_by_need; ALTER TABLE jobs DROP "
         "COLUMN needs_hash; UPDATE schema_version SET version = 1");
