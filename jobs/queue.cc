@@ -121,6 +121,12 @@ CREATE TRIGGER jobs_count_delete AFTER DELETE ON jobs WHEN OLD.sweep_id IS NOT N
     WHERE sweep_id = OLD.sweep_id AND state = OLD.state;
 END;
 )sql",
+    // 4: the expiry scan of every claim (state = 1 AND lease_expires_at_s < now) read every
+    // running job's row through jobs_by_state: 6.4 ms a claim with 5,000 leases out (bench
+    // queue's claims alone); on this index it is a range of the expired ones (5 us).
+    R"sql(
+CREATE INDEX jobs_by_expiry ON jobs(state, lease_expires_at_s);
+)sql",
 };
 constexpr int kSchemaVersion = int(sizeof kMigrations / sizeof kMigrations[0]);
 
@@ -477,6 +483,10 @@ SubmitOutcome Queue::insert_job(const json& spec, const std::string& hash, const
 // Fails the queued jobs whose initial state will never exist: no job with the spec hash they
 // need is queued, running or succeeded (it failed, was cancelled, or was never submitted).
 // Caller holds the mutex and a transaction.
+// `+state` keeps SQLite off jobs_by_state, which made this a walk over every queued job (134 ms
+// at 100,000 in memory, for every fail, cancel, submission and expired lease): the partial index
+// jobs_by_need holds only the jobs that need another's state (EXPLAIN QUERY PLAN: a covering
+// range of it; 0.3 ms).
 int Queue::fail_orphaned_dependents() {
   Stmt& u = db_->cached(
       "UPDATE jobs SET state = 3, error_code = 'initial_state_failed', error_message = "
@@ -484,7 +494,7 @@ int Queue::fail_orphaned_dependents() {
       "', will not exist: ' || COALESCE((SELECT 'job ' || d.id || CASE d.state WHEN 3 THEN "
       "' failed: ' ELSE ' was cancelled: ' END || COALESCE(d.error_message, '') FROM jobs AS d "
       "WHERE d.spec_hash = jobs.needs_hash ORDER BY d.id DESC LIMIT 1), 'no job with that spec "
-      "hash was submitted'), finished_at_s = ?1 WHERE needs_hash IS NOT NULL AND state = 0 AND "
+      "hash was submitted'), finished_at_s = ?1 WHERE needs_hash IS NOT NULL AND +state = 0 AND "
       "NOT EXISTS (SELECT 1 FROM jobs AS d WHERE d.spec_hash = jobs.needs_hash AND d.state IN "
       "(0, 1, 2))");
   u.bind(1, now()).run();
@@ -725,6 +735,7 @@ int Queue::expire_leases() {
   const int n = end_leases(nullptr, "expired");
   if (n > 0) fail_orphaned_dependents();
   t.commit();
+  leases_ended_.fetch_add(std::uint64_t(n), std::memory_order_release);
   return n;
 }
 
@@ -734,13 +745,15 @@ int Queue::release_owner(const std::string& owner) {
   const int n = end_leases(&owner, "ended: the worker process died");
   if (n > 0) fail_orphaned_dependents();
   t.commit();
+  leases_ended_.fetch_add(std::uint64_t(n), std::memory_order_release);
   return n;
 }
 
 std::optional<Lease> Queue::claim(const std::string& owner) {
   std::lock_guard lock(mutex_);
   Transaction t(*db_);
-  if (end_leases(nullptr, "expired") > 0) fail_orphaned_dependents();
+  const int ended = end_leases(nullptr, "expired");
+  if (ended > 0) fail_orphaned_dependents();
   // Oldest queued job, skipping one whose twin (same hash) is running: it will reuse that
   // result. A rerun never waits. A job that needs another's final state waits until a job
   // with that hash succeeded; the lease names that job.
@@ -754,11 +767,12 @@ std::optional<Lease> Queue::claim(const std::string& owner) {
     s.reset();
     touch_worker(owner, false);
     t.commit();
+    leases_ended_.fetch_add(std::uint64_t(ended), std::memory_order_release);
     return std::nullopt;
   }
   Lease lease;
   lease.job_id = s.int64(0);
-  lease.spec = parse_or_null(s.text(1));
+  lease.spec_json = s.text(1);
   lease.attempt = int(s.int64(2)) + 1;
   lease.initial_state_job = s.is_null(3) ? 0 : s.int64(3);
   s.reset();
@@ -774,6 +788,7 @@ std::optional<Lease> Queue::claim(const std::string& owner) {
   if (db_->changes() != 1) throw Error(Code::kInternal, "claimed job changed under the write lock");
   touch_worker(owner, true);
   t.commit();
+  leases_ended_.fetch_add(std::uint64_t(ended), std::memory_order_release);
   return lease;
 }
 
