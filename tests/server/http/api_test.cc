@@ -13,6 +13,7 @@
 #include "jobs/example_specs.h"
 #include "jobs/temp_dir.h"
 #include "server/http/http_server.h"
+#include "tests/server/http/test_api_options.h"
 
 namespace magbrush {
 namespace {
@@ -30,13 +31,10 @@ class ApiTest : public ::testing::Test {
   void start(const std::string& token = "", std::size_t max_body = 1 << 20,
              std::size_t max_jobs = 1000) {
     queue_ = std::make_unique<Queue>(dir_.file("magbrush.db"));
-    ApiOptions o;
-    o.data_dir = dir_.file("data");
-    o.schema_dir = std::string(MAGBRUSH_SOURCE_DIR) + "/schemas";
+    ApiOptions o = testing::test_api_options(dir_);
     o.token = token;
     o.max_body_bytes = max_body;
     o.max_sweep_jobs = max_jobs;
-    o.validate = canonical_job_spec;
     ListenOptions l;
     l.port = 0;
     server_ = std::make_unique<ApiServer>(*queue_, o, l);

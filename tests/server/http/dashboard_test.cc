@@ -14,6 +14,7 @@
 #include "server/http/dashboard_chart.h"
 #include "server/http/html.h"
 #include "server/http/http_server.h"
+#include "tests/server/http/test_api_options.h"
 
 namespace magbrush {
 namespace {
@@ -32,10 +33,7 @@ class DashboardTest : public ::testing::Test {
  protected:
   void SetUp() override {
     queue_ = std::make_unique<Queue>(dir_.file("magbrush.db"));
-    ApiOptions o;
-    o.data_dir = dir_.file("data");
-    o.schema_dir = std::string(MAGBRUSH_SOURCE_DIR) + "/schemas";
-    o.validate = canonical_job_spec;
+    ApiOptions o = testing::test_api_options(dir_);
     ListenOptions l;
     l.port = 0;
     server_ = std::make_unique<ApiServer>(*queue_, o, l);

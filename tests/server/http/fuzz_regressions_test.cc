@@ -14,6 +14,7 @@
 #include "jobs/temp_dir.h"
 #include "server/http/api.h"
 #include "tests/fuzz/fuzz_request.h"
+#include "tests/server/http/test_api_options.h"
 
 namespace magbrush {
 namespace {
@@ -86,11 +87,8 @@ TEST(FuzzRegressions, SweepInputsAreRefusedOrExpanded) {
 
 // The API as the HTTP harness sets it up: a queue in memory, the real validator.
 ApiOptions harness_options(const testing::TempDir& dir) {
-  ApiOptions o;
-  o.data_dir = dir.file("data");
-  o.schema_dir = std::string(MAGBRUSH_SOURCE_DIR) + "/schemas";
+  ApiOptions o = testing::test_api_options(dir);
   o.max_sweep_jobs = 16;
-  o.validate = canonical_job_spec;
   return o;
 }
 

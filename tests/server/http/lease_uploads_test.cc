@@ -12,6 +12,7 @@
 #include "jobs/example_specs.h"
 #include "jobs/temp_dir.h"
 #include "server/http/http_server.h"
+#include "tests/server/http/test_api_options.h"
 
 namespace magbrush {
 namespace {
@@ -29,10 +30,7 @@ class LeaseUploads : public ::testing::Test {
     QueueOptions qo;
     qo.lease_s = lease_s;
     queue_ = std::make_unique<Queue>(dir_.file("magbrush.db"), qo);
-    ApiOptions o;
-    o.data_dir = dir_.file("data");
-    o.schema_dir = std::string(MAGBRUSH_SOURCE_DIR) + "/schemas";
-    o.validate = canonical_job_spec;
+    ApiOptions o = testing::test_api_options(dir_);
     ListenOptions l;
     l.port = 0;
     server_ = std::make_unique<ApiServer>(*queue_, o, l);

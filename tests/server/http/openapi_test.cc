@@ -9,6 +9,7 @@
 #include "jobs/temp_dir.h"
 #include "server/http/api.h"
 #include "server/http/http_server.h"
+#include "tests/server/http/test_api_options.h"
 
 namespace magbrush {
 namespace {
@@ -48,10 +49,7 @@ TEST(OpenApi, MutatingRoutesDeclareBearerSecurity) {
 TEST(OpenApi, ServerServesTheDocumentInTheRepository) {
   testing::TempDir dir;
   Queue q(dir.file("q.db"));
-  ApiOptions o;
-  o.data_dir = dir.file("data");
-  o.schema_dir = std::string(MAGBRUSH_SOURCE_DIR) + "/schemas";
-  o.validate = canonical_job_spec;
+  ApiOptions o = testing::test_api_options(dir);
   ListenOptions l;
   l.port = 0;
   ApiServer server(q, o, l);

@@ -23,6 +23,7 @@
 #include "server/http/http_server.h"
 #include "server/raw_http.h"
 #include "server/serve_process.h"
+#include "tests/server/http/test_api_options.h"
 
 namespace magbrush {
 namespace {
@@ -63,14 +64,11 @@ class Security : public ::testing::Test {
  protected:
   void SetUp() override {
     queue_ = std::make_unique<Queue>(dir_.file("magbrush.db"));
-    ApiOptions o;
-    o.data_dir = dir_.file("data");
-    o.schema_dir = std::string(MAGBRUSH_SOURCE_DIR) + "/schemas";
+    ApiOptions o = testing::test_api_options(dir_);
     o.token = kToken;
     o.max_body_bytes = kMaxBody;
     o.max_sweep_jobs = kMaxSweepJobs;
     o.max_upload_bytes = kMaxUpload;
-    o.validate = canonical_job_spec;
     ListenOptions l;
     l.port = 0;
     server_ = std::make_unique<ApiServer>(*queue_, o, l);
