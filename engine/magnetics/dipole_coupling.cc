@@ -236,11 +236,19 @@ __attribute__((target("avx2"), always_inline)) inline RowLanes row_lanes(const P
 // Four partners j of row i in lanes, as block_geometry does it per slot: d = x_i - x_j by
 // minimum image (subtract the period when d > half of it, add it when d < -half), dd = |d|^2,
 // t = r_i + r_j.
-__attribute__((target("avx2"), always_inline)) inline void lane_offsets(const PairInput& in,
-                                                                        const RowLanes& r,
-                                                                        const std::uint32_t* j,
-                                                                        D4 d[3], D4& dd, D4& t) {
+// The geometry of four listed slots (partners j) that both quads start from: the offsets d
+// (minimum image), |d|^2, the contact distance t = r_i + r_j, which lanes couple (within
+// the cutoff scale x t) and 1 / |d|.
+struct LaneGeometry {
+  D4 d[3], dd, t, inv_r;
+  I4 coupled;
+};
+
+__attribute__((target("avx2"), always_inline)) inline LaneGeometry lane_geometry(
+    const PairInput& in, const RowLanes& r, const std::uint32_t* j) {
   using L = Lanes<D4>;
+  LaneGeometry g;
+  D4* d = g.d;
   __m256d c0, c1, c2;
   load_vec3x4(in.pos[0].data(), j[0], j[1], j[2], j[3], c0, c1, c2);
   d[0] = r.xi - D4(c0);
@@ -250,8 +258,12 @@ __attribute__((target("avx2"), always_inline)) inline void lane_offsets(const Pa
     d[a] -= L::select(d[a] > r.half[a], r.period[a], r.zero);
     d[a] += L::select(d[a] < -r.half[a], r.period[a], r.zero);
   }
-  dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-  t = r.ri + D4(_mm256_set_pd(in.rad[j[3]], in.rad[j[2]], in.rad[j[1]], in.rad[j[0]]));
+  g.dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+  g.t = r.ri + D4(_mm256_set_pd(in.rad[j[3]], in.rad[j[2]], in.rad[j[1]], in.rad[j[0]]));
+  const D4 cut = r.scale * g.t;
+  g.coupled = g.dd < cut * cut;
+  g.inv_r = r.one / L::sqrt(g.dd);
+  return g;
 }
 
 // Four listed slots (partners j) of row_forces_avx2: the geometry, lane_pair_force() for the
@@ -261,11 +273,10 @@ __attribute__((target("avx2"), always_inline)) inline void forces_quad(
     const PairInput& in, const RowLanes& r, D4 mi0, D4 mi1, D4 mi2, const double* mom,
     const std::uint32_t* j, int lanes, double& f0, double& f1, double& f2, Vec3* acc) {
   using L = Lanes<D4>;
-  D4 d[3], dd, t;
-  lane_offsets(in, r, j, d, dd, t);
-  const D4 cut = r.scale * t;
-  const I4 coupled = dd < cut * cut;
-  const D4 inv_r = r.one / L::sqrt(dd);
+  const LaneGeometry lg = lane_geometry(in, r, j);
+  const D4* d = lg.d;
+  const D4 inv_r = lg.inv_r;
+  const I4 coupled = lg.coupled;
   __m256d c0, c1, c2;
   load_vec3x4(mom, j[0], j[1], j[2], j[3], c0, c1, c2);
   D4 g0, g1, g2;
@@ -426,11 +437,10 @@ __attribute__((target("avx2"), always_inline)) inline std::uint32_t geometry_qua
     const PairInput& in, const RowLanes& r, const std::uint32_t* j, int lanes, std::uint32_t k,
     const PairGeometry& out) {
   using L = Lanes<D4>;
-  D4 d[3], dd, t;
-  lane_offsets(in, r, j, d, dd, t);
-  const D4 cut = r.scale * t;
-  const I4 coupled = dd < cut * cut;
-  const D4 inv_r = r.one / L::sqrt(dd);
+  const LaneGeometry lg = lane_geometry(in, r, j);
+  const D4* d = lg.d;
+  const D4 dd = lg.dd, t = lg.t, inv_r = lg.inv_r;
+  const I4 coupled = lg.coupled;
   const D4 nx = d[0] * inv_r, ny = d[1] * inv_r, nz = d[2] * inv_r;
   // Overlapping beads couple as if touching (block_geometry<true>).
   const D4 ir = L::select(dd < t * t, r.one / t, inv_r);
