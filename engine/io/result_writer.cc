@@ -393,6 +393,14 @@ void ResultWriter::fail(const Error& error) {
   }
 }
 
+void ResultWriter::discard() {
+  if (done_) misuse("discard after finish/fail");
+  done_ = true;
+  std::error_code ec;
+  fs::remove(resume_path(result_path_), ec);
+  atomic_->abandon();
+}
+
 bool ResultWriter::suspend() {
   if (done_) misuse("suspend after finish/fail");
   done_ = true;

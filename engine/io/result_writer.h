@@ -113,6 +113,10 @@ class ResultWriter {
   // not failed. A file without a checkpoint is removed, as is one
   // whose close fails; returns whether it was kept. REQUIRES: not finished or failed.
   bool suspend();
+  // Removes the partial file and its checkpoint copy, keeping nothing: for output that is
+  // written only to be timed (the full-scene benchmark), never a result. REQUIRES: not
+  // finished or failed.
+  void discard();
 
   H5File& file() { return atomic_->file(); }
   const std::string& result_path() const { return result_path_; }

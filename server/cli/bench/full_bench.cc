@@ -152,6 +152,7 @@ void run_full_bench(const FullBenchOptions& o) {
   t0 = omp_get_wtime();
   writer.write_checkpoint(run_checkpoint(scene, statistics, electric.get()));
   const double checkpoint_s = omp_get_wtime() - t0;
+  writer.discard();  // timed output only: neither the file nor its checkpoint copy is kept
 
   // The projection: the paper's duration at this step, with the output of a run per simulated
   // second (rows, snapshots, checkpoints and potential solves at the spec's intervals).

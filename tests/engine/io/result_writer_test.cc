@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "io/checkpoint.h"
 #include "io/xdmf.h"
 
 namespace magbrush {
@@ -125,6 +126,29 @@ TEST_F(ResultWriterTest, AbandonedWriterLeavesNoFile) {
   {
     ResultWriter w(path_, header());
     w.append_snapshot(0, 0.0, particles(0));
+  }
+  EXPECT_TRUE(fs::is_empty(dir_));
+}
+
+// The full-scene benchmark writes a checkpoint only to time it: discard() must take the partial
+// file and the checkpoint's copy (`.resume`) with it, where the destructor alone leaves the copy.
+TEST_F(ResultWriterTest, DiscardedWriterLeavesNeitherFileNorCheckpointCopy) {
+  {
+    ResultWriter w(path_, header());
+    w.append_snapshot(0, 0.0, particles(0));
+    Checkpoint c;
+    c.step = 7;
+    c.time_s = 7e-8;
+    for (int i = 0; i < 3; ++i) {
+      c.id.push_back(10 + i);
+      c.position_m.emplace_back(1e-3 * i, 0.0, 1e-4);
+      c.velocity_m_per_s.emplace_back(0.0, 0.0, 0.0);
+      c.angular_velocity_rad_per_s.emplace_back(0.0, 0.0, 0.0);
+      c.radius_m.push_back(2.5e-5);
+    }
+    w.write_checkpoint(c);
+    EXPECT_TRUE(fs::exists(path_ + ".resume"));
+    w.discard();
   }
   EXPECT_TRUE(fs::is_empty(dir_));
 }
