@@ -500,34 +500,25 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   const std::size_t n = p.size();
   const int threads = omp_get_max_threads();
   const Box& box = ctx.box;
-  PairInputs in{};  // the pair pass's inputs; the list's arrays are set after the filter below
+  PairInputs in{};  // the pair pass's inputs; the near list's arrays are set by point_at_near()
   periodic_lengths(box, in.len, in.half);
 
   // The padded position+radius records and, in the same pass, the largest displacement since
-  // the near list's filter (minimum image, branch-free).
+  // the near list's filter (minimum image, branch-free). When no filter falls due, the pair
+  // pass follows in the same parallel region (one fork and join per step, not two); otherwise
+  // the region ends after the records, the filter runs, and the pass gets a region of its own.
   spheres_.resize(n);
-  {
-    PhaseScope timed_list(Phase::kContactList);
-    PaddedSphere* __restrict sph = spheres_.data();
-    const Vec3* __restrict pos = p.position.data();
-    const double* __restrict rad = p.radius.data();
-    const bool have_ref = near_valid_ && near_reference_.size() == n;
-    const Vec3* __restrict x0 = have_ref ? near_reference_.data() : pos;
-    double max_d2 = have_ref ? 0.0 : std::numeric_limits<double>::infinity();
-#pragma omp parallel for schedule(static) reduction(max : max_d2) if (threads > 1)
-    for (std::size_t i = 0; i < n; ++i) {
-      const double x = pos[i].x(), y = pos[i].y(), z = pos[i].z();
-      sph[i] = PaddedSphere{x, y, z, rad[i]};
-      double dx = x - x0[i].x(), dy = y - x0[i].y(), dz = z - x0[i].z();
-      minimum_image_lanes(dx, dy, dz, in.len, in.half);
-      max_d2 = std::max(max_d2, dx * dx + dy * dy + dz * dz);
-    }
-    const bool near_on = near_skin_m_ < list_.settings().skin_m;
-    const double limit = near_on ? 0.5 * near_skin_m_ : list_.rebuild_distance_m();
-    if (max_d2 > limit * limit || list_.stale()) filter_near_list(p, box);
-  }
-  if (partition_build_ != near_builds_ || partition_threads_ != threads) partition(threads);
-  if (static_cast<int>(scratch_.size()) != threads) scratch_.assign(threads, {});
+  PaddedSphere* __restrict sph_out = spheres_.data();
+  const Vec3* __restrict pos = p.position.data();
+  const double* __restrict rad = p.radius.data();
+  const bool have_ref = near_valid_ && near_reference_.size() == n;
+  const Vec3* __restrict x0 = have_ref ? near_reference_.data() : pos;
+  const bool near_on = near_skin_m_ < list_.settings().skin_m;
+  const double limit = near_on ? 0.5 * near_skin_m_ : list_.rebuild_distance_m();
+  // Whether the pass may run right after the records: the near list, the threads' row ranges
+  // and their scratch are those of this list.
+  const bool ready = have_ref && !list_.stale() && partition_build_ == near_builds_ &&
+                     partition_threads_ == threads && static_cast<int>(scratch_.size()) == threads;
 
   constexpr std::size_t kBlockRows = 64;
   const double dt = ctx.dt_s;
@@ -541,22 +532,27 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   in.vel = p.velocity.data()->data();
   in.omg = p.angular_velocity.data()->data();
   in.inv_m = p.inv_mass.data();
-  in.row = near_row_.data();
-  in.nbr = near_partner_.data();
-  in.sx = near_sx_.data();
-  in.sy = near_sy_.data();
-  in.sz = near_sz_.data();
   const PaddedSphere* __restrict sph = spheres_.data();
   Vec3* __restrict force = ctx.force.data();
   Vec3* __restrict torque = ctx.torque.data();
-  const std::uint32_t* __restrict off = near_offsets_.data();
-  const std::uint32_t* __restrict nbr = near_partner_.data();
   worst_.assign(threads, StabilityReport{});
   StabilityReport* __restrict worst = worst_.data();
+  const std::uint32_t* off = nullptr;
+  const std::uint32_t* nbr = nullptr;
+  auto point_at_near = [&] {
+    in.row = near_row_.data();
+    in.nbr = near_partner_.data();
+    in.sx = near_sx_.data();
+    in.sy = near_sy_.data();
+    in.sz = near_sz_.data();
+    off = near_offsets_.data();
+    nbr = near_partner_.data();
+  };
 
-#pragma omp parallel num_threads(threads) reduction(+ : contacts) if (threads > 1)
-  {
-    const int t = omp_get_thread_num();
+  // Thread t's rows of the pair pass; returns the contacts it found. Inside a parallel region of
+  // `threads` threads (its barrier is reached by all of them).
+  auto pass = [&](int t) -> std::int64_t {
+    std::int64_t found = 0;
     Scratch& b = scratch_[t];
     b.deferred.clear();
     const std::size_t row_stop = row_begin_[t + 1];
@@ -568,8 +564,8 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
       b.out.reserve(s1 - s0);
 
       // Pass 1: the law over every listed pair of the block, lane-parallel.
-      contacts += vdw_on ? pair_pass_dispatch<true>(avx2, law, vdw, dt, in, s0, s1, b.out)
-                         : pair_pass_dispatch<false>(avx2, law, vdw, dt, in, s0, s1, b.out);
+      found += vdw_on ? pair_pass_dispatch<true>(avx2, law, vdw, dt, in, s0, s1, b.out)
+                      : pair_pass_dispatch<false>(avx2, law, vdw, dt, in, s0, s1, b.out);
 
       // Pass 2: forces and torques scattered in pair order.
       const double* __restrict c_fx = b.out.fx.data();
@@ -636,6 +632,44 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
         }
       }
     }
+    return found;
+  };
+
+  double max_d2 = have_ref ? 0.0 : std::numeric_limits<double>::infinity();
+  bool passed = false;  // whether the pass ran in the records' region
+  {
+    PhaseScope timed_list(Phase::kContactList);
+    if (ready) point_at_near();
+#pragma omp parallel num_threads(threads) reduction(+ : contacts) if (threads > 1)
+    {
+#pragma omp for schedule(static) reduction(max : max_d2)
+      for (std::size_t i = 0; i < n; ++i) {
+        const double x = pos[i].x(), y = pos[i].y(), z = pos[i].z();
+        sph_out[i] = PaddedSphere{x, y, z, rad[i]};
+        double dx = x - x0[i].x(), dy = y - x0[i].y(), dz = z - x0[i].z();
+        minimum_image_lanes(dx, dy, dz, in.len, in.half);
+        max_d2 = std::max(max_d2, dx * dx + dy * dy + dz * dz);
+      }
+      // After the loop's barrier every thread sees the same max_d2, so all take the same way.
+      if (ready && !(max_d2 > limit * limit)) {
+        const int t = omp_get_thread_num();
+        if (t == 0) {
+          PhaseScope timed_in(Phase::kContactPass);  // the stepping thread's part
+          contacts += pass(t);
+        } else {
+          contacts += pass(t);
+        }
+      }
+    }
+    passed = ready && !(max_d2 > limit * limit);
+    if (!passed && (max_d2 > limit * limit || list_.stale())) filter_near_list(p, box);
+  }
+  if (!passed) {
+    if (partition_build_ != near_builds_ || partition_threads_ != threads) partition(threads);
+    if (static_cast<int>(scratch_.size()) != threads) scratch_.assign(threads, {});
+    point_at_near();
+#pragma omp parallel num_threads(threads) reduction(+ : contacts) if (threads > 1)
+    contacts += pass(omp_get_thread_num());
   }
   // The worst overlap; ties resolved by the lower thread (and so the lower particle index).
   StabilityReport w;
