@@ -134,15 +134,21 @@ void WallContacts<Law>::check_initial_overlaps(const ParticleStore& p) const {
 }
 
 template <class Law>
-bool WallContacts<Law>::near_lists_valid(const ParticleStore& p) const {
+bool WallContacts<Law>::near_surfaces_valid(const ParticleStore& p) const {
   const std::size_t n = p.size();
   if (near_position_.size() != n || walls_at_build_.size() != walls_.size()) return false;
   for (std::size_t w = 0; w < walls_.size(); ++w) {
     if (!same_surface(walls_[w], walls_at_build_[w])) return false;
   }
+  return true;
+}
+
+template <class Law>
+bool WallContacts<Law>::near_lists_valid(const ParticleStore& p) const {
   // Raw displacements, in a box without periodic axes (never shorter than the minimum image,
   // so this only errs towards a rebuild, e.g. after a periodic wrap).
-  return !moved_beyond(p.position, near_position_, Box{}, 0.5 * near_skin_m_);
+  return near_surfaces_valid(p) &&
+         !moved_beyond(p.position, near_position_, Box{}, 0.5 * near_skin_m_);
 }
 
 template <class Law>
@@ -174,22 +180,26 @@ void WallContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   const std::size_t n = p.size();
   const std::size_t nw = walls_.size();
   for (auto& s : springs_) s.resize(n, Vec3::Zero());
-  if (!near_lists_valid(p)) build_near_lists(p);
-  std::size_t near_count = 0;
-  for (const auto& l : near_) near_count += l.size();
   // Threads only pay for lists of a thousand particles or more (a floor layer of the contact
   // benchmark: 500 particles, 10 us per step, less than starting the threads).
-  const int threads = near_count >= 1024 ? omp_get_max_threads() : 1;
-  partial_.assign(static_cast<std::size_t>(threads) * nw, WallLoad{});
-  worst_.assign(threads, StabilityReport{});
+  auto threads_for_lists = [&] {
+    std::size_t near_count = 0;
+    for (const auto& l : near_) near_count += l.size();
+    return near_count >= 1024 ? omp_get_max_threads() : 1;
+  };
+  int threads = 1;
+  auto prepare_scratch = [&] {
+    threads = threads_for_lists();
+    partial_.assign(static_cast<std::size_t>(threads) * nw, WallLoad{});
+    worst_.assign(threads, StabilityReport{});
+  };
   const double dt = ctx.dt_s;
   const double vdw_reach = vdw_.reach_m();
   std::vector<PreparedWall> prepared;
   for (const Wall& w : walls_) prepared.push_back(prepare(w));
 
-#pragma omp parallel num_threads(threads) if (threads > 1)
-  {
-    const int t = omp_get_thread_num();
+  // Thread t's share of every wall's near particles (inside a parallel region of `threads`).
+  auto pass = [&](int t) {
     WallLoad* my = partial_.data() + static_cast<std::size_t>(t) * nw;
     StabilityReport& my_worst = worst_[t];
     const Vec3* __restrict pos = p.position.data();
@@ -240,6 +250,37 @@ void WallContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
       }
       my[w] = load;
     }
+  };
+
+  // The near lists' displacement check (moved_beyond(): raw displacements, a rebuild when one
+  // exceeds near_skin / 2) and the pass in one parallel region when the lists are in use on
+  // several threads and no rebuild falls due; otherwise the check, the rebuild and the pass
+  // one after the other.
+  bool passed = false;
+  if (near_surfaces_valid(p) && n >= 4096 && threads_for_lists() > 1) {
+    prepare_scratch();
+    const double limit = 0.5 * near_skin_m_;
+    const double limit2 = limit * limit;
+    const Vec3* __restrict x = p.position.data();
+    const Vec3* __restrict ref = near_position_.data();
+    bool moved = false;
+#pragma omp parallel num_threads(threads)
+    {
+#pragma omp for schedule(static) reduction(|| : moved)
+      for (std::size_t i = 0; i < n; ++i) {
+        if ((x[i] - ref[i]).squaredNorm() > limit2) moved = true;
+      }
+      if (!moved) pass(omp_get_thread_num());
+    }
+    passed = !moved;
+    if (moved) build_near_lists(p);
+  } else if (!near_lists_valid(p)) {
+    build_near_lists(p);
+  }
+  if (!passed) {
+    prepare_scratch();
+#pragma omp parallel num_threads(threads) if (threads > 1)
+    pass(omp_get_thread_num());
   }
   // Sum per-thread partials in thread order: deterministic for a given thread count.
   for (std::size_t w = 0; w < nw; ++w) {

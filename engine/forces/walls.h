@@ -90,6 +90,8 @@ class WallContacts final : public ForceModel {
   std::vector<Vec3> near_position_;
   std::vector<Wall> walls_at_build_;
   double near_skin_m_ = 0.0;
+  // The lists are for these particles and these wall surfaces (displacements not checked).
+  bool near_surfaces_valid(const ParticleStore& p) const;
   bool near_lists_valid(const ParticleStore& p) const;
   void build_near_lists(const ParticleStore& p);
   // Scratch of compute(), kept to avoid allocating at every step.
