@@ -12,20 +12,63 @@
 
 namespace magbrush {
 
-void RowPartition::reset(const std::vector<std::uint32_t>& offsets, int parts) {
+void RowPartition::reset(const std::vector<std::uint32_t>& offsets,
+                         const std::vector<std::uint32_t>& neighbors, int parts) {
   const std::size_t n = offsets.empty() ? 0 : offsets.size() - 1;
   parts = std::max(1, parts);
-  const double total = n == 0 ? 0.0 : static_cast<double>(offsets[n]);
+  // The cost of rows [0, i): their slots plus kRowCostSlots each; range q starts at the first
+  // row where it reaches q / parts of the total (rounded down: with a row cost of 0 the ranges
+  // of the split by slots alone).
+  auto cost = [&](std::size_t i) {
+    return static_cast<double>(offsets[i]) + kRowCostSlots * static_cast<double>(i);
+  };
+  const double total = n == 0 ? 0.0 : cost(n);
   begin_.assign(parts + 1, 0);
   for (int q = 1; q < parts; ++q) {
-    const auto target = static_cast<std::uint32_t>(total * q / parts);
-    const auto it = std::lower_bound(offsets.begin(), offsets.begin() + n, target);
-    begin_[q] = static_cast<std::uint32_t>(it - offsets.begin());
+    const double target = std::floor(total * q / parts);
+    std::size_t a = 0, b = n;  // the first i in [0, n] with cost(i) >= target
+    while (a < b) {
+      const std::size_t mid = a + (b - a) / 2;
+      if (cost(mid) < target) {
+        a = mid + 1;
+      } else {
+        b = mid;
+      }
+    }
+    begin_[q] = static_cast<std::uint32_t>(a);
   }
   begin_[parts] = static_cast<std::uint32_t>(n);
   for (int q = 1; q <= parts; ++q) begin_[q] = std::max(begin_[q], begin_[q - 1]);
+  lo_.assign(parts, 0);
+  hi_.assign(parts, 0);
+  for (int q = 0; q < parts; ++q) {
+    std::uint32_t lo = begin_[q], hi = begin_[q + 1];
+    if (lo < hi) {
+      for (std::uint32_t s = offsets[lo]; s < offsets[hi]; ++s) {
+        lo = std::min(lo, neighbors[s]);
+        hi = std::max(hi, neighbors[s] + 1);
+      }
+    }
+    lo_[q] = lo;
+    hi_[q] = std::max(lo, hi);
+  }
   buffers_.resize(parts);
   for (auto& b : buffers_) b.resize(n);
+  rows_ = nullptr;
+}
+
+void RowPartition::reset_if_changed(const std::vector<std::uint32_t>& offsets,
+                                    const std::vector<std::uint32_t>& neighbors,
+                                    std::int64_t version, int parts) {
+  const std::size_t n = offsets.empty() ? 0 : offsets.size() - 1;
+  if (!begin_.empty() && rows_ == &offsets && version_ == version && slots_ == neighbors.size() &&
+      this->parts() == std::max(1, parts) && end(this->parts() - 1) == n) {
+    return;
+  }
+  reset(offsets, neighbors, parts);
+  rows_ = &offsets;
+  version_ = version;
+  slots_ = neighbors.size();
 }
 
 namespace {
@@ -574,7 +617,7 @@ void DipoleCoupling::build_impl(const ParticleStore& p, const Box& box, const Pa
   for (auto* v : {&nx_, &ny_, &nz_, &inv_r_}) v->resize(slots);
   col_.resize(slots);
   row_end_.resize(n);
-  partition_.reset(*rows.offsets, omp_get_max_threads());
+  partition_.reset_if_changed(*rows.offsets, *rows.neighbors, rows.version, omp_get_max_threads());
   const PairInput in(p, box, rows, cutoff_scale);
   const Kernels kernels;
   const ProductInput product{
@@ -621,7 +664,23 @@ void DipoleCoupling::apply(const double* x, double* y) const {
   });
 }
 
-void DipoleCoupling::pair_forces(const std::vector<Vec3>& m, std::vector<Vec3>& out) const {
+namespace {
+// out[k] = s and, with add, the total force of ForceAdd (the expression as the models wrote it:
+// the same bits).
+inline void store_force(Vec3* out, const ForceAdd* add, const Vec3* m, std::size_t k,
+                        const Vec3& s) {
+  out[k] = s;
+  if (add == nullptr) return;
+  if (add->extra != nullptr) {
+    add->force[k] += add->field[k].grad_B_T_per_m * m[k] + (s + add->extra[k]);
+  } else {
+    add->force[k] += add->field[k].grad_B_T_per_m * m[k] + s;
+  }
+}
+}  // namespace
+
+void DipoleCoupling::pair_forces(const std::vector<Vec3>& m, std::vector<Vec3>& out,
+                                 const ForceAdd* add) const {
   const std::size_t n = size();
   out.resize(n);
   const Kernels kernels;
@@ -634,18 +693,18 @@ void DipoleCoupling::pair_forces(const std::vector<Vec3>& m, std::vector<Vec3>& 
     acc[i] += Vec3(f[0], f[1], f[2]);
   };
   Vec3* o = out.data();
-  for_each_pair_scatter(partition_, n, row, [o](std::size_t k, const Vec3& s) { o[k] = s; });
+  const Vec3* mm = m.data();
+  for_each_pair_scatter(partition_, n, row, [o, add, mm](std::size_t k, const Vec3& s) {
+    store_force(o, add, mm, k, s);
+  });
 }
 
 void DipoleCoupling::pair_forces_at(const ParticleStore& p, const Box& box, const PairRows& rows,
                                     double cutoff_scale, const std::vector<Vec3>& m,
-                                    std::vector<Vec3>& out) {
+                                    std::vector<Vec3>& out, const ForceAdd* add) {
   const std::size_t n = p.size();
-  if (rows.version != force_partition_builds_ || force_partition_.parts() < 1 ||
-      force_partition_.end(force_partition_.parts() - 1) != n) {
-    force_partition_.reset(*rows.offsets, omp_get_max_threads());
-    force_partition_builds_ = rows.version;
-  }
+  force_partition_.reset_if_changed(*rows.offsets, *rows.neighbors, rows.version,
+                                    omp_get_max_threads());
   out.resize(n);
   const std::uint32_t* offsets = rows.offsets->data();
   const PairInput in(p, box, rows, cutoff_scale);
@@ -656,7 +715,10 @@ void DipoleCoupling::pair_forces_at(const ParticleStore& p, const Box& box, cons
     acc[i] += Vec3(f[0], f[1], f[2]);
   };
   Vec3* o = out.data();
-  for_each_pair_scatter(force_partition_, n, row, [o](std::size_t k, const Vec3& s) { o[k] = s; });
+  const Vec3* mm = m.data();
+  for_each_pair_scatter(force_partition_, n, row, [o, add, mm](std::size_t k, const Vec3& s) {
+    store_force(o, add, mm, k, s);
+  });
 }
 
 std::size_t DipoleCoupling::largest_cluster() const {

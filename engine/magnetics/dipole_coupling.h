@@ -42,41 +42,61 @@
 #include <vector>
 
 #include "core/vec.h"
+#include "magnetics/external_field.h"
 #include "neighbors/neighbor_list.h"
 #include "particles/box.h"
 #include "particles/particle_store.h"
 
 namespace magbrush {
 
-// Rows of a half list split into `parts` contiguous ranges with about equal pair counts, and
-// one Vec3 scatter buffer per range. for_each_pair_scatter() below uses it.
+// Rows of a half list split into contiguous ranges of about equal estimated cost, and one Vec3
+// scatter buffer per range. for_each_pair_scatter() below uses it.
 //
-// Why this is not the contact pass's loop (forces/particle_contacts.cc: rows owned per thread,
-// contributions to a later thread's particles deferred and added by it after a barrier, no
-// per-thread buffers): one template for both was built and measured. The contacts kept their
-// speed (620 against 624 instructions per particle-step), but the dipole products and forces
-// took 5.5 % more instructions per carrier-step (7.7 % with a test per partner; the products
-// +8.6 %, the forces +10 %): the owner test and the deferral cost more per pair than the zeroing
-// and the summing pass over the buffers here cost per particle (docs/performance.md).
+// A range's cost is its listed slots plus kRowCostSlots per row. A range's buffer is used
+// (zeroed and summed) only over [lo, hi): its rows and the partners they list, where it was used
+// over [begin, n) (the first range zeroed and summed all n entries, the second about half).
+// Measured (docs/performance.md, "Two threads, fewer fork/joins"): more ranges than threads,
+// handed out dynamically (for cores of unequal speed), cost more than they balanced (4 per
+// thread: +5 % on the dipole forces, 8: +15 %), and a row cost of 2 or 6 slots against 0 was
+// within the noise; so one range per thread, and a row cost of 0, which keeps the ranges, and so
+// the sums' bits, of the split by slots alone.
+//
 class RowPartition {
  public:
-  void reset(const std::vector<std::uint32_t>& offsets, int parts);
+  static constexpr double kRowCostSlots = 0.0;
+
+  // Splits the rows of `offsets` (n + 1 row starts into `neighbors`) into `parts` ranges.
+  void reset(const std::vector<std::uint32_t>& offsets, const std::vector<std::uint32_t>& neighbors,
+             int parts);
+  // As reset(), unless the last reset() was for the same rows (the same vectors at `version`,
+  // the same size) and part count.
+  void reset_if_changed(const std::vector<std::uint32_t>& offsets,
+                        const std::vector<std::uint32_t>& neighbors, std::int64_t version,
+                        int parts);
   int parts() const { return static_cast<int>(begin_.size()) - 1; }
   std::uint32_t begin(int part) const { return begin_[part]; }
   std::uint32_t end(int part) const { return begin_[part + 1]; }
+  // The particles range `part` writes: its rows and their partners, [lo, hi).
+  std::uint32_t lo(int part) const { return lo_[part]; }
+  std::uint32_t hi(int part) const { return hi_[part]; }
   std::vector<Vec3>& buffer(int part) { return buffers_[part]; }
+  const std::vector<Vec3>& buffer(int part) const { return buffers_[part]; }
 
  private:
-  std::vector<std::uint32_t> begin_;
+  std::vector<std::uint32_t> begin_, lo_, hi_;
   std::vector<std::vector<Vec3>> buffers_;
+  const void* rows_ = nullptr;  // what reset_if_changed() last saw
+  std::int64_t version_ = -1;
+  std::size_t slots_ = 0;
 };
 
-// Runs row_fn(i, acc) for every row i, where acc is the buffer of i's partition (indexed by
+// Runs row_fn(i, acc) for every row i, where acc is the buffer of i's range (indexed by
 // particle) to which row_fn adds the contributions of i's pairs to both ends; then
-// finish(k, s) for every particle k, s the sum over partitions, in partition order, of their
-// buffers at k (finish stores it, or uses it at once: the step after the sum needs no loop of
-// its own). One parallel region: the partitions, a barrier, the sums split over the threads;
-// the result depends on the partition count, not on the threads that ran it.
+// finish(k, s) for every particle k, s the sum over ranges, in range order, of their buffers
+// at k (finish stores it, or uses it at once: the step after the sum needs no loop of its own).
+// One parallel region: the ranges, a barrier, the sums split over the threads; the result
+// depends on the range count, not on the threads that ran it (a range that never writes k adds
+// nothing: s starts at +0 and so is never -0, and s + 0 = s).
 template <class RowFn, class FinishFn>
 void for_each_pair_scatter(RowPartition& part, std::size_t n, RowFn&& row_fn, FinishFn&& finish) {
   const int parts = part.parts();
@@ -85,14 +105,16 @@ void for_each_pair_scatter(RowPartition& part, std::size_t n, RowFn&& row_fn, Fi
     const int team = omp_get_num_threads();
     for (int q = omp_get_thread_num(); q < parts; q += team) {
       std::vector<Vec3>& acc = part.buffer(q);
-      for (std::size_t k = part.begin(q); k < n; ++k) acc[k].setZero();
+      for (std::size_t k = part.lo(q); k < part.hi(q); ++k) acc[k].setZero();
       for (std::uint32_t i = part.begin(q); i < part.end(q); ++i) row_fn(i, acc);
     }
 #pragma omp barrier
 #pragma omp for schedule(static)
     for (std::size_t k = 0; k < n; ++k) {
       Vec3 s = Vec3::Zero();
-      for (int q = 0; q < parts && part.begin(q) <= k; ++q) s += part.buffer(q)[k];
+      for (int q = 0; q < parts; ++q) {
+        if (part.lo(q) <= k && k < part.hi(q)) s += part.buffer(q)[k];
+      }
       finish(k, s);
     }
   }
@@ -109,6 +131,17 @@ struct PairRows {
   static PairRows of(const NeighborList& list) {
     return {&list.offsets(), &list.neighbors(), list.builds()};
   }
+};
+
+// The total magnetic force of eq. (9), added by the force loops below as each particle's sum s
+// of pair forces is formed (so that the external part needs no loop of its own):
+//     force[k] += G_k m_k + s,   or   force[k] += G_k m_k + (s + extra[k]) when extra is set,
+// G_k = field[k].grad_B_T_per_m the external field's gradient, m_k the moments the forces are
+// computed for, extra a sum held from an earlier step (InducedDipoleModel's far-far pairs).
+struct ForceAdd {
+  Vec3* force;
+  const FieldSample* field;
+  const Vec3* extra = nullptr;
 };
 
 class DipoleCoupling {
@@ -140,19 +173,24 @@ class DipoleCoupling {
 
   // out_i = sum_j F_ij over the pairs within the cutoff, F_ij the exact point-dipole force of
   // dipole_pair.h for the moments m (A m^2), at the positions of the last build().
-  void pair_forces(const std::vector<Vec3>& m, std::vector<Vec3>& out) const;
+  // With `add`, also adds the total force to add->force (ForceAdd).
+  void pair_forces(const std::vector<Vec3>& m, std::vector<Vec3>& out,
+                   const ForceAdd* add = nullptr) const;
   // The same at the current positions of p (between solves, when the moments are frozen and
   // the particles have moved since the last build): pairs of `list` (up to date for p) within
   // cutoff_scale (r_i + r_j), their geometry computed block by block and used at once, not
   // stored; the last build() is left as it was. Unlike build(), overlapping pairs are taken at
   // their true distance (the force of dipole_pair_force_N, bit for bit).
+  // With `add`, also adds the total force to add->force (ForceAdd).
   void pair_forces_at(const ParticleStore& p, const Box& box, const NeighborList& list,
-                      double cutoff_scale, const std::vector<Vec3>& m, std::vector<Vec3>& out) {
-    pair_forces_at(p, box, PairRows::of(list), cutoff_scale, m, out);
+                      double cutoff_scale, const std::vector<Vec3>& m, std::vector<Vec3>& out,
+                      const ForceAdd* add = nullptr) {
+    pair_forces_at(p, box, PairRows::of(list), cutoff_scale, m, out, add);
   }
   // The same over the pairs of `rows` only.
   void pair_forces_at(const ParticleStore& p, const Box& box, const PairRows& rows,
-                      double cutoff_scale, const std::vector<Vec3>& m, std::vector<Vec3>& out);
+                      double cutoff_scale, const std::vector<Vec3>& m, std::vector<Vec3>& out,
+                      const ForceAdd* add = nullptr);
 
   // The largest set of particles connected through pairs within the cutoff.
   std::size_t largest_cluster() const;
@@ -176,8 +214,7 @@ class DipoleCoupling {
   std::vector<double> scale_;
   std::size_t coupled_pairs_ = 0;
   mutable RowPartition partition_;
-  RowPartition force_partition_;              // pair_forces_at(): of the list's rows
-  std::int64_t force_partition_builds_ = -1;  // the rows' version it was made for
+  RowPartition force_partition_;  // pair_forces_at(): of the list's rows
   mutable std::int64_t applications_ = 0;
 };
 

@@ -191,13 +191,10 @@ void InducedDipoleModel::refresh_far(const ParticleStore& p, const Box& box) {
 
 void InducedDipoleModel::add_forces_far(const ParticleStore& p, const Box& box,
                                         std::vector<Vec3>& force) {
+  // force += G m + (near + far), added in the near forces' sum loop.
+  const ForceAdd add{force.data(), sample_.data(), far_force_.data()};
   near_coupling_.pair_forces_at(p, box, PairRows{&near_offsets_, &near_slots_, rows_version_},
-                                options_.cutoff_diameters, moments_, near_force_);
-  const std::size_t n = p.size();
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    force[i] += sample_[i].grad_B_T_per_m * moments_[i] + (near_force_[i] + far_force_[i]);
-  }
+                                options_.cutoff_diameters, moments_, near_force_, &add);
 }
 
 void InducedDipoleModel::solve_near(const ParticleStore& p, const Box& box, std::int64_t step) {
@@ -566,22 +563,16 @@ void InducedDipoleModel::add_forces(const ParticleStore& p, const Box& box,
     for (std::size_t i = 0; i < n; ++i) force[i] += sample_[i].grad_B_T_per_m * moments_[i];
     return;
   }
+  const ForceAdd add{force.data(), sample_.data()};
   if (geometry_current_) {
     // The moments were solved at these positions: reuse the pair geometry of the solve.
-    coupling_.pair_forces(moments_, force_sum_);
-#pragma omp parallel for schedule(static)
-    for (std::size_t i = 0; i < n; ++i) {
-      force[i] += sample_[i].grad_B_T_per_m * moments_[i] + force_sum_[i];
-    }
+    // force += G m + the pair sum, added in the pair forces' sum loop.
+    coupling_.pair_forces(moments_, force_sum_, &add);
     return;
   }
   // Frozen moments at the current positions: the mutual part of eq. (9) over the same pair
   // set as the moment solve.
-  coupling_.pair_forces_at(p, box, *list_, options_.cutoff_diameters, moments_, force_sum_);
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    force[i] += sample_[i].grad_B_T_per_m * moments_[i] + force_sum_[i];
-  }
+  coupling_.pair_forces_at(p, box, *list_, options_.cutoff_diameters, moments_, force_sum_, &add);
 }
 
 double InducedDipoleModel::critical_time_step(const ParticleStore& p) const {
