@@ -49,18 +49,18 @@
 
 namespace magbrush {
 
-// Rows of a half list split into contiguous ranges of about equal estimated cost, and one Vec3
-// scatter buffer per range. for_each_pair_scatter() below uses it.
+// Rows of a half list split into contiguous ranges of about equal estimated cost (listed slots
+// plus kRowCostSlots per row; 0: equal slot counts, measured no worse in docs/performance.md,
+// "Two threads, fewer fork/joins"), and one Vec3 scatter buffer per range, used (zeroed and
+// summed) only over [lo, hi): its rows and their partners. for_each_pair_scatter() uses it.
 //
-// A range's cost is its listed slots plus kRowCostSlots per row. A range's buffer is used
-// (zeroed and summed) only over [lo, hi): its rows and the partners they list, where it was used
-// over [begin, n) (the first range zeroed and summed all n entries, the second about half).
-// Measured (docs/performance.md, "Two threads, fewer fork/joins"): more ranges than threads,
-// handed out dynamically (for cores of unequal speed), cost more than they balanced (4 per
-// thread: +5 % on the dipole forces, 8: +15 %), and a row cost of 2 or 6 slots against 0 was
-// within the noise; so one range per thread, and a row cost of 0, which keeps the ranges, and so
-// the sums' bits, of the split by slots alone.
-//
+// Why this is not the contact pass's loop (forces/particle_contacts.cc: rows owned per thread,
+// contributions to a later thread's particles deferred and added by it after a barrier, no
+// per-thread buffers): one template for both was built and measured. The contacts kept their
+// speed (620 against 624 instructions per particle-step), but the dipole products and forces
+// took 5.5 % more instructions per carrier-step (7.7 % with a test per partner; the products
+// +8.6 %, the forces +10 %): the owner test and the deferral cost more per pair than the zeroing
+// and the summing pass over the buffers here cost per particle (docs/performance.md).
 class RowPartition {
  public:
   static constexpr double kRowCostSlots = 0.0;
