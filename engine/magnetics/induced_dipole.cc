@@ -48,6 +48,7 @@ void validate(const InducedDipoleOptions& o) {
   require_range("dipoles update_interval_steps", o.update_interval_steps, 1, 1.0e9);
   require_range("dipoles far_update_factor", o.far_update_factor, 1, 1.0e6);
   require_range("dipoles far_margin_deg", o.far_margin_deg, 0.0, 180.0);
+  require_range("dipoles force_interval_steps", o.force_interval_steps, 1, 100);
 }
 
 InducedDipoleModel::InducedDipoleModel(std::shared_ptr<const ExternalField> field,
@@ -105,8 +106,42 @@ bool InducedDipoleModel::update_list(const ParticleStore& p, const Box& box) {
 }
 
 void InducedDipoleModel::compute(const ParticleStore& p, ForceContext& ctx) {
+  if (p.size() == 0) return;
+  if (options_.force_interval_steps > 1) return compute_held(p, ctx);
+  update_and_add(p, ctx, options_.update_interval_steps, ctx.force);
+}
+
+void InducedDipoleModel::compute_held(const ParticleStore& p, ForceContext& ctx) {
   const std::size_t n = p.size();
-  if (n == 0) return;
+  const int interval = std::max(options_.update_interval_steps, options_.force_interval_steps);
+  const bool mutual = options_.method == DipoleMethod::kMutual;
+  const bool due = force_refresh_ || held_force_.size() != n || moment_ids_ != p.id ||
+                   ctx.step < last_force_step_ ||
+                   ctx.step - last_force_step_ >= options_.force_interval_steps ||
+                   (mutual && (!solved_ || ctx.step - last_solve_step_ >= interval)) ||
+                   (mutual && list_ && list_->needs_rebuild(p, ctx.box));
+  if (!due) {
+    PhaseScope timed(Phase::kDipoleForces);
+    std::vector<Vec3>& force = ctx.force;
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) force[i] += held_force_[i];
+    return;
+  }
+  held_force_.assign(n, Vec3::Zero());
+  update_and_add(p, ctx, interval, held_force_);
+  {
+    PhaseScope timed(Phase::kDipoleForces);
+    std::vector<Vec3>& force = ctx.force;
+#pragma omp parallel for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) force[i] += held_force_[i];
+  }
+  force_refresh_ = false;
+  last_force_step_ = ctx.step;
+  ++force_updates_;
+}
+
+void InducedDipoleModel::update_and_add(const ParticleStore& p, const ForceContext& ctx,
+                                        int interval, std::vector<Vec3>& force) {
   geometry_current_ = false;
   sample_field(p);
   if (options_.method == DipoleMethod::kExternal) {
@@ -114,8 +149,7 @@ void InducedDipoleModel::compute(const ParticleStore& p, ForceContext& ctx) {
     stats_.last_solver = "external";
   } else {
     const bool same_particles = moment_ids_ == p.id;
-    const bool due = !solved_ || !same_particles ||
-                     ctx.step - last_solve_step_ >= options_.update_interval_steps ||
+    const bool due = !solved_ || !same_particles || ctx.step - last_solve_step_ >= interval ||
                      ctx.step < last_solve_step_;
     const bool rebuilt = update_list(p, ctx.box);
     if (!far_enabled()) {
@@ -125,10 +159,10 @@ void InducedDipoleModel::compute(const ParticleStore& p, ForceContext& ctx) {
         last_solve_step_ = ctx.step;
       }
     } else {
-      const bool far_due = due && (!solved_ || !same_particles || ctx.step < last_far_step_ ||
-                                   ctx.step - last_far_step_ >=
-                                       static_cast<std::int64_t>(options_.far_update_factor) *
-                                           options_.update_interval_steps);
+      const bool far_due =
+          due && (!solved_ || !same_particles || ctx.step < last_far_step_ ||
+                  ctx.step - last_far_step_ >=
+                      static_cast<std::int64_t>(options_.far_update_factor) * interval);
       far_refresh_ = far_refresh_ || rebuilt;
       if (far_due) {
         PhaseScope timed(Phase::kDipoleSolverRest);
@@ -150,12 +184,12 @@ void InducedDipoleModel::compute(const ParticleStore& p, ForceContext& ctx) {
       if (far_refresh_) refresh_far(p, ctx.box);
       if (far_count_ > 0) {
         PhaseScope timed(Phase::kDipoleForces);
-        return add_forces_far(p, ctx.box, ctx.force);
+        return add_forces_far(p, ctx.box, force);
       }
     }
   }
   PhaseScope timed(Phase::kDipoleForces);
-  add_forces(p, ctx.box, ctx.force);
+  add_forces(p, ctx.box, force);
 }
 
 void InducedDipoleModel::refresh_far(const ParticleStore& p, const Box& box) {
@@ -628,6 +662,11 @@ void InducedDipoleModel::save_state(StateMap& out) const {
                       static_cast<double>(stats_.last_iterations),
                       stats_.last_residual,
                       stats_.last_damping};
+  if (options_.force_interval_steps > 1) {
+    // The held forces are not saved: invalidate_neighbors(), called by the run that writes the
+    // checkpoint at this step as by the one that resumes from it, updates them at the next step.
+    out[k + "hold"] = {static_cast<double>(last_force_step_), static_cast<double>(force_updates_)};
+  }
   if (far_enabled()) {
     out[k + "far"] = {static_cast<double>(last_far_step_), static_cast<double>(near_solves_),
                       static_cast<double>(far_updates_)};
@@ -664,6 +703,11 @@ void InducedDipoleModel::load_state(const StateMap& in) {
     near_solves_ = static_cast<std::int64_t>(it->second[1]);
     far_updates_ = static_cast<std::int64_t>(it->second[2]);
   }
+  if (auto it = in.find("induced_dipole.hold"); it != in.end() && it->second.size() == 2) {
+    last_force_step_ = static_cast<std::int64_t>(it->second[0]);
+    force_updates_ = static_cast<std::int64_t>(it->second[1]);
+  }
+  held_force_.clear();
   invalidate_neighbors();
 }
 

@@ -46,6 +46,24 @@
 // themselves are those of up to F steps ago at the positions of then. When no carrier is far
 // at the classification, the steps are exactly those of the default (bit for bit).
 //
+// Held dipole forces (force_interval_steps J > 1; multiple time stepping). The field sample and
+// the whole eq. (9) force per carrier (external part, mutual pairs, and with the far option the
+// held far-far part) are computed at a force-update step and added unchanged, per carrier, at
+// the steps until the next one; the moments are then solved only at force-update steps. A
+// force update falls at every J-th step after the last one, and also at the first step, at a
+// moment solve, when the dipole list must be rebuilt (checked every step), when the carriers'
+// indices changed (their ids differ from the moments' ids), and at the next step after
+// invalidate_neighbors() (a checkpoint, a resume, the scene's reorder) or positions_changed()
+// (recycled carriers). The moments are re-solved at a force update at least K =
+// max(update_interval_steps, J) steps after the last solve (a solve between force updates would
+// change no force), so with J <= update_interval_steps the solve schedule is today's and the
+// forces are updated J times as often; with J > update_interval_steps every force update
+// re-solves. With far_update_factor F the far solves fall every F x K steps. Error: a zero-order
+// hold of a force whose relative change per step is ~ v_rel dt / d (v_rel the speed of a
+// carrier relative to its neighbours, d the diameter), so the held force is off by up to
+// ~ (J - 1) v_rel dt / d of itself, half that on average (docs/engine.md, "Held dipole
+// forces"). J = 1: every step computes as above (bit for bit the default).
+//
 // Failure detection: with method kMutual the fixed-point iteration diverges for dense
 // arrangements at large mu_r (a touching hexagonal monolayer perpendicular to the field has a
 // mode with eigenvalue -beta S / 8 of the iteration matrix, S ~ 11.03, so plain iteration
@@ -119,6 +137,10 @@ struct InducedDipoleOptions {
   // recomputed, every far_update_factor x update_interval_steps steps; >= 1. 1 = off: every
   // carrier's moment re-solved every update_interval_steps (today's behaviour, bit for bit).
   int far_update_factor = 1;
+  // Dipole forces (field sample and eq. (9), external and mutual) computed every this many
+  // steps and held per carrier in between (see "Held dipole forces" above); in [1, 100].
+  // 1 = every step (today's behaviour, bit for bit).
+  int force_interval_steps = 1;
   // The near region's margin beyond the scene's window of interest, deg (the nip scene: the
   // nip window /outputs/nip_half_angle_deg plus this); in [0, 180].
   double far_margin_deg = 5.0;
@@ -191,7 +213,13 @@ class InducedDipoleModel final : public ForceModel {
   void invalidate_neighbors() {
     if (list_) list_->invalidate();
     far_refresh_ = true;
+    force_refresh_ = true;
   }
+  // Carriers were moved other than by the integrator (the scene's recycle): with
+  // force_interval_steps > 1 the next compute() updates the held forces.
+  void positions_changed() { force_refresh_ = true; }
+  // Force updates so far (force_interval_steps > 1; 0 otherwise: every step computes).
+  std::int64_t force_updates() const { return force_updates_; }
   // The near region of far_update_factor: carriers with |atan2(y, x)| <= half_angle_deg
   // (the angle about the z axis through the origin, the magnet roll's axis). Unset: every
   // carrier is near, so the option changes nothing.
@@ -215,6 +243,13 @@ class InducedDipoleModel final : public ForceModel {
   // Builds the dipole neighbour list on first use, then keeps it up to date; true when built.
   bool update_list(const ParticleStore& p, const Box& box);
   void solve_sampled(const ParticleStore& p, const Box& box, std::int64_t step);
+  // One step's moments (when due, every `interval` steps) and forces added to `force`: the body
+  // of compute() for force_interval_steps = 1 (interval = update_interval_steps, force =
+  // ctx.force), and of a force update otherwise.
+  void update_and_add(const ParticleStore& p, const ForceContext& ctx, int interval,
+                      std::vector<Vec3>& force);
+  // compute() for force_interval_steps > 1: a force update when due, else the held forces.
+  void compute_held(const ParticleStore& p, ForceContext& ctx);
   // Adds eq. (9) forces of the current moments at the current positions (sample_ current).
   void add_forces(const ParticleStore& p, const Box& box, std::vector<Vec3>& force);
   Attempt fixed_point(double omega, Eigen::VectorXd& y, double b_norm);
@@ -268,6 +303,11 @@ class InducedDipoleModel final : public ForceModel {
   std::vector<Vec3> far_force_, near_force_;  // held far-far sums; scratch
   Eigen::VectorXd b_near_;                    // b_ with the far rows zero
   std::int64_t near_solves_ = 0, far_updates_ = 0;
+  // force_interval_steps (see "Held dipole forces"):
+  std::vector<Vec3> held_force_;  // eq. (9) per carrier at the last force update
+  bool force_refresh_ = true;     // update at the next compute()
+  std::int64_t last_force_step_ = 0;
+  std::int64_t force_updates_ = 0;
 };
 
 }  // namespace magbrush

@@ -249,6 +249,7 @@ void NipScene::recycle() {
     leaving_[i] = outside_sector(x[i], angle_deg_[i]) ? 1 : 0;
   }
   std::size_t waiting = 0;
+  const std::int64_t recycled_before = recycled_;
   for (std::size_t i = 0; i < n; ++i) {
     if (!leaving_[i]) continue;
     const Placement where = place_in_supply(i);
@@ -265,6 +266,8 @@ void NipScene::recycle() {
     if (where == Placement::kAboveLayer) ++placed_above_layer_;
   }
   max_waiting_ = std::max(max_waiting_, static_cast<std::int64_t>(waiting));
+  // Held dipole forces (/dipoles/force_interval_steps) are updated after carriers moved.
+  if (dipoles_ && recycled_ != recycled_before) dipoles_->positions_changed();
 }
 
 void NipScene::step() {
