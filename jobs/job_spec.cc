@@ -889,7 +889,8 @@ const Table<InducedDipoleOptions>& dipoles_table() {
              "When the fixed-point iteration diverges: switch to Krylov, under-relax, or stop "
              "with an error."),
       integer("update_interval_steps", &S::update_interval_steps, 1, 1000000000, "steps",
-              "Moments are re-solved every this many steps; forces are evaluated every step."),
+              "Moments are re-solved every this many steps; forces are evaluated every step "
+              "(every force_interval_steps steps if that is above 1)."),
       added_after_cache(
           integer("far_update_factor", &S::far_update_factor, 1, 1000000, "",
                   "1: off. Else the moments of the carriers outside the nip window plus "
@@ -901,6 +902,13 @@ const Table<InducedDipoleOptions>& dipoles_table() {
                                "far_update_factor: carriers within "
                                "/outputs/nip_half_angle_deg plus this of the line of centres "
                                "count as near.")),
+      added_after_cache(integer(
+          "force_interval_steps", &S::force_interval_steps, 1, 100, "steps",
+          "The field sample and the whole dipole force of eq. (9) per carrier (external, "
+          "mutual and far parts) computed every this many steps (and at every moment solve, "
+          "list rebuild, reorder, recycle and resume) and held in between; the moments are "
+          "then re-solved every max(update_interval_steps, this) steps (docs/engine.md, "
+          "\"Held dipole forces\"). 1: every step.")),
       choice("predictor", &S::predictor,
              {{InducedDipoleOptions::Predictor::kPrevious, "previous"},
               {InducedDipoleOptions::Predictor::kLinear, "linear"}},

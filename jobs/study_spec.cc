@@ -45,6 +45,7 @@ const std::vector<MethodKey>& method_keys() {
       {"update_interval_steps", "integer", 1, 1e9, {}, "/dipoles/update_interval_steps", false},
       {"far_update_factor", "integer", 1, 1e6, {}, "/dipoles/far_update_factor", false},
       {"far_margin_deg", "number", 0, 180, {}, "/dipoles/far_margin_deg", false},
+      {"force_interval_steps", "integer", 1, 100, {}, "/dipoles/force_interval_steps", false},
       {"solver", "choice", 0, 0, {"krylov", "fixed_point"}, "/dipoles/solver", false},
       {"tolerance", "number", 0, 0.5, {}, "/dipoles/tolerance", false},
       {"poisson_grid_spacing_m", "number", 0, 1e-3, {}, "/electric/grid_spacing_m", false},
@@ -139,6 +140,7 @@ void apply_method(json& job, const json& method) {
     if (key == "update_interval_steps") job["dipoles"]["update_interval_steps"] = v;
     if (key == "far_update_factor") job["dipoles"]["far_update_factor"] = v;
     if (key == "far_margin_deg") job["dipoles"]["far_margin_deg"] = v;
+    if (key == "force_interval_steps") job["dipoles"]["force_interval_steps"] = v;
     if (key == "solver") job["dipoles"]["solver"] = v;
     if (key == "tolerance") job["dipoles"]["tolerance"] = v;
     if (key == "poisson_grid_spacing_m") job["electric"]["grid_spacing_m"] = v;

@@ -19,6 +19,7 @@
 //   update_interval_steps     /dipoles/update_interval_steps
 //   far_update_factor         /dipoles/far_update_factor
 //   far_margin_deg            /dipoles/far_margin_deg
+//   force_interval_steps      /dipoles/force_interval_steps
 //   solver                    /dipoles/solver ("krylov", "fixed_point")
 //   tolerance                 /dipoles/tolerance
 //   poisson_grid_spacing_m    /electric/grid_spacing_m

@@ -146,8 +146,10 @@ TEST(DipolesSection, EveryKeyIsReadAndWrittenBack) {
                   {"max_iterations", 77},     {"damping", 0.7},
                   {"on_divergence", "error"}, {"update_interval_steps", 10},
                   {"predictor", "linear"},    {"inner_tolerance_ratio", 0.5},
-                  {"far_update_factor", 3},   {"far_margin_deg", 2.5}};
+                  {"far_update_factor", 3},   {"far_margin_deg", 2.5},
+                  {"force_interval_steps", 6}};
   const JobSpec s = parse_job_spec(dipoles(j));
+  EXPECT_EQ(s.dipoles.force_interval_steps, 6);
   EXPECT_EQ(s.dipoles.far_update_factor, 3);
   EXPECT_EQ(s.dipoles.far_margin_deg, 2.5);
   EXPECT_EQ(s.dipoles.solver, DipoleSolver::kFixedPoint);
@@ -174,6 +176,11 @@ TEST(DipolesSection, BadValuesNamePointerValueAndRange) {
   expect({{"far_update_factor", 0}}, "/dipoles/far_update_factor",
          "far_update_factor = 0 is outside the allowed range [1, 1000000]");
   expect({{"far_margin_deg", -0.5}}, "/dipoles/far_margin_deg", "[0, 180]");
+  expect({{"force_interval_steps", 0}}, "/dipoles/force_interval_steps",
+         "force_interval_steps = 0 is outside the allowed range [1, 100]");
+  expect({{"force_interval_steps", 101}}, "/dipoles/force_interval_steps", "[1, 100]");
+  expect({{"force_interval_steps", 2.5}}, "/dipoles/force_interval_steps",
+         "force_interval_steps must be an integer");
   expect({{"max_iterations", 2.5}}, "/dipoles/max_iterations", "max_iterations must be an integer");
   expect({{"solver", "gauss"}}, "/dipoles/solver", "\"krylov\", \"fixed_point\"");
   expect({{"cutoff", 3}}, "/dipoles/cutoff", "unknown key \"cutoff\"");
@@ -234,8 +241,12 @@ TEST(JobSpecHash, NewDefaultedFieldKeepsTheCacheKeys) {
   before["outputs"].erase("final_checkpoint");
   before["dipoles"].erase("far_update_factor");  // and the far carriers' (issue 11 part 4)
   before["dipoles"].erase("far_margin_deg");
+  before["dipoles"].erase("force_interval_steps");  // and the held dipole forces' (issue 11)
   EXPECT_EQ(spec_hash(now, "0"), spec_hash(before, "0"));
   EXPECT_EQ(spec_hash_form(now), before);
+  json held = spec;  // held dipole forces are another job
+  held["dipoles"]["force_interval_steps"] = 4;
+  EXPECT_NE(spec_hash(canonical_job_spec(held), "0"), spec_hash(now, "0"));
 
   json refuse = spec, monitor = spec;
   refuse["run"]["stability_check"] = "refuse";

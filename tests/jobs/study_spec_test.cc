@@ -199,6 +199,29 @@ TEST(StudySpec, RefusesContradictoryVariants) {
   EXPECT_NE(message.find("does nothing"), std::string::npos) << message;
 }
 
+TEST(StudySpec, HoldExampleSweepsTheForceIntervalIntoTheJobSpec) {
+  const StudySpec s = parse_study_spec(read_json_file(kExamples + "/study-hold.json"), kExamples);
+  ASSERT_EQ(s.variants.size(), 4u);  // J = 4, 8, 16 and the combination
+  EXPECT_EQ(s.variants[0].method["force_interval_steps"], 4);
+  EXPECT_EQ(s.variants[2].method["force_interval_steps"], 16);
+  EXPECT_EQ(s.variants[3].method["update_interval_steps"], 10);
+  EXPECT_EQ(s.variant_seeds, 4);
+  // The settle, four reference seeds, four seeds of each variant; the reference's jobs hold no
+  // forces, the variants' carry J; the reference isolates J (no Poisson solve).
+  const std::vector<StudyJob> jobs = study_jobs(s, 1);
+  ASSERT_EQ(jobs.size(), 1u + 4u + 4u * 4u);
+  EXPECT_EQ(jobs[1].spec["dipoles"].value("force_interval_steps", 1), 1);
+  EXPECT_EQ(jobs[1].spec["electric"]["enabled"], false);
+  EXPECT_EQ(jobs[1].spec["run"]["dt_s"], 2.045e-8);
+  EXPECT_EQ(jobs.back().spec["dipoles"]["force_interval_steps"], 10);
+  EXPECT_EQ(jobs.back().spec["run"]["dt_s"], 5e-8);
+  // Out of range: the study's pointer.
+  json spec = read_json_file(kExamples + "/study-hold.json");
+  spec["sweeps"]["force_interval_steps"] = {101};
+  std::string message;
+  EXPECT_EQ(pointer_of(spec, &message), "/sweeps/force_interval_steps/0");
+}
+
 TEST(StudySpec, FarExampleSweepsTheFarFactorIntoTheJobSpec) {
   const StudySpec s = parse_study_spec(read_json_file(kExamples + "/study-far.json"), kExamples);
   ASSERT_EQ(s.variants.size(), 1u);
