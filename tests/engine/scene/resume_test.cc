@@ -148,5 +148,13 @@ TEST(ResumeSlow, KilledRunWithFarDipolesResumesToTheSameResult) {
       2, {{"update_interval_steps", 2}, {"far_update_factor", 4}, {"far_margin_deg", 0.5}});
 }
 
+// Held dipole forces (issue 11): forces held 3 steps and updated at every moment solve (every
+// 4 steps): updates at steps 0, 3, 4, 7, 8, ...; both runs also update them at the step after
+// each checkpoint.
+TEST(ResumeSlow, KilledRunWithHeldDipoleForcesResumesToTheSameResult) {
+  expect_resume_gives_the_same_result(2,
+                                      {{"update_interval_steps", 4}, {"force_interval_steps", 3}});
+}
+
 }  // namespace
 }  // namespace magbrush
