@@ -233,6 +233,11 @@ nlohmann::json run_job_with_extras(const nlohmann::json& canonical_spec,
                              {"stability_check", to_json(spec)["run"]["stability_check"]},
                              {"stability_warning", sim.time_step_warning()},
                              {"contact_skin_m", contact_skin_m(spec.carriers)}};
+    if (scene.dipoles()) {
+      // /dipoles/force_interval_steps: the held dipole forces' schedule as it ran.
+      engine["dipole_force_interval_steps"] = spec.dipoles.force_interval_steps;
+      engine["dipole_force_updates"] = scene.dipoles()->force_updates();
+    }
     if (extras.initial_state) {
       engine["initial_state"] = {
           {"source", extras.initial_state_source},

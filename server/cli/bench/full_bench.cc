@@ -37,6 +37,7 @@ struct FullBenchOptions {
   bool fill_order = false;
   bool phases = false;
   int far_factor = 1;
+  int force_interval = 1;
 };
 
 double process_cpu_seconds() {
@@ -50,8 +51,10 @@ std::int64_t steps_of(double interval_s, double dt_s) {
 }
 
 void run_full_bench(const FullBenchOptions& o) {
-  FullSceneRequest request{
-      .fidelity = o.fidelity, .threads = o.threads, .far_update_factor = o.far_factor};
+  FullSceneRequest request{.fidelity = o.fidelity,
+                           .threads = o.threads,
+                           .far_update_factor = o.far_factor,
+                           .force_interval_steps = o.force_interval};
   if (!o.spec_patch.empty()) request.user_patch = read_json_file(o.spec_patch);
   const FullSceneSpecs specs = full_scene_specs(request);
   const std::string cache_dir = o.cache_dir.empty() ? default_full_cache_dir() : o.cache_dir;
@@ -104,6 +107,7 @@ void run_full_bench(const FullBenchOptions& o) {
   const double integrate0 = sim.integrate_seconds();
   const DipoleSolveStats stats0 = scene.dipoles() ? scene.dipoles()->stats() : DipoleSolveStats{};
   const std::int64_t dipole_builds0 = scene.dipoles() ? scene.dipoles()->neighbor_builds() : 0;
+  const std::int64_t force_updates0 = scene.dipoles() ? scene.dipoles()->force_updates() : 0;
   const ContactStatistics contacts0 = scene.contacts().statistics();
   double step_wall_s = 0.0, electric_s = 0.0, electric_cpu_s = 0.0;
   int electric_solves = 0;
@@ -213,6 +217,9 @@ void run_full_bench(const FullBenchOptions& o) {
     out["dipole_coupled_pairs_per_particle"] = static_cast<double>(st.last_coupled_pairs) / n;
     out["dipole_far_update_factor"] = d->options().far_update_factor;
     out["dipole_far_carriers"] = d->far_carriers();
+    out["dipole_force_interval_steps"] = d->options().force_interval_steps;
+    out["dipole_force_updates_per_1000_steps"] =
+        1000.0 * static_cast<double>(d->force_updates() - force_updates0) / o.steps;
     out["dipole_neighbor_builds_per_1000_steps"] =
         1000.0 * static_cast<double>(d->neighbor_builds() - dipole_builds0) / o.steps;
   }
@@ -272,6 +279,10 @@ const BenchRegistrar kFullBench("full", [](CLI::App& bench) {
                 "/dipoles/far_update_factor of the timed run (moments of carriers beyond the nip "
                 "window and far_margin_deg re-solved this many times less often)")
       ->check(CLI::Range(1, 1000000));
+  c->add_option("--force-interval", o->force_interval,
+                "/dipoles/force_interval_steps of the timed run (the field sample and the dipole "
+                "forces computed every this many steps and held in between)")
+      ->check(CLI::Range(1, 100));
   c->add_flag("--fill-order", o->fill_order,
               "time the settled carriers in their fill order, without the scene's spatial reorder "
               "(what the reorder gains)");

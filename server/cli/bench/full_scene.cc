@@ -87,6 +87,9 @@ FullSceneSpecs full_scene_specs(const FullSceneRequest& request) {
   if (request.far_update_factor > 1) {
     timed["dipoles"]["far_update_factor"] = request.far_update_factor;
   }
+  if (request.force_interval_steps > 1) {
+    timed["dipoles"]["force_interval_steps"] = request.force_interval_steps;
+  }
   out.timed = canonical_job_spec(timed);
   return out;
 }

@@ -48,6 +48,9 @@ struct FullSceneRequest {
   // --far-factor: /dipoles/far_update_factor of the timed run only (the settle is the same
   // state for every factor); 1 = the spec's own value.
   int far_update_factor = 1;
+  // --force-interval: /dipoles/force_interval_steps of the timed run only; 1 = the spec's own
+  // value.
+  int force_interval_steps = 1;
 };
 
 struct FullSceneSpecs {
