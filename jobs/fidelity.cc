@@ -20,47 +20,58 @@ constexpr double kZeta3 = 1.2020569031595942;  // Apery's constant: the chain su
 
 // The error models, one row of coefficients per metric: a metric's deviation from the
 // reference, in percent, at the rule's choices is
-//   time step:        dt_pct      x dt / dt_c                   dt_c: the contact critical step
+//   time step:        dt_pct      x (dt / dt_c)^2               dt_c: the contact critical step;
+//                                                                second order, as velocity
+//                                                                Verlet's truncation error
 //   update interval:  update_pct  x v n dt / d                  carriers' travel between
 //                                                                solves, in diameters
+//   held forces:      hold_pct    x v J dt / d                  travel between force updates
+//                                                                (J = n: forces updated at
+//                                                                each solve); < 0: not allowed
 //   cutoff:           cutoff_pct  x beta (c^-p - c_ref^-p) / (2^-p - c_ref^-p)
 //                                                                c in diameters, beta eq. (12)
 //   grid spacing:     grid_pct    x ((h / d)^2 - (h_ref / d)^2)   second-order differences
 //   Poisson interval: poisson_pct x f dt_solve                  bias periods between solves
 // so that cutoff_pct is the deviation at a cutoff of 2 diameters, the others the deviation
-// per unit of their variable. The coefficients are the deviations measured on the small
-// scene (docs/accuracy.md, "Automatic fidelity": the runs, their seeds and standard errors),
-// mean over seeds divided by the model's variable. Where a metric cannot calibrate a choice
-// (the nip count of the small scene is saturated; drag and torque per contact scatter more
-// than their means) it takes the row of a metric it follows (named in the comment). The method
-// study (magbrush study) may recalibrate them: this table is the only place they live; raise
-// kFidelityRuleVersion with them.
+// per unit of their variable. The coefficients are least-squares fits through the origin of
+// the deviations measured on the small scene (docs/accuracy.md, "Automatic fidelity": the
+// runs, their seeds and standard errors), noise counted as error. Where a metric cannot
+// calibrate a choice (the nip count of the small scene is saturated; drag and torque per
+// contact scatter more than their means) it takes the row of a metric it follows (named in
+// the comment). This table is the only place they live; raise kFidelityRuleVersion with them.
 struct MetricCoefficients {
   const char* name;
   bool electric;
   double dt_pct;
   double update_pct;
+  double hold_pct;
   double cutoff_pct;
   double grid_pct;
   double poisson_pct;
 };
 
 constexpr MetricCoefficients kFidelityCoefficients[] = {
-    // name, electric, dt (% per dt/dt_c), update (% per diameter), cutoff (% at 2 d),
-    // grid (% per (h/d)^2), Poisson (% per bias period). The rows of the brush speeds and
-    // the contacts are the single-choice fits times the factors by which the two combined
-    // validation runs deviated more than they predicted (brush speed in the nip x1.95 x2.27,
-    // upstream x2.8 x3.5, contacts x3.7; docs/accuracy.md).
-    {"brush_speed_ratio_nip", false, 53.6, 1192.0, 72.6, 0.0, 0.0},
-    {"brush_speed_ratio_upstream", false, 42.0, 3272.0, 63.7, 0.0, 0.0},
-    {"carriers_in_nip", false, 14.8, 2645.0, 65.9, 0.0, 0.0},  // as development_roll_contacts
-    {"development_roll_contacts", false, 14.8, 2645.0, 65.9, 0.0, 0.0},
-    // Drag and torque: the larger of the shear's and the contacts' coefficients.
-    {"development_roll_drag_per_contact_uN", false, 22.1, 2645.0, 65.9, 0.0, 0.0},
-    {"development_roll_torque_N_m", false, 22.1, 2645.0, 65.9, 0.0, 0.0},
-    {"field_fluctuation_relative_std", true, 4.3, 1554.0, 21.3, 317.0, 0.47},
-    {"field_mean_enhancement", true, 0.5, 193.0, 3.3, 101.0, 0.47},  // Poisson: as the fluctuation
-    {"shear_per_contact_uN", false, 22.1, 551.0, 2.1, 0.0, 0.0},
+    // name, electric, dt (% per (dt/dt_c)^2), update (% per diameter), held forces (% per
+    // diameter; -1: not allowed), cutoff (% at 2 d), grid (% per (h/d)^2), Poisson (% per bias
+    // period). Shear and contacts: the four-seed calibration study (study-calib.json) for the
+    // time step and the update interval, the held-force study (study-hold.json) for the held
+    // forces. The other rows' time-step coefficients are their earlier linear ones at the
+    // point they were measured (dt 5e-8 s = 0.276 dt_c) divided by 0.276; the brush-speed
+    // update rows are the earlier fits times the validation factors (x1.95 x2.27 in the nip,
+    // x2.8 x3.5 upstream).
+    {"brush_speed_ratio_nip", false, 194.0, 1192.0, 1160.0, 72.6, 0.0, 0.0},
+    {"brush_speed_ratio_upstream", false, 152.0, 3272.0, 1300.0, 63.7, 0.0, 0.0},
+    {"carriers_in_nip", false, 7.6, 443.0, 220.0, 65.9, 0.0, 0.0},  // as development_roll_contacts
+    {"development_roll_contacts", false, 7.6, 443.0, 220.0, 65.9, 0.0, 0.0},
+    // Drag and torque: net tangential forces, small signed means whose standard errors exceed
+    // 10-40 % of them; time step as shear, update interval as the contacts' earlier
+    // (conservative) row, held forces not allowed (every J > 1 moved them by 45-77 %).
+    {"development_roll_drag_per_contact_uN", false, 22.9, 2645.0, -1.0, 65.9, 0.0, 0.0},
+    {"development_roll_torque_N_m", false, 22.9, 2645.0, -1.0, 65.9, 0.0, 0.0},
+    // Electric: held forces not measured with the potential on: not allowed.
+    {"field_fluctuation_relative_std", true, 15.6, 1554.0, -1.0, 21.3, 317.0, 0.47},
+    {"field_mean_enhancement", true, 1.81, 193.0, -1.0, 3.3, 101.0, 0.47},  // Poisson: as above
+    {"shear_per_contact_uN", false, 22.9, 423.0, 60.0, 2.1, 0.0, 0.0},
 };
 
 // The reference's settings the models are relative to, and the cutoff model's exponent.
@@ -68,12 +79,21 @@ constexpr double kReferenceCutoffDiameters = 2.5;  // the reference runs' cutoff
 constexpr double kCutoffExponent = 6.0;
 constexpr double kReferenceGridDiameters = 0.2;  // h_ref / d: 1e-5 m for 50 um carriers
 
+// Far from the nip (/dipoles/far_update_factor): the factor the rule uses and the largest
+// deviation measured with it over every metric (0.35 % on a small scene with a quarter of its
+// carriers far, 0.24 % on the paper's scene with half of them far; docs/accuracy.md), taken
+// as its error for every metric. The margin condition (no carrier crosses the 5 deg margin
+// between two classifications: v K n dt against the margin's arc, below 1e-4 of it in the
+// covered range) holds everywhere in the covered range, so it is not checked.
+constexpr int kFarUpdateFactor = 4;
+constexpr double kFarErrorPercent = 0.35;
+
 // The tolerance's shares: mechanical metrics only / with an electric metric.
 struct Shares {
-  double dt, update, cutoff, grid, poisson;
+  double dt, update, cutoff, far, grid, poisson;
 };
-constexpr Shares kMechanicalShares = {0.5, 0.25, 0.25, 0.0, 0.0};
-constexpr Shares kElectricShares = {0.4, 0.2, 0.2, 0.1, 0.1};
+constexpr Shares kMechanicalShares = {0.45, 0.25, 0.2, 0.1, 0.0, 0.0};
+constexpr Shares kElectricShares = {0.35, 0.2, 0.15, 0.1, 0.1, 0.1};
 
 // Limits of the choices: where the methods are known to fail, or the edge of what was
 // measured (the rule does not extrapolate past it).
@@ -166,6 +186,8 @@ const std::vector<std::string>& fidelity_method_fields() {
                                     "/dipoles/method",
                                     "/dipoles/cutoff_diameters",
                                     "/dipoles/update_interval_steps",
+                                    "/dipoles/force_interval_steps",
+                                    "/dipoles/far_update_factor",
                                     "/electric/enabled",
                                     "/electric/solve_every",
                                     "/electric/grid_spacing_m"};
@@ -232,11 +254,11 @@ JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record) {
     return !is_given;
   };
 
-  // Time step, a fraction of the contact critical step: dt_pct dt / dt_c <= share T.
+  // Time step, a fraction of the contact critical step: dt_pct (dt / dt_c)^2 <= share T.
   {
     const Largest a = largest(fid.metrics, &MetricCoefficients::dt_pct);
     const double fraction =
-        std::min(a.value > 0 ? share.dt * T / a.value : kMaxDtFraction, kMaxDtFraction);
+        std::min(a.value > 0 ? std::sqrt(share.dt * T / a.value) : kMaxDtFraction, kMaxDtFraction);
     // A whole number of steps per observables row, at least one: a row shorter than the
     // rule's step makes the step the row (check_consistency then refuses a run of too many).
     const double row_s = spec.outputs.observables_interval_s;
@@ -248,11 +270,13 @@ JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record) {
                   Where{.pointer = "/fidelity/tolerance_percent"});
     }
     const std::string reason =
-        "dt = " + num(share.dt) + " T / " + num(a.value) + " % x dt_c = " + num(fraction) + " x " +
-        num(dt_c, 4) + " s (contact critical step; coefficient of " + a.metric + "; at most " +
-        num(kMaxDtFraction) + " dt_c), rounded down to a whole number of steps per observables row";
+        "dt = sqrt(" + num(share.dt) + " T / " + num(a.value) + " %) x dt_c = " + num(fraction) +
+        " x " + num(dt_c, 4) + " s (contact critical step; coefficient of " + a.metric +
+        "; at most " + num(kMaxDtFraction) +
+        " dt_c), rounded down to a whole number of steps per observables row";
     if (choose("/run/dt_s", "dt_s", dt, spec.run.dt_s, reason)) out.run.dt_s = dt;
-    predicted += a.value * out.run.dt_s / dt_c;
+    const double x = out.run.dt_s / dt_c;
+    predicted += a.value * x * x;
   }
   // Mutual dipoles: dropped only when the chain amplification of the moments moves the dipole
   // forces (~ m^2) by less than the cutoff's share of T.
@@ -311,9 +335,25 @@ JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record) {
       predicted += std::max(0.0, error_at(out.dipoles.cutoff_diameters));
     }
   }
-  // Update interval: update_pct v n dt / d <= share T, v the faster surface.
+  // Update interval and held forces: (update_pct + hold_pct) v n dt / d <= share T with the
+  // forces updated at each solve (J = n) when every asked metric allows held forces, else
+  // update_pct v n dt / d <= share T with the forces at every step (J = 1); v the faster
+  // surface.
   {
-    const Largest b = largest(fid.metrics, &MetricCoefficients::update_pct);
+    bool hold = out.dipoles.method == DipoleMethod::kMutual;
+    std::string blocker;
+    for (const std::string& m : fid.metrics) {
+      if (coefficients(m).hold_pct < 0) {
+        hold = false;
+        if (blocker.empty()) blocker = m;
+      }
+    }
+    Largest b;
+    for (const std::string& m : fid.metrics) {
+      const MetricCoefficients& c = coefficients(m);
+      const double v = c.update_pct + (hold ? c.hold_pct : 0.0);
+      if (v > b.value) b = {v, m};
+    }
     const double v = std::max(std::abs(spec.motion.magnet_sleeve_speed_m_per_s),
                               std::abs(spec.motion.development_roll_speed_m_per_s));
     const double travel_per_step = v * out.run.dt_s / d;                    // diameters
@@ -323,15 +363,46 @@ JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record) {
                                              : static_cast<double>(kMaxUpdateInterval);
     const auto n =
         static_cast<std::int64_t>(std::clamp(steps, 1.0, static_cast<double>(kMaxUpdateInterval)));
+    const std::string what = hold ? "moment solves and force updates" : "solves";
     const std::string reason = "n = " + num(share.update) + " T / " + num(b.value) +
                                " % / (v dt / d) with v = " + num(v) + " m/s: carriers travel " +
                                num(travel_per_step * static_cast<double>(n)) +
-                               " diameters between solves (coefficient of " + b.metric + ")";
+                               " diameters between " + what + " (coefficient of " + b.metric +
+                               (hold ? ", moments and held forces" : "") + ")";
     if (choose("/dipoles/update_interval_steps", "update_interval_steps", static_cast<double>(n),
                spec.dipoles.update_interval_steps, reason)) {
       out.dipoles.update_interval_steps = static_cast<int>(n);
     }
+    const int J = hold ? out.dipoles.update_interval_steps : 1;
+    const std::string hold_reason =
+        hold ? "the forces held between the moment solves (every asked metric allows it)"
+             : (blocker.empty()
+                    ? "no mutual dipoles: nothing to hold"
+                    : "forces at every step: held forces are not allowed for " + blocker);
+    if (choose("/dipoles/force_interval_steps", "force_interval_steps", static_cast<double>(J),
+               spec.dipoles.force_interval_steps, hold_reason)) {
+      out.dipoles.force_interval_steps = J;
+    }
     predicted += b.value * travel_per_step * out.dipoles.update_interval_steps;
+  }
+  // Far from the nip: the far carriers' moments every kFarUpdateFactor solves when its
+  // measured error fits the far share of T.
+  {
+    const bool far =
+        out.dipoles.method == DipoleMethod::kMutual && kFarErrorPercent <= share.far * T;
+    const std::string reason =
+        far ? "far carriers re-solved every " + std::to_string(kFarUpdateFactor) +
+                  " solves: measured error " + num(kFarErrorPercent) +
+                  " % <= " + num(share.far * T) + " % (far share of T)"
+            : (out.dipoles.method == DipoleMethod::kMutual
+                   ? "every carrier at every solve: the measured error " + num(kFarErrorPercent) +
+                         " % exceeds " + num(share.far * T) + " % (far share of T)"
+                   : "no mutual dipoles");
+    if (choose("/dipoles/far_update_factor", "far_update_factor", far ? kFarUpdateFactor : 1,
+               spec.dipoles.far_update_factor, reason)) {
+      out.dipoles.far_update_factor = far ? kFarUpdateFactor : 1;
+    }
+    if (out.dipoles.far_update_factor > 1) predicted += kFarErrorPercent;
   }
   // Poisson: off without an electric metric; else grid and interval within their shares.
   {

@@ -8,12 +8,16 @@
 // calibrated on and its margins):
 //   - each method choice k has an error model e_k,m(x) per metric m, with one coefficient per
 //     metric and choice in kFidelityCoefficients (fidelity.cc): the only calibrated numbers;
-//   - the tolerance is split into shares (time step, cutoff, update interval, electric), and
+//   - the tolerance is split into shares (time step, cutoff, update interval with the held
+//     dipole forces, the far carriers' moments, electric), and
 //     each choice is the cheapest x with max over the asked metrics of e_k,m(x) <= share_k T;
 //   - the time step is a fraction of the engine's own critical-step estimate of the carrier
 //     contacts (sim/simulation.h, forces/particle_contacts.h and forces/walls.h: carrier size,
 //     stiffness, damping); the update interval follows from how far carriers move relative to
-//     each other per interval (sleeve speeds x steps x dt, in diameters); the cutoff from the
+//     each other per interval (sleeve speeds x steps x dt, in diameters), and the dipole forces
+//     are held between the solves unless an asked metric forbids it (drag, torque, electric);
+//     the far carriers' moments are re-solved every 4th solve when its measured error fits
+//     its share; the cutoff from the
 //     dipole coupling beta = (mu_r - 1) / (mu_r + 2) (eq. 12); the Poisson interval from the
 //     bias frequency and the grid spacing from the carrier diameter;
 //   - no Poisson solve when no electric metric is asked for (the potential is one-way: it does
@@ -38,7 +42,7 @@ namespace magbrush {
 
 // The version of the rule and its coefficients: recorded in each result. (The spec hash of an
 // auto spec follows the rule's choices themselves: they are resolved into its canonical form.)
-inline constexpr int kFidelityRuleVersion = 1;
+inline constexpr int kFidelityRuleVersion = 2;
 
 // The summary metrics /fidelity/metrics may name: the base names of the summary's
 // <name>_mean keys (carriers_in_nip, shear_per_contact_uN, ..., brush_speed_ratio_nip) and the

@@ -181,11 +181,12 @@ struct FidelitySpec {
   FidelityMode mode = FidelityMode::kManual;
   double tolerance_percent = 5.0;  // T: the asked metrics stay within T % of the reference
   // Summary metrics the result is for (names: jobs/fidelity.h, fidelity_metric_names); the
-  // default: the metrics the summary reports with standard errors.
+  // default: the nip count, the contacts and the shear per contact on the development roll
+  // (the paper's Table I metrics and the contacts behind them; the drag and torque, net
+  // tangential forces with standard errors of 10-40 % of their means, must be asked for).
   // Sorted (the canonical form sorts them).
   std::vector<std::string> metrics = {"carriers_in_nip", "development_roll_contacts",
-                                      "development_roll_drag_per_contact_uN",
-                                      "development_roll_torque_N_m", "shear_per_contact_uN"};
+                                      "shear_per_contact_uN"};
   // Auto mode: the method fields (JSON pointers, jobs/fidelity.h) the spec sets itself, which
   // the rule leaves as given; sorted. When /fidelity/given is absent the parser fills it with
   // the method fields present in the spec, so the canonical form (which holds every key) keeps

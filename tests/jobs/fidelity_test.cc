@@ -45,8 +45,7 @@ TEST(FidelitySection, DefaultsToManualWithTheStandardErrorMetrics) {
   EXPECT_EQ(s.fidelity.tolerance_percent, 5.0);
   EXPECT_EQ(s.fidelity.metrics,
             (std::vector<std::string>{"carriers_in_nip", "development_roll_contacts",
-                                      "development_roll_drag_per_contact_uN",
-                                      "development_roll_torque_N_m", "shear_per_contact_uN"}));
+                                      "shear_per_contact_uN"}));
   EXPECT_TRUE(s.fidelity.given.empty());
   // A manual spec is not resolved: the method fields keep their defaults.
   EXPECT_EQ(s.run.dt_s, 1e-8);
@@ -118,46 +117,71 @@ TEST(FidelityRule, CriticalStepIsTheEnginesContactEstimate) {
 }
 
 // The small scene with every method field left to the rule (given: [] although the example
-// sets dt_s and cutoff_diameters), T = 5 %, the default metrics (mechanical only). By hand:
-//   dt_c = 1.8110885e-7 s; share 0.5; the largest dt coefficient 22.1 % (drag / torque, as
-//   shear): dt/dt_c = 0.5 x 5 / 22.1 = 0.113122, 2.04872e-8 s -> ceil(1e-5 / 2.04872e-8)
-//   = 489 steps per row: dt = 1e-5 / 489 = 2.044990e-8 s;
-//   cutoff: beta = 9999 / 10002 = 0.99970; c^-6 = 2.5^-6 + 0.25 x 5 x (2^-6 - 2.5^-6) /
-//   (65.9 beta) = 0.004096 + 0.01441125 / 65.88023 = 0.00431475 -> c = 2.4784 -> 2.5;
-//   update: 0.25 x 5 / 2645 = 4.725898e-4 diameters per interval; per step
-//   0.24 x 2.044990e-8 / 5e-5 = 9.81595e-5 -> n = floor(4.81) = 4;
-//   mutual kept: A = 1 / (1 - beta zeta(3) / 2) = 2.5072, A^2 - 1 = 528 % > 1.25 %;
+// sets dt_s and cutoff_diameters), T = 5 %, the default metrics (nip count, contacts, shear:
+// mechanical only, all allowing held forces). By hand:
+//   dt_c = 1.8110885e-7 s; share 0.45; the largest dt coefficient 22.9 % (shear):
+//   dt/dt_c = sqrt(0.45 x 5 / 22.9) = 0.313454, 5.67693e-8 s -> ceil(1e-5 / 5.67693e-8)
+//   = 177 steps per row: dt = 1e-5 / 177 = 5.649718e-8 s;
+//   cutoff: beta = 9999 / 10002 = 0.99970; c^-6 = 2.5^-6 + 0.2 x 5 x (2^-6 - 2.5^-6) /
+//   (65.9 beta) = 0.004096 + 0.011529 / 65.88023 = 0.00427100 -> c = 2.4826 -> 2.5;
+//   update with held forces: the largest update + hold coefficient 443 + 220 = 663 %
+//   (contacts): 0.25 x 5 / 663 = 1.885370e-3 diameters per interval; per step
+//   0.24 x 5.649718e-8 / 5e-5 = 2.711864e-4 -> n = floor(6.95) = 6, forces held J = 6;
+//   far carriers: 0.35 % <= 0.1 x 5 = 0.5 % -> far_update_factor 4;
+//   mutual kept: A = 1 / (1 - beta zeta(3) / 2) = 2.5072, A^2 - 1 = 528 % > 1 %;
 //   no electric metric: no Poisson solve.
 TEST(FidelityRule, SmallSceneChoicesFollowTheFormulas) {
   const JobSpec s = parse_job_spec(
       with_fidelity(example("small.json"), {{"mode", "auto"}, {"given", json::array()}}));
-  EXPECT_NEAR(s.run.dt_s, 1e-5 / 489, 1e-20);
+  EXPECT_NEAR(s.run.dt_s, 1e-5 / 177, 1e-20);
   EXPECT_DOUBLE_EQ(s.dipoles.cutoff_diameters, 2.5);
-  EXPECT_EQ(s.dipoles.update_interval_steps, 4);
+  EXPECT_EQ(s.dipoles.update_interval_steps, 6);
+  EXPECT_EQ(s.dipoles.force_interval_steps, 6);
+  EXPECT_EQ(s.dipoles.far_update_factor, 4);
   EXPECT_EQ(s.dipoles.method, DipoleMethod::kMutual);
   EXPECT_FALSE(s.electric.enabled);
   FidelityRecord r;
   resolve_fidelity(s, &r);
   EXPECT_EQ(r.tolerance_percent, 5.0);
   EXPECT_FALSE(choice(r, "dt_s").given);
-  EXPECT_NE(choice(r, "dt_s").reason.find("0.113"), std::string::npos) << choice(r, "dt_s").reason;
-  // Predicted: 22.1 x 0.112915 + 0 (the reference cutoff) + 2645 x 4 x 9.81595e-5
-  //   = 2.4954 + 1.0385 = 3.534 %.
-  EXPECT_NEAR(r.predicted_error_percent, 3.534, 0.001);
+  EXPECT_NE(choice(r, "dt_s").reason.find("0.313"), std::string::npos) << choice(r, "dt_s").reason;
+  // Predicted: 22.9 x (5.649718e-8 / 1.8110885e-7)^2 + 0 (the reference cutoff)
+  //   + 663 x 6 x 2.711864e-4 + 0.35 = 2.2285 + 1.0788 + 0.35 = 3.657 %.
+  EXPECT_NEAR(r.predicted_error_percent, 3.657, 0.001);
   EXPECT_LE(r.predicted_error_percent, 5.0);
 }
 
+// Drag or torque asked for: no held forces (J > 1 moved them by 45-77 %), and the update
+// interval from their own, conservative row: 0.25 x 5 / 2645 = 4.725898e-4 diameters, per
+// step 2.711864e-4 -> n = floor(1.74) = 1.
+TEST(FidelityRule, DragOrTorqueKeepTheForcesAtEveryStep) {
+  const JobSpec s = parse_job_spec(
+      with_fidelity(example("small.json"),
+                    {{"mode", "auto"},
+                     {"given", json::array()},
+                     {"metrics", {"shear_per_contact_uN", "development_roll_torque_N_m"}}}));
+  EXPECT_NEAR(s.run.dt_s, 1e-5 / 177, 1e-20);
+  EXPECT_EQ(s.dipoles.update_interval_steps, 1);
+  EXPECT_EQ(s.dipoles.force_interval_steps, 1);
+  FidelityRecord r;
+  resolve_fidelity(s, &r);
+  EXPECT_NE(choice(r, "force_interval_steps").reason.find("development_roll_torque_N_m"),
+            std::string::npos)
+      << choice(r, "force_interval_steps").reason;
+}
+
 // The paper's scene (table1-with.json: 10,000 carriers, +-30 deg, 0.5 mm), T = 10 %, shear
-// and the field fluctuation (electric: shares 0.4, 0.2, 0.2, 0.1, 0.1). By hand:
-//   dt: 0.4 x 10 / 22.1 = 0.180995 dt_c = 3.27794e-8 s -> ceil(305.07) = 306 steps per row:
-//   dt = 1e-5 / 306 = 3.267974e-8 s;
-//   cutoff: c^-6 = 0.004096 + 0.2 x 10 x 0.011529 / (21.3 beta) = 0.00517886 -> c = 2.4041
+// and the field fluctuation (electric: shares 0.35, 0.2, 0.15, 0.1 far, 0.1, 0.1). By hand:
+//   dt: sqrt(0.35 x 10 / 22.9) = 0.390946 dt_c = 7.08037e-8 s -> ceil(141.24) = 142 steps per
+//   row: dt = 1e-5 / 142 = 7.042254e-8 s;
+//   cutoff: c^-6 = 0.004096 + 0.15 x 10 x 0.011529 / (21.3 beta) = 0.00490815 -> c = 2.4258
 //   -> 2.45 (fits: 2 x (2.45 + 0.2) x 50 um = 0.265 mm <= 0.5 mm);
-//   update: 0.2 x 10 / 1554 = 1.287001e-3 diameters; per step 0.24 x 3.267974e-8 / 5e-5
-//   = 1.568627e-4 -> n = floor(8.2046) = 8;
+//   update: the field fluctuation allows no held forces, so 0.2 x 10 / 1554 = 1.287001e-3
+//   diameters; per step 0.24 x 7.042254e-8 / 5e-5 = 3.380282e-4 -> n = floor(3.807) = 3, J = 1;
+//   far: 0.35 % <= 1 % -> 4;
 //   grid: h / d = sqrt(0.2^2 + 0.1 x 10 / 317) = 0.207737 -> 1.038686e-5 m -> 1.03e-5 m;
 //   Poisson: 0.1 x 10 / 0.47 = 2.13 periods, capped at 0.15: 0.15 / 3000 Hz = 5e-5 s =
-//   5 x 306 = 1530 steps.
+//   5 x 142 = 710 steps.
 TEST(FidelityRule, PaperSceneChoicesFollowTheFormulas) {
   const JobSpec s = parse_job_spec(
       with_fidelity(example("table1-with.json"),
@@ -165,21 +189,23 @@ TEST(FidelityRule, PaperSceneChoicesFollowTheFormulas) {
                      {"tolerance_percent", 10},
                      {"metrics", {"shear_per_contact_uN", "field_fluctuation_relative_std"}}}));
   EXPECT_TRUE(s.fidelity.given.empty());
-  EXPECT_NEAR(s.run.dt_s, 1e-5 / 306, 1e-20);
+  EXPECT_NEAR(s.run.dt_s, 1e-5 / 142, 1e-20);
   EXPECT_DOUBLE_EQ(s.dipoles.cutoff_diameters, 2.45);
-  EXPECT_EQ(s.dipoles.update_interval_steps, 8);
+  EXPECT_EQ(s.dipoles.update_interval_steps, 3);
+  EXPECT_EQ(s.dipoles.force_interval_steps, 1);
+  EXPECT_EQ(s.dipoles.far_update_factor, 4);
   EXPECT_EQ(s.dipoles.method, DipoleMethod::kMutual);
   EXPECT_TRUE(s.electric.enabled);
   EXPECT_DOUBLE_EQ(s.electric.grid_spacing_m, 1.03e-5);
-  EXPECT_EQ(s.electric.solve_every, 1530);
+  EXPECT_EQ(s.electric.solve_every, 710);
   EXPECT_EQ(s.carriers.count, 10000);  // the scene itself is not touched
 }
 
 // Carriers half as large and twice as stiff: the time step follows the critical step (the
 // same fraction), the update interval the travel in diameters. By hand: dt_c / sqrt 8 =
-// 6.40312e-8 s, 0.113122 of it is 7.24335e-9 s -> 1381 steps per row, dt = 7.24113e-9 s;
-// travel per step 0.24 x 7.24113e-9 / 2.5e-5 = 6.95148e-5 diameters -> n = floor(4.725898e-4 /
-// 6.95148e-5 = 6.80) = 6, against 4 for the paper's carriers.
+// 6.40312e-8 s, 0.313454 of it is 2.00709e-8 s -> 499 steps per row, dt = 2.004008e-8 s;
+// travel per step 0.24 x 2.004008e-8 / 2.5e-5 = 1.923848e-4 diameters -> n = floor(1.885370e-3
+// / 1.923848e-4 = 9.80) = 9, against 6 for the paper's carriers.
 TEST(FidelityRule, ChoicesScaleWithTheCarriers) {
   json paper = with_fidelity(example("table1-with.json"), {{"mode", "auto"}});
   json small = paper;
@@ -208,8 +234,8 @@ TEST(FidelityRule, GivenFieldsWinAndTheRestFollowThem) {
   EXPECT_EQ(s.fidelity.given, (std::vector<std::string>{"/electric/enabled", "/run/dt_s"}));
   EXPECT_EQ(s.run.dt_s, 1e-8);
   EXPECT_TRUE(s.electric.enabled);
-  // 4.725898e-4 / (0.24 x 1e-8 / 5e-5 = 4.8e-5) = 9.85 -> 9.
-  EXPECT_EQ(s.dipoles.update_interval_steps, 9);
+  // 1.885370e-3 / (0.24 x 1e-8 / 5e-5 = 4.8e-5) = 39.28 -> 39.
+  EXPECT_EQ(s.dipoles.update_interval_steps, 39);
   FidelityRecord r;
   resolve_fidelity(s, &r);
   EXPECT_TRUE(choice(r, "dt_s").given);
@@ -219,7 +245,7 @@ TEST(FidelityRule, GivenFieldsWinAndTheRestFollowThem) {
   const json row = r.summary_fields();
   EXPECT_EQ(row["fidelity_dt_s"], 1e-8);
   EXPECT_EQ(row["fidelity_given_dt_s"], 1);
-  EXPECT_EQ(row["fidelity_update_interval_steps"], 9.0);
+  EXPECT_EQ(row["fidelity_update_interval_steps"], 39.0);
   EXPECT_EQ(row["fidelity_tolerance_percent"], 5.0);
   EXPECT_EQ(row["fidelity_rule_version"], kFidelityRuleVersion);
 }
@@ -229,7 +255,12 @@ TEST(FidelityRule, GivenFieldsWinAndTheRestFollowThem) {
 TEST(FidelityRule, EveryMethodFieldCanBeGiven) {
   const json spec = {
       {"run", {{"dt_s", 3e-8}}},
-      {"dipoles", {{"method", "mutual"}, {"cutoff_diameters", 2.2}, {"update_interval_steps", 3}}},
+      {"dipoles",
+       {{"method", "mutual"},
+        {"cutoff_diameters", 2.2},
+        {"update_interval_steps", 3},
+        {"force_interval_steps", 2},
+        {"far_update_factor", 2}}},
       {"electric", {{"enabled", true}, {"solve_every", 700}, {"grid_spacing_m", 8e-6}}},
       {"fidelity", {{"mode", "auto"}}}};
   const JobSpec s = parse_job_spec(spec);
@@ -245,7 +276,7 @@ TEST(FidelityRule, EveryMethodFieldCanBeGiven) {
   EXPECT_EQ(s.electric.grid_spacing_m, 8e-6);
   FidelityRecord r;
   resolve_fidelity(s, &r);
-  ASSERT_EQ(r.choices.size(), 7u);
+  ASSERT_EQ(r.choices.size(), 9u);
   for (const FidelityChoice& c : r.choices) EXPECT_TRUE(c.given) << c.pointer;
 }
 

@@ -20,12 +20,13 @@ namespace {
 using nlohmann::json;
 
 // The small example's scene cut to 400 carriers and 0.2 ms, auto at T = 50 % for shear and the
-// field fluctuation (so that the Poisson choices are made too). By hand (shares 0.4, 0.2,
-// 0.2, 0.1, 0.1): dt: 0.4 x 50 / 22.1 = 0.905, capped at 0.5 dt_c = 9.0554e-8 s ->
-// ceil(1e-5 / 9.0554e-8) = 111 steps per row, dt = 1e-5 / 111; cutoff: c^-6 = 2.5^-6 +
-// 0.2 x 50 x (2^-6 - 2.5^-6) / (21.3 beta) = 0.0095088 -> c = 2.174 -> 2.2; update:
-// 0.2 x 50 / 1554 = 6.435e-3 diameters, per step 0.24 x 9.009e-8 / 5e-5 = 4.324e-4 ->
-// n = 14; Poisson every 0.15 / 3000 Hz = 5e-5 s = 555 steps.
+// field fluctuation (so that the Poisson choices are made too). By hand (shares 0.35, 0.2,
+// 0.15, far 0.1, 0.1, 0.1): dt: sqrt(0.35 x 50 / 22.9) = 0.874, capped at 0.5 dt_c = 9.0554e-8
+// s -> ceil(1e-5 / 9.0554e-8) = 111 steps per row, dt = 1e-5 / 111; cutoff: c^-6 = 2.5^-6 +
+// 0.15 x 50 x (2^-6 - 2.5^-6) / (21.3 beta) = 0.0081557 -> c = 2.229 -> 2.25; update (the
+// field fluctuation allows no held forces): 0.2 x 50 / 1554 = 6.435e-3 diameters, per step
+// 0.24 x 9.009e-8 / 5e-5 = 4.324e-4 -> n = 14, J = 1; far: 0.35 % <= 5 % -> 4; Poisson every
+// 0.15 / 3000 Hz = 5e-5 s = 555 steps.
 json tiny_auto_scene() {
   return {{"geometry",
            {{"axial_length_m", 3e-4}, {"sector_start_deg", -12.0}, {"sector_end_deg", 12.0}}},
@@ -55,8 +56,10 @@ TEST(FidelityRun, ChoicesAppearInTheSummaryAndTheResult) {
   EXPECT_EQ(summary["fidelity_tolerance_percent"], 50.0);
   EXPECT_NEAR(summary["fidelity_dt_s"].get<double>(), 1e-5 / 111, 1e-20);
   EXPECT_EQ(summary["fidelity_given_dt_s"], 0);
-  EXPECT_DOUBLE_EQ(summary["fidelity_cutoff_diameters"].get<double>(), 2.2);
+  EXPECT_DOUBLE_EQ(summary["fidelity_cutoff_diameters"].get<double>(), 2.25);
   EXPECT_EQ(summary["fidelity_update_interval_steps"], 14.0);
+  EXPECT_EQ(summary["fidelity_force_interval_steps"], 1.0);
+  EXPECT_EQ(summary["fidelity_far_update_factor"], 4.0);
   EXPECT_EQ(summary["fidelity_mutual_dipoles"], 1.0);
   EXPECT_EQ(summary["fidelity_electric"], 1.0);
   EXPECT_EQ(summary["fidelity_poisson_interval_steps"], 555.0);
@@ -85,7 +88,7 @@ TEST(FidelityRun, ChoicesAppearInTheSummaryAndTheResult) {
   EXPECT_EQ(g.attribute_double("update_interval_steps"), 14.0);
   EXPECT_NE(g.attribute_string("electric_reason").find("electric metric"), std::string::npos);
   const json record = json::parse(g.attribute_string("record_json"));
-  EXPECT_EQ(record["choices"].size(), 7u);
+  EXPECT_EQ(record["choices"].size(), 9u);
   EXPECT_EQ(record["rule_version"], kFidelityRuleVersion);
 }
 
