@@ -676,6 +676,14 @@ const Table<RunSpec>& run_table() {
           "runs, records the refusal as a warning with the estimate in the result "
           "(parameters/engine, summary `stability_warning`) and relies on the run-time "
           "stability monitor to stop the run when it goes unstable (docs/accuracy.md).")),
+      added_after_cache(choice(
+          "tangential_damping", &S::tangential_damping,
+          {{TangentialDamping::kExplicit, "explicit"}, {TangentialDamping::kImplicit, "implicit"}},
+          "How the tangential contact dashpot of eq. (4) is integrated: `explicit` (with the "
+          "half-step velocity, as every other force; the paper's scheme and the default) or "
+          "`implicit` (trapezoidal in the contact's own motion: more accurate at large dt_s, "
+          "and its tangential limit is the undamped one, so that the critical-step estimate "
+          "becomes the normal mode's; docs/physics.md, \"The tangential dashpot\").")),
       integer("seed", &S::seed, 0, kMaxSafeInteger, "",
               "Random seed (initial fill, size distribution, supply); same seed and threads "
               "give bit-identical results."),

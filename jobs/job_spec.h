@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "electric/permittivity.h"
+#include "forces/contact_kinematics.h"
 #include "jobs/canonical_spec.h"
 #include "magnetics/induced_dipole.h"
 #include "magnetics/magnet_config.h"
@@ -123,6 +124,9 @@ struct RunSpec {
   double warmup_s = 0.01;    // statistics start after this time
   double dt_s = 1.0e-8;
   StabilityCheck stability_check = StabilityCheck::kRefuse;
+  // How the tangential contact dashpot is integrated (forces/contact_kinematics.h): explicit
+  // (the default, today's results bit for bit) or implicit (accurate to larger steps).
+  TangentialDamping tangential_damping = TangentialDamping::kExplicit;
   std::int64_t seed = 1;
   std::int64_t threads = 1;
   std::int64_t monitor_every = 1000;  // steps between stability checks
@@ -221,7 +225,8 @@ nlohmann::json to_json(const MagnetConfig& magnets);
 
 // The form of a canonical spec that its hash (the cache key, jobs/spec_hash.h) is taken of:
 // `canonical_spec` without the fields added after results were first cached that hold their
-// default (marked in the field tables; today /run/stability_check and the /fidelity section). A
+// default (marked in the field tables; today /run/stability_check, /run/tangential_damping and
+// the /fidelity section). A
 // spec that leaves such a field at its default keeps the hash it had before the field existed; one
 // that sets it gets a hash of its own. Keys absent from `canonical_spec` are left absent (any JSON
 // is accepted).

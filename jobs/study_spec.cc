@@ -40,6 +40,13 @@ struct MethodKey {
 const std::vector<MethodKey>& method_keys() {
   static const std::vector<MethodKey> keys = {
       {"dt_s", "number", 0, 1e-3, {}, "/run/dt_s", false},
+      {"tangential_damping",
+       "choice",
+       0,
+       0,
+       {"explicit", "implicit"},
+       "/run/tangential_damping",
+       false},
       {"dipole_method", "choice", 0, 0, {"none", "external", "mutual"}, "/dipoles/method", false},
       {"cutoff_diameters", "number", 1, 1e6, {}, "/dipoles/cutoff_diameters", false},
       {"update_interval_steps", "integer", 1, 1e9, {}, "/dipoles/update_interval_steps", false},
@@ -128,6 +135,7 @@ bool same_value(const json& a, const json& b) {
 void apply_method(json& job, const json& method) {
   for (const auto& [key, v] : method.items()) {
     if (key == "dt_s") job["run"]["dt_s"] = v;
+    if (key == "tangential_damping") job["run"]["tangential_damping"] = v;
     if (key == "dipole_method") {
       if (v == "none") {
         job["dipoles"]["relative_permeability"] = 1.0;

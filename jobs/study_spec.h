@@ -13,6 +13,7 @@
 //
 // Method settings (a "method" object; every key optional, the base spec's value otherwise):
 //   dt_s                      /run/dt_s
+//   tangential_damping        /run/tangential_damping ("explicit", "implicit")
 //   dipole_method             "none" (/dipoles/relative_permeability = 1: no magnetism),
 //                             "external" or "mutual" (/dipoles/method)
 //   cutoff_diameters          /dipoles/cutoff_diameters

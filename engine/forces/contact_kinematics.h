@@ -15,13 +15,28 @@
 
 namespace magbrush {
 
-// Stiffness (N/m) and dashpot (N s/m) of one contact, normal and tangential.
+// Stiffness (N/m) and dashpot (N s/m) of one contact, normal and tangential. With
+// implicit_t (a law's TangentialDamping::kImplicit) the tangential dashpot is integrated
+// implicitly (voigt_force_xyz) and c_t_per_m_t, the dashpot over the contact's tangential
+// effective mass m_t (2/7 m* for two solid spheres, 2/7 m against a wall), sets its rate.
 template <class T>
 struct BasicContactCoefficients {
   T k_n;
   T c_n;
   T k_t;
   T c_t;
+  T c_t_per_m_t{};  // 1/s; read only when implicit_t
+  bool implicit_t = false;
+};
+
+// How the tangential dashpot of eq. (4) is integrated (/run/tangential_damping).
+enum class TangentialDamping {
+  // With the half-step velocity of velocity Verlet, as the force's other terms: the dashpot is
+  // a forward-Euler term of the contact's relative motion (the default; today's results).
+  kExplicit,
+  // Trapezoidal in the contact's own motion: the dashpot sees the mean of the half-step
+  // relative velocity and the one this force will give it one step later (docs/physics.md).
+  kImplicit,
 };
 using ContactCoefficients = BasicContactCoefficients<double>;
 
@@ -62,9 +77,41 @@ template <class T>
   const T rx = sx + (vtx * dt - sn * nx);  // rotated and incremented xi
   const T ry = sy + (vty * dt - sn * ny);
   const T rz = sz + (vtz * dt - sn * nz);
-  const T tx = -(k.k_t * rx + k.c_t * vtx);  // eq. (4), before the cap
-  const T ty = -(k.k_t * ry + k.c_t * vty);
-  const T tz = -(k.k_t * rz + k.c_t * vtz);
+  T tx = -(k.k_t * rx + k.c_t * vtx);  // eq. (4), before the cap
+  T ty = -(k.k_t * ry + k.c_t * vty);
+  T tz = -(k.k_t * rz + k.c_t * vtz);
+  if (k.implicit_t) {
+    // The implicit tangential dashpot. velocity Verlet's dashpot sees the half-step velocity
+    // u_n = v(t + dt/2) (a forward-Euler damping term: with the tangential effective mass m_t it
+    // multiplies the contact's relative velocity by 1 - c_t dt / m_t per step, which changes
+    // sign above dt = m_t / c_t = 9.6e-8 s for the paper's carrier pair). Instead the dashpot
+    // takes the trapezoidal mean (u_n + u_n+1) / 2, u_n+1 = u_n + dt F_t / m_t the velocity this
+    // force gives the isolated contact by the next force evaluation:
+    //   F_t = -(k_t xi + c_t (u_n + u_n+1) / 2)  =>  F_t = -(k_t xi + c_t u_n) / (1 + g),
+    //   g = c_t dt / (2 m_t).
+    // For one contact (m_t u' = -k_t xi - c_t u) this is the centred scheme
+    //   (1 + g) z^2 - (2 - W^2) z + (1 - g) = 0,  W = dt sqrt(k_t / m_t),
+    // second order, and stable for W < 2 whatever the damping ratio (the explicit dashpot:
+    // W < 2 (sqrt(1 + zeta^2) - zeta)); docs/physics.md, "The tangential dashpot".
+    const T g = k.c_t_per_m_t * L::splat(0.5 * dt_s);
+    const T one_g = L::splat(1.0) + g;
+    const T inv = L::splat(1.0) / one_g;
+    tx = tx * inv, ty = ty * inv, tz = tz * inv;
+    const T cap = L::splat(mu) * L::abs(f_n);
+    const T f2 = tx * tx + ty * ty + tz * tz;
+    const auto slides = f2 > cap * cap;
+    const T scale = L::min(L::splat(1.0), cap / L::sqrt(f2));
+    ftx = tx * scale;
+    fty = ty * scale;
+    ftz = tz * scale;
+    // Sliding: the spring that the capped force implies under this scheme,
+    // k_t xi = -(1 + g) F_t - c_t u_n, so that the next step continues from the cap.
+    const T inv_kt = L::splat(1.0) / k.k_t;
+    sx = L::select(slides, -(one_g * ftx + k.c_t * vtx) * inv_kt, rx);
+    sy = L::select(slides, -(one_g * fty + k.c_t * vty) * inv_kt, ry);
+    sz = L::select(slides, -(one_g * ftz + k.c_t * vtz) * inv_kt, rz);
+    return;
+  }
   const T cap = L::splat(mu) * L::abs(f_n);
   const T f2 = tx * tx + ty * ty + tz * tz;
   const auto slides = f2 > cap * cap;

@@ -45,6 +45,10 @@ class LinearContact {
   double tangential_stiffness(double, double) const { return p_.k_t_N_per_m; }
   double normal_damping(double, double m_eff, double) const { return m_eff * p_.gamma_n_per_s; }
   double tangential_damping(double, double m_eff, double) const { return m_eff * p_.gamma_t_per_s; }
+  // Explicit dashpots only: the limit sees the tangential dashpot (VoigtContact has the option).
+  double tangential_stability_damping(double r, double m_eff, double o) const {
+    return tangential_damping(r, m_eff, o);
+  }
   const LinearContactParams& params() const { return p_; }
   static const char* law_name() { return "linear_contact"; }
 

@@ -668,7 +668,7 @@ double ParticleContacts<Law>::critical_time_step(const ParticleStore& p) const {
   const double w_n = std::sqrt(kn / m_eff);
   dt = std::min(dt, damped_critical_time_step(w_n, cn / (2.0 * std::sqrt(kn * m_eff))));
   const double kt = law_.tangential_stiffness(r_eff, overlap);
-  const double ct = law_.tangential_damping(r_eff, m_eff, overlap);
+  const double ct = law_.tangential_stability_damping(r_eff, m_eff, overlap);
   const double m_t = 2.0 / 7.0 * m_eff;
   const double w_t = std::sqrt(kt / m_t);
   dt = std::min(dt, damped_critical_time_step(w_t, ct / (2.0 * std::sqrt(kt * m_t))));

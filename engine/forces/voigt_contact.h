@@ -31,6 +31,8 @@ struct VoigtMaterial {
   double poisson_ratio = 0.3;       // nu
   double friction = 0.58;           // mu_f
   double damping_ratio = 1.0;       // zeta in eq. (7); paper: 1 (critical)
+  // How the tangential dashpot is integrated (contact_kinematics.h; /run/tangential_damping).
+  TangentialDamping tangential_damping = TangentialDamping::kExplicit;
 };
 
 class VoigtContact {
@@ -54,7 +56,16 @@ class VoigtContact {
     const T b = L::sqrt(r_eff * overlap);   // Hertz contact radius
     const T k_n = L::splat(kn_per_b_) * b;  // eq. (5)
     const T eta_n = L::splat(2.0 * material_.damping_ratio) * L::sqrt(m_eff * k_n);  // eq. (7)
-    return {k_n, eta_n, L::splat(kt_per_b_) * b, eta_n * L::splat(eta_ratio_)};  // eqs. (6), (8)
+    BasicContactCoefficients<T> c{k_n, eta_n, L::splat(kt_per_b_) * b,
+                                  eta_n * L::splat(eta_ratio_)};  // eqs. (6), (8)
+    if (material_.tangential_damping == TangentialDamping::kImplicit) {
+      // c_t / m_t with m_t = (2/7) m*: the contact point of two solid spheres (or of one
+      // against a wall, m* = m) moves under a tangential force F as F (1/m* + r_i^2/I_i +
+      // r_j^2/I_j) = (7/2) F / m*, I = (2/5) m r^2.
+      c.c_t_per_m_t = c.c_t * L::splat(3.5) / m_eff;
+      c.implicit_t = true;
+    }
+    return c;
   }
   double friction() const { return material_.friction; }
 
@@ -72,6 +83,14 @@ class VoigtContact {
   }
   double tangential_damping(double r_eff, double m_eff, double overlap) const {
     return normal_damping(r_eff, m_eff, overlap) * eta_ratio_;
+  }
+  // The tangential damping that limits the explicit step (critical_time_step): the dashpot's
+  // for the explicit scheme; 0 for the implicit one, whose limit for one contact is the
+  // undamped 2 / omega_t at any damping ratio (contact_kinematics.h, voigt_force_xyz).
+  double tangential_stability_damping(double r_eff, double m_eff, double overlap) const {
+    return material_.tangential_damping == TangentialDamping::kImplicit
+               ? 0.0
+               : tangential_damping(r_eff, m_eff, overlap);
   }
   const VoigtMaterial& material() const { return material_; }
   static const char* law_name() { return "voigt_contact"; }

@@ -273,7 +273,7 @@ double WallContacts<Law>::critical_time_step(const ParticleStore& p) const {
   const double cn = law_.normal_damping(r, m, overlap);
   dt = std::min(dt, damped_critical_time_step(std::sqrt(kn / m), cn / (2.0 * std::sqrt(kn * m))));
   const double kt = law_.tangential_stiffness(r, overlap);
-  const double ct = law_.tangential_damping(r, m, overlap);
+  const double ct = law_.tangential_stability_damping(r, m, overlap);
   const double m_t = 2.0 / 7.0 * m;  // contact point of a sphere against a fixed wall
   dt = std::min(dt,
                 damped_critical_time_step(std::sqrt(kt / m_t), ct / (2.0 * std::sqrt(kt * m_t))));

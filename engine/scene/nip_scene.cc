@@ -87,6 +87,7 @@ NipScene::NipScene(const JobSpec& spec)
   material.poisson_ratio = c.poisson_ratio;
   material.friction = c.friction_coefficient;
   material.damping_ratio = c.damping_ratio;
+  material.tangential_damping = spec_.run.tangential_damping;
   VanDerWaalsParams vdw;
   vdw.hamaker_J = c.hamaker_J;
   vdw.min_gap_m = c.vdw_min_separation_m;

@@ -219,6 +219,25 @@ TEST(RunSection, StabilityCheckDefaultsToRefuseAndReadsMonitor) {
   EXPECT_NE(e.message().find("\"warn\""), std::string::npos) << e.what();
 }
 
+// /run/tangential_damping: "explicit" (the default, today's results) or "implicit"; anything
+// else is refused at its pointer with the allowed values; "implicit" is a job of its own.
+TEST(RunSection, Issue11TangentialDampingDefaultsToExplicitAndReadsImplicit) {
+  EXPECT_EQ(parse_job_spec(json::object()).run.tangential_damping, TangentialDamping::kExplicit);
+  EXPECT_EQ(to_json(parse_job_spec(json::object()))["run"]["tangential_damping"], "explicit");
+  const json implicit = {{"run", {{"tangential_damping", "implicit"}}}};
+  EXPECT_EQ(parse_job_spec(implicit).run.tangential_damping, TangentialDamping::kImplicit);
+  EXPECT_EQ(canonical_job_spec(implicit)["run"]["tangential_damping"], "implicit");
+  EXPECT_NE(spec_hash(canonical_job_spec(implicit), "0"),
+            spec_hash(canonical_job_spec(json::object()), "0"));
+  EXPECT_EQ(spec_hash(canonical_job_spec({{"run", {{"tangential_damping", "explicit"}}}}), "0"),
+            spec_hash(canonical_job_spec(json::object()), "0"));
+  for (const json& bad : {json("exact"), json(1), json(true)}) {
+    const Error e = error_of({{"run", {{"tangential_damping", bad}}}});
+    EXPECT_EQ(e.where().pointer, "/run/tangential_damping");
+    EXPECT_NE(e.message().find("\"explicit\", \"implicit\""), std::string::npos) << e.what();
+  }
+}
+
 // The canonical form gains the new field with its default, but the hash (the cache key) leaves
 // it out while it holds the default: a canonical spec written before the field existed (the
 // field removed) and the same spec now hash alike; "monitor" is another job, with its own key.
@@ -234,6 +253,7 @@ TEST(JobSpecHash, NewDefaultedFieldKeepsTheCacheKeys) {
   before["outputs"].erase("final_checkpoint");
   before["dipoles"].erase("far_update_factor");  // and the far carriers' (issue 11 part 4)
   before["dipoles"].erase("far_margin_deg");
+  before["run"].erase("tangential_damping");  // and the tangential dashpot's (issue 11)
   EXPECT_EQ(spec_hash(now, "0"), spec_hash(before, "0"));
   EXPECT_EQ(spec_hash_form(now), before);
 

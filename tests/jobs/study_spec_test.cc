@@ -213,6 +213,28 @@ TEST(StudySpec, FarExampleSweepsTheFarFactorIntoTheJobSpec) {
   EXPECT_EQ(jobs.back().spec["dipoles"]["update_interval_steps"], 4);
 }
 
+// Issue 11: the time step against the tangential dashpot's scheme. The reference keeps the
+// explicit dashpot; the implicit variants carry /run/tangential_damping into their job specs,
+// and every run starts from the one settled state (settled with the reference's scheme).
+TEST(StudySpec, Issue11DtExampleCarriesTheTangentialDampingIntoTheJobSpec) {
+  const StudySpec s = parse_study_spec(read_json_file(kExamples + "/study-dt.json"), kExamples);
+  ASSERT_EQ(s.variants.size(), 10u);
+  EXPECT_EQ(s.variant_seeds, 3);
+  const std::vector<StudyJob> jobs = study_jobs(s, 1);
+  ASSERT_EQ(jobs.size(), 1u + 3u + 10u * 3u);
+  EXPECT_EQ(jobs[1].spec["run"]["tangential_damping"], "explicit");
+  EXPECT_EQ(jobs.back().spec["run"]["tangential_damping"], "implicit");
+  EXPECT_EQ(jobs.back().spec["run"]["dt_s"], 3e-7);
+  for (const StudyJob& j : jobs) {
+    if (j.run) EXPECT_EQ(j.spec["run"]["initial_state"]["settle_spec_hash"], jobs[0].spec_hash);
+  }
+  json spec = small_study();
+  spec["sweeps"]["tangential_damping"] = {"implicit", "semi"};
+  std::string message;
+  EXPECT_EQ(pointer_of(spec, &message), "/sweeps/tangential_damping/1");
+  EXPECT_NE(message.find("\"explicit\", \"implicit\""), std::string::npos) << message;
+}
+
 TEST(StudySpec, RefusesValuesOutOfRange) {
   json spec = small_study();
   spec["sweeps"]["dt_s"] = {2e-8, -1.0};
