@@ -226,7 +226,9 @@ TEST(StudySpec, Issue11DtExampleCarriesTheTangentialDampingIntoTheJobSpec) {
   EXPECT_EQ(jobs.back().spec["run"]["tangential_damping"], "implicit");
   EXPECT_EQ(jobs.back().spec["run"]["dt_s"], 3e-7);
   for (const StudyJob& j : jobs) {
-    if (j.run) EXPECT_EQ(j.spec["run"]["initial_state"]["settle_spec_hash"], jobs[0].spec_hash);
+    if (j.run) {
+      EXPECT_EQ(j.spec["run"]["initial_state"]["settle_spec_hash"], jobs[0].spec_hash);
+    }
   }
   json spec = small_study();
   spec["sweeps"]["tangential_damping"] = {"implicit", "semi"};

@@ -169,7 +169,9 @@ TEST(TangentialDamping, Issue11LoadedStickTransientConvergesToTheClosedFormUnder
         dt, e.l2, i.l2, e.mean, i.mean);
     EXPECT_LT(e.l2, x.explicit_max) << "dt " << dt;
     EXPECT_LT(i.l2, x.implicit_max) << "dt " << dt;
-    if (dt > 1.2e-7) EXPECT_LT(i.l2, e.l2) << "dt " << dt;
+    if (dt > 1.2e-7) {
+      EXPECT_LT(i.l2, e.l2) << "dt " << dt;
+    }
     // Momentum: the carrier ends rolling at 2V/7 under either scheme.
     EXPECT_NEAR(ex.final_velocity, 2.0 / 7.0 * kStickSpeed, 1e-3 * kStickSpeed);
     EXPECT_NEAR(im.final_velocity, 2.0 / 7.0 * kStickSpeed, 1e-3 * kStickSpeed);
