@@ -681,9 +681,10 @@ const Table<RunSpec>& run_table() {
           {{TangentialDamping::kExplicit, "explicit"}, {TangentialDamping::kImplicit, "implicit"}},
           "How the tangential contact dashpot of eq. (4) is integrated: `explicit` (with the "
           "half-step velocity, as every other force; the paper's scheme and the default) or "
-          "`implicit` (trapezoidal in the contact's own motion: more accurate at large dt_s, "
-          "and its tangential limit is the undamped one, so that the critical-step estimate "
-          "becomes the normal mode's; docs/physics.md, \"The tangential dashpot\").")),
+          "`implicit` (trapezoidal in the contact's own motion: on the small nip scene within "
+          "noise of the reference at 1e-7 s, where `explicit` is 7 % low in shear; its "
+          "tangential limit is the undamped one, so the critical-step estimate becomes the "
+          "normal mode's, which is not conservative: docs/physics.md, \"Contacts\").")),
       integer("seed", &S::seed, 0, kMaxSafeInteger, "",
               "Random seed (initial fill, size distribution, supply); same seed and threads "
               "give bit-identical results."),
