@@ -46,6 +46,25 @@ struct ContactForce {
   Vec3 f_t;
 };
 
+// The Coulomb cap of eq. (4) on the trial force t: F_t = t min(1, mu |f_n| / |t|); returns the
+// sliding mask (|t| > mu |f_n|).
+template <class T>
+[[gnu::always_inline]] inline auto coulomb_cap(T tx, T ty, T tz, T f_n, double mu, T& ftx, T& fty,
+                                               T& ftz) {
+  using L = Lanes<T>;
+  const T cap = L::splat(mu) * L::abs(f_n);
+  const T f2 = tx * tx + ty * ty + tz * tz;
+  const auto slides = f2 > cap * cap;
+  // The cap as arithmetic rather than a branch: a batched loop of this then vectorises even
+  // without masked instructions (SSE2), as no operation that might trap stays conditional.
+  // scale = cap / |F_t| < 1 when sliding, else 1 (min(1, NaN) = 1 covers F_t = cap = 0).
+  const T scale = L::min(L::splat(1.0), cap / L::sqrt(f2));
+  ftx = tx * scale;
+  fty = ty * scale;
+  ftz = tz * scale;
+  return slides;
+}
+
 // The Voigt contact force, paper eqs. (3)-(4), for unit normal n (from the partner to i),
 // overlap delta > 0 and relative velocity v_rel of the contact points (i relative to partner):
 //   F_n = k_n delta - c_n v_n,                v_n = v_rel . n  (< 0 approaching)
@@ -81,7 +100,7 @@ template <class T>
   T ty = -(k.k_t * ry + k.c_t * vty);
   T tz = -(k.k_t * rz + k.c_t * vtz);
   if (k.implicit_t) {
-    // The implicit tangential dashpot. velocity Verlet's dashpot sees the half-step velocity
+    // The implicit tangential dashpot. Velocity Verlet's dashpot sees the half-step velocity
     // u_n = v(t + dt/2) (a forward-Euler damping term: with the tangential effective mass m_t it
     // multiplies the contact's relative velocity by 1 - c_t dt / m_t per step, which changes
     // sign above dt = m_t / c_t = 9.6e-8 s for the paper's carrier pair). Instead the dashpot
@@ -91,19 +110,14 @@ template <class T>
     //   g = c_t dt / (2 m_t).
     // For one contact (m_t u' = -k_t xi - c_t u) this is the centred scheme
     //   (1 + g) z^2 - (2 - W^2) z + (1 - g) = 0,  W = dt sqrt(k_t / m_t),
-    // second order, and stable for W < 2 whatever the damping ratio (the explicit dashpot:
-    // W < 2 (sqrt(1 + zeta^2) - zeta)); docs/physics.md, "The tangential dashpot".
+    // second order for the contact alone (first order under the load of its partners and the
+    // field, which u_n+1 leaves out), and stable for W < 2 whatever the damping ratio (the
+    // explicit dashpot: W < 2 (sqrt(1 + zeta^2) - zeta)); docs/physics.md, "Contacts".
     const T g = k.c_t_per_m_t * L::splat(0.5 * dt_s);
     const T one_g = L::splat(1.0) + g;
     const T inv = L::splat(1.0) / one_g;
     tx = tx * inv, ty = ty * inv, tz = tz * inv;
-    const T cap = L::splat(mu) * L::abs(f_n);
-    const T f2 = tx * tx + ty * ty + tz * tz;
-    const auto slides = f2 > cap * cap;
-    const T scale = L::min(L::splat(1.0), cap / L::sqrt(f2));
-    ftx = tx * scale;
-    fty = ty * scale;
-    ftz = tz * scale;
+    const auto slides = coulomb_cap(tx, ty, tz, f_n, mu, ftx, fty, ftz);
     // Sliding: the spring that the capped force implies under this scheme,
     // k_t xi = -(1 + g) F_t - c_t u_n, so that the next step continues from the cap.
     const T inv_kt = L::splat(1.0) / k.k_t;
@@ -112,16 +126,7 @@ template <class T>
     sz = L::select(slides, -(one_g * ftz + k.c_t * vtz) * inv_kt, rz);
     return;
   }
-  const T cap = L::splat(mu) * L::abs(f_n);
-  const T f2 = tx * tx + ty * ty + tz * tz;
-  const auto slides = f2 > cap * cap;
-  // The cap as arithmetic rather than a branch: a batched loop of this then vectorises even
-  // without masked instructions (SSE2), as no operation that might trap stays conditional.
-  // scale = cap / |F_t| < 1 when sliding, else 1 (min(1, NaN) = 1 covers F_t = cap = 0).
-  const T scale = L::min(L::splat(1.0), cap / L::sqrt(f2));
-  ftx = tx * scale;
-  fty = ty * scale;
-  ftz = tz * scale;
+  const auto slides = coulomb_cap(tx, ty, tz, f_n, mu, ftx, fty, ftz);
   const T inv_kt = L::splat(1.0) / k.k_t;
   const T slid_x = -(ftx + k.c_t * vtx) * inv_kt;
   const T slid_y = -(fty + k.c_t * vty) * inv_kt;
