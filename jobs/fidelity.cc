@@ -20,9 +20,11 @@ constexpr double kZeta3 = 1.2020569031595942;  // Apery's constant: the chain su
 
 // The error models, one row of coefficients per metric: a metric's deviation from the
 // reference, in percent, at the rule's choices is
-//   time step:        dt_pct      x (dt / dt_c)^2               dt_c: the contact critical step;
-//                                                                second order, as velocity
-//                                                                Verlet's truncation error
+//   time step:        dt_pct      x (dt / dt_c)^2               dt_c: the contact critical step
+//                     (dt_implicit_pct with the implicit        of the explicit scheme (the
+//                     tangential dashpot)                        tangential dashpot's time);
+//                                                                a quadratic fit of the
+//                                                                measured deviations
 //   update interval:  update_pct  x v n dt / d                  carriers' travel between
 //                                                                solves, in diameters
 //   held forces:      hold_pct    x v J dt / d                  travel between force updates
@@ -42,7 +44,8 @@ constexpr double kZeta3 = 1.2020569031595942;  // Apery's constant: the chain su
 struct MetricCoefficients {
   const char* name;
   bool electric;
-  double dt_pct;
+  double dt_pct;           // explicit tangential dashpot
+  double dt_implicit_pct;  // implicit tangential dashpot (/run/tangential_damping)
   double update_pct;
   double hold_pct;
   double cutoff_pct;
@@ -51,27 +54,32 @@ struct MetricCoefficients {
 };
 
 constexpr MetricCoefficients kFidelityCoefficients[] = {
-    // name, electric, dt (% per (dt/dt_c)^2), update (% per diameter), held forces (% per
-    // diameter; -1: not allowed), cutoff (% at 2 d), grid (% per (h/d)^2), Poisson (% per bias
-    // period). Shear and contacts: the four-seed calibration study (study-calib.json) for the
-    // time step and the update interval, the held-force study (study-hold.json) for the held
-    // forces. The other rows' time-step coefficients are their earlier linear ones at the
+    // name, electric, dt explicit and implicit (% per (dt/dt_c)^2), update (% per diameter),
+    // held forces (% per diameter; -1: not allowed), cutoff (% at 2 d), grid (% per (h/d)^2),
+    // Poisson (% per bias period). Shear and contacts: the four-seed calibration study
+    // (study-calib.json) for the explicit time step and the update interval, the three-seed
+    // study of the tangential dashpot (study-dt.json) for the implicit time step (the brush
+    // speeds and the electric rows keep the explicit coefficients there: not resolved), the
+    // held-force study (study-hold.json) for the held forces. The other rows' time-step
+    // coefficients are their earlier linear ones at the
     // point they were measured (dt 5e-8 s = 0.276 dt_c) divided by 0.276; the brush-speed
     // update rows are the earlier fits times the validation factors (x1.95 x2.27 in the nip,
     // x2.8 x3.5 upstream).
-    {"brush_speed_ratio_nip", false, 194.0, 1192.0, 1160.0, 72.6, 0.0, 0.0},
-    {"brush_speed_ratio_upstream", false, 152.0, 3272.0, 1300.0, 63.7, 0.0, 0.0},
-    {"carriers_in_nip", false, 7.6, 443.0, 220.0, 65.9, 0.0, 0.0},  // as development_roll_contacts
-    {"development_roll_contacts", false, 7.6, 443.0, 220.0, 65.9, 0.0, 0.0},
+    {"brush_speed_ratio_nip", false, 194.0, 194.0, 1192.0, 1160.0, 72.6, 0.0, 0.0},
+    {"brush_speed_ratio_upstream", false, 152.0, 152.0, 3272.0, 1300.0, 63.7, 0.0, 0.0},
+    {"carriers_in_nip", false, 7.6, 6.9, 443.0, 220.0, 65.9, 0.0,
+     0.0},  // as development_roll_contacts
+    {"development_roll_contacts", false, 7.6, 6.9, 443.0, 220.0, 65.9, 0.0, 0.0},
     // Drag and torque: net tangential forces, small signed means whose standard errors exceed
     // 10-40 % of them; time step as shear, update interval as the contacts' earlier
     // (conservative) row, held forces not allowed (every J > 1 moved them by 45-77 %).
-    {"development_roll_drag_per_contact_uN", false, 22.9, 2645.0, -1.0, 65.9, 0.0, 0.0},
-    {"development_roll_torque_N_m", false, 22.9, 2645.0, -1.0, 65.9, 0.0, 0.0},
+    {"development_roll_drag_per_contact_uN", false, 22.9, 8.4, 2645.0, -1.0, 65.9, 0.0, 0.0},
+    {"development_roll_torque_N_m", false, 22.9, 8.4, 2645.0, -1.0, 65.9, 0.0, 0.0},
     // Electric: held forces not measured with the potential on: not allowed.
-    {"field_fluctuation_relative_std", true, 15.6, 1554.0, -1.0, 21.3, 317.0, 0.47},
-    {"field_mean_enhancement", true, 1.81, 193.0, -1.0, 3.3, 101.0, 0.47},  // Poisson: as above
-    {"shear_per_contact_uN", false, 22.9, 423.0, 60.0, 2.1, 0.0, 0.0},
+    {"field_fluctuation_relative_std", true, 15.6, 15.6, 1554.0, -1.0, 21.3, 317.0, 0.47},
+    {"field_mean_enhancement", true, 1.81, 1.81, 193.0, -1.0, 3.3, 101.0,
+     0.47},  // Poisson: as above
+    {"shear_per_contact_uN", false, 22.9, 8.4, 423.0, 60.0, 2.1, 0.0, 0.0},
 };
 
 // The reference's settings the models are relative to, and the cutoff model's exponent.
@@ -183,6 +191,7 @@ bool is_electric_metric(const std::string& name) {
 const std::vector<std::string>& fidelity_method_fields() {
   static const std::vector<std::string> fields = [] {
     std::vector<std::string> out = {"/run/dt_s",
+                                    "/run/tangential_damping",
                                     "/dipoles/method",
                                     "/dipoles/cutoff_diameters",
                                     "/dipoles/update_interval_steps",
@@ -197,10 +206,11 @@ const std::vector<std::string>& fidelity_method_fields() {
   return fields;
 }
 
-double contact_critical_time_step_s(const CarrierSpec& c) {
+double contact_critical_time_step_s(const CarrierSpec& c, TangentialDamping scheme) {
   // The engine's own estimate (forces/particle_contacts.h, forces/walls.h) for the smallest
   // carrier present: one carrier is enough, the estimate takes the smallest radius and mass.
   VoigtMaterial material;
+  material.tangential_damping = scheme;
   material.young_modulus_Pa = c.young_modulus_Pa;
   material.poisson_ratio = c.poisson_ratio;
   material.friction = c.friction_coefficient;
@@ -241,8 +251,9 @@ JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record) {
   rec.tolerance_percent = T;
   rec.metrics = fid.metrics;
   const double d = spec.carriers.diameter_m;
-  const double dt_c = contact_critical_time_step_s(spec.carriers);
-  rec.critical_time_step_s = dt_c;
+  // The unit of the time step: the explicit scheme's estimate, the tangential dashpot's time
+  // (the implicit scheme's own estimate is the normal mode's, which it does not reach).
+  const double dt_c = contact_critical_time_step_s(spec.carriers, TangentialDamping::kExplicit);
   double predicted = 0.0;
   // Records a choice: the rule's value, or the spec's own when the field is given (then the
   // rule's value is not applied: returns false).
@@ -254,9 +265,24 @@ JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record) {
     return !is_given;
   };
 
-  // Time step, a fraction of the contact critical step: dt_pct (dt / dt_c)^2 <= share T.
+  // The tangential dashpot: implicit (at the same step, its error is the smaller one in every
+  // calibrated row; at 1e-7 s shear +1.3 % against -7.6 % explicit).
   {
-    const Largest a = largest(fid.metrics, &MetricCoefficients::dt_pct);
+    const std::string reason =
+        "implicit: the dashpot stays accurate to 0.55 dt_c (explicit: its slip factor "
+        "1 - eta dt / m changes sign there)";
+    if (choose("/run/tangential_damping", "tangential_damping_implicit", 1.0,
+               spec.run.tangential_damping == TangentialDamping::kImplicit ? 1.0 : 0.0, reason)) {
+      out.run.tangential_damping = TangentialDamping::kImplicit;
+    }
+  }
+  const bool implicit = out.run.tangential_damping == TangentialDamping::kImplicit;
+  rec.critical_time_step_s =
+      contact_critical_time_step_s(spec.carriers, out.run.tangential_damping);
+  // Time step, a fraction of the explicit contact critical step: dt_pct (dt / dt_c)^2 <= share T.
+  {
+    const Largest a = largest(
+        fid.metrics, implicit ? &MetricCoefficients::dt_implicit_pct : &MetricCoefficients::dt_pct);
     const double fraction =
         std::min(a.value > 0 ? std::sqrt(share.dt * T / a.value) : kMaxDtFraction, kMaxDtFraction);
     // A whole number of steps per observables row, at least one: a row shorter than the
@@ -271,7 +297,8 @@ JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record) {
     }
     const std::string reason =
         "dt = sqrt(" + num(share.dt) + " T / " + num(a.value) + " %) x dt_c = " + num(fraction) +
-        " x " + num(dt_c, 4) + " s (contact critical step; coefficient of " + a.metric +
+        " x " + num(dt_c, 4) + " s (explicit contact critical step; " +
+        (implicit ? "implicit" : "explicit") + " dashpot's coefficient of " + a.metric +
         "; at most " + num(kMaxDtFraction) +
         " dt_c), rounded down to a whole number of steps per observables row";
     if (choose("/run/dt_s", "dt_s", dt, spec.run.dt_s, reason)) out.run.dt_s = dt;

@@ -99,7 +99,9 @@ struct FidelityRecord {
 JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record);
 
 // The critical time step of the carrier contacts (pair and wall, normal and tangential) that
-// the engine will estimate for the scene, from the carriers' size, density and material.
-double contact_critical_time_step_s(const CarrierSpec& carriers);
+// the engine will estimate for the scene, from the carriers' size, density and material, with
+// the tangential dashpot integrated by `scheme` (/run/tangential_damping).
+double contact_critical_time_step_s(const CarrierSpec& carriers,
+                                    TangentialDamping scheme = TangentialDamping::kExplicit);
 
 }  // namespace magbrush

@@ -944,7 +944,8 @@ const Table<FidelitySpec>& fidelity_table() {
       string_set("metrics", &S::metrics, 1, &fidelity_metric_names,
                  "Auto: the summary metrics the run is for (base names of the summary's "
                  "<name>_mean keys, or the electric field_* keys); none electric: no Poisson "
-                 "solve. Default: the metrics reported with standard errors."),
+                 "solve. Default: the nip count, the contacts and the shear per contact (drag and "
+                 "torque must be asked for)."),
       string_set("given", &S::given, 0, &fidelity_method_fields,
                  "Auto: the method fields the spec sets itself, kept as given (JSON pointers); "
                  "absent: the method fields present in the spec. Must be empty in manual mode."),

@@ -119,24 +119,26 @@ TEST(FidelityRule, CriticalStepIsTheEnginesContactEstimate) {
 // The small scene with every method field left to the rule (given: [] although the example
 // sets dt_s and cutoff_diameters), T = 5 %, the default metrics (nip count, contacts, shear:
 // mechanical only, all allowing held forces). By hand:
-//   dt_c = 1.8110885e-7 s; share 0.45; the largest dt coefficient 22.9 % (shear):
-//   dt/dt_c = sqrt(0.45 x 5 / 22.9) = 0.313454, 5.67693e-8 s -> ceil(1e-5 / 5.67693e-8)
-//   = 177 steps per row: dt = 1e-5 / 177 = 5.649718e-8 s;
+//   the implicit tangential dashpot; dt_c = 1.8110885e-7 s (the explicit estimate, the unit);
+//   share 0.45; the largest implicit dt coefficient 8.4 % (shear): dt/dt_c = sqrt(0.45 x 5 /
+//   8.4) = 0.5175, capped at 0.5: 9.05544e-8 s -> ceil(1e-5 / 9.05544e-8) = 111 steps per
+//   row: dt = 1e-5 / 111 = 9.009009e-8 s;
 //   cutoff: beta = 9999 / 10002 = 0.99970; c^-6 = 2.5^-6 + 0.2 x 5 x (2^-6 - 2.5^-6) /
 //   (65.9 beta) = 0.004096 + 0.011529 / 65.88023 = 0.00427100 -> c = 2.4826 -> 2.5;
 //   update with held forces: the largest update + hold coefficient 443 + 220 = 663 %
 //   (contacts): 0.25 x 5 / 663 = 1.885370e-3 diameters per interval; per step
-//   0.24 x 5.649718e-8 / 5e-5 = 2.711864e-4 -> n = floor(6.95) = 6, forces held J = 6;
+//   0.24 x 9.009009e-8 / 5e-5 = 4.324324e-4 -> n = floor(4.36) = 4, forces held J = 4;
 //   far carriers: 0.35 % <= 0.1 x 5 = 0.5 % -> far_update_factor 4;
 //   mutual kept: A = 1 / (1 - beta zeta(3) / 2) = 2.5072, A^2 - 1 = 528 % > 1 %;
 //   no electric metric: no Poisson solve.
 TEST(FidelityRule, SmallSceneChoicesFollowTheFormulas) {
   const JobSpec s = parse_job_spec(
       with_fidelity(example("small.json"), {{"mode", "auto"}, {"given", json::array()}}));
-  EXPECT_NEAR(s.run.dt_s, 1e-5 / 177, 1e-20);
+  EXPECT_EQ(s.run.tangential_damping, TangentialDamping::kImplicit);
+  EXPECT_NEAR(s.run.dt_s, 1e-5 / 111, 1e-20);
   EXPECT_DOUBLE_EQ(s.dipoles.cutoff_diameters, 2.5);
-  EXPECT_EQ(s.dipoles.update_interval_steps, 6);
-  EXPECT_EQ(s.dipoles.force_interval_steps, 6);
+  EXPECT_EQ(s.dipoles.update_interval_steps, 4);
+  EXPECT_EQ(s.dipoles.force_interval_steps, 4);
   EXPECT_EQ(s.dipoles.far_update_factor, 4);
   EXPECT_EQ(s.dipoles.method, DipoleMethod::kMutual);
   EXPECT_FALSE(s.electric.enabled);
@@ -144,23 +146,43 @@ TEST(FidelityRule, SmallSceneChoicesFollowTheFormulas) {
   resolve_fidelity(s, &r);
   EXPECT_EQ(r.tolerance_percent, 5.0);
   EXPECT_FALSE(choice(r, "dt_s").given);
-  EXPECT_NE(choice(r, "dt_s").reason.find("0.313"), std::string::npos) << choice(r, "dt_s").reason;
-  // Predicted: 22.9 x (5.649718e-8 / 1.8110885e-7)^2 + 0 (the reference cutoff)
-  //   + 663 x 6 x 2.711864e-4 + 0.35 = 2.2285 + 1.0788 + 0.35 = 3.657 %.
-  EXPECT_NEAR(r.predicted_error_percent, 3.657, 0.001);
+  EXPECT_NE(choice(r, "dt_s").reason.find("implicit"), std::string::npos)
+      << choice(r, "dt_s").reason;
+  // The record's estimate is the one the run makes with the implicit dashpot.
+  EXPECT_EQ(r.critical_time_step_s,
+            contact_critical_time_step_s(s.carriers, TangentialDamping::kImplicit));
+  EXPECT_GT(r.critical_time_step_s, 1.8110885e-7);
+  // Predicted: 8.4 x (9.009009e-8 / 1.8110885e-7)^2 + 0 (the reference cutoff)
+  //   + 663 x 4 x 4.324324e-4 + 0.35 = 2.0785 + 1.1468 + 0.35 = 3.575 %.
+  EXPECT_NEAR(r.predicted_error_percent, 3.575, 0.001);
   EXPECT_LE(r.predicted_error_percent, 5.0);
+}
+
+// The explicit dashpot given: its own, larger coefficient (shear 22.9 %): dt/dt_c =
+// sqrt(0.45 x 5 / 22.9) = 0.313454, 5.67693e-8 s -> 177 steps per row, dt = 1e-5 / 177; per
+// step 0.24 x 5.649718e-8 / 5e-5 = 2.711864e-4 diameters -> n = floor(6.95) = 6.
+TEST(FidelityRule, AGivenExplicitDashpotTakesItsOwnCoefficients) {
+  json spec = with_fidelity(example("small.json"), {{"mode", "auto"}});
+  spec["run"]["tangential_damping"] = "explicit";
+  spec["run"].erase("dt_s");
+  spec["dipoles"].erase("cutoff_diameters");
+  const JobSpec s = parse_job_spec(spec);
+  EXPECT_EQ(s.run.tangential_damping, TangentialDamping::kExplicit);
+  EXPECT_NEAR(s.run.dt_s, 1e-5 / 177, 1e-20);
+  EXPECT_EQ(s.dipoles.update_interval_steps, 6);
+  EXPECT_EQ(s.dipoles.force_interval_steps, 6);
 }
 
 // Drag or torque asked for: no held forces (J > 1 moved them by 45-77 %), and the update
 // interval from their own, conservative row: 0.25 x 5 / 2645 = 4.725898e-4 diameters, per
-// step 2.711864e-4 -> n = floor(1.74) = 1.
+// step 4.324324e-4 -> n = floor(1.09) = 1.
 TEST(FidelityRule, DragOrTorqueKeepTheForcesAtEveryStep) {
   const JobSpec s = parse_job_spec(
       with_fidelity(example("small.json"),
                     {{"mode", "auto"},
                      {"given", json::array()},
                      {"metrics", {"shear_per_contact_uN", "development_roll_torque_N_m"}}}));
-  EXPECT_NEAR(s.run.dt_s, 1e-5 / 177, 1e-20);
+  EXPECT_NEAR(s.run.dt_s, 1e-5 / 111, 1e-20);
   EXPECT_EQ(s.dipoles.update_interval_steps, 1);
   EXPECT_EQ(s.dipoles.force_interval_steps, 1);
   FidelityRecord r;
@@ -172,16 +194,17 @@ TEST(FidelityRule, DragOrTorqueKeepTheForcesAtEveryStep) {
 
 // The paper's scene (table1-with.json: 10,000 carriers, +-30 deg, 0.5 mm), T = 10 %, shear
 // and the field fluctuation (electric: shares 0.35, 0.2, 0.15, 0.1 far, 0.1, 0.1). By hand:
-//   dt: sqrt(0.35 x 10 / 22.9) = 0.390946 dt_c = 7.08037e-8 s -> ceil(141.24) = 142 steps per
-//   row: dt = 1e-5 / 142 = 7.042254e-8 s;
+//   dt: the field fluctuation's implicit coefficient 15.6 %: sqrt(0.35 x 10 / 15.6) =
+//   0.473665 dt_c = 8.57850e-8 s -> ceil(116.57) = 117 steps per row: dt = 1e-5 / 117 =
+//   8.547009e-8 s;
 //   cutoff: c^-6 = 0.004096 + 0.15 x 10 x 0.011529 / (21.3 beta) = 0.00490815 -> c = 2.4258
 //   -> 2.45 (fits: 2 x (2.45 + 0.2) x 50 um = 0.265 mm <= 0.5 mm);
 //   update: the field fluctuation allows no held forces, so 0.2 x 10 / 1554 = 1.287001e-3
-//   diameters; per step 0.24 x 7.042254e-8 / 5e-5 = 3.380282e-4 -> n = floor(3.807) = 3, J = 1;
+//   diameters; per step 0.24 x 8.547009e-8 / 5e-5 = 4.102564e-4 -> n = floor(3.137) = 3, J = 1;
 //   far: 0.35 % <= 1 % -> 4;
 //   grid: h / d = sqrt(0.2^2 + 0.1 x 10 / 317) = 0.207737 -> 1.038686e-5 m -> 1.03e-5 m;
 //   Poisson: 0.1 x 10 / 0.47 = 2.13 periods, capped at 0.15: 0.15 / 3000 Hz = 5e-5 s =
-//   5 x 142 = 710 steps.
+//   5 x 117 = 585 steps.
 TEST(FidelityRule, PaperSceneChoicesFollowTheFormulas) {
   const JobSpec s = parse_job_spec(
       with_fidelity(example("table1-with.json"),
@@ -189,7 +212,7 @@ TEST(FidelityRule, PaperSceneChoicesFollowTheFormulas) {
                      {"tolerance_percent", 10},
                      {"metrics", {"shear_per_contact_uN", "field_fluctuation_relative_std"}}}));
   EXPECT_TRUE(s.fidelity.given.empty());
-  EXPECT_NEAR(s.run.dt_s, 1e-5 / 142, 1e-20);
+  EXPECT_NEAR(s.run.dt_s, 1e-5 / 117, 1e-20);
   EXPECT_DOUBLE_EQ(s.dipoles.cutoff_diameters, 2.45);
   EXPECT_EQ(s.dipoles.update_interval_steps, 3);
   EXPECT_EQ(s.dipoles.force_interval_steps, 1);
@@ -197,15 +220,15 @@ TEST(FidelityRule, PaperSceneChoicesFollowTheFormulas) {
   EXPECT_EQ(s.dipoles.method, DipoleMethod::kMutual);
   EXPECT_TRUE(s.electric.enabled);
   EXPECT_DOUBLE_EQ(s.electric.grid_spacing_m, 1.03e-5);
-  EXPECT_EQ(s.electric.solve_every, 710);
+  EXPECT_EQ(s.electric.solve_every, 585);
   EXPECT_EQ(s.carriers.count, 10000);  // the scene itself is not touched
 }
 
 // Carriers half as large and twice as stiff: the time step follows the critical step (the
 // same fraction), the update interval the travel in diameters. By hand: dt_c / sqrt 8 =
-// 6.40312e-8 s, 0.313454 of it is 2.00709e-8 s -> 499 steps per row, dt = 2.004008e-8 s;
-// travel per step 0.24 x 2.004008e-8 / 2.5e-5 = 1.923848e-4 diameters -> n = floor(1.885370e-3
-// / 1.923848e-4 = 9.80) = 9, against 6 for the paper's carriers.
+// 6.40312e-8 s (explicit), 0.5 of it is 3.20156e-8 s -> 313 steps per row, dt = 3.194888e-8
+// s; travel per step 0.24 x 3.194888e-8 / 2.5e-5 = 3.067093e-4 diameters -> n =
+// floor(1.885370e-3 / 3.067093e-4 = 6.15) = 6, against 4 for the paper's carriers.
 TEST(FidelityRule, ChoicesScaleWithTheCarriers) {
   json paper = with_fidelity(example("table1-with.json"), {{"mode", "auto"}});
   json small = paper;
@@ -254,7 +277,7 @@ TEST(FidelityRule, GivenFieldsWinAndTheRestFollowThem) {
 // changes nothing (and still records its reasons for nothing but "given").
 TEST(FidelityRule, EveryMethodFieldCanBeGiven) {
   const json spec = {
-      {"run", {{"dt_s", 3e-8}}},
+      {"run", {{"dt_s", 3e-8}, {"tangential_damping", "explicit"}}},
       {"dipoles",
        {{"method", "mutual"},
         {"cutoff_diameters", 2.2},
@@ -276,7 +299,7 @@ TEST(FidelityRule, EveryMethodFieldCanBeGiven) {
   EXPECT_EQ(s.electric.grid_spacing_m, 8e-6);
   FidelityRecord r;
   resolve_fidelity(s, &r);
-  ASSERT_EQ(r.choices.size(), 9u);
+  ASSERT_EQ(r.choices.size(), 10u);
   for (const FidelityChoice& c : r.choices) EXPECT_TRUE(c.given) << c.pointer;
 }
 
@@ -346,11 +369,11 @@ TEST(FidelityCanonical, ManualSpecsKeepTheirHashesAndAutoHashesFollowTheChoices)
 
   const json auto5 =
       canonical_job_spec(with_fidelity(small, {{"mode", "auto"}, {"given", json::array()}}));
-  const json auto20 = canonical_job_spec(with_fidelity(
-      small, {{"mode", "auto"}, {"given", json::array()}, {"tolerance_percent", 20}}));
+  const json auto1 = canonical_job_spec(
+      with_fidelity(small, {{"mode", "auto"}, {"given", json::array()}, {"tolerance_percent", 1}}));
   EXPECT_NE(spec_hash(auto5, "1.0"), spec_hash(now, "1.0"));
-  EXPECT_NE(spec_hash(auto5, "1.0"), spec_hash(auto20, "1.0"));
-  EXPECT_NE(auto5["run"]["dt_s"], auto20["run"]["dt_s"]);
+  EXPECT_NE(spec_hash(auto5, "1.0"), spec_hash(auto1, "1.0"));
+  EXPECT_NE(auto5["run"]["dt_s"], auto1["run"]["dt_s"]);
 }
 
 }  // namespace

@@ -98,7 +98,8 @@ TEST_F(ValidateCommand, AutoFidelitySpecPrintsTheChoicesAndWhy) {
   EXPECT_EQ(canonical["fidelity"]["given"], nlohmann::json({"/run/dt_s"}));
   for (const char* line :
        {"fidelity: auto (rule version", "tolerance 5 %", "/run/dt_s = 1e-08 (given)",
-        "/dipoles/cutoff_diameters = 2.5 (rule)", "/dipoles/update_interval_steps = 9 (rule)",
+        "/dipoles/cutoff_diameters = 2.5 (rule)", "/dipoles/update_interval_steps = 39 (rule)",
+        "/dipoles/force_interval_steps = 39 (rule)", "/run/tangential_damping = 1 (rule)",
         "/electric/enabled = 0 (rule): no electric metric", "contact critical time step"}) {
     EXPECT_NE(o.err.find(line), std::string::npos) << line << "\n" << o.err;
   }

@@ -21,7 +21,8 @@ using nlohmann::json;
 
 // The small example's scene cut to 400 carriers and 0.2 ms, auto at T = 50 % for shear and the
 // field fluctuation (so that the Poisson choices are made too). By hand (shares 0.35, 0.2,
-// 0.15, far 0.1, 0.1, 0.1): dt: sqrt(0.35 x 50 / 22.9) = 0.874, capped at 0.5 dt_c = 9.0554e-8
+// 0.15, far 0.1, 0.1, 0.1; the implicit dashpot): dt: sqrt(0.35 x 50 / 15.6) = 1.06, capped
+// at 0.5 dt_c (the explicit estimate, 1.8110885e-7 s) = 9.0554e-8
 // s -> ceil(1e-5 / 9.0554e-8) = 111 steps per row, dt = 1e-5 / 111; cutoff: c^-6 = 2.5^-6 +
 // 0.15 x 50 x (2^-6 - 2.5^-6) / (21.3 beta) = 0.0081557 -> c = 2.229 -> 2.25; update (the
 // field fluctuation allows no held forces): 0.2 x 50 / 1554 = 6.435e-3 diameters, per step
@@ -88,7 +89,7 @@ TEST(FidelityRun, ChoicesAppearInTheSummaryAndTheResult) {
   EXPECT_EQ(g.attribute_double("update_interval_steps"), 14.0);
   EXPECT_NE(g.attribute_string("electric_reason").find("electric metric"), std::string::npos);
   const json record = json::parse(g.attribute_string("record_json"));
-  EXPECT_EQ(record["choices"].size(), 9u);
+  EXPECT_EQ(record["choices"].size(), 10u);
   EXPECT_EQ(record["rule_version"], kFidelityRuleVersion);
 }
 
@@ -108,13 +109,22 @@ TEST(FidelityRun, ManualRunsRecordNoChoices) {
   EXPECT_FALSE(r.file().open_group("parameters").contains("fidelity"));
 }
 
-// The rule's time step is a fraction of the estimate the built scene makes (the magnetic
-// estimate of the paper's carriers is far longer than the contacts').
+// The rule's record of the critical step is the estimate the built scene makes with the
+// dashpot the rule chose (the magnetic estimate of the paper's carriers is far longer than the
+// contacts'), and its unit, the explicit estimate, is the scene's estimate with that dashpot.
 TEST(FidelityRun, RuleCriticalStepIsTheScenesEstimate) {
   const JobSpec spec = parse_job_spec(tiny_auto_scene());
+  ASSERT_EQ(spec.run.tangential_damping, TangentialDamping::kImplicit);
   NipScene scene(spec);
-  EXPECT_NEAR(contact_critical_time_step_s(spec.carriers), scene.simulation().critical_time_step(),
+  EXPECT_NEAR(contact_critical_time_step_s(spec.carriers, TangentialDamping::kImplicit),
+              scene.simulation().critical_time_step(),
               1e-9 * scene.simulation().critical_time_step());
+  JobSpec explicit_spec = spec;
+  explicit_spec.run.tangential_damping = TangentialDamping::kExplicit;
+  NipScene explicit_scene(explicit_spec);
+  EXPECT_NEAR(contact_critical_time_step_s(spec.carriers),
+              explicit_scene.simulation().critical_time_step(),
+              1e-9 * explicit_scene.simulation().critical_time_step());
 }
 
 }  // namespace
