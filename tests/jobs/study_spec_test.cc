@@ -236,6 +236,32 @@ TEST(StudySpec, FarExampleSweepsTheFarFactorIntoTheJobSpec) {
   EXPECT_EQ(jobs.back().spec["dipoles"]["update_interval_steps"], 4);
 }
 
+// The studies behind the automatic fidelity's version 2 (docs/accuracy.md): the calibration
+// (four seeds for the reference and each variant, the potential off), the validation of the
+// rule's choices (the same settle and reference: its settle job has the calibration's hash),
+// and the far option on the paper's full scene.
+TEST(StudySpec, RuleVersionTwoStudiesMakeTheirJobs) {
+  const StudySpec calib =
+      parse_study_spec(read_json_file(kExamples + "/study-calib.json"), kExamples);
+  const StudySpec check =
+      parse_study_spec(read_json_file(kExamples + "/study-auto-check.json"), kExamples);
+  const StudySpec full =
+      parse_study_spec(read_json_file(kExamples + "/study-far-full.json"), kExamples);
+  const std::vector<StudyJob> c = study_jobs(calib, 1), v = study_jobs(check, 1),
+                              f = study_jobs(full, 1);
+  ASSERT_EQ(c.size(), 1u + 4u + 6u * 4u);
+  ASSERT_EQ(v.size(), 1u + 4u + 2u * 4u);
+  ASSERT_EQ(f.size(), 1u + 3u + 3u);
+  EXPECT_EQ(c.front().spec_hash, v.front().spec_hash);  // one settled state
+  EXPECT_EQ(c[1].spec_hash, v[1].spec_hash);            // one reference
+  EXPECT_EQ(c[1].spec["electric"]["enabled"], false);
+  EXPECT_EQ(v[5].spec["run"]["tangential_damping"], "implicit");
+  EXPECT_EQ(v[5].spec["dipoles"]["force_interval_steps"], 4);
+  EXPECT_EQ(v[5].spec["dipoles"]["far_update_factor"], 4);
+  EXPECT_EQ(parse_job_spec(f[1].spec).carriers.count, 10000);
+  EXPECT_EQ(f.back().spec["dipoles"]["far_update_factor"], 4);
+}
+
 // Issue 11: the time step against the tangential dashpot's scheme. The reference keeps the
 // explicit dashpot; the implicit variants carry /run/tangential_damping into their job specs,
 // and every run starts from the one settled state (settled with the reference's scheme).
