@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/units.h"
+#include "engine/forces/open_box.h"
 #include "forces/gravity.h"
 #include "forces/linear_contact.h"
 #include "forces/particle_contacts.h"
@@ -18,12 +19,7 @@ constexpr double kR = 25e-6;     // m
 constexpr double kRho = 5000.0;  // kg/m^3
 const VanDerWaalsParams kNoVdw{.enabled = false};
 
-Box open_box() {
-  Box b;
-  b.lo = Vec3(-1e-3, -1e-3, -1e-3);
-  b.hi = Vec3(1e-3, 1e-3, 1e-3);
-  return b;
-}
+using testing::open_box;
 
 // Head-on collision of two equal spheres under the linear spring-dashpot: the overlap obeys
 //   delta'' + 2 zeta w0 delta' + w0^2 delta = 0,  delta(0) = 0, delta'(0) = v0 (approach speed),

@@ -24,6 +24,7 @@
 #include <cmath>
 #include <vector>
 
+#include "engine/forces/open_box.h"
 #include "forces/gravity.h"
 #include "forces/voigt_contact.h"
 #include "forces/walls.h"
@@ -36,12 +37,7 @@ constexpr double kR = 25e-6;     // m, the paper's 50 um carrier
 constexpr double kRho = 5000.0;  // kg/m^3
 const VanDerWaalsParams kNoVdw{.enabled = false};
 
-Box open_box() {
-  Box b;
-  b.lo = Vec3(-1e-3, -1e-3, -1e-3);
-  b.hi = Vec3(1e-3, 1e-3, 1e-3);
-  return b;
-}
+using testing::open_box;
 
 struct Transient {
   std::vector<double> t_s, f_N;  // the tangential force on the carrier along the wall's motion
