@@ -192,6 +192,15 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
       const auto rec = [&out](const char* name, double v) {
         out[std::string(name) + "_rounds"].push_back(v);
       };
+      // The clients of both HTTP phases: set up as the worker's (server/http/client.cc), and
+      // the body of client w's claims.
+      const auto as_worker = [&keep_alive](httplib::Client& cl) {
+        cl.set_keep_alive(*keep_alive);
+        cl.set_read_timeout(120, 0);
+      };
+      const auto claim_body = [](int w) {
+        return "{\"worker\": \"bench-" + std::to_string(w) + "\"}";
+      };
       for (int round = 0; round < std::max(1, *rounds); ++round) {
         // Claims alone over HTTP: --clients clients POST /leases as fast as they can, --http-claims
         // leases in all; the leases are completed afterwards on the Queue, untimed.
@@ -208,9 +217,8 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
           for (int w = 0; w < *clients; ++w) {
             threads.emplace_back([&, w] {
               httplib::Client cl("127.0.0.1", server.port());
-              cl.set_keep_alive(*keep_alive);
-              cl.set_read_timeout(120, 0);  // as the worker (server/http/client.cc)
-              const std::string who = "{\"worker\": \"bench-" + std::to_string(w) + "\"}";
+              as_worker(cl);
+              const std::string who = claim_body(w);
               while (left.fetch_sub(1) > 0) {
                 const auto t = Clock::now();
                 auto res = cl.Post("/api/v1/leases", who, "application/json");
@@ -270,9 +278,8 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
         for (int w = 0; w < *clients; ++w) {
           threads.emplace_back([&, w] {
             httplib::Client cl("127.0.0.1", server.port());
-            cl.set_keep_alive(*keep_alive);
-            cl.set_read_timeout(120, 0);  // as the worker (server/http/client.cc)
-            const std::string who = "{\"worker\": \"bench-" + std::to_string(w) + "\"}";
+            as_worker(cl);
+            const std::string who = claim_body(w);
             const auto failure = [&](const char* what, const httplib::Result& r) {
               ++failed_cycles;  // counted apart: a failed cycle is not a claim rate
               const std::lock_guard lock(why_mutex);
