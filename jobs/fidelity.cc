@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <type_traits>
 
 #include "core/error.h"
 #include "core/number_text.h"
@@ -155,13 +156,18 @@ struct Largest {
   double value = 0.0;
   std::string metric;
 };
-Largest largest(const std::vector<std::string>& metrics, double MetricCoefficients::*member) {
+template <class Value>
+requires std::is_invocable_r_v<double, Value, const MetricCoefficients&> Largest
+largest(const std::vector<std::string>& metrics, Value value) {
   Largest out;
   for (const std::string& m : metrics) {
-    const double v = coefficients(m).*member;
+    const double v = value(coefficients(m));
     if (v > out.value) out = {v, m};
   }
   return out;
+}
+Largest largest(const std::vector<std::string>& metrics, double MetricCoefficients::*member) {
+  return largest(metrics, [member](const MetricCoefficients& c) { return c.*member; });
 }
 
 std::string num(double v, int digits = 3) { return number_text(v, digits); }
@@ -375,12 +381,9 @@ JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record) {
         if (blocker.empty()) blocker = m;
       }
     }
-    Largest b;
-    for (const std::string& m : fid.metrics) {
-      const MetricCoefficients& c = coefficients(m);
-      const double v = c.update_pct + (hold ? c.hold_pct : 0.0);
-      if (v > b.value) b = {v, m};
-    }
+    const Largest b = largest(fid.metrics, [hold](const MetricCoefficients& c) {
+      return c.update_pct + (hold ? c.hold_pct : 0.0);
+    });
     const double v = std::max(std::abs(spec.motion.magnet_sleeve_speed_m_per_s),
                               std::abs(spec.motion.development_roll_speed_m_per_s));
     const double travel_per_step = v * out.run.dt_s / d;                    // diameters
