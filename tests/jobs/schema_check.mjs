@@ -1,8 +1,9 @@
 // Checks schemas/sweep.schema.json (with job.schema.json, which it refers to) with ajv, a real JSON
 // Schema 2020-12 validator, against the same corpus the C++ parser test reads
 // (sweep_corpus_test.cc): valid/ and parser_only/ must pass the schema, invalid/ must fail
-// it; the sweep examples must pass, and their bases the job schema; and job.schema.json against
-// the job-spec corpus (tests/jobs/spec_corpus, read by job_spec_test.cc). Run by scripts/test:
+// it; the sweep examples (with those of examples/paper/) must pass, and their bases the job
+// schema; and job.schema.json against the job-spec corpus (tests/jobs/spec_corpus, read by
+// job_spec_test.cc). Run by scripts/test:
 //   node tests/jobs/schema_check.mjs
 import { readFileSync, readdirSync } from "node:fs";
 import { join, dirname } from "node:path";
@@ -42,6 +43,7 @@ for (const [dir, shouldPass] of [["valid", true], ["parser_only", true], ["inval
 }
 const examples = join(root, "schemas/examples");
 for (const f of readdirSync(examples).sort()) {
+  if (!f.endsWith(".json")) continue;  // paper/ below
   const spec = load(join(examples, f));
   if (f.startsWith("study-")) {
     expect(study(spec), `examples/${f}: study schema: ${ajv.errorsText(study.errors)}`);
@@ -54,6 +56,20 @@ for (const f of readdirSync(examples).sort()) {
   } else {
     expect(job(spec), `examples/${f}: job schema: ${JSON.stringify(job.errors)}`);
   }
+}
+// The paper's studies (schemas/examples/paper/, scripts/validate): every file a sweep, but the
+// stand-in scenes scene-*.json, which are job specs merged over the sweeps' bases.
+const paper = join(examples, "paper");
+const paperFiles = readdirSync(paper).filter((f) => f.endsWith(".json")).sort();
+expect(paperFiles.length >= 8, `examples/paper: ${paperFiles.length} specs, expected 8 or more`);
+for (const f of paperFiles) {
+  const spec = load(join(paper, f));
+  if (f.startsWith("scene-")) {
+    expect(job(spec), `examples/paper/${f}: job schema: ${JSON.stringify(job.errors)}`);
+    continue;
+  }
+  expect(sweep(spec), `examples/paper/${f}: ${ajv.errorsText(sweep.errors)}`);
+  expect(job(spec.base), `examples/paper/${f} base: job schema: ${JSON.stringify(job.errors)}`);
 }
 // The job-spec corpus of the C++ parser test (job_spec_test.cc): valid/ passes the job schema;
 // invalid/ fails it exactly when its "schema_rejects" says so.

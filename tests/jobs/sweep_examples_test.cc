@@ -32,6 +32,54 @@ TEST(SweepExamples, EverySweepExampleExpandsIntoValidJobs) {
   EXPECT_GE(n, 3u);
 }
 
+// The paper's studies (schemas/examples/paper/, scripts/validate) through the real parser: each
+// sweep expands into valid jobs, and the stand-in scene merged over its base still does; the
+// studies at automatic fidelity ask for it.
+json merged(json base, const json& over) {
+  for (auto it = over.begin(); it != over.end(); ++it) {
+    if (it->is_object() && base.contains(it.key()) && base[it.key()].is_object())
+      base[it.key()] = merged(base[it.key()], *it);
+    else
+      base[it.key()] = *it;
+  }
+  return base;
+}
+
+TEST(SweepExamples, EveryPaperStudyExpandsIntoValidJobsAlsoOnTheStandInScene) {
+  const json small = load("paper/scene-small.json");
+  EXPECT_NO_THROW(canonical_job_spec(small));
+  std::size_t n = 0;
+  for (const auto& e :
+       fs::directory_iterator(fs::path(MAGBRUSH_SOURCE_DIR) / "schemas/examples/paper")) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind("scene-", 0) == 0) continue;
+    SCOPED_TRACE(name);
+    json sweep = load("paper/" + name);
+    ASSERT_TRUE(sweep.contains("description")) << "every study says what it is";
+    const auto jobs = expand_sweep(parse_sweep_spec(sweep), canonical_job_spec);
+    EXPECT_GE(jobs.size(), 2u);
+    const bool reference = name == "table1-reference.json";
+    for (const auto& job : jobs)
+      EXPECT_EQ(job.spec["fidelity"]["mode"], reference ? "manual" : "auto");
+    sweep["base"] = merged(sweep["base"], small);
+    EXPECT_EQ(expand_sweep(parse_sweep_spec(sweep), canonical_job_spec).size(), jobs.size());
+    ++n;
+  }
+  EXPECT_GE(n, 8u);
+}
+
+TEST(SweepExamples, PaperTable1IsTheTable1ExamplesAtAutomaticFidelity) {
+  // table1.json varies table1-with.json's counter magnet: the same jobs as table1-without.json
+  // and table1-with.json but for the fidelity.
+  const json t1 = load("paper/table1.json");
+  json with = load("table1-with.json"), without = load("table1-without.json");
+  with["fidelity"] = without["fidelity"] = t1["base"]["fidelity"];
+  const auto jobs = expand_sweep(parse_sweep_spec(t1), canonical_job_spec);
+  ASSERT_EQ(jobs.size(), 2u);
+  EXPECT_EQ(spec_hash(jobs[0].spec), spec_hash(canonical_job_spec(without)));
+  EXPECT_EQ(spec_hash(jobs[1].spec), spec_hash(canonical_job_spec(with)));
+}
+
 TEST(SweepExamples, SweepBasesAreTheExampleJobSpecsTheyVary) {
   // Kept identical so that an edit of the job examples reaches the sweeps (demo, paper series).
   EXPECT_EQ(load("small-sweep.json")["base"], load("small.json"));
