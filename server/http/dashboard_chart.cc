@@ -6,6 +6,7 @@
 
 #include "render/heat_map.h"
 #include "server/http/html.h"
+#include "server/http/web_assets.h"
 
 namespace magbrush::http {
 namespace {
@@ -45,6 +46,38 @@ struct Range {
     }
   }
 };
+
+// The rules of dashboard.css whose selectors name svg.chart, with var(--name) replaced by the
+// value :root gives it.
+std::string chart_styles() {
+  const std::string css(web_asset("dashboard.css").value_or(""));
+  std::vector<std::pair<std::string, std::string>> vars;
+  std::string rules;
+  for (std::size_t at = 0; at < css.size();) {
+    const std::size_t open = css.find('{', at), close = css.find('}', open);
+    if (open == std::string::npos || close == std::string::npos) break;
+    std::string selector = css.substr(at, open - at);
+    const std::string body = css.substr(open + 1, close - open - 1);
+    at = close + 1;
+    if (selector.find(":root") != std::string::npos) {
+      for (std::size_t v = body.find("--"); v != std::string::npos; v = body.find("--", v + 2)) {
+        const std::size_t colon = body.find(':', v), semi = body.find(';', v);
+        if (colon == std::string::npos || semi == std::string::npos) break;
+        std::string value = body.substr(colon + 1, semi - colon - 1);
+        value.erase(0, value.find_first_not_of(" \n"));
+        vars.emplace_back("var(" + body.substr(v, colon - v) + ")", value);
+      }
+    } else if (selector.find("svg.chart") != std::string::npos) {
+      std::string rule = selector.substr(selector.find_first_not_of(" \n")) + "{" + body + "}";
+      for (const auto& [name, value] : vars) {
+        for (auto p = rule.find(name); p != std::string::npos; p = rule.find(name, p))
+          rule.replace(p, name.size(), value);
+      }
+      rules += rule + "\n";
+    }
+  }
+  return rules;
+}
 
 }  // namespace
 
@@ -185,6 +218,14 @@ std::string chart_svg(const Chart& c) {
   }
   o += "</svg>";
   return o;
+}
+
+std::string chart_svg_document(const Chart& chart) {
+  std::string svg = chart_svg(chart);
+  const std::size_t head = svg.find("</title>") + 8;  // after the accessible title
+  svg.insert(head, "<style>svg.chart{font-family:\"DejaVu Sans\",sans-serif}\n" + chart_styles() +
+                       "</style><rect width=\"100%\" height=\"100%\" fill=\"#fff\"/>");
+  return "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n" + svg + "\n";
 }
 
 }  // namespace magbrush::http

@@ -47,5 +47,9 @@ struct Chart {
 // The chart as an <svg> element (role="img", with a <title>). A chart without points draws
 // its frame and says "no data".
 std::string chart_svg(const Chart& chart);
+// The chart as a standalone SVG file (`magbrush chart`): an XML declaration, a white
+// background, and the dashboard's chart styles (the svg.chart rules of server/web/dashboard.css,
+// its colour variables resolved) in a <style> element, so it looks as on the sweep page.
+std::string chart_svg_document(const Chart& chart);
 
 }  // namespace magbrush::http

@@ -11,29 +11,14 @@
 #include "server/http/dashboard_pages.h"
 #include "server/http/html.h"
 #include "server/http/http_error.h"
+#include "server/http/sweep_charts.h"
 
 namespace magbrush::http {
 namespace {
 
 using json = nlohmann::json;
 
-constexpr const char* kAnglePointer = "/magnets/counter_magnet/angle_deg";
-constexpr const char* kCoercivityPointer = "/magnets/counter_magnet/coercivity_ratio";
-constexpr const char* kInstalledPointer = "/magnets/counter_magnet/installed";
 constexpr const char* kNip = "carriers_in_nip_mean";
-constexpr const char* kShear = "shear_per_contact_uN_mean";
-
-// The summary table with its columns sorted into the sweep's axes and the metrics.
-struct Summary {
-  SummaryTable table;
-  std::vector<std::string> axes;     // swept pointers that are columns, in the sweep's order
-  std::vector<std::string> metrics;  // the other columns but job_id
-  int column(const std::string& name) const {
-    for (std::size_t c = 0; c < table.columns.size(); ++c)
-      if (table.columns[c] == name) return int(c);
-    return -1;
-  }
-};
 
 std::string last_token(const std::string& pointer) {
   const auto at = pointer.rfind('/');
@@ -44,80 +29,6 @@ std::string list_text(const std::vector<std::string>& names) {
   std::string out;
   for (const auto& n : names) out += (out.empty() ? "" : ", ") + n;
   return out.empty() ? "(none)" : out;
-}
-
-// "angle_deg = 5"; the installed flag (0 / 1 in the summary table) as without / with.
-std::string axis_value_text(const std::string& pointer, const json& v) {
-  if (pointer == kInstalledPointer && (v.is_boolean() || v.is_number()))
-    return (v.is_boolean() ? v.get<bool>() : v.get<double>() != 0) ? "with counter magnet"
-                                                                   : "without counter magnet";
-  return last_token(pointer) + " = " + html::value_text(v);
-}
-
-// The chart of metric `y` against axis `x`: one series per combination of the other axes
-// that vary, error bars from the metric's _stderr column, named x ticks for an axis whose
-// values are not all numbers (the counter magnet's installed flag: without / with).
-Chart sweep_chart(const Summary& s, const std::string& x, const std::string& y,
-                  const std::string& title) {
-  Chart c;
-  c.title = title;
-  c.x_label = x;
-  c.y_label = y;
-  const int xc = s.column(x), yc = s.column(y), job = s.column("job_id");
-  std::string err_name;
-  if (y.size() > 5 && y.compare(y.size() - 5, 5, "_mean") == 0)
-    err_name = y.substr(0, y.size() - 5) + "_stderr";
-  const int ec = err_name.empty() ? -1 : s.column(err_name);
-  const auto& rows = s.table.rows;
-  // The x axis: numeric, or named values in order.
-  const bool numeric = std::all_of(rows.begin(), rows.end(), [xc](const auto& r) {
-    return r[xc].is_number() || r[xc].is_null();
-  });
-  std::map<std::string, double> named;
-  if (x == kInstalledPointer) {  // stored as 0 / 1 in the summary table
-    c.x_names = {{0.0, "without counter magnet"}, {1.0, "with counter magnet"}};
-  }
-  if (!numeric) {
-    c.x_names.clear();
-    std::vector<json> values;
-    for (const auto& r : rows)
-      if (std::find(values.begin(), values.end(), r[xc]) == values.end()) values.push_back(r[xc]);
-    std::sort(values.begin(), values.end());
-    for (const json& v : values) {
-      const double at = double(named.size());
-      named[dump_json(v)] = at;
-      std::string name = html::value_text(v);
-      if (x == kInstalledPointer && v.is_boolean())
-        name = v.get<bool>() ? "with counter magnet" : "without counter magnet";
-      c.x_names.emplace_back(at, name);
-    }
-  }
-  // The other axes that vary split the points into series.
-  std::vector<int> split;
-  for (const auto& a : s.axes) {
-    const int ac = s.column(a);
-    if (ac == xc) continue;
-    const bool varies = std::any_of(rows.begin(), rows.end(),
-                                    [&](const auto& r) { return r[ac] != rows.front()[ac]; });
-    if (varies) split.push_back(ac);
-  }
-  std::map<std::string, ChartSeries> series;
-  for (const auto& r : rows) {
-    if (!r[yc].is_number() || r[xc].is_null()) continue;
-    std::string label;
-    for (int ac : split)
-      label += (label.empty() ? "" : ", ") + axis_value_text(s.table.columns[ac], r[ac]);
-    ChartPoint p;
-    p.x = numeric ? r[xc].get<double>() : named[dump_json(r[xc])];
-    p.y = r[yc].get<double>();
-    p.y_err = ec >= 0 && r[ec].is_number() ? std::abs(r[ec].get<double>()) : 0.0;
-    p.job_id = r[job].is_number_integer() ? r[job].get<std::int64_t>() : 0;
-    ChartSeries& out = series[label];
-    out.label = label;
-    out.points.push_back(p);
-  }
-  for (auto& [label, one] : series) c.series.push_back(std::move(one));
-  return c;
 }
 
 std::string figure(const std::string& id, const Chart& c, const std::string& caption) {
@@ -145,7 +56,7 @@ bool contains(const std::vector<std::string>& v, const std::string& x) {
 
 // The summary table, sorted by ?sort= (a column) and ?order= (asc, desc). A bad name or
 // order is reported in `problems` and the table is left in job order.
-std::string summary_table_html(const Summary& s, const httplib::Request& req,
+std::string summary_table_html(const SweepTable& s, const httplib::Request& req,
                                std::vector<std::string>& problems) {
   std::vector<const std::vector<json>*> rows;
   for (const auto& r : s.table.rows) rows.push_back(&r);
@@ -195,52 +106,14 @@ std::string summary_table_html(const Summary& s, const httplib::Request& req,
   return b;
 }
 
-// The charts of the paper that this sweep's axes allow.
-std::string paper_charts(const Summary& s) {
+// The charts of the paper that this sweep's axes allow (sweep_charts.h), with their captions.
+std::string paper_charts(const SweepTable& s) {
   std::string b;
-  const bool nip = contains(s.metrics, kNip), shear = contains(s.metrics, kShear);
-  if (contains(s.axes, kAnglePointer)) {
-    if (nip)
-      b += figure("fig-nip-angle",
-                  sweep_chart(s, kAnglePointer, kNip, "Carriers in the nip against angle"),
-                  "Mean carriers in the nip against the counter magnet's installation angle "
-                  "theta_c (Mio et al. 2008, Fig. 10); bars: standard errors of the mean.");
-    if (shear)
-      b += figure("fig-shear-angle",
-                  sweep_chart(s, kAnglePointer, kShear, "Shear per contact against angle"),
-                  "Mean shear force per brush contact on the development roll against theta_c "
-                  "(Fig. 11); bars: standard errors.");
-  }
-  if (contains(s.axes, kCoercivityPointer) && shear) {
-    Chart c = sweep_chart(s, kCoercivityPointer, kShear, "Shear per contact against coercivity");
-    std::vector<ChartPoint> all;
-    for (const auto& series : c.series)
-      all.insert(all.end(), series.points.begin(), series.points.end());
-    c.fit = fit_line(all);
-    std::string caption =
-        "Shear per contact against the coercivity ratio of the counter magnet (Fig. 14), with "
-        "the least-squares line";
-    if (c.fit) {
-      char text[160];
-      std::snprintf(text, sizeof text,
-                    ": slope %.4g uN per unit ratio, intercept %.4g uN, R<sup>2</sup> = %.3f "
-                    "(%zu points).",
-                    c.fit->slope, c.fit->intercept, c.fit->r2, c.fit->n);
-      caption += text;
-    } else {
-      caption += " (needs two points at different ratios).";
-    }
-    b += figure("fig-shear-coercivity", c, caption);
-  }
-  if (contains(s.axes, kInstalledPointer)) {
-    if (nip)
-      b += figure("table1-nip",
-                  sweep_chart(s, kInstalledPointer, kNip, "Carriers in the nip, without / with"),
-                  "Carriers in the nip without and with the counter magnet (Table I).");
-    if (shear)
-      b += figure("table1-shear",
-                  sweep_chart(s, kInstalledPointer, kShear, "Shear per contact, without / with"),
-                  "Shear per contact without and with the counter magnet (Table I).");
+  for (const PaperFigure& f : paper_figures(s)) {
+    std::string caption = html::escape(f.caption);
+    for (auto at = caption.find("R^2"); at != std::string::npos; at = caption.find("R^2", at))
+      caption.replace(at, 3, "R<sup>2</sup>");
+    b += figure(f.id, f.chart, caption);
   }
   return b;
 }
@@ -266,12 +139,7 @@ PageReply sweep_page(Queue& q, const httplib::Request& req, const std::string& i
   std::vector<std::string> problems;
   int status = 200;
 
-  Summary s;
-  s.table = q.summary_table(id);
-  for (const auto& a : sw.axes)
-    if (s.column(a) >= 0) s.axes.push_back(a);
-  for (const auto& c : s.table.columns)
-    if (c != "job_id" && !contains(s.axes, c)) s.metrics.push_back(c);
+  const SweepTable s = sweep_table(q.summary_table(id), sw.axes);
 
   const std::string sid = std::to_string(id);
   std::string b = "<h1>Sweep " + sid + ": " + html::escape(sw.name) + "</h1>\n";
