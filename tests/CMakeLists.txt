@@ -59,6 +59,16 @@ if(NOT MAGBRUSH_SANITIZE)
     PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 endif()
 
+# scripts/validate in its quick form (tests/validate/validate_quick_test.sh, well under a
+# minute): the stand-in scene's Table I and coercivity studies on a real server with two local
+# workers, every output file checked, then a rerun that finds every job done. Not RUN_SERIAL
+# (it would add its whole time to the suite's); COST starts it early on a clean clone.
+if(NOT MAGBRUSH_SANITIZE)
+  add_test(NAME Validate.QuickFormOnTheStandInScene
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/validate/validate_quick_test.sh ${CMAKE_BINARY_DIR}/magbrush)
+  set_tests_properties(Validate.QuickFormOnTheStandInScene PROPERTIES TIMEOUT 300 COST 30)
+endif()
+
 # After every gtest_discover_tests above: the costs of the long tests, so that ctest -j starts
 # them first (tests/test_costs.cmake).
 set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES

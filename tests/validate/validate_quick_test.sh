@@ -1,0 +1,63 @@
+#!/usr/bin/env bash
+# scripts/validate end to end in its quick form: the stand-in scene (--scene small) for the
+# Table I and coercivity studies, on a real server with real local workers, into a temp dir.
+# Checks every file the full validation writes (summary tables, the paper's charts with a point
+# per job and the fit, pictures, the direction check), then that a rerun resumes from the
+# database: every job is found by its spec hash and nothing runs again.
+#   tests/validate/validate_quick_test.sh BUILD/magbrush
+set -euo pipefail
+magbrush="$1"
+root="$(cd "$(dirname "$0")/../.." && pwd)"
+out="$(mktemp -d)"
+trap 'rm -rf "$out"' EXIT
+fail() {
+  echo "FAIL: $*"
+  echo "--- scripts/validate output:"
+  cat "$out/log" "$out/log2" 2>/dev/null || true
+  exit 1
+}
+run() {
+  "$root/scripts/validate" --no-build --magbrush "$magbrush" --scene small --workers 2 \
+    --out "$out/v" table1 coercivity
+}
+run > "$out/log" 2>&1 || fail "scripts/validate exited with $?"
+
+rows() { tail -n +2 "$1" | grep -c .; }
+points() { grep -o 'class="pt"' "$1" | wc -l; }
+[ "$(rows "$out/v/table1/summary.csv")" -eq 2 ] || fail "table1 summary.csv: not 2 rows"
+[ "$(rows "$out/v/coercivity/summary.csv")" -eq 5 ] || fail "coercivity summary.csv: not 5 rows"
+grep -q '| job | installed | carriers in nip | shear per contact (uN) |' \
+  "$out/v/table1/summary.md" || fail "table1 summary.md has no table of the metrics"
+for f in table1/charts/table1-nip.svg table1/charts/table1-shear.svg; do
+  [ "$(points "$out/v/$f")" -eq 2 ] || fail "$f: not a point per job"
+done
+for f in fig-shear-coercivity fig-field-coercivity; do
+  [ "$(points "$out/v/coercivity/charts/$f.svg")" -eq 5 ] || fail "$f.svg: not a point per job"
+done
+grep -q 'class="fit"' "$out/v/coercivity/charts/fig-shear-coercivity.svg" ||
+  fail "the coercivity chart has no fitted line"
+grep -q 'R^2 = ' "$out/log" || fail "no fit printed"
+# Standalone files: well-formed XML with their own styles.
+python3 -c 'import sys, xml.dom.minidom
+for f in sys.argv[1:]: xml.dom.minidom.parse(f)' "$out"/v/*/charts/*.svg || fail "an SVG is not XML"
+grep -q '<style>' "$out/v/table1/charts/table1-nip.svg" || fail "the SVG has no styles"
+[ "$(ls "$out"/v/table1/pictures/*_brush.png | wc -l)" -eq 2 ] || fail "not a brush per job"
+[ "$(ls "$out"/v/coercivity/pictures/*_potential.png | wc -l)" -eq 5 ] ||
+  fail "not an equipotential picture per coercivity job"
+head -c 8 "$(ls "$out"/v/table1/pictures/*_brush.png | head -1)" | grep -q PNG || fail "not a PNG"
+for m in carriers_in_nip shear_per_contact_uN; do
+  grep -Eq "^\| the study's scene \| $m \| .* \| (pass|FAIL) \|$" "$out/v/table1/direction.md" ||
+    fail "direction.md has no verdict for $m"
+done
+grep -q 'Table I direction check .* (stand-in scene: reported, not enforced)' "$out/log" ||
+  fail "the direction check was not reported"
+grep -q "results in $out/v" "$out/log" || fail "no line saying where the results went"
+
+# A rerun: the same sweeps, every job a cache hit, the same tables.
+cp "$out/v/coercivity/summary.csv" "$out/first.csv"
+run > "$out/log2" 2>&1 || fail "the rerun exited with $?"
+grep -q 'sweep [0-9]*: 2 jobs (2 cache hits)' "$out/log2" || fail "the rerun ran table1 again"
+grep -q 'sweep [0-9]*: 5 jobs (5 cache hits)' "$out/log2" || fail "the rerun ran coercivity again"
+cmp -s <(cut -d, -f2- "$out/first.csv") <(cut -d, -f2- "$out/v/coercivity/summary.csv") ||
+  fail "the rerun's table differs"
+echo "validate quick form: every file written, rerun resumed from the database"
