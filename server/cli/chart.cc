@@ -83,10 +83,7 @@ void chart(const ChartFlags& f) {
   http::Chart chart = http::sweep_chart(s, x, y, y + " against " + x.substr(at + 1));
   std::string note;
   if (f.fit) {
-    std::vector<http::ChartPoint> all;
-    for (const auto& series : chart.series)
-      all.insert(all.end(), series.points.begin(), series.points.end());
-    chart.fit = http::fit_line(all);
+    chart.fit = http::fit_all_points(chart);
     note = chart.fit ? ": least squares " + fit_text(*chart.fit)
                      : ": no fit (needs two points at different x)";
   }

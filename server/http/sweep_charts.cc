@@ -118,60 +118,62 @@ Chart sweep_chart(const SweepTable& s, const std::string& x, const std::string& 
   return c;
 }
 
+std::optional<LinearFit> fit_all_points(const Chart& chart) {
+  std::vector<ChartPoint> all;
+  for (const auto& series : chart.series)
+    all.insert(all.end(), series.points.begin(), series.points.end());
+  return fit_line(all);
+}
+
 std::vector<PaperFigure> paper_figures(const SweepTable& s) {
+  struct Kind {
+    const char *id, *axis, *metric, *title, *caption;
+    bool fit;  // with the least-squares line, its numbers appended to the caption
+  };
+  static const Kind kKinds[] = {
+      {"fig-nip-angle", kAnglePointer, kNip, "Carriers in the nip against angle",
+       "Mean carriers in the nip against the counter magnet's installation angle theta_c (Mio "
+       "et al. 2008, Fig. 10); bars: standard errors of the mean.",
+       false},
+      {"fig-shear-angle", kAnglePointer, kShear, "Shear per contact against angle",
+       "Mean shear force per brush contact on the development roll against theta_c (Fig. 11); "
+       "bars: standard errors.",
+       false},
+      {"fig-shear-coercivity", kCoercivityPointer, kShear, "Shear per contact against coercivity",
+       "Shear per contact against the coercivity ratio of the counter magnet (Fig. 14), with the "
+       "least-squares line",
+       true},
+      {"fig-field-coercivity", kCoercivityPointer, kFieldFluctuation,
+       "Field fluctuation against coercivity",
+       "Relative standard deviation of the normal electric field on the development roll around "
+       "the nip (normalised by the carrier-free field) against the coercivity ratio; the paper "
+       "shows the potential fluctuating more as the ratio grows (Fig. 16).",
+       false},
+      {"table1-nip", kInstalledPointer, kNip, "Carriers in the nip, without / with",
+       "Carriers in the nip without and with the counter magnet (Table I); bars: standard "
+       "errors.",
+       false},
+      {"table1-shear", kInstalledPointer, kShear, "Shear per contact, without / with",
+       "Shear per contact without and with the counter magnet (Table I); bars: standard errors.",
+       false},
+  };
   std::vector<PaperFigure> out;
-  const bool nip = contains(s.metrics, kNip), shear = contains(s.metrics, kShear);
-  if (contains(s.axes, kAnglePointer)) {
-    if (nip)
-      out.push_back({"fig-nip-angle",
-                     sweep_chart(s, kAnglePointer, kNip, "Carriers in the nip against angle"),
-                     "Mean carriers in the nip against the counter magnet's installation angle "
-                     "theta_c (Mio et al. 2008, Fig. 10); bars: standard errors of the mean."});
-    if (shear)
-      out.push_back({"fig-shear-angle",
-                     sweep_chart(s, kAnglePointer, kShear, "Shear per contact against angle"),
-                     "Mean shear force per brush contact on the development roll against theta_c "
-                     "(Fig. 11); bars: standard errors."});
-  }
-  if (contains(s.axes, kCoercivityPointer) && shear) {
-    Chart c = sweep_chart(s, kCoercivityPointer, kShear, "Shear per contact against coercivity");
-    std::vector<ChartPoint> all;
-    for (const auto& series : c.series)
-      all.insert(all.end(), series.points.begin(), series.points.end());
-    c.fit = fit_line(all);
-    std::string caption =
-        "Shear per contact against the coercivity ratio of the counter magnet (Fig. 14), with "
-        "the least-squares line";
-    if (c.fit) {
-      char text[160];
-      std::snprintf(text, sizeof text,
-                    ": slope %.4g uN per unit ratio, intercept %.4g uN, R^2 = %.3f (%zu points).",
-                    c.fit->slope, c.fit->intercept, c.fit->r2, c.fit->n);
-      caption += text;
-    } else {
-      caption += " (needs two points at different ratios).";
+  for (const Kind& k : kKinds) {
+    if (!contains(s.axes, k.axis) || !contains(s.metrics, k.metric)) continue;
+    PaperFigure f{k.id, sweep_chart(s, k.axis, k.metric, k.title), k.caption};
+    if (k.fit) {
+      f.chart.fit = fit_all_points(f.chart);
+      if (f.chart.fit) {
+        char text[160];
+        std::snprintf(text, sizeof text,
+                      ": slope %.4g uN per unit ratio, intercept %.4g uN, R^2 = %.3f (%zu points).",
+                      f.chart.fit->slope, f.chart.fit->intercept, f.chart.fit->r2, f.chart.fit->n);
+        f.caption += text;
+      } else {
+        f.caption += " (needs two points at different ratios).";
+      }
     }
-    out.push_back({"fig-shear-coercivity", std::move(c), caption});
-  }
-  if (contains(s.axes, kCoercivityPointer) && contains(s.metrics, kFieldFluctuation))
-    out.push_back({"fig-field-coercivity",
-                   sweep_chart(s, kCoercivityPointer, kFieldFluctuation,
-                               "Field fluctuation against coercivity"),
-                   "Relative standard deviation of the normal electric field on the development "
-                   "roll around the nip (normalised by the carrier-free field) against the "
-                   "coercivity ratio; the paper shows the potential fluctuating more as the "
-                   "ratio grows (Fig. 16)."});
-  if (contains(s.axes, kInstalledPointer)) {
-    if (nip)
-      out.push_back({"table1-nip",
-                     sweep_chart(s, kInstalledPointer, kNip, "Carriers in the nip, without / with"),
-                     "Carriers in the nip without and with the counter magnet (Table I); bars: "
-                     "standard errors."});
-    if (shear)
-      out.push_back({"table1-shear",
-                     sweep_chart(s, kInstalledPointer, kShear, "Shear per contact, without / with"),
-                     "Shear per contact without and with the counter magnet (Table I); bars: "
-                     "standard errors."});
+    out.push_back(std::move(f));
   }
   return out;
 }

@@ -4,6 +4,7 @@
 // `magbrush chart` (server/cli/chart.cc) writes them as SVG files.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -30,6 +31,9 @@ SweepTable sweep_table(SummaryTable table, const std::vector<std::string>& sweep
 // magnet's installed flag: without / with).
 Chart sweep_chart(const SweepTable& s, const std::string& x, const std::string& y,
                   const std::string& title);
+
+// The least-squares line through every point of every series of `chart` (fit_line()).
+std::optional<LinearFit> fit_all_points(const Chart& chart);
 
 // One of the paper's figures: `id` names it (a file name stem, an HTML id), `caption` is plain
 // text ("R^2" for the coefficient of determination).
