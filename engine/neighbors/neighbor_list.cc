@@ -113,7 +113,11 @@ void NeighborList::build(const ParticleStore& p, const Box& box) {
   }
 
   // The distinct neighbouring cells of a cell (27 at most; fewer on small periodic grids,
-  // where several offsets wrap onto the same cell, and at non-periodic grid edges).
+  // where several offsets wrap onto the same cell, and at non-periodic grid edges). Their order
+  // does not matter (each row is sorted), so they are sorted and made unique only where offsets
+  // can wrap onto the same cell: a periodic axis of fewer than 3 cells.
+  bool wraps_onto_itself = false;
+  for (int k = 0; k < 3; ++k) wraps_onto_itself |= box.periodic[k] && ncell[k] < 3;
   auto stencil = [&](std::uint32_t c, std::array<std::uint32_t, 27>& out) {
     const int cx = c % ncell[0];
     const int cy = (c / ncell[0]) % ncell[1];
@@ -141,6 +145,7 @@ void NeighborList::build(const ParticleStore& p, const Box& box) {
         }
       }
     }
+    if (!wraps_onto_itself) return count;
     std::sort(out.begin(), out.begin() + count);
     return static_cast<int>(std::unique(out.begin(), out.begin() + count) - out.begin());
   };
