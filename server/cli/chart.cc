@@ -3,12 +3,11 @@
 // dashboard's own chart code (server/http/sweep_charts.h): --paper writes every figure of the
 // paper the sweep's axes allow as DIR/<id>.svg; otherwise one metric against one swept
 // parameter, with error bars from its standard error and optionally the least-squares line.
-#include <algorithm>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 
 #include "core/error.h"
+#include "io/result_writer.h"
 #include "server/cli/client_options.h"
 #include "server/cli/command_registry.h"
 #include "server/cli/sweep_summary.h"
@@ -26,18 +25,10 @@ struct ChartFlags {
   bool fit = false;
 };
 
-std::string list_text(const std::vector<std::string>& names) {
-  std::string out;
-  for (const auto& n : names) out += (out.empty() ? "" : ", ") + n;
-  return out.empty() ? "(none)" : out;
-}
-
+// Through a temporary file and a rename (a killed run leaves no half-written chart).
 void write_file(const fs::path& path, const std::string& text) {
   if (path.has_parent_path()) fs::create_directories(path.parent_path());
-  std::ofstream out(path, std::ios::binary);
-  out << text;
-  out.close();
-  if (!out) throw Error(Code::kIo, "cannot write " + path.string());
+  write_text_atomically(path.string(), text);
 }
 
 // The fit's line of text: "slope ..., intercept ..., R^2 = ... (n points)".
@@ -62,7 +53,7 @@ void chart(const ChartFlags& f) {
     if (figures.empty())
       throw Error(Code::kInvalidInput,
                   "sweep " + f.id + " varies none of the paper's parameters (its axes: " +
-                      list_text(s.axes) + "); draw one chart with --x, --y and -o");
+                      http::list_text(s.axes) + "); draw one chart with --x, --y and -o");
     for (const auto& fig : figures) {
       const fs::path path = fs::path(f.paper_dir) / (fig.id + ".svg");
       write_file(path, http::chart_svg_document(fig.chart));
@@ -73,14 +64,13 @@ void chart(const ChartFlags& f) {
   std::string x = f.x.empty() && !s.axes.empty() ? s.axes.front() : f.x;
   std::string y = f.y;
   if (y.empty()) y = s.column("carriers_in_nip_mean") >= 0 ? "carriers_in_nip_mean" : "";
-  if (std::find(s.axes.begin(), s.axes.end(), x) == s.axes.end())
+  if (!http::contains(s.axes, x))
     throw Error(Code::kInvalidInput, "--x \"" + x + "\" is not a swept parameter of sweep " + f.id +
-                                         "; its parameters are " + list_text(s.axes));
-  if (std::find(s.metrics.begin(), s.metrics.end(), y) == s.metrics.end())
+                                         "; its parameters are " + http::list_text(s.axes));
+  if (!http::contains(s.metrics, y))
     throw Error(Code::kInvalidInput, "--y \"" + y + "\" is not a metric of sweep " + f.id +
-                                         "; its metrics are " + list_text(s.metrics));
-  const auto at = x.rfind('/');
-  http::Chart chart = http::sweep_chart(s, x, y, y + " against " + x.substr(at + 1));
+                                         "; its metrics are " + http::list_text(s.metrics));
+  http::Chart chart = http::sweep_chart(s, x, y, y + " against " + http::last_token(x));
   std::string note;
   if (f.fit) {
     chart.fit = http::fit_all_points(chart);

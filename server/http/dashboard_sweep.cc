@@ -20,17 +20,6 @@ using json = nlohmann::json;
 
 constexpr const char* kNip = "carriers_in_nip_mean";
 
-std::string last_token(const std::string& pointer) {
-  const auto at = pointer.rfind('/');
-  return at == std::string::npos ? pointer : pointer.substr(at + 1);
-}
-
-std::string list_text(const std::vector<std::string>& names) {
-  std::string out;
-  for (const auto& n : names) out += (out.empty() ? "" : ", ") + n;
-  return out.empty() ? "(none)" : out;
-}
-
 std::string figure(const std::string& id, const Chart& c, const std::string& caption) {
   return "<figure id=\"" + id + "\" class=\"chart-figure\">" + chart_svg(c) + "<figcaption>" +
          caption + "</figcaption></figure>\n";
@@ -48,10 +37,6 @@ std::string with_param(const httplib::Request& req, const std::string& key,
   for (const auto& [k, v] : params)
     q += (q.empty() ? "?" : "&") + html::url_encode(k) + "=" + html::url_encode(v);
   return html::escape(q);
-}
-
-bool contains(const std::vector<std::string>& v, const std::string& x) {
-  return std::find(v.begin(), v.end(), x) != v.end();
 }
 
 // The summary table, sorted by ?sort= (a column) and ?order= (asc, desc). A bad name or

@@ -20,15 +20,6 @@ constexpr const char* kNip = "carriers_in_nip_mean";
 constexpr const char* kShear = "shear_per_contact_uN_mean";
 constexpr const char* kFieldFluctuation = "field_fluctuation_relative_std";
 
-std::string last_token(const std::string& pointer) {
-  const auto at = pointer.rfind('/');
-  return at == std::string::npos ? pointer : pointer.substr(at + 1);
-}
-
-bool contains(const std::vector<std::string>& v, const std::string& x) {
-  return std::find(v.begin(), v.end(), x) != v.end();
-}
-
 // "angle_deg = 5"; the installed flag (0 / 1 in the summary table) as without / with.
 std::string axis_value_text(const std::string& pointer, const json& v) {
   if (pointer == kInstalledPointer && (v.is_boolean() || v.is_number()))
@@ -38,6 +29,21 @@ std::string axis_value_text(const std::string& pointer, const json& v) {
 }
 
 }  // namespace
+
+std::string last_token(const std::string& pointer) {
+  const auto at = pointer.rfind('/');
+  return at == std::string::npos ? pointer : pointer.substr(at + 1);
+}
+
+bool contains(const std::vector<std::string>& v, const std::string& x) {
+  return std::find(v.begin(), v.end(), x) != v.end();
+}
+
+std::string list_text(const std::vector<std::string>& names) {
+  std::string out;
+  for (const auto& n : names) out += (out.empty() ? "" : ", ") + n;
+  return out.empty() ? "(none)" : out;
+}
 
 int SweepTable::column(const std::string& name) const {
   for (std::size_t c = 0; c < table.columns.size(); ++c)

@@ -13,6 +13,13 @@
 
 namespace magbrush::http {
 
+// The last token of a JSON pointer ("/magnets/counter_magnet/angle_deg" -> "angle_deg").
+std::string last_token(const std::string& pointer);
+// Whether `v` holds `x`.
+bool contains(const std::vector<std::string>& v, const std::string& x);
+// "a, b, c" ("(none)" for no names), for messages that list the allowed names.
+std::string list_text(const std::vector<std::string>& names);
+
 // The summary table with its columns sorted into the sweep's axes and the metrics.
 struct SweepTable {
   SummaryTable table;
