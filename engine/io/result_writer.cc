@@ -8,6 +8,7 @@
 #include <fstream>
 
 #include "core/error.h"
+#include "io/text_file.h"
 #include "io/xdmf.h"
 
 namespace magbrush {
@@ -59,32 +60,6 @@ void find_series(const H5Group& g, std::vector<std::string>& out, const std::str
 }
 
 }  // namespace
-
-void write_text_atomically(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << text;
-    out.flush();
-    if (!out) {
-      const int saved_errno = errno;
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      const bool full = saved_errno == ENOSPC || saved_errno == EDQUOT;
-      throw Error(Code::kIo,
-                  full ? std::string(kNoSpaceLeft) + " (the file system is full): cannot write '" +
-                             tmp + "'"
-                       : "cannot write '" + tmp + "': " + std::strerror(saved_errno),
-                  Where{.model = "result_writer"});
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    throw Error(Code::kIo, "cannot rename '" + tmp + "' to '" + path + "': " + ec.message(),
-                Where{.model = "result_writer"});
-  }
-}
 
 std::string ResultWriter::failed_path(const std::string& result_path) {
   fs::path p(result_path);

@@ -38,11 +38,6 @@
 
 namespace magbrush {
 
-// Writes `text` to `path` through `<path>.tmp-<pid>` and a rename: nothing half-written ever
-// appears at `path`. Error(kIo), saying so when the file system is full; the temporary file
-// is removed.
-void write_text_atomically(const std::string& path, const std::string& text);
-
 // Which optional per-particle arrays the snapshots hold (position, radius and id always).
 struct SnapshotContent {
   bool velocity = true;

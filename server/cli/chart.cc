@@ -7,7 +7,7 @@
 #include <filesystem>
 
 #include "core/error.h"
-#include "io/result_writer.h"
+#include "io/text_file.h"
 #include "server/cli/client_options.h"
 #include "server/cli/command_registry.h"
 #include "server/cli/sweep_summary.h"

@@ -3,29 +3,20 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 
 #include "core/error.h"
+#include "io/text_file.h"
 #include "jobs/json_input.h"
+#include "server/cli/sweep_summary.h"
 
 namespace magbrush {
 namespace {
 
 using nlohmann::json;
 
+// Through a temporary file and a rename: a killed study leaves no half-written output.
 void write_file(const std::filesystem::path& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary);
-  out << text;
-  if (!out) throw Error(Code::kIo, "cannot write '" + path.string() + "'");
-}
-
-HttpReply get_ok(ApiClient& client, const std::string& path) {
-  HttpReply r = client.get(path);
-  if (r.status != 200) {
-    throw Error(r.status == 404 ? Code::kInvalidInput : Code::kIo,
-                "GET " + path + ": HTTP " + std::to_string(r.status) + ": " + r.error_message());
-  }
-  return r;
+  write_text_atomically(path.string(), text);
 }
 
 double number_or_zero(const json& j, const char* key) {
@@ -77,13 +68,13 @@ void submit_study(const StudyCommand& o) {
 void collect_study(const StudyCommand& o) {
   ApiClient client = o.client.connect();
   const std::string id = std::to_string(o.collect_sweep);
-  const json sweep = get_ok(client, "/sweeps/" + id).json();
+  const json sweep = get_or_throw(client, "/sweeps/" + id).json();
   if (!sweep.contains("spec") || !sweep["spec"].is_object() || !sweep["spec"].contains("study")) {
     throw Error(Code::kInvalidInput,
                 "sweep " + id + " is not a method study (submitted with magbrush study --submit)");
   }
   const std::shared_ptr<const SweepStudy> study = sweep_study(sweep["spec"]["study"]);
-  const json list = get_ok(client, "/jobs?sweep=" + id + "&limit=10000").json()["jobs"];
+  const json list = get_or_throw(client, "/jobs?sweep=" + id + "&limit=10000").json()["jobs"];
   std::vector<json> by_index(study->jobs.size());
   for (const json& job : list) {
     const auto k = job["sweep_index"].get<std::size_t>();

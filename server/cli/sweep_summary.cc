@@ -8,11 +8,9 @@ using nlohmann::json;
 
 HttpReply get_or_throw(ApiClient& c, const std::string& path) {
   HttpReply r = c.get(path);
-  if (r.status == 404 || r.status == 400) throw Error(Code::kInvalidInput, r.error_message());
-  if (r.status != 200)
-    throw Error(Code::kIo,
-                "GET " + path + ": HTTP " + std::to_string(r.status) + ": " + r.error_message());
-  return r;
+  if (r.status == 200) return r;
+  throw Error(r.status == 404 || r.status == 400 ? Code::kInvalidInput : Code::kIo,
+              "GET " + path + ": HTTP " + std::to_string(r.status) + ": " + r.error_message());
 }
 
 SummaryTable fetch_summary(ApiClient& c, const std::string& sweep_id) {
