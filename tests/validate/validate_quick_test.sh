@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # scripts/validate end to end in its quick form: the stand-in scene (--scene small) for the
-# Table I and coercivity studies, on a real server with real local workers, into a temp dir.
+# Table I (one seed and two) and coercivity studies, on a real server with real local workers,
+# into a temp dir.
 # Checks every file the full validation writes (summary tables, the paper's charts with a point
 # per job and the fit, pictures, the direction check), then that a rerun resumes from the
 # database: every job is found by its spec hash and nothing runs again.
@@ -18,7 +19,7 @@ fail() {
 }
 run() {
   "$root/scripts/validate" --no-build --magbrush "$magbrush" --scene small --workers 2 \
-    --out "$out/v" table1 coercivity
+    --out "$out/v" table1 table1-seeds coercivity
 }
 run > "$out/log" 2>&1 || fail "scripts/validate exited with $?"
 
@@ -51,12 +52,25 @@ for m in carriers_in_nip shear_per_contact_uN; do
 done
 grep -q 'Table I direction check .* (stand-in scene: reported, not enforced)' "$out/log" ||
   fail "the direction check was not reported"
+# The second seed: seed 1's pair is table1's (found by spec hash), seed 2's runs; the direction
+# per seed, and the seeds compared by their block standard errors.
+grep -q 'sweep [0-9]*: 4 jobs (2 cache hits)' "$out/log" || fail "table1-seeds did not reuse table1"
+[ "$(rows "$out/v/table1-seeds/summary.csv")" -eq 4 ] || fail "table1-seeds summary.csv: not 4 rows"
+for s in 1 2; do
+  grep -Eq "^\| seed = $s \| shear_per_contact_uN \| .* \| (pass|FAIL) \|$" \
+    "$out/v/table1-seeds/direction.md" || fail "direction.md has no verdict for seed $s"
+done
+for c in without with; do
+  grep -Eq "^\| installed = $c \| carriers in nip \| seed 1: .*; seed 2: .* \| z = [-+][0-9.]+ combined s.e. \| (within noise|seeds differ .*) \|$" \
+    "$out/v/table1-seeds/seeds.md" || fail "seeds.md has no comparison of the seeds $c the magnet"
+done
 grep -q "results in $out/v" "$out/log" || fail "no line saying where the results went"
 
 # A rerun: the same sweeps, every job a cache hit, the same tables.
 cp "$out/v/coercivity/summary.csv" "$out/first.csv"
 run > "$out/log2" 2>&1 || fail "the rerun exited with $?"
 grep -q 'sweep [0-9]*: 2 jobs (2 cache hits)' "$out/log2" || fail "the rerun ran table1 again"
+grep -q 'sweep [0-9]*: 4 jobs (4 cache hits)' "$out/log2" || fail "the rerun ran table1-seeds again"
 grep -q 'sweep [0-9]*: 5 jobs (5 cache hits)' "$out/log2" || fail "the rerun ran coercivity again"
 cmp -s <(cut -d, -f2- "$out/first.csv") <(cut -d, -f2- "$out/v/coercivity/summary.csv") ||
   fail "the rerun's table differs"
