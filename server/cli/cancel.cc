@@ -34,9 +34,9 @@ void cancel(const CancelFlags& f) {
   }
 }
 
-const CommandRegistrar reg("cancel", [](CLI::App& app) {
+const CommandRegistrar reg("cancel", [](cli::App& app) {
   auto f = std::make_shared<CancelFlags>();
-  CLI::App* c = app.add_subcommand("cancel", "Cancel a sweep (or a job with --job)");
+  cli::App* c = app.add_subcommand("cancel", "Cancel a sweep (or a job with --job)");
   c->add_option("id", f->id, "Sweep id (or job id with --job)")->required();
   c->add_flag("--job", f->job, "ID is a job id");
   f->client.add_to(*c);

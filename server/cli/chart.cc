@@ -81,9 +81,9 @@ void chart(const ChartFlags& f) {
   std::printf("%s: %s against %s%s\n", f.out.c_str(), y.c_str(), x.c_str(), note.c_str());
 }
 
-const CommandRegistrar reg("chart", [](CLI::App& app) {
+const CommandRegistrar reg("chart", [](cli::App& app) {
   auto f = std::make_shared<ChartFlags>();
-  CLI::App* c = app.add_subcommand("chart", "Draw a sweep's charts as SVG files");
+  cli::App* c = app.add_subcommand("chart", "Draw a sweep's charts as SVG files");
   c->add_option("sweep", f->id, "Sweep id")->required();
   c->add_option("--paper", f->paper_dir,
                 "Write every paper figure the sweep allows into this directory (<id>.svg)");

@@ -4,7 +4,7 @@
 
 namespace magbrush {
 
-void ClientOptions::add_to(CLI::App& command) {
+void ClientOptions::add_to(cli::App& command) {
   command.add_option("--server", server,
                      "Server URL (default $MAGBRUSH_SERVER or http://127.0.0.1:8080)");
   command.add_option("--token", token, "Bearer token (default $MAGBRUSH_TOKEN)");

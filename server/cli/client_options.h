@@ -3,9 +3,9 @@
 // $MAGBRUSH_TOKEN).
 #pragma once
 
-#include <CLI/CLI.hpp>
 #include <string>
 
+#include "server/cli/command_line.h"
 #include "server/http/client.h"
 
 namespace magbrush {
@@ -16,7 +16,7 @@ struct ClientOptions {
 
   // Adds --server and --token to `command`; the options write into this object, which must
   // outlive the parse (commands keep it in their shared flags).
-  void add_to(CLI::App& command);
+  void add_to(cli::App& command);
   // A client of the server these options name. Throws Error(kInvalidInput) for a bad URL.
   ApiClient connect() const;
   std::string server_url() const;

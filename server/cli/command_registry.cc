@@ -14,7 +14,7 @@ CommandRegistrar::CommandRegistrar(std::string name, CommandSetup setup) {
   registry().emplace(std::move(name), std::move(setup));
 }
 
-void register_all_commands(CLI::App& app) {
+void register_all_commands(cli::App& app) {
   for (auto& [name, setup] : registry()) setup(app);
 }
 

@@ -156,9 +156,9 @@ void demo(const DemoFlags& f) {
   waitpid(pid, nullptr, 0);
 }
 
-const CommandRegistrar reg("demo", [](CLI::App& app) {
+const CommandRegistrar reg("demo", [](cli::App& app) {
   auto f = std::make_shared<DemoFlags>();
-  CLI::App* c =
+  cli::App* c =
       app.add_subcommand("demo", "Serve, run the small demo sweep, print its summary table");
   c->add_option("--port", f->port, "Port of the server (0: any free port)")->capture_default_str();
   c->add_option("--workers", f->workers, "Local workers (default: one per core)");

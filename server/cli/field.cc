@@ -117,7 +117,7 @@ void run_field(const FieldOptions& o) {
   std::cout << summary.dump() << std::endl;
 }
 
-const CommandRegistrar kField("field", [](CLI::App& app) {
+const CommandRegistrar kField("field", [](cli::App& app) {
   auto o = std::make_shared<FieldOptions>();
   auto* c = app.add_subcommand(
       "field", "Static field of the magnets around the nip (HDF5, CSV, PNG/SVG maps)");

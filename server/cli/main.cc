@@ -57,7 +57,8 @@ int main(int argc, char** argv) {
       "(CLI11's codes). docs/reliability.md lists them.");
   app.set_version_flag("--version", std::string("magbrush ") + magbrush::version() + " (git " +
                                         magbrush::git_revision() + ")");
-  magbrush::register_all_commands(app);
+  magbrush::cli::App commands(&app);
+  magbrush::register_all_commands(commands);
   try {
     app.parse(argc, argv);
     if (app.get_subcommands().empty()) {

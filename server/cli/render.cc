@@ -58,9 +58,9 @@ void run_render(const RenderOptions& o) {
   std::cout << o.output << "\n";
 }
 
-CommandRegistrar reg("render", [](CLI::App& app) {
+CommandRegistrar reg("render", [](cli::App& app) {
   auto o = std::make_shared<RenderOptions>();
-  CLI::App* c = app.add_subcommand(
+  cli::App* c = app.add_subcommand(
       "render", "Draw a result snapshot: the brush coloured by |v|/v_s, or the equipotentials");
   c->add_option("result", o->result, "result file (RESULT.h5)")->required();
   c->add_option("--snapshot", o->snapshot, "snapshot index; negative counts from the end")

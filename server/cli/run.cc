@@ -61,13 +61,13 @@ void run(const RunOptions& o) {
   std::cout << dump_json(summary) << std::endl;
 }
 
-const CommandRegistrar kRun("run", [](CLI::App& app) {
+const CommandRegistrar kRun("run", [](cli::App& app) {
   auto opts = std::make_shared<RunOptions>();
   auto* c = app.add_subcommand("run", "Run one job spec locally; print its summary as JSON");
   c->add_option("spec", opts->spec_path, "job spec (JSON)")->required();
   c->add_option("-o,--output", opts->output, "result file (HDF5)");
   c->add_option("--threads", opts->threads, "OpenMP threads (overrides /run/threads)")
-      ->check(CLI::Range(1, 256));
+      ->check(cli::Range(1, 256));
   c->add_option("--initial-state", opts->initial_state,
                 "result of the job whose final state the spec starts from "
                 "(/run/initial_state/settle_spec_hash)");

@@ -105,9 +105,9 @@ void serve(const ServeFlags& f) {
   server.stop();
 }
 
-const CommandRegistrar reg("serve", [](CLI::App& app) {
+const CommandRegistrar reg("serve", [](cli::App& app) {
   auto flags = std::make_shared<ServeFlags>();
-  CLI::App* c = app.add_subcommand("serve", "Run the HTTP API and local workers on a job database");
+  cli::App* c = app.add_subcommand("serve", "Run the HTTP API and local workers on a job database");
   c->add_option("--db", flags->db, "SQLite database file (on a local disk)")->capture_default_str();
   c->add_option("--data", flags->data, "Directory for results")->capture_default_str();
   c->add_option("--host", flags->host, "Address to bind (0.0.0.0 for every interface)")

@@ -269,34 +269,34 @@ void slurm_submit(const SlurmSubmitFlags& f) {
               (long long)f.sweep_id, script_path.string().c_str());
 }
 
-const CommandRegistrar reg("slurm", [](CLI::App& app) {
-  CLI::App* slurm =
+const CommandRegistrar reg("slurm", [](cli::App& app) {
+  cli::App* slurm =
       app.add_subcommand("slurm",
                          "Run a sweep's workers as a Slurm array job (the server keeps "
                          "the queue)");
   slurm->require_subcommand(1);
   auto f = std::make_shared<SlurmSubmitFlags>();
-  CLI::App* c = slurm->add_subcommand(
+  cli::App* c = slurm->add_subcommand(
       "submit", "Write the array script of a sweep's workers and submit it with sbatch");
   c->add_option("sweep_id", f->sweep_id, "The sweep (magbrush submit printed its id)")
       ->required()
-      ->check(CLI::PositiveNumber);
+      ->check(cli::PositiveNumber);
   f->client.add_to(*c);
   c->add_option("--partition", f->partition, "Slurm partition (default: the cluster's)");
   c->add_option("--array", f->array,
                 "Array tasks, one worker each (default: the sweep's queued jobs, at most "
                 "--max-array)")
-      ->check(CLI::Range(1, 100000));
+      ->check(cli::Range(1, 100000));
   c->add_option("--max-array", f->max_array, "Cap of the default array size")
       ->capture_default_str()
-      ->check(CLI::Range(1, 100000));
+      ->check(cli::Range(1, 100000));
   c->add_option("--time", f->time, "Time limit of each task (default: the partition's)");
   c->add_option("--max-jobs", f->max_jobs, "Jobs per task before it ends (0: no limit)")
       ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
+      ->check(cli::NonNegativeNumber);
   c->add_option("--cpus-per-task", f->cpus_per_task, "CPUs of each task: the jobs' /run/threads")
       ->capture_default_str()
-      ->check(CLI::Range(1, 4096));
+      ->check(cli::Range(1, 4096));
   c->add_option("--dir", f->dir,
                 "Directory of the script and the tasks' logs (default "
                 "magbrush-slurm/sweep-ID; on a shared file system)");
@@ -304,14 +304,14 @@ const CommandRegistrar reg("slurm", [](CLI::App& app) {
                 "The workers' results directory, shared by the nodes (default DIR/work)");
   c->add_option("--idle-exit-s", f->idle_exit_s, "A task ends when the queue is empty this long")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(cli::PositiveNumber);
   c->add_option("--stop-grace-s", f->stop_grace_s,
                 "On SIGTERM a worker runs on at most this long to reach a checkpoint")
       ->capture_default_str()
-      ->check(CLI::Range(0.0, 3600.0));
+      ->check(cli::Range(0.0, 3600.0));
   c->add_option("--signal-s", f->signal_s, "SIGTERM this long before the time limit (--signal)")
       ->capture_default_str()
-      ->check(CLI::Range(10, 65535));
+      ->check(cli::Range(10, 65535));
   c->add_option("--magbrush", f->magbrush,
                 "The executable the tasks run (default this one; on a shared file system)");
   c->add_flag("--dry-run", f->dry_run,

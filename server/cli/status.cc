@@ -68,9 +68,9 @@ void status(const StatusFlags& f) {
       stdout);
 }
 
-const CommandRegistrar reg("status", [](CLI::App& app) {
+const CommandRegistrar reg("status", [](cli::App& app) {
   auto f = std::make_shared<StatusFlags>();
-  CLI::App* c = app.add_subcommand(
+  cli::App* c = app.add_subcommand(
       "status", "Show the sweeps on a server, one sweep and its jobs, or one job (--job)");
   c->add_option("id", f->id, "Sweep id (or job id with --job)");
   c->add_flag("--job", f->job, "ID is a job id");

@@ -96,7 +96,7 @@ void study_here(const StudyCommand& o) {
   write_study_outputs(s, jobs, outcomes, wall_now() - wall0, o.output_dir);
 }
 
-const CommandRegistrar kStudy("study", [](CLI::App& app) {
+const CommandRegistrar kStudy("study", [](cli::App& app) {
   auto opts = std::make_shared<StudyCommand>();
   auto* c = app.add_subcommand(
       "study",
@@ -105,12 +105,12 @@ const CommandRegistrar kStudy("study", [](CLI::App& app) {
   c->add_option("spec", opts->spec_path, "study spec (JSON, schemas/study.schema.json)");
   c->add_option("-o,--output", opts->output_dir, "output directory");
   c->add_option("--threads", opts->threads, "engine threads of every run (overrides /run/threads)")
-      ->check(CLI::Range(1, 256));
+      ->check(cli::Range(1, 256));
   c->add_flag("--submit", opts->submit,
               "submit the study's jobs to the server as one sweep and print its id");
   c->add_option("--collect", opts->collect_sweep,
                 "write the outputs of the study submitted as this sweep (its finished jobs)")
-      ->check(CLI::Range(std::int64_t{1}, INT64_MAX));
+      ->check(cli::Range(std::int64_t{1}, INT64_MAX));
   opts->client.add_to(*c);
   c->callback([opts] {
     if (opts->collect_sweep > 0) {

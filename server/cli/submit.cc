@@ -106,9 +106,9 @@ void submit(const SubmitFlags& f) {
   }
 }
 
-const CommandRegistrar reg("submit", [](CLI::App& app) {
+const CommandRegistrar reg("submit", [](cli::App& app) {
   auto f = std::make_shared<SubmitFlags>();
-  CLI::App* c =
+  cli::App* c =
       app.add_subcommand("submit", "Submit a sweep spec (with axes) or a job spec to a server");
   c->add_option("spec", f->file, "Sweep or job spec (JSON)")->required();
   f->client.add_to(*c);

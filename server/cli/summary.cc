@@ -28,9 +28,9 @@ void summary(const SummaryFlags& f) {
   std::fputs(text_table(t.columns, t.rows).c_str(), stdout);
 }
 
-const CommandRegistrar reg("summary", [](CLI::App& app) {
+const CommandRegistrar reg("summary", [](cli::App& app) {
   auto f = std::make_shared<SummaryFlags>();
-  CLI::App* c = app.add_subcommand("summary", "Print a sweep's summary table");
+  cli::App* c = app.add_subcommand("summary", "Print a sweep's summary table");
   c->add_option("sweep", f->id, "Sweep id")->required();
   c->add_flag("--csv", f->csv, "CSV with a header row");
   f->client.add_to(*c);

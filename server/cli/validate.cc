@@ -48,9 +48,9 @@ void run_validate(const ValidateOptions& o) {
   }
 }
 
-CommandRegistrar reg("validate", [](CLI::App& app) {
+CommandRegistrar reg("validate", [](cli::App& app) {
   auto opts = std::make_shared<ValidateOptions>();
-  CLI::App* c = app.add_subcommand(
+  cli::App* c = app.add_subcommand(
       "validate",
       "Check a job spec and print its canonical form; exit status 2 when it is invalid");
   c->add_option("spec", opts->spec_path, "job spec JSON file ('-' reads standard input)");

@@ -18,10 +18,10 @@ namespace {
 std::atomic<bool> g_stop{false};
 void on_signal(int) { g_stop = true; }
 
-const CommandRegistrar reg("worker", [](CLI::App& app) {
+const CommandRegistrar reg("worker", [](cli::App& app) {
   auto o = std::make_shared<WorkerOptions>();
   auto client = std::make_shared<ClientOptions>();
-  CLI::App* c = app.add_subcommand("worker", "Claim and run jobs from a magbrush server");
+  cli::App* c = app.add_subcommand("worker", "Claim and run jobs from a magbrush server");
   client->add_to(*c);
   c->add_option("--max-jobs", o->max_jobs, "Stop after this many jobs (0: never)")
       ->capture_default_str();
@@ -37,12 +37,12 @@ const CommandRegistrar reg("worker", [](CLI::App& app) {
                 "Stop when the queue has been empty this long (0: never; batch jobs such as "
                 "Slurm array tasks set it so that they end with the sweep)")
       ->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
+      ->check(cli::NonNegativeNumber);
   c->add_option("--stop-grace-s", o->stop_grace_s,
                 "On SIGTERM/SIGINT: run on at most this long to reach the next checkpoint, then "
                 "keep it, release the job and exit 0 (keep it below Slurm's KillWait)")
       ->capture_default_str()
-      ->check(CLI::Range(0.0, 3600.0));
+      ->check(cli::Range(0.0, 3600.0));
   c->callback([o, client] {
     struct sigaction sa {};
     sa.sa_handler = on_signal;

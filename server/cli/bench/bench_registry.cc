@@ -27,7 +27,7 @@ std::string cpu_model() {
   return "unknown";
 }
 
-const CommandRegistrar kBench("bench", [](CLI::App& app) {
+const CommandRegistrar kBench("bench", [](cli::App& app) {
   auto* bench = app.add_subcommand("bench", "Benchmarks: print one JSON line of measurements");
   bench->require_subcommand(1);
   register_all_benches(*bench);
@@ -38,7 +38,7 @@ BenchRegistrar::BenchRegistrar(std::string name, BenchSetup setup) {
   benches().emplace(std::move(name), std::move(setup));
 }
 
-void register_all_benches(CLI::App& bench) {
+void register_all_benches(cli::App& bench) {
   for (auto& [name, setup] : benches()) setup(bench);
 }
 

@@ -1,26 +1,27 @@
 // Benchmarks: each server/cli/bench/*_bench.cc registers one `magbrush bench NAME` subcommand.
 //
-//   static magbrush::BenchRegistrar reg("contact", [](CLI::App& bench) { ... });
+//   static magbrush::BenchRegistrar reg("contact", [](cli::App& bench) { ... });
 //
 // A benchmark prints one JSON line on stdout; bench_environment() gives the fields every result
 // carries (machine, compiler, threads, commit) so results from different machines compare.
 #pragma once
 
-#include <CLI/CLI.hpp>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
+#include "server/cli/command_line.h"
+
 namespace magbrush {
 
-using BenchSetup = std::function<void(CLI::App& bench)>;
+using BenchSetup = std::function<void(cli::App& bench)>;
 
 struct BenchRegistrar {
   BenchRegistrar(std::string name, BenchSetup setup);
 };
 
-void register_all_benches(CLI::App& bench);
+void register_all_benches(cli::App& bench);
 
 // {"machine": cpu model, "cores": n, "compiler": ..., "threads": threads, "commit": ..., "version":
 // ...}

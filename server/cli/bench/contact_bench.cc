@@ -79,22 +79,22 @@ void run_contact_bench(const ContactBenchOptions& o) {
   std::cout << out.dump() << std::endl;
 }
 
-const BenchRegistrar kContactBench("contact", [](CLI::App& bench) {
+const BenchRegistrar kContactBench("contact", [](cli::App& bench) {
   auto opts = std::make_shared<ContactBenchOptions>();
   auto* c = bench.add_subcommand("contact", "Contact-only scene: 10,000 spheres settled in a box");
   c->add_option("--packing", opts->packing, "LAMMPS data file (Atoms # sphere); built if absent");
-  c->add_option("--warmup", opts->warmup, "untimed steps first")->check(CLI::NonNegativeNumber);
-  c->add_option("--steps", opts->steps, "timed steps")->check(CLI::PositiveNumber);
-  c->add_option("--threads", opts->threads, "OpenMP threads")->check(CLI::Range(1, 256));
+  c->add_option("--warmup", opts->warmup, "untimed steps first")->check(cli::NonNegativeNumber);
+  c->add_option("--steps", opts->steps, "timed steps")->check(cli::PositiveNumber);
+  c->add_option("--threads", opts->threads, "OpenMP threads")->check(cli::Range(1, 256));
   c->add_option("--repeat", opts->repeat, "timed repetitions (median reported)")
-      ->check(CLI::Range(1, 100));
-  c->add_option("--skin", opts->skin_m, "neighbour skin (m)")->check(CLI::PositiveNumber);
+      ->check(cli::Range(1, 100));
+  c->add_option("--skin", opts->skin_m, "neighbour skin (m)")->check(cli::PositiveNumber);
   c->add_option("--near-skin", opts->near_skin_m,
                 "skin of the pair loop's near list (m; >= skin: off)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(cli::NonNegativeNumber);
   c->add_option("--seed", opts->seed, "seed of the built packing");
   c->add_option("--kernel", opts->kernel, "build of the pair pass (same results)")
-      ->check(CLI::IsMember({"auto", "baseline"}));
+      ->check(cli::IsMember({"auto", "baseline"}));
   c->callback([opts] { run_contact_bench(*opts); });
 });
 

@@ -128,33 +128,33 @@ void run_dipole_bench(const DipoleBenchOptions& o) {
   std::cout << result.dump() << std::endl;
 }
 
-const BenchRegistrar kDipoleBench("dipole", [](CLI::App& bench) {
+const BenchRegistrar kDipoleBench("dipole", [](cli::App& bench) {
   auto o = std::make_shared<DipoleBenchOptions>();
   auto* c = bench.add_subcommand(
       "dipole", "Contact scene plus induced dipoles with mutual interaction in a 0.1 T field");
   c->add_option("--packing", o->packing, "LAMMPS data file (Atoms # sphere); built if absent");
   c->add_option("--cutoff", o->cutoff_diameters, "mutual cutoff in diameters")
-      ->check(CLI::Range(1.0, 20.0));
+      ->check(cli::Range(1.0, 20.0));
   c->add_option("--update-every", o->update_every, "re-solve the moments every K steps")
-      ->check(CLI::Range(1, 1000000));
-  c->add_option("--solver", o->solver, "moment solver")->check(CLI::IsMember({"fixed", "krylov"}));
+      ->check(cli::Range(1, 1000000));
+  c->add_option("--solver", o->solver, "moment solver")->check(cli::IsMember({"fixed", "krylov"}));
   c->add_option("--predictor", o->predictor, "initial guess of each solve")
-      ->check(CLI::IsMember({"previous", "linear"}));
+      ->check(cli::IsMember({"previous", "linear"}));
   c->add_option("--tolerance", o->tolerance, "relative residual of the solve")
-      ->check(CLI::Range(1e-14, 0.5));
+      ->check(cli::Range(1e-14, 0.5));
   c->add_option("--inner-ratio", o->inner_ratio, "iterating solves go to tolerance x this ratio")
-      ->check(CLI::Range(1e-6, 1.0));
+      ->check(cli::Range(1e-6, 1.0));
   c->add_flag("--assemble", o->assemble, "Krylov on an assembled sparse matrix (comparison)");
-  c->add_option("--threads", o->threads, "OpenMP threads")->check(CLI::Range(1, 256));
-  c->add_option("--warmup", o->warmup, "untimed steps first")->check(CLI::NonNegativeNumber);
-  c->add_option("--steps", o->steps, "timed steps")->check(CLI::PositiveNumber);
+  c->add_option("--threads", o->threads, "OpenMP threads")->check(cli::Range(1, 256));
+  c->add_option("--warmup", o->warmup, "untimed steps first")->check(cli::NonNegativeNumber);
+  c->add_option("--steps", o->steps, "timed steps")->check(cli::PositiveNumber);
   c->add_option("--repeat", o->repeat, "timed repetitions (median reported)")
-      ->check(CLI::Range(1, 100));
-  c->add_option("--field", o->field_T, "uniform field along +y (T)")->check(CLI::Range(0.0, 2.0));
+      ->check(cli::Range(1, 100));
+  c->add_option("--field", o->field_T, "uniform field along +y (T)")->check(cli::Range(0.0, 2.0));
   c->add_option("--seed", o->seed, "seed of the built packing");
   c->add_option("--dipole-skin", o->dipole_skin_diameters,
                 "skin of the dipole neighbour list (diameters)")
-      ->check(CLI::Range(0.0, 10.0));
+      ->check(cli::Range(0.0, 10.0));
   c->callback([o] { run_dipole_bench(*o); });
 });
 

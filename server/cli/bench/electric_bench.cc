@@ -97,16 +97,16 @@ void run_electric_bench(const ElectricBenchOptions& o) {
   std::cout << out.dump() << std::endl;
 }
 
-const BenchRegistrar kElectricBench("electric", [](CLI::App& bench) {
+const BenchRegistrar kElectricBench("electric", [](cli::App& bench) {
   auto o = std::make_shared<ElectricBenchOptions>();
   auto* c = bench.add_subcommand(
       "electric", "Nip potential: CPU ms per solve (cold, warm) per preconditioner, fill cost");
-  c->add_option("--carriers", o->carriers, "carriers in the region")->check(CLI::Range(0, 1000000));
-  c->add_option("--spacing", o->spacing_m, "grid spacing (m)")->check(CLI::PositiveNumber);
+  c->add_option("--carriers", o->carriers, "carriers in the region")->check(cli::Range(0, 1000000));
+  c->add_option("--spacing", o->spacing_m, "grid spacing (m)")->check(cli::PositiveNumber);
   c->add_option("--solves", o->solves, "warm solves timed (median reported)")
-      ->check(CLI::Range(1, 100000));
+      ->check(cli::Range(1, 100000));
   c->add_option("--steps-between", o->steps_between, "DEM steps of 1e-8 s between solves")
-      ->check(CLI::Range(1, 100000000));
+      ->check(cli::Range(1, 100000000));
   c->add_option("--seed", o->seed, "seed of the carrier positions");
   c->callback([o] { run_electric_bench(*o); });
 });

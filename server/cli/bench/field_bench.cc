@@ -119,19 +119,19 @@ void run_field_bench(const FieldBenchOptions& o) {
   std::cout << out.dump() << std::endl;
 }
 
-const BenchRegistrar kFieldBench("field", [](CLI::App& bench) {
+const BenchRegistrar kFieldBench("field", [](cli::App& bench) {
   auto o = std::make_shared<FieldBenchOptions>();
   auto* c = bench.add_subcommand(
       "field", "Magnet field: closed form vs tabulated (ns per evaluation, interpolation error)");
-  c->add_option("--points", o->points, "carrier positions")->check(CLI::Range(1, 10000000));
+  c->add_option("--points", o->points, "carrier positions")->check(cli::Range(1, 10000000));
   c->add_option("--thickness", o->thickness_m, "carrier layer above the sleeve (m)")
-      ->check(CLI::PositiveNumber);
+      ->check(cli::PositiveNumber);
   c->add_option("--sector", o->sector_deg, "half-angle of the sector (deg)")
-      ->check(CLI::Range(1.0, 180.0));
-  c->add_option("--spacing", o->spacing_m, "table node spacing (m)")->check(CLI::PositiveNumber);
-  c->add_option("--order", o->order, "Taylor order of the table")->check(CLI::Range(1, 6));
+      ->check(cli::Range(1.0, 180.0));
+  c->add_option("--spacing", o->spacing_m, "table node spacing (m)")->check(cli::PositiveNumber);
+  c->add_option("--order", o->order, "Taylor order of the table")->check(cli::Range(1, 6));
   c->add_option("--repeat", o->repeat, "timed passes (median reported)")
-      ->check(CLI::Range(1, 1000));
+      ->check(cli::Range(1, 1000));
   c->add_option("--seed", o->seed, "seed of the carrier positions");
   c->callback([o] { run_field_bench(*o); });
 });

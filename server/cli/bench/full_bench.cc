@@ -259,31 +259,31 @@ void run_full_bench(const FullBenchOptions& o) {
   std::cout << out.dump() << std::endl;
 }
 
-const BenchRegistrar kFullBench("full", [](CLI::App& bench) {
+const BenchRegistrar kFullBench("full", [](cli::App& bench) {
   auto o = std::make_shared<FullBenchOptions>();
   auto* c = bench.add_subcommand(
       "full",
       "The paper's full scene (table1-with) from a settled state: time per step and the "
       "projected wall time of its 0.05 s");
-  c->add_option("--steps", o->steps, "timed steps")->check(CLI::PositiveNumber);
+  c->add_option("--steps", o->steps, "timed steps")->check(cli::PositiveNumber);
   c->add_option("--warmup", o->warmup, "untimed steps after the settled state")
-      ->check(CLI::NonNegativeNumber);
-  c->add_option("--threads", o->threads, "OpenMP threads")->check(CLI::Range(1, 256));
+      ->check(cli::NonNegativeNumber);
+  c->add_option("--threads", o->threads, "OpenMP threads")->check(cli::Range(1, 256));
   c->add_option("--fidelity", o->fidelity, "reference (the paper's settings) or auto (T = 5 %)")
-      ->check(CLI::IsMember({"reference", "auto"}));
+      ->check(cli::IsMember({"reference", "auto"}));
   c->add_option("--spec", o->spec_patch, "JSON merge patch applied to the scene's spec");
   c->add_option("--cache-dir", o->cache_dir,
                 "settled states (default $XDG_CACHE_HOME/magbrush or ~/.cache/magbrush)");
   c->add_option("--settle-s", o->settle_s, "simulated time of the settle from the initial fill")
-      ->check(CLI::Range(1e-9, 1.0));
+      ->check(cli::Range(1e-9, 1.0));
   c->add_option("--far-factor", o->far_factor,
                 "/dipoles/far_update_factor of the timed run (moments of carriers beyond the nip "
                 "window and far_margin_deg re-solved this many times less often)")
-      ->check(CLI::Range(1, 1000000));
+      ->check(cli::Range(1, 1000000));
   c->add_option("--force-interval", o->force_interval,
                 "/dipoles/force_interval_steps of the timed run (the field sample and the dipole "
                 "forces computed every this many steps and held in between)")
-      ->check(CLI::Range(1, 100));
+      ->check(cli::Range(1, 100));
   c->add_flag("--fill-order", o->fill_order,
               "time the settled carriers in their fill order, without the scene's spatial reorder "
               "(what the reorder gains)");

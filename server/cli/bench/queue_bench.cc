@@ -116,7 +116,7 @@ double median_get_ms(httplib::Client& client, const std::string& path, int n, st
   return median(ms);
 }
 
-const BenchRegistrar reg("queue", [](CLI::App& bench) {
+const BenchRegistrar reg("queue", [](cli::App& bench) {
   auto jobs = std::make_shared<int>(1000);
   auto repeats = std::make_shared<int>(3);
   auto clients = std::make_shared<int>(8);
@@ -125,23 +125,23 @@ const BenchRegistrar reg("queue", [](CLI::App& bench) {
   auto rounds = std::make_shared<int>(1);
   auto requests = std::make_shared<int>(7);
   auto schemas = std::make_shared<std::string>(std::string("schemas"));
-  CLI::App* c = bench.add_subcommand(
+  cli::App* c = bench.add_subcommand(
       "queue", "Sweep submission, lease claims per second, sweep status and summary at scale");
   c->add_option("--jobs", *jobs, "Jobs in the submitted sweep (e.g. 100000)")
       ->capture_default_str()
-      ->check(CLI::Range(1, 10000000));
+      ->check(cli::Range(1, 10000000));
   c->add_option("--repeats", *repeats, "Submissions timed (median reported)")
       ->capture_default_str();
   c->add_option("--clients", *clients, "Concurrent claimers (HTTP clients, then Queue threads)")
       ->capture_default_str()
-      ->check(CLI::Range(1, 256));
+      ->check(cli::Range(1, 256));
   c->add_option("--http-claims", *http_claims,
                 "Jobs claimed and completed over HTTP (the rest directly on the Queue)")
       ->capture_default_str();
   c->add_option("--rounds", *rounds,
                 "Rounds of the two HTTP claim measures on the same queue (medians reported)")
       ->capture_default_str()
-      ->check(CLI::Range(1, 100));
+      ->check(cli::Range(1, 100));
   c->add_flag("--keep-alive", *keep_alive,
               "HTTP clients keep their connection open between requests (the worker does not)");
   c->add_option("--requests", *requests, "GETs timed per status/summary figure (median)")
