@@ -16,6 +16,7 @@
 #include "core/phase_timer.h"
 #include "forces/linear_contact.h"
 #include "forces/voigt_contact.h"
+#include "particles/displacement.h"
 
 namespace magbrush {
 
@@ -379,8 +380,8 @@ void ParticleContacts<Law>::set_springs(const std::vector<Vec3>& springs) {
 }
 
 // Brings the neighbour list up to date if the near list could miss pairs, then filters the
-// near list from it. Runs when some particle moved more than near_skin / 2 since the last
-// filter (or, without a near list, skin / 2 since the list's build), or on a stale list.
+// near list from it. Runs when the near list (or, without one, the neighbour list) is no longer
+// valid (see the header comment), or on a stale list.
 template <class Law>
 void ParticleContacts<Law>::filter_near_list(const ParticleStore& p, const Box& box) {
   const std::size_t n = p.size();
@@ -395,9 +396,8 @@ void ParticleContacts<Law>::filter_near_list(const ParticleStore& p, const Box& 
       spring_z_[near_slot_[e]] = near_sz_[e];
     }
   }
-  const double limit = near_on ? 0.5 * (skin - near_skin_m_) : list_.rebuild_distance_m();
-  if (list_.needs_rebuild(p, box, limit)) {
-    list_.build(p, box);
+  // Valid while the near list's pairs move up to near_skin further (its own test, compute()).
+  if (list_.refresh(p, box, near_on ? near_skin_m_ : 0.0) != ListChange::kNone) {
     // Carry each pair's spring over to its new slot; new pairs start unloaded.
     const std::size_t pairs = list_.num_pairs();
     std::vector<double> mx(pairs, 0.0), my(pairs, 0.0), mz(pairs, 0.0);
@@ -514,7 +514,10 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   const bool have_ref = near_valid_ && near_reference_.size() == n;
   const Vec3* __restrict x0 = have_ref ? near_reference_.data() : pos;
   const bool near_on = near_skin_m_ < list_.settings().skin_m;
-  const double limit = near_on ? 0.5 * near_skin_m_ : list_.rebuild_distance_m();
+  // Each carrier's displacement limit of the cheap test: the list's allowances, or near_skin/2.
+  const double half_near = 0.5 * near_skin_m_;
+  const double* __restrict allowance =
+      !near_on && list_.allowances().size() == n ? list_.allowances().data() : nullptr;
   // Whether the pass may run right after the records: the near list, the threads' row ranges
   // and their scratch are those of this list.
   const bool ready = have_ref && !list_.stale() && partition_build_ == near_builds_ &&
@@ -635,23 +638,24 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
     return found;
   };
 
-  double max_d2 = have_ref ? 0.0 : std::numeric_limits<double>::infinity();
+  bool moved = false;   // some carrier moved past its limit since the filter
   bool passed = false;  // whether the pass ran in the records' region
   {
     PhaseScope timed_list(Phase::kContactList);
     if (ready) point_at_near();
 #pragma omp parallel num_threads(threads) reduction(+ : contacts) if (threads > 1)
     {
-#pragma omp for schedule(static) reduction(max : max_d2)
+#pragma omp for schedule(static) reduction(|| : moved)
       for (std::size_t i = 0; i < n; ++i) {
         const double x = pos[i].x(), y = pos[i].y(), z = pos[i].z();
         sph_out[i] = PaddedSphere{x, y, z, rad[i]};
         double dx = x - x0[i].x(), dy = y - x0[i].y(), dz = z - x0[i].z();
         minimum_image_lanes(dx, dy, dz, in.len, in.half);
-        max_d2 = std::max(max_d2, dx * dx + dy * dy + dz * dz);
+        const double lim = allowance ? allowance[i] : half_near;
+        moved |= dx * dx + dy * dy + dz * dz > lim * lim;
       }
-      // After the loop's barrier every thread sees the same max_d2, so all take the same way.
-      if (ready && !(max_d2 > limit * limit)) {
+      // After the loop's barrier every thread sees the same `moved`, so all take the same way.
+      if (ready && !moved) {
         const int t = omp_get_thread_num();
         if (t == 0) {
           PhaseScope timed_in(Phase::kContactPass);  // the stepping thread's part
@@ -661,8 +665,16 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
         }
       }
     }
-    passed = ready && !(max_d2 > limit * limit);
-    if (!passed && (max_d2 > limit * limit || list_.stale())) filter_near_list(p, box);
+    passed = ready && !moved;
+    // Some carrier past its limit: the exact test (two largest displacements) decides.
+    bool due = !have_ref || list_.stale() || (!near_on && allowance == nullptr);
+    if (!passed && !due && moved) {
+      due = near_on ? !(largest_excesses(p.position, near_reference_, box,
+                                         [half_near](std::size_t) { return half_near; })
+                            .sum() <= 0.0)
+                    : !list_.valid(p, box);
+    }
+    if (!passed && due) filter_near_list(p, box);
   }
   if (!passed) {
     if (partition_build_ != near_builds_ || partition_threads_ != threads) partition(threads);
@@ -679,6 +691,7 @@ void ParticleContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   stats_.contacts = contacts;
   stats_.listed_pairs = static_cast<std::int64_t>(list_.num_pairs());
   stats_.list_builds = list_.builds();
+  stats_.list_patches = list_.patches();
   stats_.near_pairs = static_cast<std::int64_t>(near_slot_.size());
   stats_.near_builds = near_builds_;
   stability_ = w;

@@ -2,14 +2,18 @@
 // for any contact law (VoigtContact, LinearContact).
 //
 // The model owns a half neighbour list (cutoff r_i + r_j + vdW cutoff gap, plus a skin) and one
-// tangential spring per listed pair; springs follow their pairs across rebuilds through
-// NeighborList::previous_slot(). A pair's spring is reset when it separates.
+// tangential spring per listed pair; springs follow their pairs across rebuilds and patches
+// through NeighborList::previous_slot(). A pair's spring is reset when it separates.
 //
 // Near list (near_skin_m < skin_m): the pair loop runs over the listed pairs within the much
-// smaller near skin, filtered from the neighbour list (no cell search) whenever some particle
-// moved more than near_skin / 2 since the filter; the neighbour list is rebuilt first when it
-// moved more than (skin - near_skin) / 2 since its build, so no pair that can touch before the
-// next filter is left out. With near_skin_m >= skin_m the near list is the whole list.
+// smaller near skin, filtered from the neighbour list (no cell search). With D'_k the
+// displacement since the filter, a pair left out was at least cutoff + near_skin apart, so the
+// near list holds while D'_i + D'_j <= near_skin for every pair: it is filtered again when the
+// two largest D' sum past near_skin (tested only once some D'_k exceeds near_skin / 2). At the
+// filter the neighbour list is refreshed first unless it stays valid with a reserve of
+// near_skin (NeighborList::valid()), so no pair that can touch before the next filter is left
+// out. With near_skin_m >= skin_m the near list is the whole list, used while the neighbour
+// list is valid.
 //
 // The pair pass runs branch-free in SIMD lanes over blocks of 64 rows (SSE2 on the x86-64
 // baseline, AVX2 picked at run time where the CPU has it: the same bits). Threads own row
@@ -32,6 +36,7 @@ struct ContactStatistics {
   std::int64_t contacts = 0;      // particle pairs in contact at the last compute
   std::int64_t listed_pairs = 0;  // pairs in the neighbour list
   std::int64_t list_builds = 0;   // neighbour list builds so far
+  std::int64_t list_patches = 0;  // neighbour list patches (jumped particles) so far
   std::int64_t near_pairs = 0;    // pairs in the near list (the pair loop's pairs)
   std::int64_t near_builds = 0;   // near list filters so far
 };

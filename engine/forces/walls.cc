@@ -146,9 +146,10 @@ bool WallContacts<Law>::near_surfaces_valid(const ParticleStore& p) const {
 template <class Law>
 bool WallContacts<Law>::near_lists_valid(const ParticleStore& p) const {
   // Raw displacements, in a box without periodic axes (never shorter than the minimum image,
-  // so this only errs towards a rebuild, e.g. after a periodic wrap).
-  return near_surfaces_valid(p) &&
-         !moved_beyond(p.position, near_position_, Box{}, 0.5 * near_skin_m_);
+  // so this only errs towards a rebuild, e.g. after a periodic wrap). A wall does not move and a
+  // gap changes by at most the particle's displacement, so a particle left out (gap >= reach +
+  // near_skin) stays out of reach until it moved near_skin: the whole skin, not half of it.
+  return near_surfaces_valid(p) && !moved_beyond(p.position, near_position_, Box{}, near_skin_m_);
 }
 
 template <class Law>
@@ -253,13 +254,13 @@ void WallContacts<Law>::compute(const ParticleStore& p, ForceContext& ctx) {
   };
 
   // The near lists' displacement check (moved_beyond(): raw displacements, a rebuild when one
-  // exceeds near_skin / 2) and the pass in one parallel region when the lists are in use on
+  // exceeds near_skin) and the pass in one parallel region when the lists are in use on
   // several threads and no rebuild falls due; otherwise the check, the rebuild and the pass
   // one after the other.
   bool passed = false;
   if (near_surfaces_valid(p) && n >= 4096 && threads_for_lists() > 1) {
     prepare_scratch();
-    const double limit = 0.5 * near_skin_m_;
+    const double limit = near_skin_m_;
     const double limit2 = limit * limit;
     const Vec3* __restrict x = p.position.data();
     const Vec3* __restrict ref = near_position_.data();

@@ -84,7 +84,7 @@ class WallContacts final : public ForceModel {
   StabilityReport stability_;
 
   // Per wall, the particles within reach plus near_skin_m_ of it at the last build: only they
-  // are tested. Rebuilt when a particle has moved near_skin_m_ / 2 since then, when the
+  // are tested. Rebuilt when a particle has moved near_skin_m_ since then, when the
   // particle count changes or when a wall's surface moved (mutable_walls()).
   std::vector<std::vector<std::uint32_t>> near_;
   std::vector<Vec3> near_position_;

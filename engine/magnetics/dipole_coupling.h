@@ -123,13 +123,14 @@ void for_each_pair_scatter(RowPartition& part, std::size_t n, RowFn&& row_fn, Fi
 // Rows of pairs in the layout of a NeighborList (row i's partners at neighbors[offsets[i] ..
 // offsets[i + 1]), n + 1 offsets): a list itself, or a subset of its slots kept by a caller
 // (InducedDipoleModel's near and far pairs). `version` changes whenever the rows do (a list's
-// builds()); the vectors must outlive every use of the coupling built from them.
+// version(): its builds and patches); the vectors must outlive every use of the coupling built from
+// them.
 struct PairRows {
   const std::vector<std::uint32_t>* offsets;
   const std::vector<std::uint32_t>* neighbors;
   std::int64_t version;
   static PairRows of(const NeighborList& list) {
-    return {&list.offsets(), &list.neighbors(), list.builds()};
+    return {&list.offsets(), &list.neighbors(), list.version()};
   }
 };
 

@@ -200,6 +200,7 @@ class InducedDipoleModel final : public ForceModel {
   double beta() const { return beta_; }
   // Builds of the dipole neighbour list so far (0 with kExternal).
   std::int64_t neighbor_builds() const { return list_ ? list_->builds() : 0; }
+  std::int64_t neighbor_patches() const { return list_ ? list_->patches() : 0; }
   // Solves the moments now for the given positions (regardless of the update interval) and
   // stores them; compute() calls it when due. `step` is used in error messages.
   void solve_moments(const ParticleStore& p, const Box& box, std::int64_t step);

@@ -107,6 +107,7 @@ void run_full_bench(const FullBenchOptions& o) {
   const double integrate0 = sim.integrate_seconds();
   const DipoleSolveStats stats0 = scene.dipoles() ? scene.dipoles()->stats() : DipoleSolveStats{};
   const std::int64_t dipole_builds0 = scene.dipoles() ? scene.dipoles()->neighbor_builds() : 0;
+  const std::int64_t dipole_patches0 = scene.dipoles() ? scene.dipoles()->neighbor_patches() : 0;
   const std::int64_t force_updates0 = scene.dipoles() ? scene.dipoles()->force_updates() : 0;
   const ContactStatistics contacts0 = scene.contacts().statistics();
   double step_wall_s = 0.0, electric_s = 0.0, electric_cpu_s = 0.0;
@@ -223,10 +224,14 @@ void run_full_bench(const FullBenchOptions& o) {
         1000.0 * static_cast<double>(d->force_updates() - force_updates0) / o.steps;
     out["dipole_neighbor_builds_per_1000_steps"] =
         1000.0 * static_cast<double>(d->neighbor_builds() - dipole_builds0) / o.steps;
+    out["dipole_neighbor_patches_per_1000_steps"] =
+        1000.0 * static_cast<double>(d->neighbor_patches() - dipole_patches0) / o.steps;
   }
   const ContactStatistics& cs = scene.contacts().statistics();
   out["contact_neighbor_builds_per_1000_steps"] =
       1000.0 * static_cast<double>(cs.list_builds - contacts0.list_builds) / o.steps;
+  out["contact_neighbor_patches_per_1000_steps"] =
+      1000.0 * static_cast<double>(cs.list_patches - contacts0.list_patches) / o.steps;
   out["contact_near_builds_per_1000_steps"] =
       1000.0 * static_cast<double>(cs.near_builds - contacts0.near_builds) / o.steps;
   out["setup_s"] = setup_s;

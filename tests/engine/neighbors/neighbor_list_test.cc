@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 #include <set>
 #include <utility>
@@ -86,20 +87,144 @@ TEST(NeighborList, PairAcrossPeriodicBoundaryIsListed) {
   ASSERT_EQ(nl.num_pairs(), 1u);
 }
 
-TEST(NeighborList, RebuildNeededOnlyAfterHalfSkinDisplacement) {
+TEST(NeighborList, RebuildNeededOnlyWhenTwoDisplacementsSumPastTheSkin) {
   Box box;
   box.hi = Vec3(1e-3, 1e-3, 1e-3);
   ParticleStore p;
   p.add(Vec3(5e-4, 5e-4, 5e-4), 25e-6, 5000.0);
   p.add(Vec3(5.6e-4, 5e-4, 5e-4), 25e-6, 5000.0);
+  p.add(Vec3(2e-4, 2e-4, 2e-4), 25e-6, 5000.0);
   NeighborList nl(NeighborSettings{.skin_m = 4e-6});
   EXPECT_TRUE(nl.needs_rebuild(p, box));
   nl.build(p, box);
   EXPECT_FALSE(nl.needs_rebuild(p, box));
-  p.position[0].x() += 1.9e-6;  // below skin/2 = 2 um
+  p.position[0].x() += 3.9e-6;  // one particle alone may move almost the whole skin
   EXPECT_FALSE(nl.needs_rebuild(p, box));
-  p.position[0].x() += 0.2e-6;  // 2.1 um > skin/2
+  p.position[2].y() += 0.05e-6;  // 3.95 um for the two largest: still within 4 um
+  EXPECT_FALSE(nl.needs_rebuild(p, box));
+  p.position[1].x() -= 0.2e-6;  // 3.9 + 0.2 = 4.1 um > skin: a pair may now be missed
   EXPECT_TRUE(nl.needs_rebuild(p, box));
+  EXPECT_TRUE(nl.valid(p, box, -0.2e-6));  // with 0.2 um to spare it would hold
+}
+
+// Random particles moved in random small steps: whenever valid() holds, every pair within the
+// pair cutoff is listed (the exactness of the two-largest-displacements test and of the
+// allowances); once it fails, refresh() makes it hold again. With a few fast particles (wide
+// allowances) and jumps (patches).
+TEST(NeighborList, ValidListsHoldEveryPairWithinTheCutoff) {
+  std::mt19937_64 rng(777);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::int64_t checks = 0, patches = 0, wide = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    Box box;
+    box.hi = Vec3(6e-4, 6e-4, 4e-4);
+    box.periodic = {false, trial % 2 == 0, true};
+    NeighborSettings s;
+    s.radius_scale = trial % 3 == 0 ? 2.5 : 1.0;
+    s.extra_m = 1e-6;
+    s.skin_m = 2e-6 + 4e-6 * u(rng);
+    s.wide_fraction = 4.0 / 150.0;
+    ParticleStore p;
+    for (int i = 0; i < 150; ++i) {
+      Vec3 x;
+      for (int k = 0; k < 3; ++k) x[k] = box.lo[k] + u(rng) * (box.hi[k] - box.lo[k]);
+      p.add(x, 20e-6 * (0.8 + 0.4 * u(rng)), 5000.0);
+      p.velocity.back() = Vec3(u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5) * (i < 3 ? 8.0 : 1.0);
+    }
+    NeighborList nl(s);
+    nl.build(p, box);
+    wide += static_cast<std::int64_t>(nl.wide_particles());
+    const double dt = 0.2 * s.skin_m;  // steps of 0.1 skin for the unit speed
+    for (int step = 0; step < 60; ++step) {
+      for (std::size_t i = 0; i < p.size(); ++i) {
+        p.position[i] += dt * p.velocity[i];
+        box.wrap(p.position[i]);
+        for (int k = 0; k < 2; ++k) {  // keep the open axes' particles inside the box
+          if (!box.periodic[k]) p.position[i][k] = std::clamp(p.position[i][k], 0.0, box.hi[k]);
+        }
+      }
+      if (step % 17 == 5) {  // a jump, as the supply's recycling does
+        const auto i = static_cast<std::size_t>(u(rng) * p.size());
+        for (int k = 0; k < 3; ++k) p.position[i][k] = u(rng) * box.hi[k];
+      }
+      if (nl.refresh(p, box) == ListChange::kPatched) ++patches;
+      ASSERT_TRUE(nl.valid(p, box));
+      NeighborSettings at_cutoff = s;
+      at_cutoff.skin_m = 0.0;
+      const PairSet within = brute_force(p, box, at_cutoff);
+      const PairSet in_list = listed(nl);
+      for (const auto& pair : within) {
+        ASSERT_TRUE(in_list.count(pair)) << "trial " << trial << " step " << step << " pair "
+                                         << pair.first << "-" << pair.second;
+      }
+      ++checks;
+    }
+  }
+  EXPECT_EQ(checks, 40 * 60);
+  EXPECT_GT(patches, 0);  // the jumps were patched at least sometimes
+  EXPECT_GT(wide, 0);     // and some particles had wide allowances
+}
+
+// The listing test with the allowances: exactly the pairs within cutoff + a_i + a_j, with the
+// few fast particles' allowances above skin/2 (their pairs found by the wider search).
+TEST(NeighborList, WideAllowancesListExactlyThePairsWithinTheirReach) {
+  std::mt19937_64 rng(4242);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int trial = 0; trial < 200; ++trial) {
+    Box box;
+    box.hi = Vec3(5e-4, 5e-4, 3e-4);
+    for (int k = 0; k < 3; ++k) box.periodic[k] = u(rng) < 0.5;
+    NeighborSettings s;
+    s.radius_scale = trial % 2 == 0 ? 2.5 : 1.0;
+    s.skin_m = 2e-6 + 8e-6 * u(rng);
+    s.wide_fraction = 3.0 / 120.0;
+    ParticleStore p;
+    for (int i = 0; i < 120; ++i) {
+      Vec3 x;
+      for (int k = 0; k < 3; ++k) x[k] = u(rng) * box.hi[k];
+      p.add(x, 20e-6 * (0.8 + 0.4 * u(rng)), 5000.0);
+      p.velocity.back() = Vec3(u(rng), u(rng), u(rng)) * (i % 40 == 0 ? 20.0 : 1.0);
+    }
+    NeighborList nl(s);
+    nl.build(p, box);
+    ASSERT_GT(nl.wide_particles(), 0u);
+    PairSet expected;
+    for (std::uint32_t i = 0; i < p.size(); ++i) {
+      for (std::uint32_t j = i + 1; j < p.size(); ++j) {
+        Vec3 d = p.position[i] - p.position[j];
+        box.minimum_image(d);
+        const double cut =
+            nl.pair_cutoff(p.radius[i], p.radius[j]) + (nl.allowances()[i] + nl.allowances()[j]);
+        if (d.norm() < cut) expected.insert({i, j});
+      }
+    }
+    ASSERT_EQ(listed(nl), expected) << "trial " << trial;
+    EXPECT_LE(*std::max_element(nl.allowances().begin(), nl.allowances().end()),
+              0.5 * s.skin_m * s.max_allowance_factor * (1.0 + 1e-12));
+  }
+}
+
+// A particle moved far away (a recycled carrier) is patched in, not rebuilt: its old pairs go,
+// its new ones come, the others keep their slots (previous_slot), and the list is valid.
+TEST(NeighborList, JumpedParticleIsPatchedIntoTheList) {
+  Box box;
+  box.hi = Vec3(1e-3, 1e-3, 1e-3);
+  ParticleStore p;
+  for (int i = 0; i < 5; ++i) p.add(Vec3(1e-4 + i * 49e-6, 5e-4, 5e-4), 25e-6, 5000.0);
+  p.add(Vec3(8e-4, 8e-4, 5e-4), 25e-6, 5000.0);
+  NeighborList nl(NeighborSettings{.skin_m = 1e-6});
+  nl.build(p, box);
+  ASSERT_EQ(nl.num_pairs(), 4u);              // the chain 0-1, 1-2, 2-3, 3-4
+  p.position[0] = Vec3(8e-4, 8.49e-4, 5e-4);  // 0 jumps next to 5
+  EXPECT_TRUE(nl.needs_rebuild(p, box));
+  EXPECT_EQ(nl.refresh(p, box), ListChange::kPatched);
+  EXPECT_EQ(nl.builds(), 1);
+  EXPECT_EQ(nl.patches(), 1);
+  EXPECT_FALSE(nl.needs_rebuild(p, box));
+  EXPECT_EQ(listed(nl), (PairSet{{0, 5}, {1, 2}, {2, 3}, {3, 4}}));
+  const std::vector<std::uint32_t> expected_previous = {NeighborList::kNoSlot, 1, 2, 3};
+  EXPECT_EQ(nl.previous_slot(), expected_previous);
+  EXPECT_EQ(nl.positions_at_build()[0], p.position[0]);
 }
 
 TEST(NeighborList, PreviousSlotFollowsPairsAcrossRebuilds) {
