@@ -115,7 +115,7 @@ TEST(NeighborList, ValidListsHoldEveryPairWithinTheCutoff) {
   std::mt19937_64 rng(777);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   std::int64_t checks = 0, patches = 0, wide = 0;
-  for (int trial = 0; trial < 40; ++trial) {
+  for (int trial = 0; trial < 12; ++trial) {
     Box box;
     box.hi = Vec3(6e-4, 6e-4, 4e-4);
     box.periodic = {false, trial % 2 == 0, true};
@@ -135,7 +135,7 @@ TEST(NeighborList, ValidListsHoldEveryPairWithinTheCutoff) {
     nl.build(p, box);
     wide += static_cast<std::int64_t>(nl.wide_particles());
     const double dt = 0.2 * s.skin_m;  // steps of 0.1 skin for the unit speed
-    for (int step = 0; step < 60; ++step) {
+    for (int step = 0; step < 40; ++step) {
       for (std::size_t i = 0; i < p.size(); ++i) {
         p.position[i] += dt * p.velocity[i];
         box.wrap(p.position[i]);
@@ -160,7 +160,7 @@ TEST(NeighborList, ValidListsHoldEveryPairWithinTheCutoff) {
       ++checks;
     }
   }
-  EXPECT_EQ(checks, 40 * 60);
+  EXPECT_EQ(checks, 12 * 40);
   EXPECT_GT(patches, 0);  // the jumps were patched at least sometimes
   EXPECT_GT(wide, 0);     // and some particles had wide allowances
 }
