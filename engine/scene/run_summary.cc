@@ -40,6 +40,16 @@ nlohmann::json run_summary(const NipStatistics& s, const RunFigures& f) {
   }
   summary["brush_speed_ratio_nip_mean"] = nip_n > 0 ? nip_sum / nip_n : 0.0;
   summary["brush_speed_ratio_upstream_mean"] = pre_n > 0 ? pre_sum / pre_n : 0.0;
+  // Their standard errors: the block averages of the same ratios sample by sample (the
+  // per-sample window means; equal to the means above when every bin held carriers in every
+  // sample, as in the nip and before it).
+  if (!s.speed_ratio_nip.empty()) {
+    summary["brush_speed_ratio_nip_stderr"] = block_average(s.speed_ratio_nip).stderr_of_mean;
+  }
+  if (!s.speed_ratio_upstream.empty()) {
+    summary["brush_speed_ratio_upstream_stderr"] =
+        block_average(s.speed_ratio_upstream).stderr_of_mean;
+  }
   if (f.field) {
     summary["field_fluctuation_relative_std"] = f.field->relative_std;
     summary["field_mean_enhancement"] = f.field->mean_enhancement;

@@ -3,7 +3,7 @@
 # Table I (one seed and two) and coercivity studies, on a real server with real local workers,
 # into a temp dir.
 # Checks every file the full validation writes (summary tables, the paper's charts with a point
-# per job and the fit, pictures, the direction check), then that a rerun resumes from the
+# per job and the fit, pictures, the speed profiles, the direction check), then that a rerun resumes from the
 # database: every job is found by its spec hash and nothing runs again.
 #   tests/validate/validate_quick_test.sh BUILD/magbrush
 set -euo pipefail
@@ -46,6 +46,15 @@ grep -q '<style>' "$out/v/table1/charts/table1-nip.svg" || fail "the SVG has no 
 [ "$(ls "$out"/v/coercivity/pictures/*_potential.png | wc -l)" -eq 5 ] ||
   fail "not an equipotential picture per coercivity job"
 head -c 8 "$(ls "$out"/v/table1/pictures/*_brush.png | head -1)" | grep -q PNG || fail "not a PNG"
+# The brush speed against the angle: a line per job, labelled by its case, and its CSV.
+series() { grep -o 'class="series"' "$1" | wc -l; }
+[ "$(series "$out/v/table1/charts/speed-profile.svg")" -eq 2 ] || fail "speed profile: not a line per job"
+[ "$(series "$out/v/coercivity/charts/speed-profile.svg")" -eq 5 ] ||
+  fail "coercivity speed profile: not a line per job"
+head -1 "$out/v/table1/speed-profile.csv" | grep -qx 'angle_deg,without,with' ||
+  fail "table1 speed-profile.csv: not one column per case"
+head -1 "$out/v/table1-seeds/speed-profile.csv" | grep -q 'without, seed = 1' ||
+  fail "table1-seeds speed-profile.csv: cases not labelled by both axes"
 for m in carriers_in_nip shear_per_contact_uN; do
   grep -Eq "^\| the study's scene \| $m \| .* \| (pass|FAIL) \|$" "$out/v/table1/direction.md" ||
     fail "direction.md has no verdict for $m"
