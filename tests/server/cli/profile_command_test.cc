@@ -16,7 +16,7 @@
 #include "server/process.h"
 
 namespace magbrush {
-namespace {
+namespace profile_command_test {
 
 using nlohmann::json;
 using testing::file_text;
@@ -113,5 +113,5 @@ TEST(ProfileCommand, RefusesMismatchedLabelsAndUnreadableFiles) {
   EXPECT_NE(file_text(err).find("give -o FILE.svg or --csv"), std::string::npos) << file_text(err);
 }
 
-}  // namespace
+}  // namespace profile_command_test
 }  // namespace magbrush
