@@ -3,13 +3,169 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <functional>
 #include <limits>
 
 #include "core/error.h"
+#include "core/lanes.h"
 #include "particles/displacement.h"
 
+#if defined(MAGBRUSH_AVX2_KERNELS)
+#include <immintrin.h>
+// A 32-byte vector passed by value outside AVX2 code changes the ABI; image4() is always inlined
+// into the AVX2 scan, so no such call exists.
+#pragma GCC diagnostic ignored "-Wpsabi"
+#endif
+
 namespace magbrush {
+namespace {
+
+// One particle's candidate test against the cells of its stencil: the cell arrays (cell order,
+// padded by kScanPad entries) and the probe particle i.
+constexpr std::size_t kScanPad = 4;
+struct CellScan {
+  const std::uint32_t* particles;
+  const double *x, *y, *z, *r, *a;
+  const std::uint8_t* wide;
+  std::uint32_t i;  // the probe: only j > i pass
+  double xi, yi, zi, ri, ai;
+  double scale, extra;
+  double period[3], half[3];  // half: infinite on open axes
+};
+
+// Writes to `out` the candidates j > i of the ranges [q0[s], q1[s]) of the cell arrays that are
+// within the listing cutoff of the probe and not wide, in the order visited; returns their count.
+// The minimum image without branches (the arithmetic of Box::minimum_image): subtract the period
+// when d > half of it, add it when d < -half.
+std::uint32_t scan_cells(const CellScan& s, const std::uint32_t* q0, const std::uint32_t* q1,
+                         int ranges, std::uint32_t* out) {
+  std::uint32_t k = 0;
+  for (int c = 0; c < ranges; ++c) {
+    for (std::uint32_t q = q0[c]; q < q1[c]; ++q) {
+      double d[3] = {s.xi - s.x[q], s.yi - s.y[q], s.zi - s.z[q]};
+      for (int a = 0; a < 3; ++a) {
+        d[a] -= d[a] > s.half[a] ? s.period[a] : 0.0;
+        d[a] += d[a] < -s.half[a] ? s.period[a] : 0.0;
+      }
+      const double dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+      // a_i + a_j is the skin exactly for two default allowances (skin/2 each).
+      const double cut = s.scale * (s.ri + s.r[q]) + s.extra + (s.ai + s.a[q]);
+      const std::uint32_t j = s.particles[q];
+      out[k] = j;
+      k += (j > s.i) & (dd < cut * cut) & (s.wide[q] == 0);
+    }
+  }
+  return k;
+}
+
+#if defined(MAGBRUSH_AVX2_KERNELS)
+// Byte shuffles that move the 32-bit lanes set in a 4-bit mask to the front, in order.
+struct CompressTable {
+  alignas(16) std::uint8_t shuffle[16][16];
+};
+constexpr CompressTable make_compress_table() {
+  CompressTable t{};
+  for (int m = 0; m < 16; ++m) {
+    int used = 0;
+    for (int lane = 0; lane < 4; ++lane) {
+      if (!((m >> lane) & 1)) continue;
+      for (int b = 0; b < 4; ++b)
+        t.shuffle[m][4 * used + b] = static_cast<std::uint8_t>(4 * lane + b);
+      ++used;
+    }
+    for (int b = 4 * used; b < 16; ++b) t.shuffle[m][b] = 0x80;  // zero
+  }
+  return t;
+}
+constexpr CompressTable kCompress = make_compress_table();
+
+// The minimum image of scan_cells() on four lanes.
+__attribute__((target("avx2"), always_inline)) inline __m256d image4(__m256d d, __m256d up,
+                                                                     __m256d down, __m256d period) {
+  d = _mm256_sub_pd(d, _mm256_and_pd(_mm256_cmp_pd(d, up, _CMP_GT_OQ), period));
+  return _mm256_add_pd(d, _mm256_and_pd(_mm256_cmp_pd(d, down, _CMP_LT_OQ), period));
+}
+
+// scan_cells() four candidates at a time: the same operations in the same order per lane (AVX2
+// without fused multiply-adds rounds as SSE2 does), so the same candidates pass; the passing
+// indices are compress-stored by a shuffle from kCompress. Reads up to 3 entries past a range
+// (the arrays' padding) and writes up to 4 past the count returned.
+__attribute__((target("avx2"))) std::uint32_t scan_cells_avx2(const CellScan& s,
+                                                              const std::uint32_t* q0,
+                                                              const std::uint32_t* q1, int ranges,
+                                                              std::uint32_t* out) {
+  const __m256d xi = _mm256_set1_pd(s.xi), yi = _mm256_set1_pd(s.yi), zi = _mm256_set1_pd(s.zi);
+  const __m256d ri = _mm256_set1_pd(s.ri), ai = _mm256_set1_pd(s.ai);
+  const __m256d scale = _mm256_set1_pd(s.scale), extra = _mm256_set1_pd(s.extra);
+  __m256d period[3], up[3], down[3];
+  for (int a = 0; a < 3; ++a) {
+    period[a] = _mm256_set1_pd(s.period[a]);
+    up[a] = _mm256_set1_pd(s.half[a]);
+    down[a] = _mm256_set1_pd(-s.half[a]);
+  }
+  const __m256i lane = _mm256_set_epi64x(3, 2, 1, 0);
+  const __m128i self = _mm_set1_epi32(static_cast<std::int32_t>(s.i));  // indices < 2^31
+  const __m256i zero = _mm256_setzero_si256();
+  std::uint32_t k = 0;
+  for (int c = 0; c < ranges; ++c) {
+    const std::uint32_t end = q1[c];
+    for (std::uint32_t q = q0[c]; q < end; q += 4) {
+      const __m256d dx =
+          image4(_mm256_sub_pd(xi, _mm256_loadu_pd(s.x + q)), up[0], down[0], period[0]);
+      const __m256d dy =
+          image4(_mm256_sub_pd(yi, _mm256_loadu_pd(s.y + q)), up[1], down[1], period[1]);
+      const __m256d dz =
+          image4(_mm256_sub_pd(zi, _mm256_loadu_pd(s.z + q)), up[2], down[2], period[2]);
+      const __m256d dd = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)),
+                                       _mm256_mul_pd(dz, dz));
+      const __m256d cut = _mm256_add_pd(
+          _mm256_add_pd(_mm256_mul_pd(scale, _mm256_add_pd(ri, _mm256_loadu_pd(s.r + q))), extra),
+          _mm256_add_pd(ai, _mm256_loadu_pd(s.a + q)));
+      std::int32_t wide4;
+      std::memcpy(&wide4, s.wide + q, sizeof wide4);
+      const __m256i wide = _mm256_cvtepu8_epi64(_mm_cvtsi32_si128(wide4));
+      const __m128i j = _mm_loadu_si128(reinterpret_cast<const __m128i*>(s.particles + q));
+      const __m256i live = _mm256_and_si256(
+          _mm256_and_si256(_mm256_cmpeq_epi64(wide, zero),
+                           _mm256_cvtepi32_epi64(_mm_cmpgt_epi32(j, self))),
+          _mm256_cmpgt_epi64(_mm256_set1_epi64x(static_cast<std::int64_t>(end - q)), lane));
+      const __m256d keep = _mm256_and_pd(_mm256_cmp_pd(dd, _mm256_mul_pd(cut, cut), _CMP_LT_OQ),
+                                         _mm256_castsi256_pd(live));
+      const int m = _mm256_movemask_pd(keep);
+      const __m128i order = _mm_load_si128(reinterpret_cast<const __m128i*>(kCompress.shuffle[m]));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(out + k), _mm_shuffle_epi8(j, order));
+      k += static_cast<std::uint32_t>(__builtin_popcount(m));
+    }
+  }
+  return k;
+}
+#endif
+
+// The first entry of the ascending [first, first + len) above i (a binary search whose loop
+// depends on len only: conditional moves instead of branches on the data).
+inline const std::uint32_t* first_above(const std::uint32_t* first, std::uint32_t len,
+                                        std::uint32_t i) {
+  if (len == 0) return first;
+  while (len > 1) {
+    const std::uint32_t half = len / 2;
+    first = first[half - 1] <= i ? first + half : first;
+    len -= half;
+  }
+  return first + (*first <= i);
+}
+
+// Sorts [first, last) ascending: insertion sort (rows are short and come in sorted runs).
+void sort_row(std::uint32_t* first, std::uint32_t* last) {
+  for (std::uint32_t* a = first; a < last; ++a) {
+    const std::uint32_t v = *a;
+    std::uint32_t* b = a;
+    for (; b > first && b[-1] > v; --b) *b = b[-1];
+    *b = v;
+  }
+}
+
+}  // namespace
 
 NeighborList::NeighborList(NeighborSettings settings) : settings_(settings) {
   require_positive("neighbor radius_scale", settings_.radius_scale);
@@ -167,18 +323,15 @@ void NeighborList::build(const ParticleStore& p, const Box& box) {
     ++cell_start_[c + 1];
   }
   for (std::size_t c = 0; c < cells; ++c) cell_start_[c + 1] += cell_start_[c];
-  cell_particles_.resize(n);
+  cell_particles_.assign(n + kScanPad, 0);
   {
     std::vector<std::uint32_t> fill(cell_start_.begin(), cell_start_.end() - 1);
     for (std::size_t i = 0; i < n; ++i) cell_particles_[fill[particle_cell_[i]]++] = i;
   }
-  // Positions and radii in cell order, so that the candidates of a cell are read in sequence.
-  cell_x_.resize(n);
-  cell_y_.resize(n);
-  cell_z_.resize(n);
-  cell_r_.resize(n);
-  cell_a_.resize(n);
-  cell_wide_.assign(n, 0);
+  // Positions and radii in cell order, so that the candidates of a cell are read in sequence
+  // (padded for the four-wide scan).
+  for (auto* v : {&cell_x_, &cell_y_, &cell_z_, &cell_r_, &cell_a_}) v->assign(n + kScanPad, 0.0);
+  cell_wide_.assign(n + kScanPad, 0);
 #pragma omp parallel for schedule(static) if (n >= 4096)
   for (std::size_t q = 0; q < n; ++q) {
     const std::uint32_t j = cell_particles_[q];
@@ -230,49 +383,86 @@ void NeighborList::build(const ParticleStore& p, const Box& box) {
     return static_cast<int>(std::unique(out.begin(), out.begin() + count) - out.begin());
   };
 
-  // Minimum image without branches (the arithmetic of Box::minimum_image): subtract the
-  // period when d > half of it, add it when d < -half; an infinite half period on open axes.
-  double period[3], half[3];
+  CellScan scan{.particles = cell_particles_.data(),
+                .x = cell_x_.data(),
+                .y = cell_y_.data(),
+                .z = cell_z_.data(),
+                .r = cell_r_.data(),
+                .a = cell_a_.data(),
+                .wide = cell_wide_.data(),
+                .i = 0,
+                .xi = 0.0,
+                .yi = 0.0,
+                .zi = 0.0,
+                .ri = 0.0,
+                .ai = 0.0,
+                .scale = settings_.radius_scale,
+                .extra = settings_.extra_m,
+                .period = {},
+                .half = {}};
   for (int k = 0; k < 3; ++k) {
-    period[k] = box.periodic[k] ? box.hi[k] - box.lo[k] : 0.0;
-    half[k] = box.periodic[k] ? 0.5 * period[k] : std::numeric_limits<double>::infinity();
+    scan.period[k] = box.periodic[k] ? box.hi[k] - box.lo[k] : 0.0;
+    scan.half[k] = box.periodic[k] ? 0.5 * scan.period[k] : std::numeric_limits<double>::infinity();
   }
   const double scale = settings_.radius_scale;
   const double extra = settings_.extra_m;
+  const bool avx2 = use_avx2_kernels();
+  // The stencil of the last particle's cell (consecutive particles often share a cell).
+  struct Near {
+    std::uint32_t cell = std::numeric_limits<std::uint32_t>::max();
+    int count = 0;
+    std::array<std::uint32_t, 27> cells;
+  };
   // Appends to `row` the j > i within the listing cutoff of i, in ascending order: the
-  // candidates of each stencil cell tested without branches (a candidate is written and kept
-  // when it passes), then sorted. The wide particles' pairs are left to their own search.
-  auto visit = [&](std::size_t i, std::vector<std::uint32_t>& row) {
+  // candidates tested without branches (a candidate is written and kept when it passes), then
+  // the row sorted. A cell's particles are in index order, so in a cell of more than
+  // kSearchCell particles the j > i are found by a binary search and only those tested; the
+  // ranges of consecutive cells (neighbours along x) that stay contiguous are scanned as one.
+  // The wide particles' pairs are left to their own search.
+  constexpr std::uint32_t kSearchCell = 3;
+  // `row` grows and never shrinks (no zero fill at each row); `used` counts its entries.
+  auto visit = [&](std::size_t i, std::vector<std::uint32_t>& row, std::size_t& used, Near& near) {
     if (is_wide[i]) return;
-    std::array<std::uint32_t, 27> near;
-    const int count = stencil(particle_cell_[i], near);
-    const double xi = p.position[i].x(), yi = p.position[i].y(), zi = p.position[i].z();
-    const double ri = p.radius[i];
-    const double ai = allowance_[i];
-    const std::size_t start = row.size();
+    if (near.cell != particle_cell_[i]) {
+      near.cell = particle_cell_[i];
+      near.count = stencil(near.cell, near.cells);
+    }
+    CellScan s = scan;
+    s.xi = p.position[i].x();
+    s.yi = p.position[i].y();
+    s.zi = p.position[i].z();
+    s.ri = p.radius[i];
+    s.ai = allowance_[i];
+    s.i = static_cast<std::uint32_t>(i);
+    std::array<std::uint32_t, 27> q0, q1;
     std::size_t candidates = 0;
-    for (int s = 0; s < count; ++s) candidates += cell_start_[near[s] + 1] - cell_start_[near[s]];
-    row.resize(start + candidates);
-    std::uint32_t* out = row.data();
-    std::size_t k = start;
-    for (int s = 0; s < count; ++s) {
-      const std::uint32_t q0 = cell_start_[near[s]], q1 = cell_start_[near[s] + 1];
-      for (std::uint32_t q = q0; q < q1; ++q) {
-        const std::uint32_t j = cell_particles_[q];
-        double d[3] = {xi - cell_x_[q], yi - cell_y_[q], zi - cell_z_[q]};
-        for (int a = 0; a < 3; ++a) {
-          d[a] -= d[a] > half[a] ? period[a] : 0.0;
-          d[a] += d[a] < -half[a] ? period[a] : 0.0;
-        }
-        const double dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-        // a_i + a_j is the skin exactly for two default allowances (skin/2 each).
-        const double cut = scale * (ri + cell_r_[q]) + extra + (ai + cell_a_[q]);
-        out[k] = j;
-        k += (j > i) & (dd < cut * cut) & (cell_wide_[q] == 0);
+    int ranges = 0;
+    const std::uint32_t* const cp = cell_particles_.data();
+    for (int c = 0; c < near.count; ++c) {
+      std::uint32_t b = cell_start_[near.cells[c]];
+      const std::uint32_t e = cell_start_[near.cells[c] + 1];
+      if (e - b > kSearchCell) b = static_cast<std::uint32_t>(first_above(cp + b, e - b, s.i) - cp);
+      if (b == e) continue;
+      candidates += e - b;
+      if (ranges > 0 && q1[ranges - 1] == b) {
+        q1[ranges - 1] = e;
+      } else {
+        q0[ranges] = b;
+        q1[ranges++] = e;
       }
     }
-    row.resize(k);
-    std::sort(row.begin() + static_cast<std::ptrdiff_t>(start), row.end());
+    if (row.size() < used + candidates + kScanPad) {
+      row.resize(std::max(2 * row.size(), used + candidates + kScanPad));
+    }
+    std::uint32_t* out = row.data() + used;
+#if defined(MAGBRUSH_AVX2_KERNELS)
+    const std::uint32_t kept = avx2 ? scan_cells_avx2(s, q0.data(), q1.data(), ranges, out)
+                                    : scan_cells(s, q0.data(), q1.data(), ranges, out);
+#else
+    const std::uint32_t kept = scan_cells(s, q0.data(), q1.data(), ranges, out);
+#endif
+    sort_row(out, out + kept);
+    used += kept;
   };
 
   // One pass over fixed chunks of rows, each into its own buffer, then concatenated: the
@@ -284,11 +474,12 @@ void NeighborList::build(const ParticleStore& p, const Box& box) {
 #pragma omp parallel for schedule(dynamic, 1)
   for (std::size_t c = 0; c < chunks; ++c) {
     std::vector<std::uint32_t>& buf = chunk_pairs_[c];
-    buf.clear();
+    std::size_t used = 0;
+    Near near;
     for (std::size_t i = c * kChunkRows; i < std::min(n, (c + 1) * kChunkRows); ++i) {
-      const std::size_t before = buf.size();
-      visit(i, buf);
-      new_offsets[i + 1] = static_cast<std::uint32_t>(buf.size() - before);
+      const std::size_t before = used;
+      visit(i, buf, used, near);
+      new_offsets[i + 1] = static_cast<std::uint32_t>(used - before);
     }
   }
 
@@ -304,12 +495,18 @@ void NeighborList::build(const ParticleStore& p, const Box& box) {
       const std::uint32_t f = wide_[w];
       const Vec3& xf = p.position[f];
       const double rf = p.radius[f], af = allowance_[f];
-      const double reach_f = pair_cutoff(rf, r_max) + af + max_allowance_m_;
+      // The cells that [x_f - reach, x_f + reach] overlaps (the reach padded against rounding).
+      const double reach_f = (pair_cutoff(rf, r_max) + af + max_allowance_m_) * (1.0 + 1e-9);
       std::array<int, 3> c0, span;
       for (int k = 0; k < 3; ++k) {
-        const int reach_cells = static_cast<int>(std::ceil(reach_f * inv_cell[k])) + 1;
-        c0[k] = cell_coord(xf, k) - reach_cells;
-        span[k] = 2 * reach_cells + 1;
+        const double u = (xf[k] - lo[k]) * inv_cell[k], w = reach_f * inv_cell[k];
+        int c_lo = static_cast<int>(std::floor(u - w)), c_hi = static_cast<int>(std::floor(u + w));
+        if (!box.periodic[k]) {
+          c_lo = std::clamp(c_lo, 0, ncell[k] - 1);
+          c_hi = std::clamp(c_hi, 0, ncell[k] - 1);
+        }
+        c0[k] = c_lo;
+        span[k] = c_hi - c_lo + 1;
         if (box.periodic[k] && span[k] >= ncell[k]) {  // every cell of the axis, once
           c0[k] = 0;
           span[k] = ncell[k];
@@ -343,32 +540,48 @@ void NeighborList::build(const ParticleStore& p, const Box& box) {
 #pragma omp critical(neighbor_wide_pairs)
     wide_pairs.insert(wide_pairs.end(), mine.begin(), mine.end());
   }
-  // Sorted: the same list whatever order the threads appended in.
-  std::sort(wide_pairs.begin(), wide_pairs.end());
+  // Grouped by row (a counting sort), each row's partners sorted: the same list whatever order
+  // the threads appended in.
+  std::vector<std::uint32_t> wide_start(n + 1, 0);
+  std::vector<std::uint32_t> wide_partner(wide_pairs.size());
+  for (const auto& [i, j] : wide_pairs) ++wide_start[i + 1];
+  for (std::size_t i = 0; i < n; ++i) wide_start[i + 1] += wide_start[i];
+  {
+    std::vector<std::uint32_t> fill(wide_start.begin(), wide_start.end() - 1);
+    for (const auto& [i, j] : wide_pairs) wide_partner[fill[i]++] = j;
+  }
+  for (std::size_t i = 0; i < n && !wide_pairs.empty(); ++i) {
+    sort_row(wide_partner.data() + wide_start[i], wide_partner.data() + wide_start[i + 1]);
+  }
   std::vector<std::uint32_t> base_count(n);
-  for (std::size_t i = 0; i < n; ++i) base_count[i] = new_offsets[i + 1];
-  for (const auto& [i, j] : wide_pairs) ++new_offsets[i + 1];
+  for (std::size_t i = 0; i < n; ++i) {
+    base_count[i] = new_offsets[i + 1];
+    new_offsets[i + 1] += wide_start[i + 1] - wide_start[i];
+  }
   for (std::size_t i = 0; i < n; ++i) new_offsets[i + 1] += new_offsets[i];
-  std::vector<std::uint32_t> new_neighbors(new_offsets[n]);
+  // Into the storage of the list before last (no allocation and zero fill at each build).
+  std::vector<std::uint32_t> new_neighbors = std::move(spare_neighbors_);
+  new_neighbors.resize(new_offsets[n]);
 #pragma omp parallel for schedule(static)
   for (std::size_t c = 0; c < chunks; ++c) {
     if (wide_pairs.empty()) {
-      std::copy(chunk_pairs_[c].begin(), chunk_pairs_[c].end(),
-                new_neighbors.begin() + new_offsets[c * kChunkRows]);
+      const std::uint32_t first = new_offsets[c * kChunkRows];
+      const std::uint32_t last = new_offsets[std::min(n, (c + 1) * kChunkRows)];
+      std::copy(chunk_pairs_[c].begin(), chunk_pairs_[c].begin() + (last - first),
+                new_neighbors.begin() + first);
       continue;
     }
     // Row by row, each row's wide pairs merged in (both parts are sorted).
     const std::uint32_t* src = chunk_pairs_[c].data();
-    auto w = std::lower_bound(wide_pairs.begin(), wide_pairs.end(),
-                              std::make_pair(static_cast<std::uint32_t>(c * kChunkRows), 0u));
     for (std::size_t i = c * kChunkRows; i < std::min(n, (c + 1) * kChunkRows); ++i) {
       std::uint32_t* dst = new_neighbors.data() + new_offsets[i];
-      std::copy(src, src + base_count[i], dst);
-      src += base_count[i];
-      std::uint32_t* mid = dst + base_count[i];
-      std::uint32_t* end = mid;
-      for (; w != wide_pairs.end() && w->first == i; ++w) *end++ = w->second;
-      if (end != mid) std::inplace_merge(dst, mid, end);
+      const std::uint32_t* src_end = src + base_count[i];
+      for (std::uint32_t w = wide_start[i]; w < wide_start[i + 1]; ++w) {
+        while (src < src_end && *src < wide_partner[w]) *dst++ = *src++;
+        *dst++ = wide_partner[w];
+      }
+      dst = std::copy(src, src_end, dst);
+      src = src_end;
     }
   }
 
@@ -415,6 +628,7 @@ void NeighborList::build(const ParticleStore& p, const Box& box) {
     }
   }
   offsets_ = std::move(new_offsets);
+  spare_neighbors_ = std::move(neighbors_);
   neighbors_ = std::move(new_neighbors);
   position_at_build_ = p.position;
   ++builds_;

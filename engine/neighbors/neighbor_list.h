@@ -148,6 +148,7 @@ class NeighborList {
   std::vector<double> cell_a_;                             // allowances in cell order
   std::vector<std::uint8_t> cell_wide_;                    // 1 for a wide particle, cell order
   std::vector<std::vector<std::uint32_t>> chunk_pairs_;    // rows of each chunk of the build
+  std::vector<std::uint32_t> spare_neighbors_;             // storage of the list before last
 };
 
 }  // namespace magbrush

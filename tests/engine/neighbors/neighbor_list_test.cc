@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "core/error.h"
+#include "core/lanes.h"
 
 namespace magbrush {
 namespace {
@@ -201,6 +202,99 @@ TEST(NeighborList, WideAllowancesListExactlyThePairsWithinTheirReach) {
     ASSERT_EQ(listed(nl), expected) << "trial " << trial;
     EXPECT_LE(*std::max_element(nl.allowances().begin(), nl.allowances().end()),
               0.5 * s.skin_m * s.max_allowance_factor * (1.0 + 1e-12));
+  }
+}
+
+// The rows of the list exactly (ascending partners) as a brute force over all pairs with the
+// list's own allowances gives them.
+std::vector<std::vector<std::uint32_t>> brute_force_rows(const ParticleStore& p, const Box& box,
+                                                         const NeighborList& nl) {
+  std::vector<std::vector<std::uint32_t>> rows(p.size());
+  for (std::uint32_t i = 0; i < p.size(); ++i) {
+    for (std::uint32_t j = i + 1; j < p.size(); ++j) {
+      Vec3 d = p.position[i] - p.position[j];
+      box.minimum_image(d);
+      const double cut =
+          nl.pair_cutoff(p.radius[i], p.radius[j]) + (nl.allowances()[i] + nl.allowances()[j]);
+      if (d.norm() < cut) rows[i].push_back(j);
+    }
+  }
+  return rows;
+}
+
+std::vector<std::vector<std::uint32_t>> rows_of(const NeighborList& nl) {
+  std::vector<std::vector<std::uint32_t>> rows(nl.offsets().size() - 1);
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    rows[i].assign(nl.neighbors().begin() + nl.offsets()[i],
+                   nl.neighbors().begin() + nl.offsets()[i + 1]);
+  }
+  return rows;
+}
+
+// Dense scenes (many particles per cell, so the build searches cells for the first j > i and
+// scans them four at a time), periodic or not along each axis, with wide particles, in the
+// scene's spatial order or shuffled: every row is exactly the brute force's, and the AVX2 scan
+// and the baseline scan give the same list, image flags and previous slots.
+TEST(NeighborList, DenseScenesListExactlyTheBruteForceRowsWithEitherScan) {
+  std::mt19937_64 rng(777);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int trial = 0; trial < 24; ++trial) {
+    Box box;
+    box.hi = Vec3(6e-4, 4e-4, 3e-4);
+    for (int k = 0; k < 3; ++k) box.periodic[k] = ((trial >> k) & 1) != 0;
+    NeighborSettings s;
+    s.radius_scale = trial % 2 == 0 ? 2.5 : 1.0;
+    s.extra_m = trial % 2 == 0 ? 0.0 : 1e-6;
+    s.skin_m = 2e-6 + 8e-6 * u(rng);
+    s.wide_fraction = trial % 3 == 0 ? 0.0 : 0.1;
+    ParticleStore p;
+    const int n = 1500;
+    for (int i = 0; i < n; ++i) {
+      Vec3 x;
+      for (int k = 0; k < 3; ++k) x[k] = u(rng) * box.hi[k];
+      p.add(x, 15e-6 * (0.8 + 0.4 * u(rng)), 5000.0);
+      p.velocity.back() = Vec3(u(rng), u(rng), u(rng)) * (1.0 + 3.0 * u(rng));
+    }
+    if (trial % 4 < 2) {  // index order along x, as after a spatial sort
+      std::vector<Vec3> x = p.position;
+      std::sort(x.begin(), x.end(), [](const Vec3& a, const Vec3& b) { return a.x() < b.x(); });
+      p.position = x;
+    }
+    NeighborList fast(s), baseline(s);
+    fast.build(p, box);
+    g_baseline_kernels_only = true;
+    baseline.build(p, box);
+    g_baseline_kernels_only = false;
+    if (s.wide_fraction > 0.0) ASSERT_GT(fast.wide_particles(), 0u);
+    ASSERT_EQ(rows_of(fast), brute_force_rows(p, box, fast)) << "trial " << trial;
+    EXPECT_EQ(fast.offsets(), baseline.offsets()) << "trial " << trial;
+    EXPECT_EQ(fast.neighbors(), baseline.neighbors()) << "trial " << trial;
+    EXPECT_EQ(fast.needs_image(), baseline.needs_image()) << "trial " << trial;
+    // A second build after small moves: the previous slots of both agree and point at the
+    // same pair.
+    for (Vec3& x : p.position) x += Vec3(u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5) * 4e-6;
+    for (int k = 0; k < 3; ++k) {
+      if (!box.periodic[k]) continue;
+      for (Vec3& x : p.position) x[k] = std::clamp(x[k], 0.0, box.hi[k] * (1.0 - 1e-12));
+    }
+    const std::vector<std::uint32_t> before = fast.neighbors();
+    const std::vector<std::uint32_t> before_offsets = fast.offsets();
+    fast.build(p, box);
+    g_baseline_kernels_only = true;
+    baseline.build(p, box);
+    g_baseline_kernels_only = false;
+    ASSERT_EQ(rows_of(fast), brute_force_rows(p, box, fast)) << "trial " << trial;
+    EXPECT_EQ(fast.neighbors(), baseline.neighbors()) << "trial " << trial;
+    EXPECT_EQ(fast.previous_slot(), baseline.previous_slot()) << "trial " << trial;
+    for (std::uint32_t i = 0; i + 1 < fast.offsets().size(); ++i) {
+      for (std::uint32_t t = fast.offsets()[i]; t < fast.offsets()[i + 1]; ++t) {
+        const std::uint32_t old = fast.previous_slot()[t];
+        if (old == NeighborList::kNoSlot) continue;
+        ASSERT_GE(old, before_offsets[i]);
+        ASSERT_LT(old, before_offsets[i + 1]);
+        ASSERT_EQ(before[old], fast.neighbors()[t]);
+      }
+    }
   }
 }
 
