@@ -142,19 +142,6 @@ __attribute__((target("avx2"))) std::uint32_t scan_cells_avx2(const CellScan& s,
 }
 #endif
 
-// The first entry of the ascending [first, first + len) above i (a binary search whose loop
-// depends on len only: conditional moves instead of branches on the data).
-inline const std::uint32_t* first_above(const std::uint32_t* first, std::uint32_t len,
-                                        std::uint32_t i) {
-  if (len == 0) return first;
-  while (len > 1) {
-    const std::uint32_t half = len / 2;
-    first = first[half - 1] <= i ? first + half : first;
-    len -= half;
-  }
-  return first + (*first <= i);
-}
-
 // Sorts [first, last) ascending: insertion sort (rows are short and come in sorted runs).
 void sort_row(std::uint32_t* first, std::uint32_t* last) {
   for (std::uint32_t* a = first; a < last; ++a) {
@@ -441,7 +428,8 @@ void NeighborList::build(const ParticleStore& p, const Box& box) {
     for (int c = 0; c < near.count; ++c) {
       std::uint32_t b = cell_start_[near.cells[c]];
       const std::uint32_t e = cell_start_[near.cells[c] + 1];
-      if (e - b > kSearchCell) b = static_cast<std::uint32_t>(first_above(cp + b, e - b, s.i) - cp);
+      if (e - b > kSearchCell)
+        b = static_cast<std::uint32_t>(std::upper_bound(cp + b, cp + e, s.i) - cp);
       if (b == e) continue;
       candidates += e - b;
       if (ranges > 0 && q1[ranges - 1] == b) {
