@@ -142,6 +142,80 @@ __attribute__((target("avx2"))) std::uint32_t scan_cells_avx2(const CellScan& s,
 }
 #endif
 
+// The cell grid of a build: over the box on periodic axes, over the particles' bounding box
+// otherwise, cells at least `reach` wide along each axis. position(i) gives the i-th of n
+// positions (in any order: only their bounds matter).
+struct CellGrid {
+  Vec3 lo;
+  std::array<int, 3> ncell;
+  Vec3 inv_cell;
+};
+template <class Position>
+CellGrid make_grid(const Box& box, std::size_t n, double reach, Position position) {
+  CellGrid g;
+  Vec3 hi;
+  for (int k = 0; k < 3; ++k) {
+    g.lo[k] = box.periodic[k] ? box.lo[k] : std::numeric_limits<double>::infinity();
+    hi[k] = box.periodic[k] ? box.hi[k] : -std::numeric_limits<double>::infinity();
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3 x = position(i);
+    for (int k = 0; k < 3; ++k) {
+      if (box.periodic[k]) continue;
+      g.lo[k] = std::min(g.lo[k], x[k]);
+      hi[k] = std::max(hi[k], x[k]);
+    }
+  }
+  for (int k = 0; k < 3; ++k) {
+    if (n == 0) {
+      g.lo[k] = 0.0;
+      hi[k] = 1.0;
+    }
+    const double len = std::max(hi[k] - g.lo[k], 0.0);
+    // Cap the count so the grid never outgrows the particle count by much.
+    const double cap = std::max(1.0, std::cbrt(8.0 * static_cast<double>(n) + 1.0) * 4.0);
+    g.ncell[k] = static_cast<int>(std::clamp(std::floor(len / reach), 1.0, cap));
+    g.inv_cell[k] = len > 0.0 ? g.ncell[k] / len : 0.0;
+  }
+  return g;
+}
+
+// Calls f(c) for every cell c of the grid that the box [x - reach, x + reach] overlaps (each
+// once; wrapped on periodic axes, clipped on the others). The reach is padded against
+// rounding; the positions of the grid's particles must lie in their cells.
+template <class F>
+void for_each_cell_within(const CellGrid& g, const Box& box, const Vec3& x, double reach, F&& f) {
+  reach *= 1.0 + 1e-9;
+  std::array<int, 3> c0, span;
+  for (int k = 0; k < 3; ++k) {
+    const double u = (x[k] - g.lo[k]) * g.inv_cell[k], w = reach * g.inv_cell[k];
+    int c_lo = static_cast<int>(std::floor(u - w)), c_hi = static_cast<int>(std::floor(u + w));
+    if (!box.periodic[k]) {
+      c_lo = std::clamp(c_lo, 0, g.ncell[k] - 1);
+      c_hi = std::clamp(c_hi, 0, g.ncell[k] - 1);
+    }
+    c0[k] = c_lo;
+    span[k] = c_hi - c_lo + 1;
+    if (box.periodic[k] && span[k] >= g.ncell[k]) {  // every cell of the axis, once
+      c0[k] = 0;
+      span[k] = g.ncell[k];
+    }
+  }
+  auto wrap = [&](int c, int k) {
+    return box.periodic[k] ? ((c % g.ncell[k]) + g.ncell[k]) % g.ncell[k] : c;
+  };
+  for (int dz = 0; dz < span[2]; ++dz) {
+    const int z = wrap(c0[2] + dz, 2);
+    for (int dy = 0; dy < span[1]; ++dy) {
+      const int y = wrap(c0[1] + dy, 1);
+      for (int dx = 0; dx < span[0]; ++dx) {
+        const int xc = wrap(c0[0] + dx, 0);
+        f((static_cast<std::size_t>(z) * g.ncell[1] + y) * g.ncell[0] + xc);
+      }
+    }
+  }
+}
+
 // Sorts [first, last) ascending: insertion sort (rows are short and come in sorted runs).
 void sort_row(std::uint32_t* first, std::uint32_t* last) {
   for (std::uint32_t* a = first; a < last; ++a) {
@@ -254,44 +328,20 @@ void NeighborList::build(const ParticleStore& p, const Box& box) {
   const double reach = pair_cutoff(r_max, r_max) + settings_.skin_m;
   reach_m_ = reach;
 
-  // Grid: over the box on periodic axes, over the particles' bounding box otherwise.
-  Vec3 lo, hi;
   for (int k = 0; k < 3; ++k) {
-    if (box.periodic[k]) {
-      lo[k] = box.lo[k];
-      hi[k] = box.hi[k];
-      if (box.hi[k] - box.lo[k] < 2.0 * reach) {
-        throw Error(Code::kInvalidInput,
-                    "periodic box length " + std::to_string(box.hi[k] - box.lo[k]) +
-                        " m along axis " + std::to_string(k) +
-                        " is below twice the neighbour reach " + std::to_string(reach) + " m",
-                    Where{.model = "neighbor_list"});
-      }
-    } else {
-      lo[k] = std::numeric_limits<double>::infinity();
-      hi[k] = -std::numeric_limits<double>::infinity();
+    if (box.periodic[k] && box.hi[k] - box.lo[k] < 2.0 * reach) {
+      throw Error(Code::kInvalidInput,
+                  "periodic box length " + std::to_string(box.hi[k] - box.lo[k]) +
+                      " m along axis " + std::to_string(k) +
+                      " is below twice the neighbour reach " + std::to_string(reach) + " m",
+                  Where{.model = "neighbor_list"});
     }
   }
-  for (std::size_t i = 0; i < n; ++i) {
-    for (int k = 0; k < 3; ++k) {
-      if (box.periodic[k]) continue;
-      lo[k] = std::min(lo[k], p.position[i][k]);
-      hi[k] = std::max(hi[k], p.position[i][k]);
-    }
-  }
-  std::array<int, 3> ncell;
-  Vec3 inv_cell;
-  for (int k = 0; k < 3; ++k) {
-    if (n == 0) {
-      lo[k] = 0.0;
-      hi[k] = 1.0;
-    }
-    const double len = std::max(hi[k] - lo[k], 0.0);
-    // Cap the count so the grid never outgrows the particle count by much.
-    const double cap = std::max(1.0, std::cbrt(8.0 * static_cast<double>(n) + 1.0) * 4.0);
-    ncell[k] = static_cast<int>(std::clamp(std::floor(len / reach), 1.0, cap));
-    inv_cell[k] = len > 0.0 ? ncell[k] / len : 0.0;
-  }
+  const CellGrid grid =
+      make_grid(box, n, reach, [&](std::size_t i) -> const Vec3& { return p.position[i]; });
+  const Vec3 lo = grid.lo;
+  const std::array<int, 3> ncell = grid.ncell;
+  const Vec3 inv_cell = grid.inv_cell;
   const std::size_t cells = static_cast<std::size_t>(ncell[0]) * ncell[1] * ncell[2];
 
   auto cell_coord = [&](const Vec3& x, int k) {
@@ -483,47 +533,17 @@ void NeighborList::build(const ParticleStore& p, const Box& box) {
       const std::uint32_t f = wide_[w];
       const Vec3& xf = p.position[f];
       const double rf = p.radius[f], af = allowance_[f];
-      // The cells that [x_f - reach, x_f + reach] overlaps (the reach padded against rounding).
-      const double reach_f = (pair_cutoff(rf, r_max) + af + max_allowance_m_) * (1.0 + 1e-9);
-      std::array<int, 3> c0, span;
-      for (int k = 0; k < 3; ++k) {
-        const double u = (xf[k] - lo[k]) * inv_cell[k], w = reach_f * inv_cell[k];
-        int c_lo = static_cast<int>(std::floor(u - w)), c_hi = static_cast<int>(std::floor(u + w));
-        if (!box.periodic[k]) {
-          c_lo = std::clamp(c_lo, 0, ncell[k] - 1);
-          c_hi = std::clamp(c_hi, 0, ncell[k] - 1);
+      const double reach_f = pair_cutoff(rf, r_max) + af + max_allowance_m_;
+      for_each_cell_within(grid, box, xf, reach_f, [&](std::size_t c) {
+        for (std::uint32_t q = cell_start_[c]; q < cell_start_[c + 1]; ++q) {
+          const std::uint32_t j = cell_particles_[q];
+          if (j == f || (cell_wide_[q] && j < f)) continue;
+          Vec3 d = xf - Vec3(cell_x_[q], cell_y_[q], cell_z_[q]);
+          box.minimum_image(d);
+          const double cut = scale * (rf + cell_r_[q]) + extra + (af + cell_a_[q]);
+          if (d.squaredNorm() < cut * cut) mine.emplace_back(std::min(f, j), std::max(f, j));
         }
-        c0[k] = c_lo;
-        span[k] = c_hi - c_lo + 1;
-        if (box.periodic[k] && span[k] >= ncell[k]) {  // every cell of the axis, once
-          c0[k] = 0;
-          span[k] = ncell[k];
-        }
-      }
-      for (int dz = 0; dz < span[2]; ++dz) {
-        int z = c0[2] + dz;
-        if (box.periodic[2]) z = ((z % ncell[2]) + ncell[2]) % ncell[2];
-        if (z < 0 || z >= ncell[2]) continue;
-        for (int dy = 0; dy < span[1]; ++dy) {
-          int y = c0[1] + dy;
-          if (box.periodic[1]) y = ((y % ncell[1]) + ncell[1]) % ncell[1];
-          if (y < 0 || y >= ncell[1]) continue;
-          for (int dx = 0; dx < span[0]; ++dx) {
-            int xc = c0[0] + dx;
-            if (box.periodic[0]) xc = ((xc % ncell[0]) + ncell[0]) % ncell[0];
-            if (xc < 0 || xc >= ncell[0]) continue;
-            const std::size_t c = (static_cast<std::size_t>(z) * ncell[1] + y) * ncell[0] + xc;
-            for (std::uint32_t q = cell_start_[c]; q < cell_start_[c + 1]; ++q) {
-              const std::uint32_t j = cell_particles_[q];
-              if (j == f || (cell_wide_[q] && j < f)) continue;
-              Vec3 d = xf - Vec3(cell_x_[q], cell_y_[q], cell_z_[q]);
-              box.minimum_image(d);
-              const double cut = scale * (rf + cell_r_[q]) + extra + (af + cell_a_[q]);
-              if (d.squaredNorm() < cut * cut) mine.emplace_back(std::min(f, j), std::max(f, j));
-            }
-          }
-        }
-      }
+      });
     }
 #pragma omp critical(neighbor_wide_pairs)
     wide_pairs.insert(wide_pairs.end(), mine.begin(), mine.end());
@@ -642,22 +662,47 @@ void NeighborList::patch(const ParticleStore& p, const Box& box,
     }
   }
   // Each jumped particle's pairs at its new position against every reference position (a pair
-  // of two jumped particles from the lower one's search), as (row, partner), sorted.
+  // of two jumped particles from the lower one's search), as (row, partner), sorted. The
+  // particles whose reference is still their position at the last build lie in that build's
+  // cells (the grid is made again from those positions, so it is the same), so only the cells
+  // within reach of x_m are searched for them; the others (patched since, the jumped ones
+  // included) are tested one by one. The same test as against every particle: the same pairs.
   std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> found(jumped.size());
   const Vec3* ref = position_at_build_.data();
   const double* a = allowance_.data();
+  const CellGrid grid = make_grid(
+      box, n, reach_m_, [&](std::size_t q) { return Vec3(cell_x_[q], cell_y_[q], cell_z_[q]); });
+  std::vector<std::uint8_t> moved(n, 0);
+  std::vector<std::uint32_t> moved_list;
+  for (std::size_t q = 0; q < n; ++q) {
+    const std::uint32_t j = cell_particles_[q];
+    if (ref[j] != Vec3(cell_x_[q], cell_y_[q], cell_z_[q])) {
+      moved[j] = 1;
+      moved_list.push_back(j);
+    }
+  }
+  double r_max = 0.0;
+  for (double r : p.radius) r_max = std::max(r_max, r);
 #pragma omp parallel for schedule(dynamic, 1) if (jumped.size() > 1)
   for (std::size_t t = 0; t < jumped.size(); ++t) {
     const std::uint32_t m = jumped[t];
     const Vec3 xm = ref[m];
     const double rm = p.radius[m];
-    for (std::uint32_t j = 0; j < n; ++j) {
-      if (j == m || (is_jumped[j] && j < m)) continue;
+    auto test = [&](std::uint32_t j) {
+      if (j == m || (is_jumped[j] && j < m)) return;
       Vec3 d = xm - ref[j];
       box.minimum_image(d);
       const double cut = pair_cutoff(rm, p.radius[j]) + (a[m] + a[j]);
       if (d.squaredNorm() < cut * cut) found[t].emplace_back(std::min(m, j), std::max(m, j));
-    }
+    };
+    // Every a_j <= a_max (a patch only lowers allowances).
+    const double reach = pair_cutoff(rm, r_max) + a[m] + max_allowance_m_;
+    for_each_cell_within(grid, box, xm, reach, [&](std::size_t c) {
+      for (std::uint32_t q = cell_start_[c]; q < cell_start_[c + 1]; ++q) {
+        if (!moved[cell_particles_[q]]) test(cell_particles_[q]);
+      }
+    });
+    for (std::uint32_t j : moved_list) test(j);
   }
   std::vector<std::pair<std::uint32_t, std::uint32_t>> added;
   for (const auto& f : found) added.insert(added.end(), f.begin(), f.end());

@@ -168,43 +168,6 @@ TEST(NeighborList, ValidListsHoldEveryPairWithinTheCutoff) {
 
 // The listing test with the allowances: exactly the pairs within cutoff + a_i + a_j, with the
 // few fast particles' allowances above skin/2 (their pairs found by the wider search).
-TEST(NeighborList, WideAllowancesListExactlyThePairsWithinTheirReach) {
-  std::mt19937_64 rng(4242);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  for (int trial = 0; trial < 200; ++trial) {
-    Box box;
-    box.hi = Vec3(5e-4, 5e-4, 3e-4);
-    for (int k = 0; k < 3; ++k) box.periodic[k] = u(rng) < 0.5;
-    NeighborSettings s;
-    s.radius_scale = trial % 2 == 0 ? 2.5 : 1.0;
-    s.skin_m = 2e-6 + 8e-6 * u(rng);
-    s.wide_fraction = 3.0 / 120.0;
-    ParticleStore p;
-    for (int i = 0; i < 120; ++i) {
-      Vec3 x;
-      for (int k = 0; k < 3; ++k) x[k] = u(rng) * box.hi[k];
-      p.add(x, 20e-6 * (0.8 + 0.4 * u(rng)), 5000.0);
-      p.velocity.back() = Vec3(u(rng), u(rng), u(rng)) * (i % 40 == 0 ? 20.0 : 1.0);
-    }
-    NeighborList nl(s);
-    nl.build(p, box);
-    ASSERT_GT(nl.wide_particles(), 0u);
-    PairSet expected;
-    for (std::uint32_t i = 0; i < p.size(); ++i) {
-      for (std::uint32_t j = i + 1; j < p.size(); ++j) {
-        Vec3 d = p.position[i] - p.position[j];
-        box.minimum_image(d);
-        const double cut =
-            nl.pair_cutoff(p.radius[i], p.radius[j]) + (nl.allowances()[i] + nl.allowances()[j]);
-        if (d.norm() < cut) expected.insert({i, j});
-      }
-    }
-    ASSERT_EQ(listed(nl), expected) << "trial " << trial;
-    EXPECT_LE(*std::max_element(nl.allowances().begin(), nl.allowances().end()),
-              0.5 * s.skin_m * s.max_allowance_factor * (1.0 + 1e-12));
-  }
-}
-
 // The rows of the list exactly (ascending partners) as a brute force over all pairs with the
 // list's own allowances gives them.
 std::vector<std::vector<std::uint32_t>> brute_force_rows(const ParticleStore& p, const Box& box,
@@ -231,10 +194,42 @@ std::vector<std::vector<std::uint32_t>> rows_of(const NeighborList& nl) {
   return rows;
 }
 
+TEST(NeighborList, WideAllowancesListExactlyThePairsWithinTheirReach) {
+  std::mt19937_64 rng(4242);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int trial = 0; trial < 200; ++trial) {
+    Box box;
+    box.hi = Vec3(5e-4, 5e-4, 3e-4);
+    for (int k = 0; k < 3; ++k) box.periodic[k] = u(rng) < 0.5;
+    NeighborSettings s;
+    s.radius_scale = trial % 2 == 0 ? 2.5 : 1.0;
+    s.skin_m = 2e-6 + 8e-6 * u(rng);
+    s.wide_fraction = 3.0 / 120.0;
+    ParticleStore p;
+    for (int i = 0; i < 120; ++i) {
+      Vec3 x;
+      for (int k = 0; k < 3; ++k) x[k] = u(rng) * box.hi[k];
+      p.add(x, 20e-6 * (0.8 + 0.4 * u(rng)), 5000.0);
+      p.velocity.back() = Vec3(u(rng), u(rng), u(rng)) * (i % 40 == 0 ? 20.0 : 1.0);
+    }
+    NeighborList nl(s);
+    nl.build(p, box);
+    ASSERT_GT(nl.wide_particles(), 0u);
+    const std::vector<std::vector<std::uint32_t>> rows = brute_force_rows(p, box, nl);
+    PairSet expected;
+    for (std::uint32_t i = 0; i < p.size(); ++i) {
+      for (std::uint32_t j : rows[i]) expected.insert({i, j});
+    }
+    ASSERT_EQ(listed(nl), expected) << "trial " << trial;
+    EXPECT_LE(*std::max_element(nl.allowances().begin(), nl.allowances().end()),
+              0.5 * s.skin_m * s.max_allowance_factor * (1.0 + 1e-12));
+  }
+}
+
 // Dense scenes (many particles per cell, so the build searches cells for the first j > i and
-// scans them four at a time), periodic or not along each axis, with wide particles, in the
-// scene's spatial order or shuffled: every row is exactly the brute force's, and the AVX2 scan
-// and the baseline scan give the same list, image flags and previous slots.
+// scans them four at a time), periodic or not along each axis, with wide particles, indexed
+// along x (as after a spatial sort) or at random: every row is exactly the brute force's, and
+// the AVX2 scan and the baseline scan give the same list, image flags and previous slots.
 TEST(NeighborList, DenseScenesListExactlyTheBruteForceRowsWithEitherScan) {
   std::mt19937_64 rng(777);
   std::uniform_real_distribution<double> u(0.0, 1.0);
@@ -265,7 +260,9 @@ TEST(NeighborList, DenseScenesListExactlyTheBruteForceRowsWithEitherScan) {
     g_baseline_kernels_only = true;
     baseline.build(p, box);
     g_baseline_kernels_only = false;
-    if (s.wide_fraction > 0.0) ASSERT_GT(fast.wide_particles(), 0u);
+    if (s.wide_fraction > 0.0) {
+      ASSERT_GT(fast.wide_particles(), 0u);
+    }
     ASSERT_EQ(rows_of(fast), brute_force_rows(p, box, fast)) << "trial " << trial;
     EXPECT_EQ(fast.offsets(), baseline.offsets()) << "trial " << trial;
     EXPECT_EQ(fast.neighbors(), baseline.neighbors()) << "trial " << trial;
@@ -319,6 +316,55 @@ TEST(NeighborList, JumpedParticleIsPatchedIntoTheList) {
   const std::vector<std::uint32_t> expected_previous = {NeighborList::kNoSlot, 1, 2, 3};
   EXPECT_EQ(nl.previous_slot(), expected_previous);
   EXPECT_EQ(nl.positions_at_build()[0], p.position[0]);
+}
+
+// Patches after patches in dense scenes, periodic or not, with wide particles: the list stays
+// exactly the brute force's rows at the reference positions (each particle's position at the
+// build or at its patch) with the current allowances, whichever cells the jumped particles
+// land in, and particles patched before are found by later patches.
+TEST(NeighborList, RepeatedPatchesListExactlyThePairsAtTheReferencePositions) {
+  std::mt19937_64 rng(99);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int patches = 0;
+  for (int trial = 0; trial < 16; ++trial) {
+    Box box;
+    box.hi = Vec3(6e-4, 4e-4, 3e-4);
+    for (int k = 0; k < 3; ++k) box.periodic[k] = ((trial >> k) & 1) != 0;
+    NeighborSettings s;
+    s.radius_scale = trial % 2 == 0 ? 2.5 : 1.0;
+    s.skin_m = 4e-6;
+    ParticleStore p;
+    for (int i = 0; i < 1200; ++i) {
+      Vec3 x;
+      for (int k = 0; k < 3; ++k) x[k] = u(rng) * box.hi[k];
+      p.add(x, 15e-6 * (0.8 + 0.4 * u(rng)), 5000.0);
+      p.velocity.back() = Vec3(u(rng), u(rng), u(rng)) * (i % 50 == 0 ? 5.0 : 1.0);
+    }
+    NeighborList nl(s);
+    nl.build(p, box);
+    for (int round = 0; round < 4; ++round) {
+      // Three particles jump at least 0.15 mm (beyond the listing reach), particle 7 every
+      // round (so from round 1 on, one that was patched before).
+      for (int t = 0; t < 3; ++t) {
+        const auto m = static_cast<std::size_t>(t == 0 ? 7 : u(rng) * 1200);
+        const Vec3 from = p.position[m];
+        Vec3 d;
+        do {
+          for (int k = 0; k < 3; ++k) p.position[m][k] = u(rng) * box.hi[k];
+          d = p.position[m] - from;
+          box.minimum_image(d);
+        } while (d.norm() < 1.5e-4);
+      }
+      ASSERT_EQ(nl.refresh(p, box), ListChange::kPatched) << "trial " << trial;
+      ++patches;
+      ParticleStore at_reference = p;
+      at_reference.position = nl.positions_at_build();
+      ASSERT_EQ(rows_of(nl), brute_force_rows(at_reference, box, nl))
+          << "trial " << trial << " round " << round;
+      EXPECT_FALSE(nl.needs_rebuild(p, box));
+    }
+  }
+  EXPECT_EQ(patches, 64);
 }
 
 TEST(NeighborList, PreviousSlotFollowsPairsAcrossRebuilds) {
