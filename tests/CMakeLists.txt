@@ -19,6 +19,12 @@ function(magbrush_test_exe name)
   endif()
   add_executable(${name} ${srcs})
   target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR})
+  # The tests' own files at -O1 in the Release build (the last -O wins over the -O3 of
+  # CMAKE_CXX_FLAGS_RELEASE): they are not benchmarks, and the libraries they link, where the
+  # physics runs, keep -O3. No floating-point result changes: without -march there is no fused
+  # multiply-add to contract into, and GCC reorders no floating-point sum at any -O without
+  # -ffast-math. The sanitizer build sets its own -O1 for every file (scripts/test).
+  target_compile_options(${name} PRIVATE $<$<CONFIG:Release>:-O1>)
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     MAGBRUSH_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
