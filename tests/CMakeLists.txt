@@ -3,6 +3,9 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+set(MAGBRUSH_TEST_UNITY_BATCH 8 CACHE STRING
+  "Test files per translation unit of a test executable (0: no unity build)")
+
 # magbrush_test_exe(NAME DIRS d1 [d2...] [EXCLUDE e1...] LIBS l1 [l2...])
 function(magbrush_test_exe name)
   cmake_parse_arguments(T "" "" "DIRS;EXCLUDE;LIBS" ${ARGN})
@@ -25,6 +28,18 @@ function(magbrush_test_exe name)
   # multiply-add to contract into, and GCC reorders no floating-point sum at any -O without
   # -ffast-math. The sanitizer build sets its own -O1 for every file (scripts/test).
   target_compile_options(${name} PRIVATE $<$<CONFIG:Release>:-O1>)
+  # Unity build: MAGBRUSH_TEST_UNITY_BATCH test files compiled as one translation unit, so that
+  # GoogleTest, nlohmann/json and Eigen are parsed once per batch instead of once per file
+  # (0: one translation unit per file, for editing one test). Each test file keeps its helpers
+  # in a namespace of its own, so files of one batch cannot clash.
+  # <httplib.h> includes glibc's <resolv.h>, whose macro _res (the resolver's state) breaks
+  # Eigen's headers, which name parameters _res, when a later file of the batch includes them;
+  # no test uses the resolver's state, so the macro ends with the file that brought it.
+  if(MAGBRUSH_TEST_UNITY_BATCH GREATER 0)
+    set_target_properties(${name} PROPERTIES UNITY_BUILD ON
+      UNITY_BUILD_BATCH_SIZE ${MAGBRUSH_TEST_UNITY_BATCH}
+      UNITY_BUILD_CODE_AFTER_INCLUDE "#undef _res")
+  endif()
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     MAGBRUSH_SOURCE_DIR="${CMAKE_SOURCE_DIR}"

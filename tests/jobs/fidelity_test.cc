@@ -19,7 +19,7 @@
 #include "jobs/spec_hash.h"
 
 namespace magbrush {
-namespace {
+namespace fidelity_test {
 
 using nlohmann::json;
 
@@ -376,5 +376,5 @@ TEST(FidelityCanonical, ManualSpecsKeepTheirHashesAndAutoHashesFollowTheChoices)
   EXPECT_NE(auto5["run"]["dt_s"], auto1["run"]["dt_s"]);
 }
 
-}  // namespace
+}  // namespace fidelity_test
 }  // namespace magbrush

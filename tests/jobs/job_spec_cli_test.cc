@@ -13,7 +13,7 @@
 #include "jobs/job_spec.h"
 
 namespace magbrush {
-namespace {
+namespace job_spec_cli_test {
 
 namespace fs = std::filesystem;
 
@@ -114,5 +114,5 @@ TEST_F(ValidateCommand, SchemaFlagPrintsTheGeneratedSchema) {
   EXPECT_EQ(nlohmann::json::parse(o.out), job_spec_schema());
 }
 
-}  // namespace
+}  // namespace job_spec_cli_test
 }  // namespace magbrush

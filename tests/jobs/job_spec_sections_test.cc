@@ -14,7 +14,7 @@
 #include "magnetics/magnet_assembly.h"
 
 namespace magbrush {
-namespace {
+namespace job_spec_sections_test {
 
 using nlohmann::json;
 
@@ -279,5 +279,5 @@ TEST(JobSpecHash, NewDefaultedFieldKeepsTheCacheKeys) {
   EXPECT_EQ(spec_hash_form(json{{"run", 1}}), (json{{"run", 1}}));
 }
 
-}  // namespace
+}  // namespace job_spec_sections_test
 }  // namespace magbrush

@@ -17,7 +17,7 @@
 #include "core/error.h"
 
 namespace magbrush {
-namespace {
+namespace job_spec_test {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -378,5 +378,5 @@ TEST(JobSpecExamples, PaperSeriesVaryOnlyTheirParameter) {
   EXPECT_LE(small.run.duration_s, 0.01);
 }
 
-}  // namespace
+}  // namespace job_spec_test
 }  // namespace magbrush

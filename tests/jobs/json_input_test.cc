@@ -10,7 +10,7 @@
 #include "jobs/temp_dir.h"
 
 namespace magbrush {
-namespace {
+namespace json_input_test {
 
 using nlohmann::json;
 
@@ -151,5 +151,5 @@ TEST(JsonInput, ReadJsonFileNamesTheFileAndRefusesOversizeFilesBeforeReading) {
   }
 }
 
-}  // namespace
+}  // namespace json_input_test
 }  // namespace magbrush

@@ -5,7 +5,7 @@
 #include "temp_dir.h"
 
 namespace magbrush {
-namespace {
+namespace queue_release_test {
 
 using nlohmann::json;
 using testing::TempDir;
@@ -68,5 +68,5 @@ TEST(QueueRelease, FinishedOrUnknownLeaseIsRefused) {
   EXPECT_FALSE(q.release("0123456789abcdef", "never issued"));
 }
 
-}  // namespace
+}  // namespace queue_release_test
 }  // namespace magbrush

@@ -6,7 +6,7 @@
 #include "temp_dir.h"
 
 namespace magbrush {
-namespace {
+namespace queue_retry_test {
 
 using nlohmann::json;
 using testing::TempDir;
@@ -62,5 +62,5 @@ TEST(QueueRetry, OnlyFailedAndCancelledJobsChange) {
   EXPECT_FALSE(q.retry_job(999).has_value());
 }
 
-}  // namespace
+}  // namespace queue_retry_test
 }  // namespace magbrush

@@ -10,7 +10,7 @@
 #include "temp_dir.h"
 
 namespace magbrush {
-namespace {
+namespace queue_test {
 
 using nlohmann::json;
 using testing::TempDir;
@@ -471,5 +471,5 @@ TEST(Queue, ConnectionsRacingForLeasesNeverShareAJob) {
   EXPECT_EQ(all.count(-1), 0u);
 }
 
-}  // namespace
+}  // namespace queue_test
 }  // namespace magbrush

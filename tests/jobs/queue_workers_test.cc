@@ -4,7 +4,7 @@
 #include "jobs/queue.h"
 
 namespace magbrush {
-namespace {
+namespace queue_workers_test {
 
 using nlohmann::json;
 
@@ -37,5 +37,5 @@ TEST(QueueWorkers, ListsRecentWorkersWithTheirCurrentJob) {
   EXPECT_EQ(q.stats().workers_seen, 0);
 }
 
-}  // namespace
+}  // namespace queue_workers_test
 }  // namespace magbrush

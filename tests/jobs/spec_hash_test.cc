@@ -8,7 +8,7 @@
 #include "jobs/canonical_spec.h"
 
 namespace magbrush {
-namespace {
+namespace spec_hash_test {
 
 using nlohmann::json;
 
@@ -55,5 +55,5 @@ TEST(SpecHash, ExampleSpecsKeepTheirCacheKeys) {
   }
 }
 
-}  // namespace
+}  // namespace spec_hash_test
 }  // namespace magbrush

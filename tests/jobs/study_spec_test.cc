@@ -12,7 +12,7 @@
 #include "jobs/sweep.h"
 
 namespace magbrush {
-namespace {
+namespace study_spec_test {
 
 using nlohmann::json;
 
@@ -327,11 +327,11 @@ TEST(StudySpec, JobModelRefusalPointsAtTheVariant) {
   EXPECT_EQ(pointer_of(spec), "/base/carriers/count");
 }
 
-}  // namespace
+}  // namespace study_spec_test
 }  // namespace magbrush
 
 namespace magbrush {
-namespace {
+namespace study_spec_test {
 
 // The tiny study's jobs: one settle job (its final state kept), then the reference's two
 // seeds, the convergence check and the five variants, each starting from the settle job's
@@ -383,5 +383,5 @@ TEST(StudySpec, SweepOfAStudyExpandsIntoItsJobs) {
   }
 }
 
-}  // namespace
+}  // namespace study_spec_test
 }  // namespace magbrush

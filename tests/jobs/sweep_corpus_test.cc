@@ -11,7 +11,7 @@
 #include "jobs/sweep.h"
 
 namespace magbrush {
-namespace {
+namespace sweep_corpus_test {
 
 using nlohmann::json;
 namespace fs = std::filesystem;
@@ -58,5 +58,5 @@ TEST(SweepCorpus, InvalidSpecsAreRefusedAtTheExpectedPointer) {
   EXPECT_EQ(checked, expected.size());
 }
 
-}  // namespace
+}  // namespace sweep_corpus_test
 }  // namespace magbrush

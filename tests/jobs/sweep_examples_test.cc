@@ -10,7 +10,7 @@
 #include "jobs/sweep.h"
 
 namespace magbrush {
-namespace {
+namespace sweep_examples_test {
 
 using nlohmann::json;
 namespace fs = std::filesystem;
@@ -140,5 +140,5 @@ TEST(SweepExamples, NumbersWrittenDifferentlyGiveTheSameJobHash) {
   EXPECT_NE(spec_hash(canonical_job_spec(a)), spec_hash(canonical_job_spec(b)));
 }
 
-}  // namespace
+}  // namespace sweep_examples_test
 }  // namespace magbrush

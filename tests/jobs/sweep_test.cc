@@ -3,7 +3,7 @@
 #include <gtest/gtest.h>
 
 namespace magbrush {
-namespace {
+namespace sweep_test {
 
 using nlohmann::json;
 
@@ -159,5 +159,5 @@ TEST(SweepSpec, ValidatorErrorsPointIntoTheSweep) {
   EXPECT_EQ(pointer_of([&] { expand_sweep(parse_sweep_spec(spec), identity); }), "/axes/0/pointer");
 }
 
-}  // namespace
+}  // namespace sweep_test
 }  // namespace magbrush

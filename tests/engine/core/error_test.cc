@@ -6,7 +6,7 @@
 #include <limits>
 
 namespace magbrush {
-namespace {
+namespace error_test {
 
 TEST(Error, RangeMessageNamesParameterValueAndRange) {
   try {
@@ -30,5 +30,5 @@ TEST(Error, PositiveRejectsZeroNegativeNanAndInf) {
   EXPECT_NO_THROW(require_positive("r", 1e-9));
 }
 
-}  // namespace
+}  // namespace error_test
 }  // namespace magbrush

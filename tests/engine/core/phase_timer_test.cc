@@ -6,7 +6,7 @@
 #include <thread>
 
 namespace magbrush {
-namespace {
+namespace phase_timer_test {
 
 void sleep_ms(int ms) { std::this_thread::sleep_for(std::chrono::milliseconds(ms)); }
 
@@ -49,5 +49,5 @@ TEST(PhaseTimer, EveryPhaseHasAName) {
   EXPECT_STREQ(phase_name(Phase::kDipoleForces), "dipole_forces");
 }
 
-}  // namespace
+}  // namespace phase_timer_test
 }  // namespace magbrush

@@ -13,7 +13,7 @@
 #include "core/units.h"
 
 namespace magbrush {
-namespace {
+namespace nip_potential_test {
 
 // Two parallel cylinders outside each other (radii R1, R2, centre distance D), at 0 V and V.
 // In bipolar coordinates with foci at xi = +-a on the line of centres (xi measured from the
@@ -376,5 +376,5 @@ TEST(NipPotential, SolverThatCannotConvergeThrowsDiverged) {
   }
 }
 
-}  // namespace
+}  // namespace nip_potential_test
 }  // namespace magbrush

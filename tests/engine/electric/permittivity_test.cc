@@ -10,7 +10,7 @@
 #include "core/units.h"
 
 namespace magbrush {
-namespace {
+namespace permittivity_test {
 
 // Reference for the closed form: integrate the closed-form y-integral of the chord length,
 //   int_{y0}^{y1} 2 sqrt(s^2 - y^2) dy = [y sqrt(s^2 - y^2) + s^2 asin(y/s)] (clipped to |y| <= s),
@@ -133,5 +133,5 @@ TEST(Permittivity, CarrierFractionIsBitIdenticalForAnyThreadCount) {
   EXPECT_EQ(one.values(), two.values());
 }
 
-}  // namespace
+}  // namespace permittivity_test
 }  // namespace magbrush

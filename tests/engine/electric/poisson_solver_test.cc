@@ -9,7 +9,7 @@
 #include "electric/permittivity.h"
 
 namespace magbrush {
-namespace {
+namespace poisson_solver_test {
 
 // Concentric cylinders: inner conductor r < a at 0 V, outer conductor r > b at V. With rho = 0
 // and uniform eps, Laplace's equation in polar coordinates with no angular dependence gives
@@ -143,5 +143,5 @@ TEST(PoissonSolver, DielectricCylinderInteriorFieldIsTwoOverEpsPlusOne) {
   EXPECT_GT(coarse.ex_rel / fine.ex_rel, 1.6);
 }
 
-}  // namespace
+}  // namespace poisson_solver_test
 }  // namespace magbrush

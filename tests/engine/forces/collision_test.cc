@@ -13,7 +13,7 @@
 #include "sim/simulation.h"
 
 namespace magbrush {
-namespace {
+namespace collision_test {
 
 constexpr double kR = 25e-6;     // m
 constexpr double kRho = 5000.0;  // kg/m^3
@@ -245,5 +245,5 @@ TEST(Collision, HertzDampingRatioGivesSpeedIndependentRestitution) {
   EXPECT_LT(hertz_collision(0.6, 0.05, dt).rebound_ratio, slow.rebound_ratio - 0.05);
 }
 
-}  // namespace
+}  // namespace collision_test
 }  // namespace magbrush

@@ -14,7 +14,7 @@
 #include "sim/simulation.h"
 
 namespace magbrush {
-namespace {
+namespace particle_contacts_test {
 
 constexpr double kR = 25e-6;
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -228,5 +228,5 @@ TEST(ParticleContacts, BaselineAndAvx2BuildsGiveTheSameBits) {
   }
 }
 
-}  // namespace
+}  // namespace particle_contacts_test
 }  // namespace magbrush

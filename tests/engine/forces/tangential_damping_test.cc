@@ -31,7 +31,7 @@
 #include "sim/simulation.h"
 
 namespace magbrush {
-namespace {
+namespace tangential_damping_test {
 
 constexpr double kR = 25e-6;     // m, the paper's 50 um carrier
 constexpr double kRho = 5000.0;  // kg/m^3
@@ -253,5 +253,5 @@ TEST(TangentialDamping, CriticalStepOfTheImplicitDashpotIsTheNormalModes) {
   EXPECT_GT(2.0 / std::sqrt(kt / mt), normal);
 }
 
-}  // namespace
+}  // namespace tangential_damping_test
 }  // namespace magbrush

@@ -11,7 +11,7 @@
 #include "sim/simulation.h"
 
 namespace magbrush {
-namespace {
+namespace van_der_waals_test {
 
 constexpr double kR = 25e-6;
 
@@ -60,5 +60,5 @@ TEST(VanDerWaals, PullOffForceFromWallIsTheContactAttraction) {
   EXPECT_GT(final_gap_under_pull(1.03), 1e-7);  // detached beyond the cutoff gap
 }
 
-}  // namespace
+}  // namespace van_der_waals_test
 }  // namespace magbrush

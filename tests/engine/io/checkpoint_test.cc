@@ -12,7 +12,7 @@
 #include "io/result_writer.h"
 
 namespace magbrush {
-namespace {
+namespace checkpoint_test {
 
 namespace fs = std::filesystem;
 
@@ -176,5 +176,5 @@ TEST_F(CheckpointTest, NothingToResumeWithoutAPartialCheckpoint) {
   EXPECT_EQ(ResultWriter::resume(path("none.h5")), nullptr);
 }
 
-}  // namespace
+}  // namespace checkpoint_test
 }  // namespace magbrush

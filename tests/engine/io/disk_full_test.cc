@@ -14,7 +14,7 @@
 #include "io/result_writer.h"
 
 namespace magbrush {
-namespace {
+namespace disk_full_test {
 
 namespace fs = std::filesystem;
 using testing::SmallTmpfs;
@@ -164,5 +164,5 @@ TEST(DiskFull, SpaceBackAfterAFailureTheNextFileIsWrittenAndReadBack) {
   EXPECT_EQ(read_checkpoint(f), small);
 }
 
-}  // namespace
+}  // namespace disk_full_test
 }  // namespace magbrush

@@ -7,7 +7,7 @@
 #include <filesystem>
 
 namespace magbrush {
-namespace {
+namespace field_grid_writer_test {
 
 FieldMapGrid nip_box() { return {0.0070, 0.0136, -0.0040, 0.0040, 1e-4}; }
 
@@ -36,5 +36,5 @@ TEST(FieldGridWriter, HdfLayoutRoundTrips) {
   std::filesystem::remove(path);
 }
 
-}  // namespace
+}  // namespace field_grid_writer_test
 }  // namespace magbrush

@@ -11,7 +11,7 @@
 #include "core/error.h"
 
 namespace magbrush {
-namespace {
+namespace hdf5_file_test {
 
 namespace fs = std::filesystem;
 
@@ -213,5 +213,5 @@ TEST_F(Hdf5File, AtomicFileCommitReplacesOldResult) {
   EXPECT_EQ(H5File::open_read_only(final_path).read_doubles("new"), std::vector<double>{2.0});
 }
 
-}  // namespace
+}  // namespace hdf5_file_test
 }  // namespace magbrush

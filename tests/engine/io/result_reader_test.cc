@@ -13,7 +13,7 @@
 #include "io/result_writer.h"
 
 namespace magbrush {
-namespace {
+namespace result_reader_test {
 
 namespace fs = std::filesystem;
 
@@ -140,5 +140,5 @@ TEST_F(ResultReaderTest, RenderCommandRefusesMissingSnapshotsAndPotentials) {
   EXPECT_FALSE(fs::exists(dir_ / "x.png"));
 }
 
-}  // namespace
+}  // namespace result_reader_test
 }  // namespace magbrush

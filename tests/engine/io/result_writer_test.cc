@@ -15,7 +15,7 @@
 #include "io/xdmf.h"
 
 namespace magbrush {
-namespace {
+namespace result_writer_test {
 
 namespace fs = std::filesystem;
 
@@ -248,5 +248,5 @@ TEST_F(ResultWriterTest, H5dumpReadsTheResult) {
   EXPECT_NE(ss.str().find("DATASET \"value\""), std::string::npos);
 }
 
-}  // namespace
+}  // namespace result_writer_test
 }  // namespace magbrush

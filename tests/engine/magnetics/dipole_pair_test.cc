@@ -6,7 +6,7 @@
 #include <random>
 
 namespace magbrush {
-namespace {
+namespace dipole_pair_test {
 
 Vec3 random_unit(std::mt19937_64& rng) {
   std::normal_distribution<double> g(0.0, 1.0);
@@ -82,5 +82,5 @@ TEST(DipolePair, ForcesAreEqualAndOppositeBitForBit) {
   }
 }
 
-}  // namespace
+}  // namespace dipole_pair_test
 }  // namespace magbrush

@@ -10,7 +10,7 @@
 #include "magnetics/magnet_config.h"
 
 namespace magbrush {
-namespace {
+namespace field_assembly_test {
 
 Vec3 polar(double r_m, double deg) {
   return Vec3(r_m * std::cos(deg * kPi / 180), r_m * std::sin(deg * kPi / 180), 0);
@@ -205,5 +205,5 @@ TEST(FieldAssembly, UniformFieldHasZeroGradientAndDefaultBatchLoops) {
   EXPECT_EQ(out[0].grad_B_T_per_m, Mat3::Zero());
 }
 
-}  // namespace
+}  // namespace field_assembly_test
 }  // namespace magbrush

@@ -7,7 +7,7 @@
 #include "core/error.h"
 
 namespace magbrush {
-namespace {
+namespace field_grid_test {
 
 FieldMapGrid nip_box() { return {0.0070, 0.0136, -0.0040, 0.0040, 1e-4}; }
 
@@ -28,5 +28,5 @@ TEST(FieldGrid, SamplesClosedFormOnInclusiveGrid) {
   EXPECT_THROW(sample_field_on_grid(m, {0, 0, 0, 1, 1e-4}), Error);
 }
 
-}  // namespace
+}  // namespace field_grid_test
 }  // namespace magbrush

@@ -11,7 +11,7 @@
 #include "core/units.h"
 
 namespace magbrush {
-namespace {
+namespace field_map_test {
 
 struct NipScene {
   RollGeometry g;
@@ -161,5 +161,5 @@ TEST(FieldMap, EmptyBoxOrBadSpacingIsRejected) {
   EXPECT_THROW(FieldMap(s.src, s.grid(5e-5), FieldInterpolation::kTaylor, 9), Error);
 }
 
-}  // namespace
+}  // namespace field_map_test
 }  // namespace magbrush

@@ -12,7 +12,7 @@
 #include "magnetics/induced_dipole.h"
 
 namespace magbrush {
-namespace {
+namespace induced_dipole_far_test {
 
 constexpr double kRadius_m = 2.5e-5;  // carriers of 50 um diameter
 constexpr double kDensity = 5000.0;   // kg/m^3
@@ -186,5 +186,5 @@ TEST(InducedDipoleFar, RejectsBadIntervalsAndMargins) {
   expect_invalid(o, "far_margin_deg = -1");
 }
 
-}  // namespace
+}  // namespace induced_dipole_far_test
 }  // namespace magbrush

@@ -13,7 +13,7 @@
 #include "magnetics/induced_dipole.h"
 
 namespace magbrush {
-namespace {
+namespace induced_dipole_hold_test {
 
 constexpr double kR_m = 2.5e-5;     // carriers of 50 um diameter
 constexpr double kRho = 5000.0;     // kg/m^3
@@ -262,5 +262,5 @@ TEST(InducedDipoleHold, SavedStateResumesBitForBit) {
   EXPECT_EQ(b.force_updates(), a.force_updates());
 }
 
-}  // namespace
+}  // namespace induced_dipole_hold_test
 }  // namespace magbrush

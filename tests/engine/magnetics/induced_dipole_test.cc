@@ -13,7 +13,7 @@
 #include "magnetics/dipole_pair.h"
 
 namespace magbrush {
-namespace {
+namespace induced_dipole_test {
 
 constexpr double kRadius_m = 2.5e-5;  // carriers of 50 um diameter
 constexpr double kDensity = 5000.0;   // kg/m^3
@@ -500,5 +500,5 @@ TEST(InducedDipole, RejectsOptionsOutOfRange) {
   expect_invalid(o, "update_interval_steps = 0");
 }
 
-}  // namespace
+}  // namespace induced_dipole_test
 }  // namespace magbrush

@@ -9,7 +9,7 @@
 #include "magnetics/magnet_assembly.h"
 
 namespace magbrush {
-namespace {
+namespace magnet_block_test {
 
 // A rectangle centred at the origin, magnetised along +x: faces x = +-h/2, y in [-w/2, w/2].
 MagnetBlock centred_rectangle(double w, double h, double br) {
@@ -156,5 +156,5 @@ TEST(MagnetBlock, OverlapTestSeparatesTouchingAndCatchesCorners) {
   EXPECT_DOUBLE_EQ(a.distance_m(Vec2(0.5, 0.5)), 0.0);
 }
 
-}  // namespace
+}  // namespace magnet_block_test
 }  // namespace magbrush

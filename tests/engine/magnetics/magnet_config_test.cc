@@ -7,7 +7,7 @@
 #include "magnetics/magnet_assembly.h"
 
 namespace magbrush {
-namespace {
+namespace magnet_config_test {
 
 // The fault validate_magnet_config reports, failing the test if there is none.
 MagnetConfigError fault_of(const MagnetConfig& c, const RollGeometry& g = RollGeometry{}) {
@@ -120,5 +120,5 @@ TEST(MagnetConfig, EmptyRollIsAFaultOfThePoles) {
   EXPECT_EQ(fault_of(c).fault().part, MagnetFault::Part::kPoles);
 }
 
-}  // namespace
+}  // namespace magnet_config_test
 }  // namespace magbrush

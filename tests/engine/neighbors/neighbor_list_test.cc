@@ -10,7 +10,7 @@
 #include "core/error.h"
 
 namespace magbrush {
-namespace {
+namespace neighbor_list_test {
 
 using PairSet = std::set<std::pair<std::uint32_t, std::uint32_t>>;
 
@@ -251,5 +251,5 @@ TEST(NeighborList, RejectsPeriodicBoxShorterThanTwiceTheReach) {
   EXPECT_THROW(nl.build(p, box), Error);
 }
 
-}  // namespace
+}  // namespace neighbor_list_test
 }  // namespace magbrush

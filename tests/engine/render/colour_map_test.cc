@@ -7,7 +7,7 @@
 #include "core/error.h"
 
 namespace magbrush {
-namespace {
+namespace colour_map_test {
 
 TEST(ColourMap, ViridisEndsAtItsAnchorColours) {
   // viridis(0) = #440154, viridis(1) = #fde725 (exact anchors).
@@ -39,5 +39,5 @@ TEST(ColourMap, NamesMapAndUnknownNameIsRejected) {
   EXPECT_THROW(colour_map_from_name("jet"), Error);
 }
 
-}  // namespace
+}  // namespace colour_map_test
 }  // namespace magbrush

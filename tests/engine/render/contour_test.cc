@@ -7,7 +7,7 @@
 #include "core/error.h"
 
 namespace magbrush {
-namespace {
+namespace contour_test {
 
 ScalarGrid grid(double lo, double hi, double h, double (*f)(double, double)) {
   ScalarGrid g;
@@ -57,5 +57,5 @@ TEST(Contour, SaddleCellGivesTwoSegmentsAndNaNCellsNone) {
   EXPECT_THROW(contour_segments(g, 0.5), Error);
 }
 
-}  // namespace
+}  // namespace contour_test
 }  // namespace magbrush

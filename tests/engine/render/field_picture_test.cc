@@ -6,7 +6,7 @@
 #include <cmath>
 
 namespace magbrush {
-namespace {
+namespace field_picture_test {
 
 FieldMapGrid nip_box() { return {0.0070, 0.0136, -0.0040, 0.0040, 1e-4}; }
 
@@ -24,5 +24,5 @@ TEST(FieldPicture, PanelBlanksMagnetsAndColoursPolarity) {
   EXPECT_FALSE(p.arrows.empty());
 }
 
-}  // namespace
+}  // namespace field_picture_test
 }  // namespace magbrush

@@ -13,7 +13,7 @@
 #include "core/error.h"
 
 namespace magbrush {
-namespace {
+namespace heat_map_test {
 
 std::string temp_path(const std::string& name) {
   return (std::filesystem::temp_directory_path() /
@@ -116,5 +116,5 @@ TEST(HeatMap, NiceTicksAreRoundAndInside) {
   EXPECT_TRUE(nice_ticks(1, 1).empty());
 }
 
-}  // namespace
+}  // namespace heat_map_test
 }  // namespace magbrush

@@ -10,7 +10,7 @@
 #include "core/error.h"
 
 namespace magbrush {
-namespace {
+namespace scatter_chart_test {
 
 namespace fs = std::filesystem;
 
@@ -78,5 +78,5 @@ TEST(ScatterChart, RefusesNoPointsAndNonPositiveCoordinates) {
   EXPECT_FALSE(fs::exists(path));
 }
 
-}  // namespace
+}  // namespace scatter_chart_test
 }  // namespace magbrush

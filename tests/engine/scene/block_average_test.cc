@@ -6,7 +6,7 @@
 #include <random>
 
 namespace magbrush {
-namespace {
+namespace block_average_test {
 
 TEST(BlockAverage, ConstantSeriesHasExactMeanAndNoError) {
   const BlockAverage a = block_average(std::vector<double>(1000, 2.5));
@@ -124,5 +124,5 @@ TEST(CombinedDeviation, IsTheDifferenceInCombinedStandardErrors) {
   EXPECT_TRUE(std::isinf(combined_deviation(1.0, 0.0, 2.0, 0.0)));
 }
 
-}  // namespace
+}  // namespace block_average_test
 }  // namespace magbrush

@@ -6,7 +6,7 @@
 #include "scene/nip_scene.h"
 
 namespace magbrush {
-namespace {
+namespace electric_coupling_test {
 
 TEST(ElectricCoupling, SolvesWhenDueAndSamplesFromTheWarmUp) {
   const JobSpec spec = parse_job_spec(nlohmann::json::parse(R"({
@@ -36,5 +36,5 @@ TEST(ElectricCoupling, SolvesWhenDueAndSamplesFromTheWarmUp) {
   EXPECT_GT(e.seconds(), 0.0);
 }
 
-}  // namespace
+}  // namespace electric_coupling_test
 }  // namespace magbrush

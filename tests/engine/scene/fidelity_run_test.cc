@@ -15,7 +15,7 @@
 #include "scene/nip_scene.h"
 
 namespace magbrush {
-namespace {
+namespace fidelity_run_test {
 
 using nlohmann::json;
 
@@ -127,5 +127,5 @@ TEST(FidelityRun, RuleCriticalStepIsTheScenesEstimate) {
               1e-9 * explicit_scene.simulation().critical_time_step());
 }
 
-}  // namespace
+}  // namespace fidelity_run_test
 }  // namespace magbrush

@@ -9,7 +9,7 @@
 #include "particles/spatial_sort.h"
 
 namespace magbrush {
-namespace {
+namespace nip_scene_test {
 
 // A small, fast scene: 400 carriers on a +-12 deg sector, no electric solve.
 JobSpec small_spec(bool counter_magnet = true) {
@@ -268,5 +268,5 @@ TEST(NipScene, RefusesMoreCarriersThanTheSectorHolds) {
   EXPECT_THROW(NipScene{spec}, Error);
 }
 
-}  // namespace
+}  // namespace nip_scene_test
 }  // namespace magbrush

@@ -18,7 +18,7 @@
 #include "jobs/temp_dir.h"
 
 namespace magbrush {
-namespace {
+namespace resume_test {
 
 namespace fs = std::filesystem;
 
@@ -156,5 +156,5 @@ TEST(ResumeSlow, KilledRunWithHeldDipoleForcesResumesToTheSameResult) {
                                       {{"update_interval_steps", 4}, {"force_interval_steps", 3}});
 }
 
-}  // namespace
+}  // namespace resume_test
 }  // namespace magbrush

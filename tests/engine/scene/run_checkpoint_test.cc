@@ -5,7 +5,7 @@
 #include <gtest/gtest.h>
 
 namespace magbrush {
-namespace {
+namespace run_checkpoint_test {
 
 RunState some_state() {
   RunState s;
@@ -82,5 +82,5 @@ TEST(RunCheckpoint, ResumedRunHasTheCheckpointedState) {
   EXPECT_EQ(eb.surface_series().size(), 2u);
 }
 
-}  // namespace
+}  // namespace run_checkpoint_test
 }  // namespace magbrush

@@ -11,7 +11,7 @@
 #include "scene/run_summary.h"
 
 namespace magbrush {
-namespace {
+namespace run_observers_test {
 
 TEST(StatisticsObserver, CollectsFromTheWarmUpAndForcesOnlyWithContacts) {
   StatisticsObserver obs(100, 3);
@@ -73,5 +73,5 @@ TEST(RunObservers, WriteRowsAndSnapshotsIntoTheResult) {
   EXPECT_EQ(f.open_group("observables/brush_height").read_doubles("value").size(), 12u);
 }
 
-}  // namespace
+}  // namespace run_observers_test
 }  // namespace magbrush

@@ -8,7 +8,7 @@
 #include "scene/block_average.h"
 
 namespace magbrush {
-namespace {
+namespace run_summary_test {
 
 TEST(RunSummary, FormatsForcesPerContactInMicronewtons) {
   EXPECT_EQ(per_contact_uN(3e-6, 4.0), 1e6 * 3e-6 / 4.0);
@@ -59,5 +59,5 @@ TEST(RunSummary, AveragesTheStatisticsAndSplitsTheSpeedProfileAtTheNipWindow) {
   EXPECT_FALSE(e.contains("dipole_iterations_per_solve"));
 }
 
-}  // namespace
+}  // namespace run_summary_test
 }  // namespace magbrush

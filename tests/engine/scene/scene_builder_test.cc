@@ -4,7 +4,7 @@
 #include <gtest/gtest.h>
 
 namespace magbrush {
-namespace {
+namespace scene_builder_test {
 
 TEST(SceneBuilder, ElectricAndFieldMapOptionsComeFromTheSpec) {
   const JobSpec s = parse_job_spec(nlohmann::json::parse(R"({"geometry": {"gap_m": 4e-4},
@@ -54,5 +54,5 @@ TEST(SceneBuilder, ContactSkinIsFourPercentOfTheLargestDiameter) {
   EXPECT_DOUBLE_EQ(contact_skin_m(s.carriers), 0.04 * 4e-5 * 1.2 * 1.2);
 }
 
-}  // namespace
+}  // namespace scene_builder_test
 }  // namespace magbrush

@@ -12,7 +12,7 @@
 #include "scene/job_runner.h"
 
 namespace magbrush {
-namespace {
+namespace shutdown_test {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -110,5 +110,5 @@ TEST(RunShutdown, BeforeTheFirstCheckpointKeepsNothing) {
   EXPECT_EQ(partial_files(dir.path(), "b.h5"), 0);
 }
 
-}  // namespace
+}  // namespace shutdown_test
 }  // namespace magbrush

@@ -21,7 +21,7 @@
 #include "scene/nip_scene.h"
 
 namespace magbrush {
-namespace {
+namespace stability_check_test {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -184,5 +184,5 @@ TEST(Issue11FixedPoint, DivergingIterationStopsTheRunWhenAskedTo) {
   EXPECT_TRUE(fs::exists(ResultWriter::failed_path(out)));
 }
 
-}  // namespace
+}  // namespace stability_check_test
 }  // namespace magbrush

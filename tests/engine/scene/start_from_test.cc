@@ -7,7 +7,7 @@
 #include "scene/nip_scene.h"
 
 namespace magbrush {
-namespace {
+namespace start_from_test {
 
 // 400 carriers on +-12 deg, electric off (not needed here), mutual dipoles.
 JobSpec spec(double dt_s, std::int64_t seed, std::int64_t count = 400) {
@@ -78,5 +78,5 @@ TEST(StartFrom, RefusesAnotherCarrierCount) {
   }
 }
 
-}  // namespace
+}  // namespace start_from_test
 }  // namespace magbrush

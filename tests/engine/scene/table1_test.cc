@@ -18,7 +18,7 @@
 #include "scene/job_runner.h"
 
 namespace magbrush {
-namespace {
+namespace table1_test {
 
 nlohmann::json read_example(const std::string& name) {
   std::ifstream in(std::string(MAGBRUSH_SOURCE_DIR) + "/schemas/examples/" + name);
@@ -66,5 +66,5 @@ TEST(Table1Slow, CounterMagnetRaisesCarriersInTheNipAndShearPerContact) {
   EXPECT_GT(separation(installed, without, "shear_per_contact_uN"), 3.0);
 }
 
-}  // namespace
+}  // namespace table1_test
 }  // namespace magbrush

@@ -14,7 +14,7 @@
 #include "forces/walls.h"
 
 namespace magbrush {
-namespace {
+namespace simulation_test {
 
 constexpr double kR = 25e-6;
 const VanDerWaalsParams kNoVdw{.enabled = false};
@@ -452,5 +452,5 @@ TEST(Simulation, ContactOnlyTwoThreadsBitIdenticalAndAgreeWithOneThread) {
   EXPECT_LT(worst, 1e-9 * 2 * kR);
 }
 
-}  // namespace
+}  // namespace simulation_test
 }  // namespace magbrush

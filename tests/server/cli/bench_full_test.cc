@@ -13,7 +13,7 @@
 #include "jobs/temp_dir.h"
 
 namespace magbrush {
-namespace {
+namespace bench_full_test {
 
 namespace fs = std::filesystem;
 
@@ -98,5 +98,5 @@ TEST(BenchFull, BadFidelityIsRefused) {
   EXPECT_NE(bench_full("--fidelity fast --cache-dir " + t.path().string(), t.path(), &out), 0);
 }
 
-}  // namespace
+}  // namespace bench_full_test
 }  // namespace magbrush

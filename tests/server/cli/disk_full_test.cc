@@ -17,7 +17,7 @@
 #include "server/serve_process.h"
 
 namespace magbrush {
-namespace {
+namespace disk_full_test {
 
 using nlohmann::json;
 using testing::eventually;
@@ -102,5 +102,5 @@ TEST(DiskFullCli, WorkerRecordsTheJobFailedWithNoSpaceAndRunsTheNextOneOnceSpace
   EXPECT_EQ(WEXITSTATUS(status), 0) << file_text(dir.file("worker.log"));
 }
 
-}  // namespace
+}  // namespace disk_full_test
 }  // namespace magbrush

@@ -11,7 +11,7 @@
 #include "server/serve_process.h"
 
 namespace magbrush {
-namespace {
+namespace docs_examples_test {
 
 using testing::Process;
 
@@ -76,5 +76,5 @@ TEST(DocsExamples, ApiMdCurlAndPythonExamplesRunAgainstALiveServer) {
   EXPECT_GE(py, 1);
 }
 
-}  // namespace
+}  // namespace docs_examples_test
 }  // namespace magbrush

@@ -13,7 +13,7 @@
 #include "jobs/temp_dir.h"
 
 namespace magbrush {
-namespace {
+namespace field_command_test {
 
 namespace fs = std::filesystem;
 
@@ -92,5 +92,5 @@ TEST(FieldCommand, NoCounterWritesOneFieldAndBadSpecExitsTwoWithPointer) {
   EXPECT_FALSE(fs::exists(bad_out));
 }
 
-}  // namespace
+}  // namespace field_command_test
 }  // namespace magbrush

@@ -12,7 +12,7 @@
 #include "server/serve_process.h"
 
 namespace magbrush {
-namespace {
+namespace serve_test {
 
 using nlohmann::json;
 using testing::eventually;
@@ -243,5 +243,5 @@ TEST(ServeProcess, ServerKilledMidSweepWithRealWorkersFinishesEveryJobOnce) {
     EXPECT_EQ(c.get("/jobs/" + std::to_string(id) + "/result").status, 200);
 }
 
-}  // namespace
+}  // namespace serve_test
 }  // namespace magbrush

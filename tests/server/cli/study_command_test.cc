@@ -13,7 +13,7 @@
 #include "jobs/temp_dir.h"
 
 namespace magbrush {
-namespace {
+namespace study_command_test {
 
 namespace fs = std::filesystem;
 using testing::file_text;
@@ -156,5 +156,5 @@ TEST(StudyCommand, TinyStudyWritesCsvChartReportWithOneEntryPerVariant) {
   EXPECT_EQ(without_wall_columns(read_csv(again / "study.csv")), without_wall_columns(rows));
 }
 
-}  // namespace
+}  // namespace study_command_test
 }  // namespace magbrush

@@ -16,7 +16,7 @@
 #include "server/serve_process.h"
 
 namespace magbrush {
-namespace {
+namespace study_service_test {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -191,5 +191,5 @@ TEST(StudyService, TinyStudyViaTheServiceGivesTheLocalStudysNumbers) {
       << file_text(d + "/wrong.err");
 }
 
-}  // namespace
+}  // namespace study_service_test
 }  // namespace magbrush

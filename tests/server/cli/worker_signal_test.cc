@@ -13,7 +13,7 @@
 #include "server/serve_process.h"
 
 namespace magbrush {
-namespace {
+namespace worker_signal_test {
 
 using nlohmann::json;
 using testing::eventually;
@@ -125,5 +125,5 @@ TEST(WorkerSignal, SigtermWithNoGraceStopsAtOnceFromTheLastCheckpoint) {
   sigterm_mid_job_resumes_elsewhere("0");
 }
 
-}  // namespace
+}  // namespace worker_signal_test
 }  // namespace magbrush

@@ -16,7 +16,7 @@
 #include "tests/server/http/test_api_options.h"
 
 namespace magbrush {
-namespace {
+namespace api_test {
 
 using nlohmann::json;
 using testing::load_example;
@@ -332,5 +332,5 @@ TEST_F(ApiTest, EightHttpWorkersRacingFor200JobsNeverShareOne) {
   EXPECT_EQ(body(get("/sweeps/1"))["counts"]["succeeded"], 200);
 }
 
-}  // namespace
+}  // namespace api_test
 }  // namespace magbrush

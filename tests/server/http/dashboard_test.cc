@@ -17,7 +17,7 @@
 #include "tests/server/http/test_api_options.h"
 
 namespace magbrush {
-namespace {
+namespace dashboard_test {
 
 using nlohmann::json;
 using testing::load_example;
@@ -272,5 +272,5 @@ TEST_F(DashboardTest, PagesFetchNothingFromElsewhereAndTheAssetsAreEmbedded) {
   EXPECT_EQ(js->body, on_disk);
 }
 
-}  // namespace
+}  // namespace dashboard_test
 }  // namespace magbrush

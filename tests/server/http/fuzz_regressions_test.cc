@@ -17,7 +17,7 @@
 #include "tests/server/http/test_api_options.h"
 
 namespace magbrush {
-namespace {
+namespace fuzz_regressions_test {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -135,5 +135,5 @@ TEST(FuzzRegressions, InProcessHandlingMatchesTheRoutes) {
   EXPECT_EQ(answer("GET /api/v1/jobs?state=nope\n\n").status, 400);
 }
 
-}  // namespace
+}  // namespace fuzz_regressions_test
 }  // namespace magbrush

@@ -17,7 +17,7 @@
 #include "server/serve_process.h"
 
 namespace magbrush {
-namespace {
+namespace hostile_input_test {
 
 using nlohmann::json;
 using testing::port_of;
@@ -225,5 +225,5 @@ TEST(HostileInput, Issue9ValidateRefusesHostileFilesWithExitStatus2AndThePointer
   }
 }
 
-}  // namespace
+}  // namespace hostile_input_test
 }  // namespace magbrush

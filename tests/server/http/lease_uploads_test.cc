@@ -15,7 +15,7 @@
 #include "tests/server/http/test_api_options.h"
 
 namespace magbrush {
-namespace {
+namespace lease_uploads_test {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -97,5 +97,5 @@ TEST_F(LeaseUploads, TheFirstClaimRemovesAnUploadThatAKilledServerLeft) {
   EXPECT_EQ(queue_->leases_ended(), 0u);  // no lease ended: the first claim looked anyway
 }
 
-}  // namespace
+}  // namespace lease_uploads_test
 }  // namespace magbrush

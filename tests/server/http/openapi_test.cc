@@ -12,7 +12,7 @@
 #include "tests/server/http/test_api_options.h"
 
 namespace magbrush {
-namespace {
+namespace openapi_test {
 
 using nlohmann::json;
 
@@ -64,5 +64,5 @@ TEST(OpenApi, ServerServesTheDocumentInTheRepository) {
   EXPECT_EQ(json::parse(s->body)["title"], "magbrush sweep spec");
 }
 
-}  // namespace
+}  // namespace openapi_test
 }  // namespace magbrush

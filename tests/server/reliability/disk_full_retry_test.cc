@@ -21,7 +21,7 @@
 #include "server/serve_process.h"
 
 namespace magbrush {
-namespace {
+namespace disk_full_retry_test {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -201,5 +201,5 @@ TEST(DiskFullRetry, DatabaseOnTheFullFileSystemFailsRequestsCleanlyAndStaysIntac
   EXPECT_EQ(c.get("/jobs").json()["jobs"].size(), accepted.size());
 }
 
-}  // namespace
+}  // namespace disk_full_retry_test
 }  // namespace magbrush

@@ -26,7 +26,7 @@
 #include "tests/server/http/test_api_options.h"
 
 namespace magbrush {
-namespace {
+namespace security_test {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -310,5 +310,5 @@ TEST_F(Security, UploadsThatAreNotHdf5ReplaceNothing) {
   EXPECT_TRUE(fs::is_empty(uploads()));
 }
 
-}  // namespace
+}  // namespace security_test
 }  // namespace magbrush

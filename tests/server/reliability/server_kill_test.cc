@@ -20,7 +20,7 @@
 #include "server/serve_process.h"
 
 namespace magbrush {
-namespace {
+namespace server_kill_test {
 
 using nlohmann::json;
 using testing::ServeProcess;
@@ -185,5 +185,5 @@ TEST(ServerKill, KilledUnderSubmissionAndHeartbeatTrafficLosesNothingAndRunsNoth
           .c_str());
 }
 
-}  // namespace
+}  // namespace server_kill_test
 }  // namespace magbrush

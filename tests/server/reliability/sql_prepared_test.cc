@@ -15,7 +15,7 @@
 #include <sstream>
 
 namespace magbrush {
-namespace {
+namespace sql_prepared_test {
 
 namespace fs = std::filesystem;
 
@@ -394,5 +394,5 @@ TEST(SqlPrepared, EveryStatementInTheSourceTreeIsConstantTextWithBoundValues) {
               calls, files);
 }
 
-}  // namespace
+}  // namespace sql_prepared_test
 }  // namespace magbrush
