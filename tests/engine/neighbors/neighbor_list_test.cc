@@ -11,7 +11,7 @@
 #include "core/lanes.h"
 
 namespace magbrush {
-namespace {
+namespace neighbor_list_test {
 
 using PairSet = std::set<std::pair<std::uint32_t, std::uint32_t>>;
 
@@ -391,5 +391,5 @@ TEST(NeighborList, RejectsPeriodicBoxShorterThanTwiceTheReach) {
   EXPECT_THROW(nl.build(p, box), Error);
 }
 
-}  // namespace
+}  // namespace neighbor_list_test
 }  // namespace magbrush

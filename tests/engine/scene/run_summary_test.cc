@@ -8,7 +8,7 @@
 #include "scene/block_average.h"
 
 namespace magbrush {
-namespace {
+namespace run_summary_test {
 
 TEST(RunSummary, FormatsForcesPerContactInMicronewtons) {
   EXPECT_EQ(per_contact_uN(3e-6, 4.0), 1e6 * 3e-6 / 4.0);
@@ -85,5 +85,5 @@ TEST(RunSummary, GivesTheSpeedRatiosStandardErrorsFromTheirPerSampleSeries) {
   EXPECT_EQ(j["brush_speed_ratio_upstream_stderr"].get<double>(), 0.0);
 }
 
-}  // namespace
+}  // namespace run_summary_test
 }  // namespace magbrush
