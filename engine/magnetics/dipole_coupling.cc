@@ -41,6 +41,8 @@ void RowPartition::reset(const std::vector<std::uint32_t>& offsets,
   for (int q = 1; q <= parts; ++q) begin_[q] = std::max(begin_[q], begin_[q - 1]);
   lo_.assign(parts, 0);
   hi_.assign(parts, 0);
+  // Each range's band of particles: a scan of its slots, the ranges in parallel.
+#pragma omp parallel for schedule(static)
   for (int q = 0; q < parts; ++q) {
     std::uint32_t lo = begin_[q], hi = begin_[q + 1];
     if (lo < hi) {

@@ -181,7 +181,10 @@ void InducedDipoleModel::update_and_add(const ParticleStore& p, const ForceConte
         last_solve_step_ = ctx.step;
       }
       // After the step's solve: the held far-far forces are those of the new moments.
-      if (far_refresh_) refresh_far(p, ctx.box);
+      if (far_refresh_) {
+        PhaseScope timed(Phase::kDipoleSolverRest);
+        refresh_far(p, ctx.box);
+      }
       if (far_count_ > 0) {
         PhaseScope timed(Phase::kDipoleForces);
         return add_forces_far(p, ctx.box, force);
@@ -197,28 +200,53 @@ void InducedDipoleModel::refresh_far(const ParticleStore& p, const Box& box) {
   far_refresh_ = false;
   ++rows_version_;
   near_.resize(n);
-  far_count_ = 0;
+  std::size_t far = 0;
+  std::uint8_t* near = near_.data();
+  const Vec3* x = p.position.data();
+  const double half_deg = near_half_angle_deg_;
+#pragma omp parallel for schedule(static) reduction(+ : far)
   for (std::size_t i = 0; i < n; ++i) {
-    near_[i] = std::abs(std::atan2(p.position[i].y(), p.position[i].x())) * (180.0 / kPi) <=
-               near_half_angle_deg_;
-    far_count_ += near_[i] ? 0 : 1;
+    near[i] = std::abs(std::atan2(x[i].y(), x[i].x())) * (180.0 / kPi) <= half_deg;
+    far += near[i] ? 0 : 1;
   }
+  far_count_ = far;
   if (far_count_ == 0) return;
-  // The list's slots split by their pairs: a near end, or both far.
-  const std::vector<std::uint32_t>& off = list_->offsets();
-  const std::vector<std::uint32_t>& nb = list_->neighbors();
+  // The list's slots split by their pairs: a near end, or both far (each row's slots in list
+  // order). Counted per row in parallel, the rows' starts, then the copy in parallel.
+  const std::uint32_t* off = list_->offsets().data();
+  const std::uint32_t* nb = list_->neighbors().data();
   near_offsets_.assign(n + 1, 0);
   far_offsets_.assign(n + 1, 0);
-  near_slots_.clear();
-  far_slots_.clear();
+  std::uint32_t* near_off = near_offsets_.data();
+  std::uint32_t* far_off = far_offsets_.data();
+#pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
+    std::uint32_t k = 0;
+    for (std::uint32_t s = off[i]; s < off[i + 1]; ++s) k += near[i] || near[nb[s]] ? 1 : 0;
+    near_off[i + 1] = k;
+    far_off[i + 1] = off[i + 1] - off[i] - k;
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    near_off[i + 1] += near_off[i];
+    far_off[i + 1] += far_off[i];
+  }
+  near_slots_.resize(near_off[n]);
+  far_slots_.resize(far_off[n]);
+  std::uint32_t* near_slots = near_slots_.data();
+  std::uint32_t* far_slots = far_slots_.data();
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint32_t a = near_off[i], b = far_off[i];
     for (std::uint32_t s = off[i]; s < off[i + 1]; ++s) {
       const std::uint32_t j = nb[s];
-      (near_[i] || near_[j] ? near_slots_ : far_slots_).push_back(j);
+      if (near[i] || near[j]) {
+        near_slots[a++] = j;
+      } else {
+        far_slots[b++] = j;
+      }
     }
-    near_offsets_[i + 1] = static_cast<std::uint32_t>(near_slots_.size());
-    far_offsets_[i + 1] = static_cast<std::uint32_t>(far_slots_.size());
   }
+  PhaseScope timed(Phase::kDipoleForces);
   far_coupling_.pair_forces_at(p, box, PairRows{&far_offsets_, &far_slots_, rows_version_},
                                options_.cutoff_diameters, moments_, far_force_);
 }
@@ -234,12 +262,20 @@ void InducedDipoleModel::add_forces_far(const ParticleStore& p, const Box& box,
 void InducedDipoleModel::solve_near(const ParticleStore& p, const Box& box, std::int64_t step) {
   const std::size_t n = p.size();
   fill_rhs(p);
-  near_coupling_.build(p, box, PairRows{&near_offsets_, &near_slots_, rows_version_}, beta_,
-                       options_.cutoff_diameters);
-  b_near_ = b_;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!near_[i]) b_near_.segment<3>(3 * static_cast<Eigen::Index>(i)).setZero();
+  {
+    PhaseScope timed(Phase::kDipoleGeometry);
+    near_coupling_.build(p, box, PairRows{&near_offsets_, &near_slots_, rows_version_}, beta_,
+                         options_.cutoff_diameters);
   }
+  // b_near_ = b_ with the far rows zero, and its squared norm.
+  b_near_.resize(3 * static_cast<Eigen::Index>(n));
+  const double* b = b_.data();
+  double* bn = b_near_.data();
+  const std::uint8_t* near = near_.data();
+  const double b_near2 = sums_.reduce(3 * n, [&](std::size_t lo, std::size_t hi) {
+    for (std::size_t k = lo; k < hi; ++k) bn[k] = near[k / 3] ? b[k] : 0.0;
+    return block_dot(bn, bn, lo, hi);
+  });
   // S_NN restricted to the near rows: the product over the pairs with a near end gives, in the
   // near rows, y_N - K_NN y_N - K_NF y_F; the far rows are set to 0, so that with b_N the
   // residual is that of S_NN y_N = b_N + K_NF y_F and the iterates keep y_F.
@@ -253,7 +289,7 @@ void InducedDipoleModel::solve_near(const ParticleStore& p, const Box& box, std:
   applies_ = 0;
   sy0_current_ = false;
   Attempt a;
-  if (b_near_.norm() == 0.0) {
+  if (b_near2 == 0.0) {
     a.converged = true;
   } else {
     a = conjugate_gradient(y_, b_near_, apply);
@@ -265,16 +301,7 @@ void InducedDipoleModel::solve_near(const ParticleStore& p, const Box& box, std:
          a, step);
   }
   have_previous_ = false;  // the history mixes near and full solves: no linear predictor
-  const std::vector<double>& s = near_coupling_.scale();
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!near_[i]) continue;
-    moments_[i] = s[i] * Vec3(y_[3 * i], y_[3 * i + 1], y_[3 * i + 2]);
-    if (!moments_[i].allFinite()) {
-      throw Error(
-          Code::kNonFinite, "induced magnetic moment",
-          Where{.step = step, .particle = static_cast<std::int64_t>(i), .model = "induced_dipole"});
-    }
-  }
+  set_moments(near_coupling_.scale(), step, [near](std::size_t i) { return near[i] != 0; });
   ++near_solves_;
   ++stats_.solves;
   stats_.iterations += applies_;
@@ -299,11 +326,37 @@ void InducedDipoleModel::fill_rhs(const ParticleStore& p) {
   const std::size_t n = p.size();
   const double c = moment_factor(beta_);
   b_.resize(3 * n);
+  double* b = b_.data();
+  const double* r = p.radius.data();
+  const FieldSample* sample = sample_.data();
+#pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
     // b_i = m0_i / s_i = c r_i^3 B_ext / r_i^{3/2} = c s_i B_ext(x_i), s_i = r_i^{3/2} as in
     // DipoleCoupling::scale()
-    const Vec3 bi = c * (p.radius[i] * std::sqrt(p.radius[i])) * sample_[i].B_T;
-    for (int k = 0; k < 3; ++k) b_[3 * i + k] = bi[k];
+    const Vec3 bi = c * (r[i] * std::sqrt(r[i])) * sample[i].B_T;
+    for (int k = 0; k < 3; ++k) b[3 * i + k] = bi[k];
+  }
+}
+
+template <class Keep>
+void InducedDipoleModel::set_moments(const std::vector<double>& scale, std::int64_t step,
+                                     Keep&& keep) {
+  const std::size_t n = scale.size();
+  moments_.resize(n);
+  Vec3* m = moments_.data();
+  const double* s = scale.data();
+  const double* y = y_.data();
+  std::size_t bad = n;  // the lowest index of a non-finite moment
+#pragma omp parallel for schedule(static) reduction(min : bad)
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!keep(i)) continue;
+    m[i] = s[i] * Vec3(y[3 * i], y[3 * i + 1], y[3 * i + 2]);
+    if (!m[i].allFinite()) bad = std::min(bad, i);
+  }
+  if (bad < n) {
+    throw Error(
+        Code::kNonFinite, "induced magnetic moment",
+        Where{.step = step, .particle = static_cast<std::int64_t>(bad), .model = "induced_dipole"});
   }
 }
 
@@ -322,7 +375,9 @@ void InducedDipoleModel::solve_sampled(const ParticleStore& p, const Box& box, s
   } else {
     y_ = b_;
   }
-  const double b_norm = b_.norm();
+  const double* bv = b_.data();
+  const double b_norm = std::sqrt(sums_.reduce(
+      3 * n, [bv](std::size_t lo, std::size_t hi) { return block_dot(bv, bv, lo, hi); }));
   applies_ = 0;
   // Every solver starts with S y0 (the residual of the guess): it comes with the pair
   // geometry from the same sweep over the pairs. The assembled-matrix path forms its own.
@@ -402,15 +457,7 @@ void InducedDipoleModel::solve_sampled(const ParticleStore& p, const Box& box, s
     have_previous_ = true;
   }
   geometry_current_ = true;
-  moments_.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    moments_[i] = s[i] * Vec3(y_[3 * i], y_[3 * i + 1], y_[3 * i + 2]);
-    if (!moments_[i].allFinite()) {
-      throw Error(
-          Code::kNonFinite, "induced magnetic moment",
-          Where{.step = step, .particle = static_cast<std::int64_t>(i), .model = "induced_dipole"});
-    }
-  }
+  set_moments(s, step, [](std::size_t) { return true; });
   moment_ids_ = p.id;
   solved_ = true;
   ++stats_.solves;
@@ -437,8 +484,19 @@ InducedDipoleModel::Attempt InducedDipoleModel::fixed_point(double omega, Eigen:
     }
     ++applies_;
     ++a.iterations;
-    r_ = b_ - sy_;
-    const double res = r_.norm() / b_norm;
+    // r = b - S y and |r| (summed in fixed blocks: independent of the thread count).
+    r_.resize(y.size());
+    double* r = r_.data();
+    const double* bv = b_.data();
+    const double* q = sy_.data();
+    const double res = std::sqrt(sums_.reduce(static_cast<std::size_t>(y.size()),
+                                              [&](std::size_t lo, std::size_t hi) {
+                                                for (std::size_t k = lo; k < hi; ++k) {
+                                                  r[k] = bv[k] - q[k];
+                                                }
+                                                return block_dot(r, r, lo, hi);
+                                              })) /
+                       b_norm;
     a.residual = res;
     if (res <= target) {
       a.converged = true;
@@ -454,7 +512,10 @@ InducedDipoleModel::Attempt InducedDipoleModel::fixed_point(double omega, Eigen:
       return a;
     }
     if (a.iterations >= options_.max_iterations) return a;
-    y += omega * r_;  // y <- y + omega (b - S y): damped Jacobi (the diagonal of S is 1)
+    // y <- y + omega (b - S y): damped Jacobi (the diagonal of S is 1)
+    double* yv = y.data();
+#pragma omp parallel for schedule(static)
+    for (Eigen::Index k = 0; k < y.size(); ++k) yv[k] += omega * r[k];
     previous = res;
   }
 }
@@ -469,9 +530,17 @@ InducedDipoleModel::Attempt InducedDipoleModel::conjugate_gradient(Eigen::Vector
   // over the pairs (the first one shared with the geometry). Stops when |r|^2 < tol^2 |b|^2 on
   // the updated residual r, like Eigen's; a breakdown (p . S p <= 0: S not positive definite,
   // or non-finite) ends the attempt unconverged.
+  //
+  // The vector updates run in parallel, fused with the dot products that follow them; the dot
+  // products are summed in fixed blocks (BlockedSum), so the iterates do not depend on the
+  // thread count. Each entry's update is Eigen's expression (y + alpha p, r - alpha q, r + beta
+  // p), so only the order of the sums differs from Eigen's.
   Attempt a;
   const Eigen::Index size = y.size();
+  const std::size_t m = static_cast<std::size_t>(size);
   sy_.resize(size);
+  r_.resize(size);
+  p_.resize(size);
   if (sy0_current_) {
     sy0_current_ = false;
   } else {
@@ -479,11 +548,26 @@ InducedDipoleModel::Attempt InducedDipoleModel::conjugate_gradient(Eigen::Vector
     apply(y.data(), sy_.data());
   }
   ++applies_;
-  r_ = b - sy_;
-  const double b2 = b.squaredNorm();
+  double* yv = y.data();
+  double* r = r_.data();
+  double* pv = p_.data();
+  double* q = sy_.data();
+  const double* bv = b.data();
+  // r = b - S y0, p = r; |b|^2 and |r|^2.
+  double b2 = 0.0, r2 = 0.0;
+  sums_.reduce2(
+      m,
+      [&](std::size_t lo, std::size_t hi, double& sb, double& sr) {
+        for (std::size_t k = lo; k < hi; ++k) {
+          r[k] = bv[k] - q[k];
+          pv[k] = r[k];
+        }
+        sb = block_dot(bv, bv, lo, hi);
+        sr = block_dot(r, r, lo, hi);
+      },
+      b2, r2);
   const double target = options_.tolerance * options_.inner_tolerance_ratio;
   const double threshold = std::max(target * target * b2, std::numeric_limits<double>::min());
-  double r2 = r_.squaredNorm();
   // A guess within the (outer) tolerance needs no iteration.
   const double accept = options_.tolerance * options_.tolerance * b2;
   if (r2 <= accept || r2 < threshold) {
@@ -491,21 +575,25 @@ InducedDipoleModel::Attempt InducedDipoleModel::conjugate_gradient(Eigen::Vector
     a.residual = std::sqrt(r2 / b2);
     return a;
   }
-  p_ = r_;
-  Eigen::VectorXd& q = sy_;
   for (int it = 0; it < options_.max_iterations; ++it) {
     {
       PhaseScope timed(Phase::kDipoleProducts);
-      apply(p_.data(), q.data());
+      apply(pv, q);
     }
     ++applies_;
     ++a.iterations;
-    const double pq = p_.dot(q);
+    const double pq = sums_.reduce(
+        m, [pv, q](std::size_t lo, std::size_t hi) { return block_dot(pv, q, lo, hi); });
     if (!(pq > 0.0) || !std::isfinite(pq)) break;  // breakdown
     const double alpha = r2 / pq;
-    y += alpha * p_;
-    r_ -= alpha * q;
-    const double r2_new = r_.squaredNorm();
+    // y += alpha p, r -= alpha q, and |r|^2.
+    const double r2_new = sums_.reduce(m, [&](std::size_t lo, std::size_t hi) {
+      for (std::size_t k = lo; k < hi; ++k) {
+        yv[k] += alpha * pv[k];
+        r[k] -= alpha * q[k];
+      }
+      return block_dot(r, r, lo, hi);
+    });
     a.residual = std::sqrt(r2_new / b2);
     if (r2_new < threshold) {
       a.converged = true;
@@ -513,7 +601,8 @@ InducedDipoleModel::Attempt InducedDipoleModel::conjugate_gradient(Eigen::Vector
     }
     const double beta_cg = r2_new / r2;
     r2 = r2_new;
-    p_ = r_ + beta_cg * p_;
+#pragma omp parallel for schedule(static)
+    for (std::size_t k = 0; k < m; ++k) pv[k] = r[k] + beta_cg * pv[k];
   }
   a.residual = std::sqrt(r2 / b2);
   return a;

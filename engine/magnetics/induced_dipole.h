@@ -91,6 +91,7 @@
 #include <string>
 #include <vector>
 
+#include "core/blocked_sum.h"
 #include "core/state_map.h"
 #include "forces/force_model.h"
 #include "magnetics/dipole_coupling.h"
@@ -260,6 +261,10 @@ class InducedDipoleModel final : public ForceModel {
   Attempt conjugate_gradient(Eigen::VectorXd& y, const Eigen::VectorXd& b, Apply&& apply);
   // The right-hand side b_ of the current sample.
   void fill_rhs(const ParticleStore& p);
+  // moments_[i] = s_i y_i for the carriers i with keep(i), in parallel; throws
+  // Error(kNonFinite) naming the first carrier (lowest index) whose moment is not finite.
+  template <class Keep>
+  void set_moments(const std::vector<double>& scale, std::int64_t step, Keep&& keep);
   bool far_enabled() const {
     return options_.method == DipoleMethod::kMutual && options_.far_update_factor > 1;
   }
@@ -283,6 +288,8 @@ class InducedDipoleModel final : public ForceModel {
   bool sy0_current_ = false;              // sy_ holds S y0 from the geometry sweep, unused yet
   Eigen::VectorXd y_previous_;            // the solution before the last (kLinear predictor)
   Eigen::VectorXd y_last_, y0_;           // scratch: last solution, initial guess
+  // The solver's dot products and norms, summed in fixed blocks (independent of the threads).
+  BlockedSum sums_;
   bool have_previous_ = false;
   bool geometry_current_ = false;     // coupling_ was built at the current positions
   bool use_krylov_fallback_ = false;  // fixed point diverged earlier: go to Krylov
