@@ -78,8 +78,36 @@ class BlockedSum {
     }
   }
 
+  // For use inside a parallel region, where every thread of the team calls the same sequence
+  // of in_region() calls: prepare(size) first, outside the region. Each call shares the blocks
+  // by `omp for` (its barrier at the end), then every thread adds the block sums in block order
+  // and returns the same total (so every thread takes the same branch after it). `turn` counts
+  // the calls on each thread (a variable private to the thread, 0 at the region's start): the
+  // calls alternate between two arrays of block sums, so a call's writes never meet a slower
+  // thread still adding the previous call's sums (every thread added the sums of the call
+  // before that one before it reached the previous call's barrier).
+  void prepare(std::size_t size) {
+    blocks_ = (size + kSumBlock - 1) / kSumBlock;
+    size_ = size;
+    partial_.resize(2 * blocks_);
+  }
+  template <class BlockFn>
+  double in_region(unsigned& turn, BlockFn&& block_fn) {
+    double* partial = partial_.data() + (turn++ & 1u) * blocks_;
+#pragma omp for schedule(static)
+    for (std::size_t b = 0; b < blocks_; ++b) {
+      const std::size_t lo = b * kSumBlock;
+      const std::size_t hi = lo + kSumBlock < size_ ? lo + kSumBlock : size_;
+      partial[b] = block_fn(lo, hi);
+    }
+    double s = 0.0;
+    for (std::size_t b = 0; b < blocks_; ++b) s += partial[b];
+    return s;
+  }
+
  private:
   std::vector<double> partial_;
+  std::size_t blocks_ = 0, size_ = 0;
 };
 
 }  // namespace magbrush

@@ -582,27 +582,44 @@ InducedDipoleModel::Attempt InducedDipoleModel::conjugate_gradient(Eigen::Vector
     }
     ++applies_;
     ++a.iterations;
-    const double pq = sums_.reduce(
-        m, [pv, q](std::size_t lo, std::size_t hi) { return block_dot(pv, q, lo, hi); });
-    if (!(pq > 0.0) || !std::isfinite(pq)) break;  // breakdown
-    const double alpha = r2 / pq;
-    // y += alpha p, r -= alpha q, and |r|^2.
-    const double r2_new = sums_.reduce(m, [&](std::size_t lo, std::size_t hi) {
-      for (std::size_t k = lo; k < hi; ++k) {
-        yv[k] += alpha * pv[k];
-        r[k] -= alpha * q[k];
+    // The iteration's vector work in one parallel region: p . q; y += alpha p, r -= alpha q and
+    // |r|^2; p = r + beta p. Every thread gets the same sums, so all take the same branches.
+    double pq = 0.0, r2_new = 0.0;
+    sums_.prepare(m);
+#pragma omp parallel
+    {
+      unsigned turn = 0;
+      const double pq_t = sums_.in_region(
+          turn, [pv, q](std::size_t lo, std::size_t hi) { return block_dot(pv, q, lo, hi); });
+      double r2_t = 0.0;
+      if (pq_t > 0.0 && std::isfinite(pq_t)) {
+        const double alpha = r2 / pq_t;
+        r2_t = sums_.in_region(turn, [&](std::size_t lo, std::size_t hi) {
+          for (std::size_t k = lo; k < hi; ++k) {
+            yv[k] += alpha * pv[k];
+            r[k] -= alpha * q[k];
+          }
+          return block_dot(r, r, lo, hi);
+        });
+        if (!(r2_t < threshold)) {
+          const double beta_cg = r2_t / r2;
+#pragma omp for schedule(static)
+          for (std::size_t k = 0; k < m; ++k) pv[k] = r[k] + beta_cg * pv[k];
+        }
       }
-      return block_dot(r, r, lo, hi);
-    });
+#pragma omp master
+      {
+        pq = pq_t;
+        r2_new = r2_t;
+      }
+    }
+    if (!(pq > 0.0) || !std::isfinite(pq)) break;  // breakdown
     a.residual = std::sqrt(r2_new / b2);
     if (r2_new < threshold) {
       a.converged = true;
       return a;
     }
-    const double beta_cg = r2_new / r2;
     r2 = r2_new;
-#pragma omp parallel for schedule(static)
-    for (std::size_t k = 0; k < m; ++k) pv[k] = r[k] + beta_cg * pv[k];
   }
   a.residual = std::sqrt(r2 / b2);
   return a;

@@ -108,5 +108,56 @@ TEST(BlockedSum, FusedUpdateAndTwoSums) {
   omp_set_num_threads(before);
 }
 
+// in_region(): inside one parallel region, a sequence of sums whose inputs each depend on the
+// sum before (as in a CG iteration) gives every thread the bits of reduce() at every call.
+TEST(BlockedSum, SumsInsideARegionAgreeOnEveryThread) {
+  const std::size_t n = 4 * kSumBlock + 5;
+  std::vector<double> x = spread_values(n, 7);
+  const std::vector<double> y = spread_values(n, 8);
+  constexpr int kCalls = 9;
+  // The expected sequence, each call scaling x by the last sum's sign before the next.
+  std::vector<double> expected;
+  {
+    std::vector<double> xs = x;
+    BlockedSum serial;
+    for (int c = 0; c < kCalls; ++c) {
+      const double s = serial.reduce(n, [&](std::size_t lo, std::size_t hi) {
+        return block_dot(xs.data(), y.data(), lo, hi);
+      });
+      expected.push_back(s);
+      for (double& v : xs) v *= s > 0.0 ? 0.5 : -2.0;
+    }
+  }
+  const int before = omp_get_max_threads();
+  for (int threads : {1, 2, 3}) {
+    omp_set_num_threads(threads);
+    std::vector<double> xs = x;
+    BlockedSum sums;
+    sums.prepare(n);
+    std::vector<std::vector<double>> seen(threads);
+#pragma omp parallel
+    {
+      const int t = omp_get_thread_num();
+      unsigned turn = 0;
+      for (int c = 0; c < kCalls; ++c) {
+        const double s = sums.in_region(turn, [&](std::size_t lo, std::size_t hi) {
+          return block_dot(xs.data(), y.data(), lo, hi);
+        });
+        seen[t].push_back(s);
+#pragma omp for schedule(static)
+        for (std::size_t i = 0; i < n; ++i) xs[i] *= s > 0.0 ? 0.5 : -2.0;
+      }
+    }
+    for (int t = 0; t < threads; ++t) {
+      ASSERT_EQ(seen[t].size(), expected.size());
+      for (int c = 0; c < kCalls; ++c) {
+        EXPECT_TRUE(same_bits(seen[t][c], expected[c]))
+            << threads << " threads, thread " << t << ", call " << c;
+      }
+    }
+  }
+  omp_set_num_threads(before);
+}
+
 }  // namespace
 }  // namespace magbrush
