@@ -45,17 +45,15 @@ class BlockedSum {
   // sum over the blocks b of block_fn(lo_b, hi_b), added in block order; 0 for size 0.
   template <class BlockFn>
   double reduce(std::size_t size, BlockFn&& block_fn) {
-    const std::size_t blocks = (size + kSumBlock - 1) / kSumBlock;
-    partial_.resize(blocks);
-    double* partial = partial_.data();
-#pragma omp parallel for schedule(static)
-    for (std::size_t b = 0; b < blocks; ++b) {
-      const std::size_t lo = b * kSumBlock;
-      const std::size_t hi = lo + kSumBlock < size ? lo + kSumBlock : size;
-      partial[b] = block_fn(lo, hi);
-    }
+    prepare(size);
     double s = 0.0;
-    for (std::size_t b = 0; b < blocks; ++b) s += partial[b];
+#pragma omp parallel
+    {
+      unsigned turn = 0;
+      const double t = in_region(turn, block_fn);
+#pragma omp master
+      s = t;
+    }
     return s;
   }
 
