@@ -9,7 +9,7 @@
 #include <vector>
 
 namespace magbrush {
-namespace {
+namespace blocked_sum_test {
 
 // Values of very different magnitudes and signs: a sum in another order differs in the last bits.
 std::vector<double> spread_values(std::size_t n, unsigned seed) {
@@ -159,5 +159,5 @@ TEST(BlockedSum, SumsInsideARegionAgreeOnEveryThread) {
   omp_set_num_threads(before);
 }
 
-}  // namespace
+}  // namespace blocked_sum_test
 }  // namespace magbrush
