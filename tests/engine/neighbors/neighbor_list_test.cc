@@ -40,6 +40,23 @@ PairSet listed(const NeighborList& nl) {
   return pairs;
 }
 
+// n particles at uniform random positions in the box from the origin to box.hi, radii r0 x
+// (0.8 .. 1.2), velocities uniform in [0, 1)^3 m/s times speed(i) (a test's fast few).
+template <class Speed>
+ParticleStore random_particles(int n, const Box& box, double r0, std::mt19937_64& rng,
+                               Speed speed) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  ParticleStore p;
+  for (int i = 0; i < n; ++i) {
+    Vec3 x;
+    for (int k = 0; k < 3; ++k) x[k] = u(rng) * box.hi[k];
+    p.add(x, r0 * (0.8 + 0.4 * u(rng)), 5000.0);
+    const Vec3 v(u(rng), u(rng), u(rng));
+    p.velocity.back() = v * speed(i);
+  }
+  return p;
+}
+
 // Random boxes, periodicities, sizes and densities, with particles placed anywhere in the box
 // (so many straddle the periodic boundary). The cell list must list exactly the brute-force
 // pairs: nothing missed across a boundary, nothing twice on small periodic grids.
@@ -205,13 +222,8 @@ TEST(NeighborList, WideAllowancesListExactlyThePairsWithinTheirReach) {
     s.radius_scale = trial % 2 == 0 ? 2.5 : 1.0;
     s.skin_m = 2e-6 + 8e-6 * u(rng);
     s.wide_fraction = 3.0 / 120.0;
-    ParticleStore p;
-    for (int i = 0; i < 120; ++i) {
-      Vec3 x;
-      for (int k = 0; k < 3; ++k) x[k] = u(rng) * box.hi[k];
-      p.add(x, 20e-6 * (0.8 + 0.4 * u(rng)), 5000.0);
-      p.velocity.back() = Vec3(u(rng), u(rng), u(rng)) * (i % 40 == 0 ? 20.0 : 1.0);
-    }
+    ParticleStore p =
+        random_particles(120, box, 20e-6, rng, [](int i) { return i % 40 == 0 ? 20.0 : 1.0; });
     NeighborList nl(s);
     nl.build(p, box);
     ASSERT_GT(nl.wide_particles(), 0u);
@@ -242,14 +254,8 @@ TEST(NeighborList, DenseScenesListExactlyTheBruteForceRowsWithEitherScan) {
     s.extra_m = trial % 2 == 0 ? 0.0 : 1e-6;
     s.skin_m = 2e-6 + 8e-6 * u(rng);
     s.wide_fraction = trial % 3 == 0 ? 0.0 : 0.1;
-    ParticleStore p;
     const int n = 1500;
-    for (int i = 0; i < n; ++i) {
-      Vec3 x;
-      for (int k = 0; k < 3; ++k) x[k] = u(rng) * box.hi[k];
-      p.add(x, 15e-6 * (0.8 + 0.4 * u(rng)), 5000.0);
-      p.velocity.back() = Vec3(u(rng), u(rng), u(rng)) * (1.0 + 3.0 * u(rng));
-    }
+    ParticleStore p = random_particles(n, box, 15e-6, rng, [&](int) { return 1.0 + 3.0 * u(rng); });
     if (trial % 4 < 2) {  // index order along x, as after a spatial sort
       std::vector<Vec3> x = p.position;
       std::sort(x.begin(), x.end(), [](const Vec3& a, const Vec3& b) { return a.x() < b.x(); });
@@ -333,13 +339,8 @@ TEST(NeighborList, RepeatedPatchesListExactlyThePairsAtTheReferencePositions) {
     NeighborSettings s;
     s.radius_scale = trial % 2 == 0 ? 2.5 : 1.0;
     s.skin_m = 4e-6;
-    ParticleStore p;
-    for (int i = 0; i < 1200; ++i) {
-      Vec3 x;
-      for (int k = 0; k < 3; ++k) x[k] = u(rng) * box.hi[k];
-      p.add(x, 15e-6 * (0.8 + 0.4 * u(rng)), 5000.0);
-      p.velocity.back() = Vec3(u(rng), u(rng), u(rng)) * (i % 50 == 0 ? 5.0 : 1.0);
-    }
+    ParticleStore p =
+        random_particles(1200, box, 15e-6, rng, [](int i) { return i % 50 == 0 ? 5.0 : 1.0; });
     NeighborList nl(s);
     nl.build(p, box);
     for (int round = 0; round < 4; ++round) {
