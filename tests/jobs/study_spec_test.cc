@@ -262,6 +262,32 @@ TEST(StudySpec, RuleVersionTwoStudiesMakeTheirJobs) {
   EXPECT_EQ(f.back().spec["dipoles"]["far_update_factor"], 4);
 }
 
+// Table I at both fidelities (scripts/validate's table1-fidelity, docs/validation.md): the full
+// scene settled 10 ms at the rule's time step, then the paper's settings (dt 1e-8 s, every
+// step, cutoff 3, explicit dashpot) and the rule's choice from that state; the two cases differ
+// only in the counter magnet, so their settle jobs differ.
+TEST(StudySpec, TableOneFidelityStudiesPairThePapersSettingsWithTheRulesChoice) {
+  std::vector<std::string> settle_hashes;
+  for (const char* name : {"/study-table1-full-without.json", "/study-table1-full-with.json"}) {
+    SCOPED_TRACE(name);
+    const StudySpec s = parse_study_spec(read_json_file(kExamples + name), kExamples);
+    const std::vector<StudyJob> jobs = study_jobs(s, 1);
+    ASSERT_EQ(jobs.size(), 1u + 2u + 2u);
+    EXPECT_EQ(jobs[0].spec["run"]["duration_s"], 0.01);
+    EXPECT_EQ(parse_job_spec(jobs[0].spec).carriers.count, 10000);
+    EXPECT_EQ(jobs[1].spec["run"]["dt_s"], 1e-8);
+    EXPECT_EQ(jobs[1].spec["run"]["tangential_damping"], "explicit");
+    EXPECT_EQ(jobs[1].spec["dipoles"]["cutoff_diameters"], 3.0);
+    EXPECT_EQ(jobs[1].spec["dipoles"]["update_interval_steps"], 1);
+    EXPECT_EQ(jobs.back().spec["run"]["tangential_damping"], "implicit");
+    EXPECT_EQ(jobs.back().spec["dipoles"]["force_interval_steps"], 4);
+    EXPECT_EQ(jobs.back().spec["dipoles"]["cutoff_diameters"], 2.5);
+    for (std::size_t k = 1; k < jobs.size(); ++k)
+      EXPECT_EQ(jobs[k].spec["run"]["initial_state"]["settle_spec_hash"], jobs[0].spec_hash);
+    settle_hashes.push_back(jobs[0].spec_hash);
+  }
+  EXPECT_NE(settle_hashes[0], settle_hashes[1]);
+}
 // Issue 11: the time step against the tangential dashpot's scheme. The reference keeps the
 // explicit dashpot; the implicit variants carry /run/tangential_damping into their job specs,
 // and every run starts from the one settled state (settled with the reference's scheme).

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # scripts/validate end to end in its quick form: the stand-in scene (--scene small) for the
-# Table I (one seed and two) and coercivity studies, on a real server with real local workers,
+# Table I (one seed and two), coercivity and Table I fidelity studies, on a real server with real local workers,
 # into a temp dir.
 # Checks every file the full validation writes (summary tables, the paper's charts with a point
 # per job and the fit, pictures, the speed profiles, the direction check), then that a rerun resumes from the
@@ -19,7 +19,7 @@ fail() {
 }
 run() {
   "$root/scripts/validate" --no-build --magbrush "$magbrush" --scene small --workers 2 \
-    --out "$out/v" table1 table1-seeds coercivity
+    --out "$out/v" table1 table1-seeds coercivity table1-fidelity
 }
 run > "$out/log" 2>&1 || fail "scripts/validate exited with $?"
 
@@ -63,7 +63,7 @@ grep -q 'Table I direction check .* (stand-in scene: reported, not enforced)' "$
   fail "the direction check was not reported"
 # The second seed: seed 1's pair is table1's (found by spec hash), seed 2's runs; the direction
 # per seed, and the seeds compared by their block standard errors.
-grep -q 'sweep [0-9]*: 4 jobs (2 cache hits)' "$out/log" || fail "table1-seeds did not reuse table1"
+grep -q '^sweep [0-9]*: 4 jobs (2 cache hits)' "$out/log" || fail "table1-seeds did not reuse table1"
 [ "$(rows "$out/v/table1-seeds/summary.csv")" -eq 4 ] || fail "table1-seeds summary.csv: not 4 rows"
 for s in 1 2; do
   grep -Eq "^\| seed = $s \| shear_per_contact_uN \| .* \| (pass|FAIL) \|$" \
@@ -73,14 +73,31 @@ for c in without with; do
   grep -Eq "^\| installed = $c \| carriers in nip \| seed 1: .*; seed 2: .* \| z = [-+][0-9.]+ combined s.e. \| (within noise|seeds differ .*) \|$" \
     "$out/v/table1-seeds/seeds.md" || fail "seeds.md has no comparison of the seeds $c the magnet"
 done
+# Table I at both fidelities: two method studies collected, their runs compared in one table
+# (both cases, reference against automatic), then each fidelity's with against without.
+for c in without with; do
+  for f in study.csv noise.csv report.md study.svg; do
+    [ -s "$out/v/table1-fidelity/$c/$f" ] || fail "table1-fidelity/$c/$f missing"
+  done
+  grep -q '^reference,reference,' "$out/v/table1-fidelity/$c/study.csv" ||
+    fail "table1-fidelity/$c/study.csv has no reference row"
+  grep -Eq "^\| $c \| shear per contact \(uN\) \| [0-9.e+-]+ \+- [0-9.e+-]+ \| [0-9.e+-]+ \+- [0-9.e+-]+ \| [-+][0-9.]+ % \| [0-9.]+ \| (within noise|differs) \|$" \
+    "$out/v/table1-fidelity/summary.md" || fail "table1-fidelity summary.md: no comparison $c"
+done
+for f in reference automatic; do
+  grep -Eq "^\| $f \| carriers in nip \| .* \| x[0-9.]+ \| [-0-9.]+ \|$" \
+    "$out/v/table1-fidelity/summary.md" || fail "table1-fidelity summary.md: no $f direction"
+done
 grep -q "results in $out/v" "$out/log" || fail "no line saying where the results went"
 
 # A rerun: the same sweeps, every job a cache hit, the same tables.
 cp "$out/v/coercivity/summary.csv" "$out/first.csv"
 run > "$out/log2" 2>&1 || fail "the rerun exited with $?"
-grep -q 'sweep [0-9]*: 2 jobs (2 cache hits)' "$out/log2" || fail "the rerun ran table1 again"
-grep -q 'sweep [0-9]*: 4 jobs (4 cache hits)' "$out/log2" || fail "the rerun ran table1-seeds again"
-grep -q 'sweep [0-9]*: 5 jobs (5 cache hits)' "$out/log2" || fail "the rerun ran coercivity again"
+grep -q '^sweep [0-9]*: 2 jobs (2 cache hits)' "$out/log2" || fail "the rerun ran table1 again"
+grep -q '^sweep [0-9]*: 4 jobs (4 cache hits)' "$out/log2" || fail "the rerun ran table1-seeds again"
+grep -q '^sweep [0-9]*: 5 jobs (5 cache hits)' "$out/log2" || fail "the rerun ran coercivity again"
+[ "$(grep -c 'study sweep [0-9]*: 5 jobs (5 cache hits)' "$out/log2")" -eq 2 ] ||
+  fail "the rerun ran the fidelity studies again"
 cmp -s <(cut -d, -f2- "$out/first.csv") <(cut -d, -f2- "$out/v/coercivity/summary.csv") ||
   fail "the rerun's table differs"
 echo "validate quick form: every file written, rerun resumed from the database"
