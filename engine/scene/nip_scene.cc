@@ -345,14 +345,16 @@ NipObservation NipScene::observe() const {
   return o;
 }
 
-std::vector<double> NipScene::bin_centres_deg() const {
-  const auto& g = spec_.geometry;
-  const auto n = static_cast<std::size_t>(spec_.outputs.angle_bins);
+std::vector<double> profile_bin_centres_deg(const JobSpec& spec) {
+  const auto& g = spec.geometry;
+  const auto n = static_cast<std::size_t>(spec.outputs.angle_bins);
   std::vector<double> c(n);
   const double w = (g.sector_end_deg - g.sector_start_deg) / static_cast<double>(n);
   for (std::size_t k = 0; k < n; ++k) c[k] = g.sector_start_deg + (k + 0.5) * w;
   return c;
 }
+
+std::vector<double> NipScene::bin_centres_deg() const { return profile_bin_centres_deg(spec_); }
 
 namespace {
 template <class F>

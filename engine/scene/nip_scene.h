@@ -52,6 +52,10 @@ struct NipObservation {
   double dev_torque_N_m = 0.0;  // torque of the carriers on the development roll
 };
 
+// Centre angle (deg) of each of the speed and height profiles' /outputs/angle_bins bins, equal
+// widths over the sector: the bins of a run of `spec` and of its result file's statistics.
+std::vector<double> profile_bin_centres_deg(const JobSpec& spec);
+
 class NipScene {
  public:
   // Builds the scene: geometry, field (tabulated), models, initial fill. Throws
@@ -66,7 +70,7 @@ class NipScene {
   // height (largest r - R_mag of a carrier centre plus its radius) per bin, in m.
   std::vector<double> speed_profile() const;
   std::vector<double> height_profile_m() const;
-  // Centre angle (deg) of each profile bin.
+  // Centre angle (deg) of each profile bin: profile_bin_centres_deg(spec).
   std::vector<double> bin_centres_deg() const;
 
   Simulation& simulation() { return *sim_; }

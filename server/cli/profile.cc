@@ -19,6 +19,7 @@
 #include "io/result_reader.h"
 #include "io/text_file.h"
 #include "jobs/job_spec.h"
+#include "scene/nip_scene.h"
 #include "server/cli/command_registry.h"
 #include "server/http/dashboard_chart.h"
 
@@ -54,15 +55,17 @@ Profile read_profile(const std::string& path) {
                                          std::to_string(sum.size()) + " and " +
                                          std::to_string(count.size()) + " bins");
   }
-  // The bins as NipScene::bin_centres_deg() lays them over the sector.
-  const auto& g = spec.geometry;
-  const double width_deg = (g.sector_end_deg - g.sector_start_deg) / double(sum.size());
   Profile p;
-  p.nip_half_angle_deg = spec.outputs.nip_half_angle_deg;
-  for (std::size_t b = 0; b < sum.size(); ++b) {
-    p.centre_deg.push_back(g.sector_start_deg + (double(b) + 0.5) * width_deg);
-    p.ratio.push_back(count[b] > 0 ? sum[b] / count[b] : std::nan(""));
+  p.centre_deg = profile_bin_centres_deg(spec);
+  if (p.centre_deg.size() != sum.size()) {
+    throw Error(Code::kInvalidInput, path + ": " + std::to_string(sum.size()) +
+                                         " speed-profile bins, but its spec's /outputs/angle_bins "
+                                         "is " +
+                                         std::to_string(p.centre_deg.size()));
   }
+  p.nip_half_angle_deg = spec.outputs.nip_half_angle_deg;
+  for (std::size_t b = 0; b < sum.size(); ++b)
+    p.ratio.push_back(count[b] > 0 ? sum[b] / count[b] : std::nan(""));
   return p;
 }
 

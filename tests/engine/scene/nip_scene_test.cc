@@ -145,6 +145,23 @@ TEST(NipScene, HeightProfileIsTheHighestCarrierTop) {
   }
 }
 
+// The profile bins split the sector into /outputs/angle_bins equal widths, centre k at
+// start + (k + 1/2) (end - start) / bins: the paper's +-30 deg in 60 bins has centres
+// -29.5, -28.5, ..., 29.5 deg; a scene's bins are its spec's.
+TEST(NipScene, ProfileBinsAreEqualWidthsOverTheSector) {
+  JobSpec spec = small_spec();
+  spec.geometry.sector_start_deg = -30.0;
+  spec.geometry.sector_end_deg = 30.0;
+  spec.outputs.angle_bins = 60;
+  const std::vector<double> c = profile_bin_centres_deg(spec);
+  ASSERT_EQ(c.size(), 60u);
+  for (std::size_t k = 0; k < c.size(); ++k) EXPECT_NEAR(c[k], -29.5 + double(k), 1e-12) << k;
+  NipScene scene(small_spec());
+  EXPECT_EQ(scene.bin_centres_deg(), profile_bin_centres_deg(small_spec()));
+  EXPECT_NEAR(scene.bin_centres_deg().front(), -12.0 + 12.0 / small_spec().outputs.angle_bins,
+              1e-12);
+}
+
 // The spatial reorder (every NipScene::kReorderInterval_s) moves carriers in memory, not in
 // space: every carrier keeps, by id, its position, velocity, spin, moment and contact springs
 // bit for bit, and afterwards the carriers lie in cell order.
