@@ -103,9 +103,12 @@ struct PairView {
   const std::uint32_t* col;
   const double *nx, *ny, *nz, *inv_r;
 };
+// inv_r_true: where set (build()), 1 / r at the true distance also for the overlapping pairs
+// whose inv_r is clamped.
 struct PairGeometry {
   std::uint32_t* col;
   double *nx, *ny, *nz, *inv_r;
+  double* inv_r_true = nullptr;
   operator PairView() const { return {col, nx, ny, nz, inv_r}; }
 };
 
@@ -149,6 +152,7 @@ inline std::uint32_t block_geometry(const PairInput& in, std::uint32_t i, std::u
     out.ny[q] = dy[q] * inv_r;
     out.nz[q] = dz[q] * inv_r;
     out.inv_r[q] = inv_r;
+    if (kClampOverlap) out.inv_r_true[q] = inv_r;
   }
   // Overlapping beads couple as if touching: point dipoles closer than r_i + r_j would amplify
   // each other and attract (1/r^4) without bound, faster than the contact repels, and crush
@@ -419,7 +423,8 @@ inline std::uint32_t row_geometry_baseline(const PairInput& in, std::uint32_t i,
   std::uint32_t k = 0;
   for (std::uint32_t b0 = s0; b0 < s1; b0 += kBlock) {
     const std::uint32_t b1 = std::min(b0 + kBlock, s1);
-    const PairGeometry at{out.col + k, out.nx + k, out.ny + k, out.nz + k, out.inv_r + k};
+    const PairGeometry at{out.col + k, out.nx + k,    out.ny + k,
+                          out.nz + k,  out.inv_r + k, out.inv_r_true + k};
     k += block_geometry<true>(in, i, b0, b1, at);
   }
   return k;
@@ -495,6 +500,7 @@ __attribute__((target("avx2"), always_inline)) inline std::uint32_t geometry_qua
     out.ny[k] = ny[l];
     out.nz[k] = nz[l];
     out.inv_r[k] = ir[l];
+    out.inv_r_true[k] = inv_r[l];
     k += coupled[l] ? 1 : 0;
   }
   return k;
@@ -616,7 +622,7 @@ void DipoleCoupling::build_impl(const ParticleStore& p, const Box& box, const Pa
   for (std::size_t i = 0; i < n; ++i) scale_[i] = p.radius[i] * std::sqrt(p.radius[i]);
   offsets_ = rows.offsets->data();
   const std::size_t slots = rows.neighbors->size();
-  for (auto* v : {&nx_, &ny_, &nz_, &inv_r_}) v->resize(slots);
+  for (auto* v : {&nx_, &ny_, &nz_, &inv_r_, &inv_r_true_}) v->resize(slots);
   col_.resize(slots);
   row_end_.resize(n);
   partition_.reset_if_changed(*rows.offsets, *rows.neighbors, rows.version, omp_get_max_threads());
@@ -628,8 +634,8 @@ void DipoleCoupling::build_impl(const ParticleStore& p, const Box& box, const Pa
   auto row = [&](std::uint32_t i, std::vector<Vec3>& acc) {
     // The pairs within the cutoff are packed at the front of the row's slots.
     const std::uint32_t k0 = offsets_[i];
-    const PairGeometry out{col_.data() + k0, nx_.data() + k0, ny_.data() + k0, nz_.data() + k0,
-                           inv_r_.data() + k0};
+    const PairGeometry out{col_.data() + k0, nx_.data() + k0,    ny_.data() + k0,
+                           nz_.data() + k0,  inv_r_.data() + k0, inv_r_true_.data() + k0};
     const std::uint32_t k = k0 + kernels.geometry(in, i, k0, offsets_[i + 1], out);
     row_end_[i] = k;
     if constexpr (kApply) {
@@ -683,6 +689,16 @@ inline void store_force(Vec3* out, const ForceAdd* add, const Vec3* m, std::size
 
 void DipoleCoupling::pair_forces(const std::vector<Vec3>& m, std::vector<Vec3>& out,
                                  const ForceAdd* add) const {
+  stored_pair_forces(inv_r_.data(), m, out, add);
+}
+
+void DipoleCoupling::pair_forces_at_build(const std::vector<Vec3>& m, std::vector<Vec3>& out,
+                                          const ForceAdd* add) const {
+  stored_pair_forces(inv_r_true_.data(), m, out, add);
+}
+
+void DipoleCoupling::stored_pair_forces(const double* inv_r, const std::vector<Vec3>& m,
+                                        std::vector<Vec3>& out, const ForceAdd* add) const {
   const std::size_t n = size();
   out.resize(n);
   const Kernels kernels;
@@ -690,7 +706,7 @@ void DipoleCoupling::pair_forces(const std::vector<Vec3>& m, std::vector<Vec3>& 
     double f[3] = {0.0, 0.0, 0.0};
     const std::uint32_t k0 = offsets_[i];
     const PairView g{col_.data() + k0, nx_.data() + k0, ny_.data() + k0, nz_.data() + k0,
-                     inv_r_.data() + k0};
+                     inv_r + k0};
     kernels.stored_forces(g, row_end_[i] - k0, m.data(), i, f, acc.data());
     acc[i] += Vec3(f[0], f[1], f[2]);
   };

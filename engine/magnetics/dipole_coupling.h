@@ -177,6 +177,12 @@ class DipoleCoupling {
   // With `add`, also adds the total force to add->force (ForceAdd).
   void pair_forces(const std::vector<Vec3>& m, std::vector<Vec3>& out,
                    const ForceAdd* add = nullptr) const;
+  // pair_forces_at() at the positions of the last build(), over the rows it was built from (the
+  // same rows, version and thread count): the stored geometry, with the overlapping pairs at
+  // their true distance, so pair_forces_at()'s forces bit for bit without recomputing the
+  // geometry (the forces right after a solve).
+  void pair_forces_at_build(const std::vector<Vec3>& m, std::vector<Vec3>& out,
+                            const ForceAdd* add = nullptr) const;
   // The same at the current positions of p (between solves, when the moments are frozen and
   // the particles have moved since the last build): pairs of `list` (up to date for p) within
   // cutoff_scale (r_i + r_j), their geometry computed block by block and used at once, not
@@ -201,6 +207,9 @@ class DipoleCoupling {
   Eigen::SparseMatrix<double, Eigen::RowMajor> assemble() const;
 
  private:
+  // pair_forces() with 1 / r from `inv_r` (inv_r_ or inv_r_true_).
+  void stored_pair_forces(const double* inv_r, const std::vector<Vec3>& m, std::vector<Vec3>& out,
+                          const ForceAdd* add) const;
   template <bool kApply>
   void build_impl(const ParticleStore& p, const Box& box, const PairRows& rows, double cutoff_scale,
                   const double* x, double* y);
@@ -211,6 +220,7 @@ class DipoleCoupling {
   std::vector<std::uint32_t> col_;    // j
   std::vector<double> nx_, ny_, nz_;  // n, the unit vector from j to i
   std::vector<double> inv_r_;         // 1 / max(r, r_i + r_j), 1/m
+  std::vector<double> inv_r_true_;    // 1 / r, 1/m (pair_forces_at_build())
   double beta_ = 0.0;
   std::vector<double> scale_;
   std::size_t coupled_pairs_ = 0;

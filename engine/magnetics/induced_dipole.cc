@@ -142,7 +142,7 @@ void InducedDipoleModel::compute_held(const ParticleStore& p, ForceContext& ctx)
 
 void InducedDipoleModel::update_and_add(const ParticleStore& p, const ForceContext& ctx,
                                         int interval, std::vector<Vec3>& force) {
-  geometry_current_ = false;
+  geometry_current_ = near_geometry_current_ = false;
   sample_field(p);
   if (options_.method == DipoleMethod::kExternal) {
     set_external_moments(p);
@@ -198,6 +198,7 @@ void InducedDipoleModel::update_and_add(const ParticleStore& p, const ForceConte
 void InducedDipoleModel::refresh_far(const ParticleStore& p, const Box& box) {
   const std::size_t n = p.size();
   far_refresh_ = false;
+  near_geometry_current_ = false;  // new near rows
   ++rows_version_;
   near_.resize(n);
   std::size_t far = 0;
@@ -255,6 +256,11 @@ void InducedDipoleModel::add_forces_far(const ParticleStore& p, const Box& box,
                                         std::vector<Vec3>& force) {
   // force += G m + (near + far), added in the near forces' sum loop.
   const ForceAdd add{force.data(), sample_.data(), far_force_.data()};
+  if (near_geometry_current_) {
+    // Right after the near solve at these positions: its pair geometry, the same forces.
+    near_coupling_.pair_forces_at_build(moments_, near_force_, &add);
+    return;
+  }
   near_coupling_.pair_forces_at(p, box, PairRows{&near_offsets_, &near_slots_, rows_version_},
                                 options_.cutoff_diameters, moments_, near_force_, &add);
 }
@@ -266,6 +272,7 @@ void InducedDipoleModel::solve_near(const ParticleStore& p, const Box& box, std:
     PhaseScope timed(Phase::kDipoleGeometry);
     near_coupling_.build(p, box, PairRows{&near_offsets_, &near_slots_, rows_version_}, beta_,
                          options_.cutoff_diameters);
+    near_geometry_current_ = true;
   }
   // b_near_ = b_ with the far rows zero, and its squared norm.
   b_near_.resize(3 * static_cast<Eigen::Index>(n));

@@ -291,10 +291,11 @@ class InducedDipoleModel final : public ForceModel {
   // The solver's dot products and norms, summed in fixed blocks (independent of the threads).
   BlockedSum sums_;
   bool have_previous_ = false;
-  bool geometry_current_ = false;     // coupling_ was built at the current positions
-  bool use_krylov_fallback_ = false;  // fixed point diverged earlier: go to Krylov
-  double damping_now_ = 1.0;          // fixed-point damping after under-relaxation
-  std::int64_t applies_ = 0;          // operator applications in the current solve
+  bool geometry_current_ = false;       // coupling_ was built at the current positions
+  bool near_geometry_current_ = false;  // near_coupling_ was, over the current near rows
+  bool use_krylov_fallback_ = false;    // fixed point diverged earlier: go to Krylov
+  double damping_now_ = 1.0;            // fixed-point damping after under-relaxation
+  std::int64_t applies_ = 0;            // operator applications in the current solve
   std::vector<Vec3> force_sum_;
   std::int64_t last_solve_step_ = 0;
   bool solved_ = false;

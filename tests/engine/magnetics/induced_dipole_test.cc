@@ -442,6 +442,49 @@ TEST(InducedDipole, BaselineAndAvx2KernelsGiveTheSameBits) {
   EXPECT_EQ(run_steps(true), run_steps(false));
 }
 
+// Right after a solve the forces come from the solve's stored pair geometry
+// (DipoleCoupling::pair_forces_at_build) instead of recomputing it (pair_forces_at): the same
+// pairs, n and 1 / r from the same operations, summed in the same order and partitions, so the
+// same bits on both kernels, across a periodic face and with overlapping pairs taken at their
+// true distance (pair_forces(), the solve's clamped 1 / (r_i + r_j), differs there).
+TEST(InducedDipole, ForcesFromTheSolvesGeometryAreThoseAtItsPositionsBitForBit) {
+  ParticleStore p = random_cluster(400, 0.35, 21);
+  Box box;
+  box.lo = Vec3(0, 0, 0);
+  box.hi = Vec3::Constant(kRadius_m * std::cbrt(400 * 4.0 / 3.0 * kPi / 0.35));
+  box.periodic = {true, false, true};
+  // Press some pairs into overlap: particle k moved to 0.98 of contact with its nearest.
+  for (std::size_t k = 0; k < 40; ++k) {
+    std::size_t best = k == 0 ? 1 : 0;
+    for (std::size_t j = 0; j < p.size(); ++j) {
+      if (j != k && (p.position[j] - p.position[k]).squaredNorm() <
+                        (p.position[best] - p.position[k]).squaredNorm())
+        best = j;
+    }
+    const Vec3 d = p.position[k] - p.position[best];
+    p.position[k] = p.position[best] + d.normalized() * (0.98 * 2.0 * kRadius_m);
+    box.wrap(p.position[k]);
+  }
+  NeighborList list(NeighborSettings{.radius_scale = 2.5, .skin_m = 0.4 * kRadius_m});
+  list.build(p, box);
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> g(0.0, 1e-12);
+  std::vector<Vec3> m(p.size());
+  for (Vec3& v : m) v = Vec3(g(rng), g(rng), g(rng) + 3e-12);
+  for (const bool baseline : {true, false}) {
+    g_baseline_kernels_only = baseline;
+    DipoleCoupling c;
+    c.build(p, box, list, beta_of(1e4), 2.5);
+    std::vector<Vec3> at, built, clamped;
+    c.pair_forces_at(p, box, list, 2.5, m, at);
+    c.pair_forces_at_build(m, built);
+    c.pair_forces(m, clamped);
+    EXPECT_EQ(built, at) << "baseline " << baseline;
+    EXPECT_NE(clamped, at) << "baseline " << baseline;
+    g_baseline_kernels_only = false;
+  }
+}
+
 TEST(InducedDipole, NonConvergenceWithinMaxIterationsIsAnError) {
   ParticleStore p = random_cluster(200, 0.3, 2);
   InducedDipoleOptions o = mutual(DipoleSolver::kKrylov, 3.0, 1e-12);
