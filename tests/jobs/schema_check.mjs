@@ -58,7 +58,8 @@ for (const f of readdirSync(examples).sort()) {
   }
 }
 // The paper's studies (schemas/examples/paper/, scripts/validate): every file a sweep, but the
-// stand-in scenes scene-*.json, which are job specs merged over the sweeps' bases.
+// stand-in scenes scene-*.json, which are job specs merged over the sweeps' bases, and the
+// method studies study-*.json (Table I at both fidelities).
 const paper = join(examples, "paper");
 const paperFiles = readdirSync(paper).filter((f) => f.endsWith(".json")).sort();
 expect(paperFiles.length >= 8, `examples/paper: ${paperFiles.length} specs, expected 8 or more`);
@@ -66,6 +67,11 @@ for (const f of paperFiles) {
   const spec = load(join(paper, f));
   if (f.startsWith("scene-")) {
     expect(job(spec), `examples/paper/${f}: job schema: ${JSON.stringify(job.errors)}`);
+    continue;
+  }
+  if (f.startsWith("study-")) {
+    expect(study(spec), `examples/paper/${f}: study schema: ${ajv.errorsText(study.errors)}`);
+    expect(job(spec.base), `examples/paper/${f} base: job schema: ${JSON.stringify(job.errors)}`);
     continue;
   }
   expect(sweep(spec), `examples/paper/${f}: ${ajv.errorsText(sweep.errors)}`);

@@ -268,7 +268,7 @@ TEST(StudySpec, RuleVersionTwoStudiesMakeTheirJobs) {
 // only in the counter magnet, so their settle jobs differ.
 TEST(StudySpec, TableOneFidelityStudiesPairThePapersSettingsWithTheRulesChoice) {
   std::vector<std::string> settle_hashes;
-  for (const char* name : {"/study-table1-full-without.json", "/study-table1-full-with.json"}) {
+  for (const char* name : {"/paper/study-table1-without.json", "/paper/study-table1-with.json"}) {
     SCOPED_TRACE(name);
     const StudySpec s = parse_study_spec(read_json_file(kExamples + name), kExamples);
     const std::vector<StudyJob> jobs = study_jobs(s, 1);

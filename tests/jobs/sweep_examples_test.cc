@@ -53,6 +53,7 @@ TEST(SweepExamples, EveryPaperStudyExpandsIntoValidJobsAlsoOnTheStandInScene) {
        fs::directory_iterator(fs::path(MAGBRUSH_SOURCE_DIR) / "schemas/examples/paper")) {
     const std::string name = e.path().filename().string();
     if (name.rfind("scene-", 0) == 0) continue;
+    if (name.rfind("study-", 0) == 0) continue;  // method studies: study_spec_test.cc
     SCOPED_TRACE(name);
     json sweep = load("paper/" + name);
     ASSERT_TRUE(sweep.contains("description")) << "every study says what it is";
