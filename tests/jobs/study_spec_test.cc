@@ -265,14 +265,18 @@ TEST(StudySpec, RuleVersionTwoStudiesMakeTheirJobs) {
 // Table I at both fidelities (scripts/validate's table1-fidelity, docs/validation.md): the full
 // scene settled 10 ms at the rule's time step, then the paper's settings (dt 1e-8 s, every
 // step, cutoff 3, explicit dashpot) and the rule's choice from that state; the two cases differ
-// only in the counter magnet, so their settle jobs differ.
+// only in the counter magnet (and the case without it checks the reference at the rule's
+// cutoff), so their settle jobs differ.
 TEST(StudySpec, TableOneFidelityStudiesPairThePapersSettingsWithTheRulesChoice) {
   std::vector<std::string> settle_hashes;
   for (const char* name : {"/paper/study-table1-without.json", "/paper/study-table1-with.json"}) {
     SCOPED_TRACE(name);
     const StudySpec s = parse_study_spec(read_json_file(kExamples + name), kExamples);
     const std::vector<StudyJob> jobs = study_jobs(s, 1);
-    ASSERT_EQ(jobs.size(), 1u + 2u + 2u);
+    const std::size_t checks = s.convergence.size();
+    ASSERT_EQ(jobs.size(), 1u + 2u + 2u * checks + 2u);
+    for (std::size_t k = 0; k < 2 * checks; ++k)
+      EXPECT_EQ(jobs[3 + k].spec["dipoles"]["cutoff_diameters"], 2.5);
     EXPECT_EQ(jobs[0].spec["run"]["duration_s"], 0.01);
     EXPECT_EQ(parse_job_spec(jobs[0].spec).carriers.count, 10000);
     EXPECT_EQ(jobs[1].spec["run"]["dt_s"], 1e-8);
@@ -285,6 +289,7 @@ TEST(StudySpec, TableOneFidelityStudiesPairThePapersSettingsWithTheRulesChoice) 
     for (std::size_t k = 1; k < jobs.size(); ++k)
       EXPECT_EQ(jobs[k].spec["run"]["initial_state"]["settle_spec_hash"], jobs[0].spec_hash);
     settle_hashes.push_back(jobs[0].spec_hash);
+    EXPECT_EQ(checks, name == std::string("/paper/study-table1-without.json") ? 1u : 0u);
   }
   EXPECT_NE(settle_hashes[0], settle_hashes[1]);
 }

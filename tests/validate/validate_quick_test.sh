@@ -81,9 +81,11 @@ for c in without with; do
   done
   grep -q '^reference,reference,' "$out/v/table1-fidelity/$c/study.csv" ||
     fail "table1-fidelity/$c/study.csv has no reference row"
-  grep -Eq "^\| $c \| shear per contact \(uN\) \| [0-9.e+-]+ \+- [0-9.e+-]+ \| [0-9.e+-]+ \+- [0-9.e+-]+ \| [-+][0-9.]+ % \| [0-9.]+ \| (within noise|differs) \|$" \
+  grep -Eq "^\| $c \| automatic \| shear per contact \(uN\) \| [0-9.e+-]+ \+- [0-9.e+-]+ \| [0-9.e+-]+ \+- [0-9.e+-]+ \| [-+][0-9.]+ % \| [0-9.]+ \| (within noise|differs) \|$" \
     "$out/v/table1-fidelity/summary.md" || fail "table1-fidelity summary.md: no comparison $c"
 done
+grep -Eq "^\| without \| reference at cutoff 2.5 \| carriers in nip \| .* \| (within noise|differs) \|$" \
+  "$out/v/table1-fidelity/summary.md" || fail "table1-fidelity summary.md: no convergence check"
 for f in reference automatic; do
   grep -Eq "^\| $f \| carriers in nip \| .* \| x[0-9.]+ \| [-0-9.]+ \|$" \
     "$out/v/table1-fidelity/summary.md" || fail "table1-fidelity summary.md: no $f direction"
@@ -96,7 +98,7 @@ run > "$out/log2" 2>&1 || fail "the rerun exited with $?"
 grep -q '^sweep [0-9]*: 2 jobs (2 cache hits)' "$out/log2" || fail "the rerun ran table1 again"
 grep -q '^sweep [0-9]*: 4 jobs (4 cache hits)' "$out/log2" || fail "the rerun ran table1-seeds again"
 grep -q '^sweep [0-9]*: 5 jobs (5 cache hits)' "$out/log2" || fail "the rerun ran coercivity again"
-[ "$(grep -c 'study sweep [0-9]*: 5 jobs (5 cache hits)' "$out/log2")" -eq 2 ] ||
+[ "$(grep -Ec 'study sweep [0-9]+: ([0-9]+) jobs \(\1 cache hits\)' "$out/log2")" -eq 2 ] ||
   fail "the rerun ran the fidelity studies again"
 cmp -s <(cut -d, -f2- "$out/first.csv") <(cut -d, -f2- "$out/v/coercivity/summary.csv") ||
   fail "the rerun's table differs"
