@@ -80,6 +80,15 @@ ParticleStore random_cluster(int n, double phi, std::uint64_t seed) {
   return p;
 }
 
+// The cube of random_cluster(n, phi), periodic in x and z (a periodic face crossed by pairs).
+Box periodic_box_of_cluster(int n, double phi) {
+  Box box;
+  box.lo = Vec3(0, 0, 0);
+  box.hi = Vec3::Constant(kRadius_m * std::cbrt(n * 4.0 / 3.0 * kPi / phi));
+  box.periodic = {true, false, true};
+  return box;
+}
+
 double relative_difference(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
   double num = 0.0, den = 0.0;
   for (std::size_t i = 0; i < a.size(); ++i) {
@@ -415,10 +424,7 @@ TEST(InducedDipole, RerunIsBitIdentical) {
 // bits, here over steps that solve and steps between solves, across a periodic face.
 TEST(InducedDipole, BaselineAndAvx2KernelsGiveTheSameBits) {
   ParticleStore bed = random_cluster(400, 0.35, 21);
-  Box box;
-  box.lo = Vec3(0, 0, 0);
-  box.hi = Vec3::Constant(kRadius_m * std::cbrt(400 * 4.0 / 3.0 * kPi / 0.35));
-  box.periodic = {true, false, true};
+  Box box = periodic_box_of_cluster(400, 0.35);
   auto run_steps = [&](bool baseline) {
     g_baseline_kernels_only = baseline;
     ParticleStore p = bed;
@@ -449,10 +455,7 @@ TEST(InducedDipole, BaselineAndAvx2KernelsGiveTheSameBits) {
 // true distance (pair_forces(), the solve's clamped 1 / (r_i + r_j), differs there).
 TEST(InducedDipole, ForcesFromTheSolvesGeometryAreThoseAtItsPositionsBitForBit) {
   ParticleStore p = random_cluster(400, 0.35, 21);
-  Box box;
-  box.lo = Vec3(0, 0, 0);
-  box.hi = Vec3::Constant(kRadius_m * std::cbrt(400 * 4.0 / 3.0 * kPi / 0.35));
-  box.periodic = {true, false, true};
+  Box box = periodic_box_of_cluster(400, 0.35);
   // Press some pairs into overlap: particle k moved to 0.98 of contact with its nearest.
   for (std::size_t k = 0; k < 40; ++k) {
     std::size_t best = k == 0 ? 1 : 0;
