@@ -23,6 +23,14 @@ double number_or_zero(const json& j, const char* key) {
   return j.contains(key) && j[key].is_number() ? j[key].get<double>() : 0.0;
 }
 
+// The job a cache hit reuses (its "cache" object's source_job), 0 for a job that ran.
+std::int64_t cache_source(const json& job) {
+  const auto cache = job.find("cache");
+  if (cache == job.end() || !cache->is_object() || !cache->value("hit", false)) return 0;
+  const auto source = cache->find("source_job");
+  return source != cache->end() && source->is_number_integer() ? source->get<std::int64_t>() : 0;
+}
+
 }  // namespace
 
 void write_study_outputs(const StudySpec& study, const std::vector<StudyJob>& jobs,
@@ -85,6 +93,7 @@ void collect_study(const StudyCommand& o) {
   std::vector<StudyJobOutcome> outcomes(study->jobs.size());
   bool complete = true;
   double first = 0, last = 0;
+  std::size_t cache_hits = 0;
   for (std::size_t k = 0; k < study->jobs.size(); ++k) {
     const json& job = by_index[k];
     if (job.is_null() || job["spec_hash"] != study->jobs[k].spec_hash) {
@@ -97,8 +106,22 @@ void collect_study(const StudyCommand& o) {
     const double started = number_or_zero(job, "started_at_s");
     const double finished = number_or_zero(job, "finished_at_s");
     out.wall_s = started > 0 && finished > started ? finished - started : 0.0;
-    if (started > 0) first = first == 0 ? started : std::min(first, started);
-    last = std::max(last, finished);
+    // The span of the runs this sweep ran; a cache hit ran nothing now (it is created
+    // finished), and its run's wall time is that of the job it reuses.
+    if (started > 0) {
+      first = first == 0 ? started : std::min(first, started);
+      last = std::max(last, finished);
+    }
+    if (cache_source(job) > 0) {
+      json run = job;  // the job that ran: a hit may reuse another hit
+      for (int hop = 0; hop < 16 && cache_source(run) > 0; ++hop) {
+        run = get_or_throw(client, "/jobs/" + std::to_string(cache_source(run))).json();
+      }
+      const double s0 = number_or_zero(run, "started_at_s");
+      const double s1 = number_or_zero(run, "finished_at_s");
+      out.wall_s = s0 > 0 && s1 > s0 ? s1 - s0 : 0.0;
+      ++cache_hits;
+    }
     if (out.state == "succeeded") {
       out.summary = job["summary"];
       if (study->jobs[k].run) {
@@ -120,6 +143,12 @@ void collect_study(const StudyCommand& o) {
   }
   write_study_outputs(study->study, study->jobs, outcomes, last > first ? last - first : 0.0,
                       o.output_dir);
+  if (cache_hits > 0) {
+    std::fprintf(stderr,
+                 "%zu of %zu jobs were cache hits: their wall times are those of the jobs they "
+                 "reuse, and the study's time spans the %zu it ran itself\n",
+                 cache_hits, study->jobs.size(), study->jobs.size() - cache_hits);
+  }
   if (!complete) {
     throw Error(Code::kDiverged, "sweep " + id +
                                      " has unfinished jobs: the outputs hold the finished runs "

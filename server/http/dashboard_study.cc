@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <map>
+#include <optional>
 
 #include "jobs/json_input.h"
 #include "jobs/study_spec.h"
@@ -57,8 +58,21 @@ StudyState analyse_study(Queue& q, const std::string& data_dir, const std::strin
     if (j.started_at_s > 0 && j.finished_at_s > j.started_at_s) {
       o.wall_s = j.finished_at_s - j.started_at_s;
     }
-    if (j.started_at_s > 0) first = first == 0 ? j.started_at_s : std::min(first, j.started_at_s);
-    last = std::max(last, j.finished_at_s);
+    // The span of the runs this sweep ran; a cache hit ran nothing now (it is created
+    // finished), and its run's wall time is that of the job it reuses (as --collect).
+    if (j.started_at_s > 0) {
+      first = first == 0 ? j.started_at_s : std::min(first, j.started_at_s);
+      last = std::max(last, j.finished_at_s);
+    }
+    if (j.cache_source_job > 0) {
+      std::optional<JobRecord> run = q.job(j.cache_source_job);  // a hit may reuse another hit
+      for (int hop = 0; hop < 16 && run && run->cache_source_job > 0; ++hop) {
+        run = q.job(run->cache_source_job);
+      }
+      if (run && run->started_at_s > 0 && run->finished_at_s > run->started_at_s) {
+        o.wall_s = run->finished_at_s - run->started_at_s;
+      }
+    }
     if (j.state == JobState::kSucceeded) {
       o.summary = j.summary;
       o.result_path = (std::filesystem::path(data_dir) / j.result_path).string();

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -163,6 +164,52 @@ TEST(StudyService, TinyStudyViaTheServiceGivesTheLocalStudysNumbers) {
   EXPECT_NE(home->body.find("href=\"/studies/" + id + "\""), std::string::npos);
   // A sweep that is not a study has no study page.
   EXPECT_EQ(web.Get("/studies/999")->status, 404);
+
+  // The same study again: every job that succeeded is a cache hit, created finished; the
+  // failed variant runs again. The hits' wall times are those of the jobs they reuse (not 0),
+  // and the study's time spans the run it ran itself (not the seconds since 1970).
+  const auto [again_status, again_out] =
+      run_cli({"study", kTiny, "--submit", "--threads", "1", "--server", serve.url()},
+              d + "/again.err", 60.0);
+  ASSERT_EQ(again_status, 0) << file_text(d + "/again.err");
+  EXPECT_NE(again_out.find("(8 cache hits)"), std::string::npos) << again_out;
+  const std::string again_id = again_out.substr(12, again_out.find(':') - 12);
+  ASSERT_TRUE(eventually(
+      [&] {
+        const HttpReply r = client.get("/sweeps/" + again_id);
+        return r.status == 200 && r.json()["finished"].get<bool>();
+      },
+      300.0))
+      << file_text(d + "/serve.log");
+  const auto [recollect_status, recollect_out] = run_cli(
+      {"study", "--collect", again_id, "-o", d + "/again", "--server", serve.url()},
+      d + "/recollect.err", 120.0);
+  ASSERT_EQ(recollect_status, 0) << file_text(d + "/recollect.err");
+  const auto again_rows = cells_of(file_text(d + "/again/study.csv"));
+  EXPECT_EQ(without_wall_columns(again_rows), without_wall_columns(service_rows));
+  const std::vector<std::string>& header = service_rows.at(0);
+  const auto column = [&](const char* name) {
+    return static_cast<std::size_t>(std::find(header.begin(), header.end(), name) -
+                                    header.begin());
+  };
+  const std::size_t wall = column("wall_s"), outcome = column("outcome");
+  ASSERT_LT(wall, header.size());
+  ASSERT_EQ(again_rows.size(), service_rows.size());
+  for (std::size_t r = 1; r < service_rows.size(); ++r) {
+    if (service_rows[r][outcome] != "ok") continue;
+    EXPECT_EQ(again_rows[r][wall], service_rows[r][wall]) << "row " << r;
+    EXPECT_GT(std::stod(again_rows[r][wall]), 0.0) << "row " << r;
+  }
+  const std::string recollect_log = file_text(d + "/recollect.err");
+  EXPECT_NE(recollect_log.find("8 of 9 jobs were cache hits"), std::string::npos)
+      << recollect_log;
+  const std::size_t done = recollect_log.find("study done in ");
+  ASSERT_NE(done, std::string::npos) << recollect_log;
+  EXPECT_LT(std::stod(recollect_log.substr(done + 14)), 300.0) << recollect_log;
+  // The dashboard takes the same wall times.
+  const auto again_table = web.Get("/studies/" + again_id + "/study.csv");
+  ASSERT_TRUE(again_table);
+  EXPECT_EQ(again_table->body, file_text(d + "/again/study.csv"));
 
   // `magbrush run` of a run's spec: refused without the state it names, and with the settle
   // job's result (here the local study's settle file) the service job's numbers.
