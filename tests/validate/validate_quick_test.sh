@@ -86,6 +86,14 @@ for c in without with; do
 done
 grep -Eq "^\| without \| reference at cutoff 2.5 \| carriers in nip \| .* \| (within noise|differs) \|$" \
   "$out/v/table1-fidelity/summary.md" || fail "table1-fidelity summary.md: no convergence check"
+# The automatic choice at a wider cutoff (3 diameters; the 4-diameter one does not fit the
+# stand-in scene and is left out there), in both tables.
+grep -Eq "^\| with \| the automatic choice at cutoff 3 \| shear per contact \(uN\) \| .* \| (within noise|differs) \|$" \
+  "$out/v/table1-fidelity/summary.md" || fail "table1-fidelity summary.md: no cutoff-3 comparison"
+grep -Eq "^\| the automatic choice at cutoff 3 \| carriers in nip \| .* \| x[0-9.]+ \| [-0-9.]+ \|$" \
+  "$out/v/table1-fidelity/summary.md" || fail "table1-fidelity summary.md: no cutoff-3 direction"
+! grep -q "cutoff 4" "$out/v/table1-fidelity/summary.md" ||
+  fail "table1-fidelity summary.md: the 4-diameter run on the stand-in scene"
 for f in reference automatic; do
   grep -Eq "^\| $f \| carriers in nip \| .* \| x[0-9.]+ \| [-0-9.]+ \|$" \
     "$out/v/table1-fidelity/summary.md" || fail "table1-fidelity summary.md: no $f direction"
