@@ -61,6 +61,16 @@ std::vector<std::vector<std::string>> cells_of(const std::string& csv) {
   return rows;
 }
 
+// Whether the sweep has finished (no job queued or running) within timeout_s.
+bool sweep_finishes(ApiClient& client, const std::string& id, double timeout_s) {
+  return eventually(
+      [&] {
+        const HttpReply r = client.get("/sweeps/" + id);
+        return r.status == 200 && r.json()["finished"].get<bool>();
+      },
+      timeout_s);
+}
+
 // Without the columns that depend on wall time (the cost, and the front and recommendation
 // that order runs by it).
 std::vector<std::vector<std::string>> without_wall_columns(
@@ -100,13 +110,7 @@ TEST(StudyService, TinyStudyViaTheServiceGivesTheLocalStudysNumbers) {
   ASSERT_EQ(local_status, 0) << file_text(d + "/local.err");
 
   ApiClient client(serve.url(), "");
-  ASSERT_TRUE(eventually(
-      [&] {
-        const HttpReply r = client.get("/sweeps/" + id);
-        return r.status == 200 && r.json()["finished"].get<bool>();
-      },
-      560.0))
-      << file_text(d + "/serve.log");
+  ASSERT_TRUE(sweep_finishes(client, id, 560.0)) << file_text(d + "/serve.log");
 
   // The dependency: every run started after the settle job (index 0) had succeeded, from its
   // final state (named by its spec hash).
@@ -174,13 +178,7 @@ TEST(StudyService, TinyStudyViaTheServiceGivesTheLocalStudysNumbers) {
   ASSERT_EQ(again_status, 0) << file_text(d + "/again.err");
   EXPECT_NE(again_out.find("(8 cache hits)"), std::string::npos) << again_out;
   const std::string again_id = again_out.substr(12, again_out.find(':') - 12);
-  ASSERT_TRUE(eventually(
-      [&] {
-        const HttpReply r = client.get("/sweeps/" + again_id);
-        return r.status == 200 && r.json()["finished"].get<bool>();
-      },
-      300.0))
-      << file_text(d + "/serve.log");
+  ASSERT_TRUE(sweep_finishes(client, again_id, 300.0)) << file_text(d + "/serve.log");
   const auto [recollect_status, recollect_out] = run_cli(
       {"study", "--collect", again_id, "-o", d + "/again", "--server", serve.url()},
       d + "/recollect.err", 120.0);
