@@ -274,9 +274,25 @@ TEST(StudySpec, TableOneFidelityStudiesPairThePapersSettingsWithTheRulesChoice) 
     const StudySpec s = parse_study_spec(read_json_file(kExamples + name), kExamples);
     const std::vector<StudyJob> jobs = study_jobs(s, 1);
     const std::size_t checks = s.convergence.size();
-    ASSERT_EQ(jobs.size(), 1u + 2u + 2u * checks + 2u);
+    // The combinations: the rule's choice, then the same at the cutoffs 3 to 4.5 (the cutoff's
+    // convergence at the rule's other settings), two seeds each.
+    const std::vector<double> cutoffs = {2.5, 3.0, 3.5, 4.0, 4.5};
+    ASSERT_EQ(s.variants.size(), cutoffs.size());
+    ASSERT_EQ(jobs.size(), 1u + 2u + 2u * checks + 2u * cutoffs.size());
     for (std::size_t k = 0; k < 2 * checks; ++k)
       EXPECT_EQ(jobs[3 + k].spec["dipoles"]["cutoff_diameters"], 2.5);
+    for (std::size_t v = 0; v < cutoffs.size(); ++v) {
+      for (std::size_t seed = 0; seed < 2; ++seed) {
+        const json& run = jobs[3 + 2 * checks + 2 * v + seed].spec;
+        EXPECT_EQ(run["dipoles"]["cutoff_diameters"], cutoffs[v]);
+        EXPECT_EQ(run["run"]["tangential_damping"], "implicit");
+        EXPECT_EQ(run["dipoles"]["update_interval_steps"], 4);
+        // The widest fits the 0.5 mm axial period: twice the range (cutoff and skin) below it.
+        const JobSpec js = parse_job_spec(run);
+        EXPECT_LT(2.0 * (cutoffs[v] + js.dipoles.skin_diameters) * js.carriers.max_diameter_m(),
+                  js.geometry.axial_length_m);
+      }
+    }
     EXPECT_EQ(jobs[0].spec["run"]["duration_s"], 0.01);
     EXPECT_EQ(parse_job_spec(jobs[0].spec).carriers.count, 10000);
     EXPECT_EQ(jobs[1].spec["run"]["dt_s"], 1e-8);
@@ -285,7 +301,6 @@ TEST(StudySpec, TableOneFidelityStudiesPairThePapersSettingsWithTheRulesChoice) 
     EXPECT_EQ(jobs[1].spec["dipoles"]["update_interval_steps"], 1);
     EXPECT_EQ(jobs.back().spec["run"]["tangential_damping"], "implicit");
     EXPECT_EQ(jobs.back().spec["dipoles"]["force_interval_steps"], 4);
-    EXPECT_EQ(jobs.back().spec["dipoles"]["cutoff_diameters"], 2.5);
     for (std::size_t k = 1; k < jobs.size(); ++k)
       EXPECT_EQ(jobs[k].spec["run"]["initial_state"]["settle_spec_hash"], jobs[0].spec_hash);
     settle_hashes.push_back(jobs[0].spec_hash);

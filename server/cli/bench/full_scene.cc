@@ -29,10 +29,20 @@ struct KnownError {
   double dt_s;
   double cutoff_diameters;
   std::int64_t update_interval_steps;
+  std::int64_t force_interval_steps;
+  std::int64_t far_update_factor;
+  bool implicit_dashpot;
   double error_percent;
 };
 constexpr KnownError kKnownErrors[] = {
-    {1.0e-8, 3.0, 1, 0.0},  // the reference itself
+    {1.0e-8, 3.0, 1, 1, 1, false, 0.0},  // the reference itself
+    // The rule's choice at T = 5 % (version 2), and the same at the reference's cutoff: the
+    // study of Table I with the counter magnet (the bench's scene), paired against the paper's
+    // settings from one settled state, the largest of the nip count, the shear per contact and
+    // the contacts (docs/accuracy.md, "The dipole cutoff on the paper's scene"; against a
+    // wider cutoff the shear is not converged, which no row here measures).
+    {1.0e-5 / 111.0, 2.5, 4, 4, 4, true, 1.19},
+    {1.0e-5 / 111.0, 3.0, 4, 4, 4, true, 1.52},
 };
 
 bool is_null_or_empty(const nlohmann::json& j) {
@@ -146,22 +156,26 @@ SettledState settled_state(const nlohmann::json& settle_spec, double settle_s,
 MetricError max_metric_error_percent(const FullSceneSpecs& specs) {
   if (!specs.paper_scene) return {};
   const nlohmann::json& t = specs.timed;
+  if (t["dipoles"]["method"] != "mutual") return {};
+  const double dt = t["run"]["dt_s"].get<double>();
+  const double cutoff = t["dipoles"]["cutoff_diameters"].get<double>();
+  const auto interval = t["dipoles"]["update_interval_steps"].get<std::int64_t>();
+  const auto held = t["dipoles"]["force_interval_steps"].get<std::int64_t>();
+  const auto far = t["dipoles"]["far_update_factor"].get<std::int64_t>();
+  const bool implicit = t["run"]["tangential_damping"] == "implicit";
+  for (const KnownError& k : kKnownErrors) {
+    if (k.dt_s == dt && k.cutoff_diameters == cutoff && k.update_interval_steps == interval &&
+        k.force_interval_steps == held && k.far_update_factor == far &&
+        k.implicit_dashpot == implicit && std::isfinite(k.error_percent)) {
+      return {k.error_percent, "full-scene study table (against the paper's settings)"};
+    }
+  }
   if (specs.fidelity_source == "spec /fidelity") {
     // The rule's own bound for its choices (jobs/fidelity.h), calibrated on the small scene:
     // no full-scene study has measured these settings yet.
     FidelityRecord record;
     resolve_fidelity(parse_job_spec(t), &record);
     return {record.predicted_error_percent, "fidelity rule bound (small-scene calibration)"};
-  }
-  const double dt = t["run"]["dt_s"].get<double>();
-  const double cutoff = t["dipoles"]["cutoff_diameters"].get<double>();
-  const auto interval = t["dipoles"]["update_interval_steps"].get<std::int64_t>();
-  if (t["dipoles"]["method"] != "mutual") return {};
-  for (const KnownError& k : kKnownErrors) {
-    if (k.dt_s == dt && k.cutoff_diameters == cutoff && k.update_interval_steps == interval &&
-        std::isfinite(k.error_percent)) {
-      return {k.error_percent, "full-scene study table"};
-    }
   }
   return {};
 }
