@@ -41,15 +41,15 @@ void RowPartition::reset(const std::vector<std::uint32_t>& offsets,
   for (int q = 1; q <= parts; ++q) begin_[q] = std::max(begin_[q], begin_[q - 1]);
   lo_.assign(parts, 0);
   hi_.assign(parts, 0);
-  // Each range's band of particles: a scan of its slots, the ranges in parallel.
-#pragma omp parallel for schedule(static)
+  // Each range's band of particles: its rows and their partners. A row's partners ascend (a
+  // NeighborList's rows, and the subsets of their slots kept in order), so a row's first and
+  // last partner bound them all: a pass over the rows, not the slots.
   for (int q = 0; q < parts; ++q) {
     std::uint32_t lo = begin_[q], hi = begin_[q + 1];
-    if (lo < hi) {
-      for (std::uint32_t s = offsets[lo]; s < offsets[hi]; ++s) {
-        lo = std::min(lo, neighbors[s]);
-        hi = std::max(hi, neighbors[s] + 1);
-      }
+    for (std::uint32_t i = begin_[q]; i < begin_[q + 1]; ++i) {
+      if (offsets[i] == offsets[i + 1]) continue;
+      lo = std::min(lo, neighbors[offsets[i]]);
+      hi = std::max(hi, neighbors[offsets[i + 1] - 1] + 1);
     }
     lo_[q] = lo;
     hi_[q] = std::max(lo, hi);
