@@ -122,9 +122,9 @@ void for_each_pair_scatter(RowPartition& part, std::size_t n, RowFn&& row_fn, Fi
 
 // Rows of pairs in the layout of a NeighborList (row i's partners at neighbors[offsets[i] ..
 // offsets[i + 1]), ascending, n + 1 offsets): a list itself, or a subset of its slots kept in
-// order by a caller (InducedDipoleModel's near and far pairs). RowPartition relies on the order. `version` changes whenever the rows do (a list's
-// version(): its builds and patches); the vectors must outlive every use of the coupling built from
-// them.
+// order by a caller (InducedDipoleModel's near and far pairs). RowPartition relies on the order.
+// `version` changes whenever the rows do (a list's version(): its builds and patches); the vectors
+// must outlive every use of the coupling built from them.
 struct PairRows {
   const std::vector<std::uint32_t>* offsets;
   const std::vector<std::uint32_t>* neighbors;

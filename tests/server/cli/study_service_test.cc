@@ -179,16 +179,15 @@ TEST(StudyService, TinyStudyViaTheServiceGivesTheLocalStudysNumbers) {
   EXPECT_NE(again_out.find("(8 cache hits)"), std::string::npos) << again_out;
   const std::string again_id = again_out.substr(12, again_out.find(':') - 12);
   ASSERT_TRUE(sweep_finishes(client, again_id, 300.0)) << file_text(d + "/serve.log");
-  const auto [recollect_status, recollect_out] = run_cli(
-      {"study", "--collect", again_id, "-o", d + "/again", "--server", serve.url()},
-      d + "/recollect.err", 120.0);
+  const auto [recollect_status, recollect_out] =
+      run_cli({"study", "--collect", again_id, "-o", d + "/again", "--server", serve.url()},
+              d + "/recollect.err", 120.0);
   ASSERT_EQ(recollect_status, 0) << file_text(d + "/recollect.err");
   const auto again_rows = cells_of(file_text(d + "/again/study.csv"));
   EXPECT_EQ(without_wall_columns(again_rows), without_wall_columns(service_rows));
   const std::vector<std::string>& header = service_rows.at(0);
   const auto column = [&](const char* name) {
-    return static_cast<std::size_t>(std::find(header.begin(), header.end(), name) -
-                                    header.begin());
+    return static_cast<std::size_t>(std::find(header.begin(), header.end(), name) - header.begin());
   };
   const std::size_t wall = column("wall_s"), outcome = column("outcome");
   ASSERT_LT(wall, header.size());
@@ -199,8 +198,7 @@ TEST(StudyService, TinyStudyViaTheServiceGivesTheLocalStudysNumbers) {
     EXPECT_GT(std::stod(again_rows[r][wall]), 0.0) << "row " << r;
   }
   const std::string recollect_log = file_text(d + "/recollect.err");
-  EXPECT_NE(recollect_log.find("8 of 9 jobs were cache hits"), std::string::npos)
-      << recollect_log;
+  EXPECT_NE(recollect_log.find("8 of 9 jobs were cache hits"), std::string::npos) << recollect_log;
   const std::size_t done = recollect_log.find("study done in ");
   ASSERT_NE(done, std::string::npos) << recollect_log;
   EXPECT_LT(std::stod(recollect_log.substr(done + 14)), 300.0) << recollect_log;
