@@ -97,9 +97,14 @@ void StabilityMonitor::check_now(const ParticleStore& p, const Box& box,
                 ") m, moving at " + num(p.velocity[i].norm()) + " m/s under a force of " +
                 num(p.force[i].norm()) + " N";
       }
+      // A pair pressed by a force F overlaps by about F / k_n whatever the step, and an impact
+      // at speed v by about v sqrt(m* / k_n): a step past the critical one overshoots, but an
+      // overlap a smaller step does not reduce is the contact law's own.
       fail(Code::kExcessiveOverlap,
            "overlap / radius = " + num(r.max_overlap_ratio) + " exceeds the limit " +
-               num(s_.max_overlap_ratio) + where,
+               num(s_.max_overlap_ratio) + where +
+               " (an overlap that a smaller step does not reduce means forces too large for "
+               "the carriers' stiffness: /carriers/young_modulus_Pa, or the magnets' strength)",
            i, m->name());
     }
   }

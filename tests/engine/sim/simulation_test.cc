@@ -242,6 +242,10 @@ TEST(Simulation, MonitorStopsRunBeyondStableTimeStep) {
     const std::string what = e.what();
     EXPECT_NE(what.find("critical time step"), std::string::npos) << what;
     EXPECT_NE(what.find("try dt_s"), std::string::npos) << what;
+    // An overlap also names the other cause: forces too large for the stiffness.
+    if (e.code() == Code::kExcessiveOverlap) {
+      EXPECT_NE(what.find("/carriers/young_modulus_Pa"), std::string::npos) << what;
+    }
   }
 }
 
