@@ -349,9 +349,9 @@ JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record) {
         ") <= " + num(share.cutoff) + " T (coefficient of " + k.metric + "), in [" +
         num(kMinCutoffDiameters) + ", " + num(c_ref) + "] diameters, rounded up to 0.05" +
         (listed(fid.metrics, "shear_per_contact_uN")
-             ? "; against a wider cutoff the shear per contact is not converged on the paper's "
-               "scene (-13 to -18 % from 3 to 4.5 diameters, docs/accuracy.md): the bound holds "
-               "against a reference at the same cutoff"
+             ? "; the bound holds against a reference at the same cutoff: on the paper's scene "
+               "with the counter magnet the shear per contact is 14 % lower at 4.5 diameters "
+               "(docs/accuracy.md, the dipole cutoff)"
              : "");
     if (choose("/dipoles/cutoff_diameters", "cutoff_diameters", c, spec.dipoles.cutoff_diameters,
                reason)) {

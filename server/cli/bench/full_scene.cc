@@ -39,8 +39,8 @@ constexpr KnownError kKnownErrors[] = {
     // The rule's choice at T = 5 % (version 2), and the same at the reference's cutoff: the
     // study of Table I with the counter magnet (the bench's scene), paired against the paper's
     // settings from one settled state, the largest of the nip count, the shear per contact and
-    // the contacts (docs/accuracy.md, "The dipole cutoff on the paper's scene"; against a
-    // wider cutoff the shear is not converged, which no row here measures).
+    // the contacts (docs/accuracy.md, "The dipole cutoff on the paper's scene": a whole run at
+    // 4.5 diameters has a 14 % lower shear, a difference of the cutoff no row here counts).
     {1.0e-5 / 111.0, 2.5, 4, 4, 4, true, 1.19},
     {1.0e-5 / 111.0, 3.0, 4, 4, 4, true, 1.52},
 };
