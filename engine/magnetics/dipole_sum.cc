@@ -80,8 +80,7 @@ Mat3 dipole_tensor_dz(const Vec3& x) {
   const double inv_r5 = 1.0 / (r2 * r2 * std::sqrt(r2));
   const Vec3 ez = Vec3::UnitZ();
   return 3.0 * inv_r5 * (ez * x.transpose() + x * ez.transpose()) -
-         15.0 * x.z() * inv_r5 / r2 * (x * x.transpose()) +
-         3.0 * x.z() * inv_r5 * Mat3::Identity();
+         15.0 * x.z() * inv_r5 / r2 * (x * x.transpose()) + 3.0 * x.z() * inv_r5 * Mat3::Identity();
 }
 
 // sum over the images of d within the cutoff (every image: explicit |n| <= images, the tail
@@ -127,7 +126,104 @@ Mat3 self_kernel(double cutoff_m, const DipoleSumOptions& o) {
   return t;
 }
 
+// The coupled pairs (j > i) of a configuration with their summed tensors times
+// factor s_i s_j, and each carrier's own images times factor s_i^2; product() applies the
+// whole symmetric operator: out_i = sum_j factor s_i s_j T_per_ij v_j + factor s_i^2 T_self v_i.
+// Rows are built independently; the product sums per thread over static row partitions and
+// adds the threads' sums in thread order (deterministic for a fixed thread count).
+class PairRows {
+ public:
+  PairRows(const std::vector<Vec3>& x, const std::vector<double>& radius, const DipoleSumOptions& o,
+           const std::vector<double>& s, double factor)
+      : rows_(x.size()), self_(x.size()) {
+    const std::size_t n = x.size();
+#pragma omp parallel for schedule(dynamic, 16)
+    for (std::size_t i = 0; i < n; ++i) {
+      std::vector<PairEntry>& row = rows_[i];
+      for (std::size_t j = i + 1; j < n; ++j) {
+        const Vec3 d = separation(x[i], x[j], o.axial_period_m);
+        Mat3 t;
+        if (!pair_kernel(d, o.cutoff_diameters * (radius[i] + radius[j]), o, t)) continue;
+        PairEntry e{static_cast<std::uint32_t>(j), {}};
+        e.k.fill(0.0);
+        add_scaled(e.k, t, factor * s[i] * s[j]);
+        row.push_back(e);
+      }
+      self_[i].fill(0.0);
+      add_scaled(self_[i], self_kernel(o.cutoff_diameters * 2.0 * radius[i], o),
+                 factor * s[i] * s[i]);
+    }
+    threads_ = omp_get_max_threads();
+    scratch_.assign(threads_, std::vector<Vec3>(n));
+  }
+
+  const std::vector<PairEntry>& row(std::size_t i) const { return rows_[i]; }
+  std::size_t size() const {
+    std::size_t count = 0;
+    for (const auto& row : rows_) count += row.size();
+    return count;
+  }
+
+  void product(const std::vector<Vec3>& v, std::vector<Vec3>& out) const {
+    const std::size_t n = rows_.size();
+#pragma omp parallel num_threads(threads_)
+    {
+      std::vector<Vec3>& acc = scratch_[omp_get_thread_num()];
+      std::fill(acc.begin(), acc.end(), Vec3::Zero());
+#pragma omp for schedule(static, 32)
+      for (std::size_t i = 0; i < n; ++i) {
+        Vec3 ki = times(self_[i], v[i]);
+        for (const PairEntry& e : rows_[i]) {
+          ki += times(e.k, v[e.j]);
+          acc[e.j] += times(e.k, v[i]);
+        }
+        acc[i] += ki;
+      }
+    }
+    out.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      Vec3 sum = Vec3::Zero();
+      for (int t = 0; t < threads_; ++t) sum += scratch_[t][i];
+      out[i] = sum;
+    }
+  }
+
+ private:
+  std::vector<std::vector<PairEntry>> rows_;
+  std::vector<Sym6> self_;
+  int threads_ = 1;
+  mutable std::vector<std::vector<Vec3>> scratch_;
+};
+
+void check_inputs(std::size_t n, std::size_t radii, std::size_t other, const char* what,
+                  const DipoleSumOptions& o) {
+  if (radii != n || other != n) {
+    throw Error(Code::kInvalidInput, std::string("dipole sum: positions, radii and ") + what +
+                                         " differ in length (" + std::to_string(n) + ", " +
+                                         std::to_string(radii) + ", " + std::to_string(other) +
+                                         ")");
+  }
+  require_range("dipole sum relative_permeability", o.relative_permeability, 1.0, 1.0e12);
+  require_range("dipole sum cutoff_diameters", o.cutoff_diameters, 1.0,
+                std::numeric_limits<double>::infinity());
+  require_range("dipole sum axial_period_m", o.axial_period_m, 0.0, 1.0);
+  require_range("dipole sum images", o.images, 0, 1.0e4);
+  require_range("dipole sum force_images", o.force_images, 0, 1.0e4);
+  require_range("dipole sum tolerance", o.tolerance, 1e-15, 0.5);
+  require_range("dipole sum max_iterations", o.max_iterations, 1, 1.0e7);
+}
+
 }  // namespace
+
+std::vector<Vec3> dipole_sum_field_T(const std::vector<Vec3>& x, const std::vector<double>& radius,
+                                     const std::vector<Vec3>& moment_A_m2,
+                                     const DipoleSumOptions& o) {
+  check_inputs(x.size(), radius.size(), moment_A_m2.size(), "moments", o);
+  const PairRows pairs(x, radius, o, std::vector<double>(x.size(), 1.0), kMu0Over4Pi);
+  std::vector<Vec3> field;
+  pairs.product(moment_A_m2, field);  // eq. (10)'s sum of eq. (11) fields
+  return field;
+}
 
 Mat3 image_tail_tensor_per_m3(const Vec3& d, double period, int images) {
   const double edge = (images + 0.5) * period;
@@ -147,70 +243,19 @@ DipoleSumResult solve_dipole_sum(const std::vector<Vec3>& x, const std::vector<d
                                  const std::vector<FieldSample>& external,
                                  const DipoleSumOptions& o) {
   const std::size_t n = x.size();
-  if (radius.size() != n || external.size() != n) {
-    throw Error(Code::kInvalidInput, "dipole sum: positions, radii and field samples differ in "
-                                     "length (" + std::to_string(n) + ", " +
-                                     std::to_string(radius.size()) + ", " +
-                                     std::to_string(external.size()) + ")");
-  }
-  require_range("dipole sum relative_permeability", o.relative_permeability, 1.0, 1.0e12);
-  require_range("dipole sum cutoff_diameters", o.cutoff_diameters, 1.0,
-                std::numeric_limits<double>::infinity());
-  require_range("dipole sum axial_period_m", o.axial_period_m, 0.0, 1.0);
-  require_range("dipole sum images", o.images, 0, 1.0e4);
-  require_range("dipole sum force_images", o.force_images, 0, 1.0e4);
-  require_range("dipole sum tolerance", o.tolerance, 1e-15, 0.5);
-  require_range("dipole sum max_iterations", o.max_iterations, 1, 1.0e7);
-
+  check_inputs(n, radius.size(), external.size(), "field samples", o);
   const double beta = (o.relative_permeability - 1.0) / (o.relative_permeability + 2.0);
   const double m0_factor = 4.0 * kPi / kMu0_H_per_m * beta;  // eq. (12): m0 = that r^3 B_ext
   std::vector<double> s(n);
   for (std::size_t i = 0; i < n; ++i) s[i] = std::pow(radius[i], 1.5);
 
-  // The coupled pairs, row by row (j > i), each row built independently.
-  std::vector<std::vector<PairEntry>> rows(n);
-  std::vector<Sym6> self(n);
-#pragma omp parallel for schedule(dynamic, 16)
-  for (std::size_t i = 0; i < n; ++i) {
-    std::vector<PairEntry>& row = rows[i];
-    for (std::size_t j = i + 1; j < n; ++j) {
-      const Vec3 d = separation(x[i], x[j], o.axial_period_m);
-      Mat3 t;
-      if (!pair_kernel(d, o.cutoff_diameters * (radius[i] + radius[j]), o, t)) continue;
-      PairEntry e{static_cast<std::uint32_t>(j), {}};
-      e.k.fill(0.0);
-      add_scaled(e.k, t, beta * s[i] * s[j]);
-      row.push_back(e);
-    }
-    self[i].fill(0.0);
-    add_scaled(self[i], self_kernel(o.cutoff_diameters * 2.0 * radius[i], o), beta * s[i] * s[i]);
-  }
+  const PairRows pairs(x, radius, o, s, beta);
   DipoleSumResult out;
-  for (const auto& row : rows) out.coupled_pairs += row.size();
-
-  // S y = y - K y, per-thread sums over static row partitions, added in thread order.
-  const int threads = omp_get_max_threads();
-  std::vector<std::vector<Vec3>> scratch(threads, std::vector<Vec3>(n));
+  out.coupled_pairs = pairs.size();
+  // S y = y - K y.
   auto apply = [&](const std::vector<Vec3>& y, std::vector<Vec3>& sy) {
-#pragma omp parallel num_threads(threads)
-    {
-      std::vector<Vec3>& acc = scratch[omp_get_thread_num()];
-      std::fill(acc.begin(), acc.end(), Vec3::Zero());
-#pragma omp for schedule(static, 32)
-      for (std::size_t i = 0; i < n; ++i) {
-        Vec3 ki = times(self[i], y[i]);
-        for (const PairEntry& e : rows[i]) {
-          ki += times(e.k, y[e.j]);
-          acc[e.j] += times(e.k, y[i]);
-        }
-        acc[i] += ki;
-      }
-    }
-    for (std::size_t i = 0; i < n; ++i) {
-      Vec3 k = Vec3::Zero();
-      for (int t = 0; t < threads; ++t) k += scratch[t][i];
-      sy[i] = y[i] - k;
-    }
+    pairs.product(y, sy);
+    for (std::size_t i = 0; i < n; ++i) sy[i] = y[i] - sy[i];
   };
   auto dot = [&](const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
     double sum = 0.0;
@@ -231,11 +276,10 @@ DipoleSumResult solve_dipole_sum(const std::vector<Vec3>& x, const std::vector<d
   const double goal = o.tolerance * b_norm;
   while (std::sqrt(rr) > goal && b_norm > 0.0) {
     if (out.iterations >= o.max_iterations) {
-      throw Error(Code::kDiverged, "dipole sum: conjugate gradients did not reach the tolerance " +
-                                       number_text(o.tolerance) + " in " +
-                                       std::to_string(o.max_iterations) +
-                                       " products (relative residual " +
-                                       number_text(std::sqrt(rr) / b_norm) + ")");
+      throw Error(Code::kDiverged,
+                  "dipole sum: conjugate gradients did not reach the tolerance " +
+                      number_text(o.tolerance) + " in " + std::to_string(o.max_iterations) +
+                      " products (relative residual " + number_text(std::sqrt(rr) / b_norm) + ")");
     }
     apply(p, sp);
     ++out.iterations;
@@ -256,10 +300,16 @@ DipoleSumResult solve_dipole_sum(const std::vector<Vec3>& x, const std::vector<d
   out.residual = b_norm > 0.0 ? std::sqrt(res2) / b_norm : 0.0;
 
   out.moment_A_m2.resize(n);
-  for (std::size_t i = 0; i < n; ++i) out.moment_A_m2[i] = s[i] * y[i];
+  out.field_T.assign(n, Vec3::Zero());
+  for (std::size_t i = 0; i < n; ++i) {
+    out.moment_A_m2[i] = s[i] * y[i];
+    // (K y)_i = y_i - (S y)_i = beta s_i sum_j T_ij m_j: eq. (10)'s dipole part over mu_0/4pi.
+    if (beta > 0.0) out.field_T[i] = kMu0Over4Pi * (y[i] - sp[i]) / (beta * s[i]);
+  }
   const std::vector<Vec3>& m = out.moment_A_m2;
 
   // Forces: eq. (9)'s external part, and the pair forces over the images (within the cutoff).
+  const int threads = omp_get_max_threads();
   std::vector<std::vector<Vec3>> force(threads, std::vector<Vec3>(n, Vec3::Zero()));
   const double L = o.axial_period_m;
 #pragma omp parallel num_threads(threads)
@@ -267,7 +317,7 @@ DipoleSumResult solve_dipole_sum(const std::vector<Vec3>& x, const std::vector<d
     std::vector<Vec3>& f = force[omp_get_thread_num()];
 #pragma omp for schedule(static, 32)
     for (std::size_t i = 0; i < n; ++i) {
-      for (const PairEntry& e : rows[i]) {
+      for (const PairEntry& e : pairs.row(i)) {
         const std::size_t j = e.j;
         const Vec3 d = separation(x[i], x[j], L);
         const double cut = o.cutoff_diameters * (radius[i] + radius[j]);

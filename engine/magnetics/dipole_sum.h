@@ -55,6 +55,7 @@ struct DipoleSumOptions {
 struct DipoleSumResult {
   std::vector<Vec3> moment_A_m2;  // per carrier
   std::vector<Vec3> force_N;      // eq. (9): external part and every coupled pair
+  std::vector<Vec3> field_T;      // eq. (10)'s dipole part at each carrier (B_i - B_ext(x_i))
   std::size_t coupled_pairs = 0;  // pairs (i < j) with at least one image within the cutoff
   int iterations = 0;             // operator products of the solve
   double residual = 0.0;          // |b - S y| / |b| at the end
@@ -67,6 +68,15 @@ struct DipoleSumResult {
 DipoleSumResult solve_dipole_sum(const std::vector<Vec3>& x_m, const std::vector<double>& radius_m,
                                  const std::vector<FieldSample>& external,
                                  const DipoleSumOptions& options);
+
+// eq. (10)'s dipole part at every carrier for given moments: B_i = (mu_0 / 4 pi) sum_j T_ij m_j
+// over the pairs and images of `options` (cutoff, period, images) and the carrier's own images,
+// T. With a finite cutoff the near field the engine sums; every pair minus that is the field
+// the cutoff leaves out. Throws Error(kInvalidInput) like solve_dipole_sum.
+std::vector<Vec3> dipole_sum_field_T(const std::vector<Vec3>& x_m,
+                                     const std::vector<double>& radius_m,
+                                     const std::vector<Vec3>& moment_A_m2,
+                                     const DipoleSumOptions& options);
 
 // The field kernel of the images of a dipole beyond the N-th on each side (see above): the
 // integral of T(d + s z) over |s| > (N + 1/2) L, divided by L, for |d_z| <= L / 2. 1/m^3.

@@ -48,8 +48,8 @@ TEST(DipoleSum, ImageTailMatchesTheImagesSummedOneByOne) {
       Mat3 brute = Mat3::Zero();
       for (int n = -200000; n <= 200000; ++n) brute += dipole_tensor_per_m3(d + Vec3(0, 0, n * L));
       const Mat3 fast = summed(d, L, 8);
-      EXPECT_LT((fast - brute).norm(), 2e-6 * brute.norm()) << "rho/L " << rho / L << " dz/L "
-                                                            << dz / L;
+      EXPECT_LT((fast - brute).norm(), 2e-6 * brute.norm())
+          << "rho/L " << rho / L << " dz/L " << dz / L;
       // The tail alone is traceless, like T (div B = 0 off the axis).
       EXPECT_NEAR(image_tail_tensor_per_m3(d, L, 8).trace(), 0.0,
                   1e-12 * image_tail_tensor_per_m3(d, L, 8).norm());
@@ -67,15 +67,16 @@ TEST(DipoleSum, FarImagesAreALineDipole) {
   const Mat3 t = summed(rho * n + Vec3(0, 0, 0.2 * L), L, 8);
   Mat3 line = Mat3::Zero();
   line.topLeftCorner<2, 2>() =
-      (2.0 / (L * rho * rho)) * (2.0 * n.head<2>() * n.head<2>().transpose() -
-                                 Eigen::Matrix2d::Identity());
+      (2.0 / (L * rho * rho)) *
+      (2.0 * n.head<2>() * n.head<2>().transpose() - Eigen::Matrix2d::Identity());
   EXPECT_LT((t - line).norm(), 1e-3 * line.norm());
 }
 
 // An infinite straight chain of touching spheres (10 per axial period of 10 diameters): each
 // sees the others' axial field 2 k m / (n d)^3 from both sides, so eq. (12) gives
 //   along the chain:  m = m0 / (1 - beta zeta(3) / 2),
-//   across it:        m = m0 / (1 + beta zeta(3) / 4)   (the field of a side-on dipole is -k m / r^3),
+//   across it:        m = m0 / (1 + beta zeta(3) / 4)   (the field of a side-on dipole is -k m /
+//   r^3),
 // and by symmetry no force. Every pair and image: the explicit images, the tail and the
 // carriers' own images together give the infinite chain.
 TEST(DipoleSum, InfiniteChainMatchesClosedForm) {
@@ -92,8 +93,8 @@ TEST(DipoleSum, InfiniteChainMatchesClosedForm) {
     B[axis] = kField_T;
     const DipoleSumResult res = solve_dipole_sum(x, r, uniform_samples(x.size(), B), o);
     const double m0 = m0_of(kRadius_m, kField_T);
-    const double expected = axis == 2 ? m0 / (1.0 - beta * kZeta3 / 2.0)
-                                      : m0 / (1.0 + beta * kZeta3 / 4.0);
+    const double expected =
+        axis == 2 ? m0 / (1.0 - beta * kZeta3 / 2.0) : m0 / (1.0 + beta * kZeta3 / 4.0);
     const double pair_force = 6.0 * kMu0Over4Pi * expected * expected / std::pow(d, 4);
     for (std::size_t i = 0; i < x.size(); ++i) {
       EXPECT_NEAR(res.moment_A_m2[i][axis], expected, 2e-5 * expected) << "axis " << axis;
@@ -177,8 +178,8 @@ TEST(DipoleSum, WideCutoffsApproachEveryPair) {
   o.axial_period_m = side;
   const DipoleSumResult every = solve_dipole_sum(x, r, samples, o);
   o.cutoff_diameters = 2.0;
-  const double err2 = relative_difference(solve_dipole_sum(x, r, samples, o).moment_A_m2,
-                                          every.moment_A_m2);
+  const double err2 =
+      relative_difference(solve_dipole_sum(x, r, samples, o).moment_A_m2, every.moment_A_m2);
   o.cutoff_diameters = 1000.0;
   o.force_images = 200;
   const DipoleSumResult wide = solve_dipole_sum(x, r, samples, o);
@@ -188,13 +189,33 @@ TEST(DipoleSum, WideCutoffsApproachEveryPair) {
   EXPECT_LT(relative_difference(wide.force_N, every.force_N), 1e-3);
 }
 
+// The solved moments satisfy eq. (12) with the field that dipole_sum_field_T sums:
+// m_i = (4 pi / mu_0) beta r_i^3 (B_ext + B_dip,i), to the solve's tolerance.
+TEST(DipoleSum, FieldOfTheSolvedMomentsIsSelfConsistent) {
+  const int n = 150;
+  const double side = kRadius_m * std::cbrt(n * 4.0 / 3.0 * kPi / 0.3);
+  const std::vector<Vec3> x = random_cluster(n, side, 3);
+  const std::vector<double> r(n, kRadius_m);
+  const Vec3 B(0.03, 0.0, kField_T);
+  DipoleSumOptions o;
+  o.axial_period_m = side;
+  o.tolerance = 1e-12;
+  const DipoleSumResult res = solve_dipole_sum(x, r, uniform_samples(n, B), o);
+  const std::vector<Vec3> field = dipole_sum_field_T(x, r, res.moment_A_m2, o);
+  const double c = 4.0 * kPi / kMu0_H_per_m * beta_of(1e4) * std::pow(kRadius_m, 3);
+  std::vector<Vec3> implied(n);
+  for (int i = 0; i < n; ++i) implied[i] = c * (B + field[i]);
+  EXPECT_LT(relative_difference(implied, res.moment_A_m2), 1e-10);
+  EXPECT_LT(relative_difference(res.field_T, field), 1e-10);
+}
+
 TEST(DipoleSum, RefusesBadInput) {
   const std::vector<Vec3> x{Vec3::Zero(), Vec3(0, 0, 1e-4)};
   DipoleSumOptions o;
   EXPECT_THROW(solve_dipole_sum(x, {kRadius_m}, uniform_samples(2, Vec3::UnitZ()), o), Error);
   o.cutoff_diameters = 0.5;
-  EXPECT_THROW(
-      solve_dipole_sum(x, {kRadius_m, kRadius_m}, uniform_samples(2, Vec3::UnitZ()), o), Error);
+  EXPECT_THROW(solve_dipole_sum(x, {kRadius_m, kRadius_m}, uniform_samples(2, Vec3::UnitZ()), o),
+               Error);
 }
 
 }  // namespace dipole_sum_test
