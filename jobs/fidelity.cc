@@ -348,11 +348,15 @@ JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record) {
         num(c_ref) + "^-" + num(p) + ") / (2^-" + num(p) + " - " + num(c_ref) + "^-" + num(p) +
         ") <= " + num(share.cutoff) + " T (coefficient of " + k.metric + "), in [" +
         num(kMinCutoffDiameters) + ", " + num(c_ref) + "] diameters, rounded up to 0.05" +
+        "; the bound holds against a reference at the same cutoff, and no cutoff is converged: "
+        "on the paper's scene the moments in the nip at 2.5 diameters are 30 % (without the "
+        "counter magnet) and 66 % (with it) above those of every pair and axial image, which "
+        "the far carriers demagnetise (magbrush bench cutoff" +
         (listed(fid.metrics, "shear_per_contact_uN")
-             ? "; the bound holds against a reference at the same cutoff: on the paper's scene "
-               "with the counter magnet the shear per contact is 14 % lower at 4.5 diameters "
-               "(docs/accuracy.md, the dipole cutoff)"
-             : "");
+             ? "; with the counter magnet the shear per contact is 14 % lower at 4.5 diameters "
+               "over whole runs"
+             : "") +
+        "; docs/accuracy.md, the dipole cutoff)";
     if (choose("/dipoles/cutoff_diameters", "cutoff_diameters", c, spec.dipoles.cutoff_diameters,
                reason)) {
       out.dipoles.cutoff_diameters = c;
