@@ -415,9 +415,12 @@ SubmitOutcome Queue::insert_job(const json& spec, const std::string& hash, const
   std::string source_path, source_summary;
   JobState twin_state = JobState::kQueued;
   std::int64_t twin = 0;
+  // A hit's source is the job that ran: a succeeded job that is itself a hit names its own
+  // source, so a source is never a hit and its wall time is a run's (study_service.cc and
+  // dashboard_study.cc still follow chains written before this, in older databases).
   Stmt& find = db_->cached(
-      "SELECT id, state, result_path, summary FROM jobs WHERE spec_hash = ? AND state IN (0, 1, 2) "
-      "ORDER BY state DESC, id DESC LIMIT 1");
+      "SELECT COALESCE(cache_source_job, id), state, result_path, summary FROM jobs "
+      "WHERE spec_hash = ? AND state IN (0, 1, 2) ORDER BY state DESC, id DESC LIMIT 1");
   find.bind(1, hash);
   if (find.step()) {
     if (JobState(find.int64(1)) == JobState::kSucceeded) {

@@ -113,7 +113,9 @@ void collect_study(const StudyCommand& o) {
       last = std::max(last, finished);
     }
     if (cache_source(job) > 0) {
-      json run = job;  // the job that ran: a hit may reuse another hit
+      // The job that ran: a hit names it, but in databases written before that a hit may name
+      // another hit.
+      json run = job;
       for (int hop = 0; hop < 16 && cache_source(run) > 0; ++hop) {
         run = get_or_throw(client, "/jobs/" + std::to_string(cache_source(run))).json();
       }

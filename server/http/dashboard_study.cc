@@ -65,7 +65,8 @@ StudyState analyse_study(Queue& q, const std::string& data_dir, const std::strin
       last = std::max(last, j.finished_at_s);
     }
     if (j.cache_source_job > 0) {
-      std::optional<JobRecord> run = q.job(j.cache_source_job);  // a hit may reuse another hit
+      // The job that ran (a hit names it; an older database may chain hits).
+      std::optional<JobRecord> run = q.job(j.cache_source_job);
       for (int hop = 0; hop < 16 && run && run->cache_source_job > 0; ++hop) {
         run = q.job(run->cache_source_job);
       }

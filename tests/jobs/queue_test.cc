@@ -219,6 +219,13 @@ TEST(Queue, SucceededHashIsACacheHitUnlessRerun) {
   const auto j = q.job(again.job_id);
   EXPECT_EQ(j->result_path, "/data/r1.h5");
   EXPECT_EQ(j->summary["carriers_in_nip"], 42.0);
+  // A hit of a hit names the job that ran, not the newer hit.
+  const auto third = q.submit_job(spec(7), false);
+  EXPECT_TRUE(third.cache_hit);
+  EXPECT_EQ(third.cache_source_job, first.job_id);
+  EXPECT_NE(third.cache_note.find("job " + std::to_string(first.job_id) + " already succeeded"),
+            std::string::npos)
+      << third.cache_note;
   const auto rerun = q.submit_job(spec(7), true);
   EXPECT_FALSE(rerun.cache_hit);
   EXPECT_EQ(rerun.cache_note, "not cached: rerun requested");
