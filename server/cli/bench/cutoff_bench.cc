@@ -88,8 +88,8 @@ void run_cutoff_bench(const CutoffBenchOptions& o) {
     const Checkpoint c = read_checkpoint(reader.file());
     x = c.position_m;
     radius = c.radius_m;
-    state_text = "checkpoint at step " + std::to_string(c.step) + ", t = " +
-                 number_text(c.time_s) + " s";
+    state_text =
+        "checkpoint at step " + std::to_string(c.step) + ", t = " + number_text(c.time_s) + " s";
   } else {
     const SnapshotView v = reader.snapshot(-1);
     x = v.position_m;
@@ -101,8 +101,7 @@ void run_cutoff_bench(const CutoffBenchOptions& o) {
   const Box& box = scene.simulation().box();
   const std::size_t n = x.size();
   const RollGeometry& rolls = scene.rolls();
-  const auto field =
-      spec_sector_field(spec, scene.outer_radius_m() - rolls.magnet_roll_radius_m);
+  const auto field = spec_sector_field(spec, scene.outer_radius_m() - rolls.magnet_roll_radius_m);
   std::vector<FieldSample> samples;
   field->sample_many(x, samples);
 
@@ -223,10 +222,10 @@ void run_cutoff_bench(const CutoffBenchOptions& o) {
   }
   result["cutoffs"] = rows;
   std::cerr << "every pair and image: " << ref.coupled_pairs << " pairs, " << ref.iterations
-            << " products, residual " << ref.residual << ", " << ref_wall_s << " s; "
-            << nip.size() << " carriers in the nip, " << tips.size()
-            << " touching the development roll (tip load " << ref_loads.tip_N
-            << " N, sleeve pull " << ref_loads.sleeve_N << " N); the carriers' own field in the "
+            << " products, residual " << ref.residual << ", " << ref_wall_s << " s; " << nip.size()
+            << " carriers in the nip, " << tips.size()
+            << " touching the development roll (tip load " << ref_loads.tip_N << " N, sleeve pull "
+            << ref_loads.sleeve_N << " N); the carriers' own field in the "
             << "nip along the applied field: "
             << result["reference"]["dipole_field_along_applied_nip_percent"].get<double>()
             << " % of it\n"

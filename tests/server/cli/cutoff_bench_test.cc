@@ -57,10 +57,12 @@ TEST(CutoffBench, ComparesCutoffsWithEveryPairOnTheRunsLastState) {
   // 100 diameters (5 mm) holds the whole +-12 deg sector (4.2 mm of arc) and the images within
   // 17 periods: what is left out is the images beyond, a few 1e-3 at most (docs/accuracy.md).
   EXPECT_LT(wide["moment_error_nip"].get<double>(), 0.01);
-  EXPECT_GT(narrow["moment_error_nip"].get<double>(), 10.0 * wide["moment_error_nip"].get<double>());
+  EXPECT_GT(narrow["moment_error_nip"].get<double>(),
+            10.0 * wide["moment_error_nip"].get<double>());
   EXPECT_GT(narrow["force_error_nip"].get<double>(), wide["force_error_nip"].get<double>());
-  for (const char* key : {"mean_moment_nip_percent", "tip_load_percent", "sleeve_pull_percent",
-                          "left_out_field_along_applied_nip_percent", "coupled_pairs_per_carrier"}) {
+  for (const char* key :
+       {"mean_moment_nip_percent", "tip_load_percent", "sleeve_pull_percent",
+        "left_out_field_along_applied_nip_percent", "coupled_pairs_per_carrier"}) {
     EXPECT_TRUE(narrow.contains(key)) << key;
   }
   // The brush on the sleeve is a sheet magnetised across itself: the carriers beyond the cutoff
