@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cmath>
+#include <memory>
 #include <string>
 
 #include "core/error.h"
@@ -215,14 +216,38 @@ void check_inputs(std::size_t n, std::size_t radii, std::size_t other, const cha
 
 }  // namespace
 
+class DipoleFieldSum::Pairs : public PairRows {
+ public:
+  using PairRows::PairRows;
+};
+
+DipoleFieldSum::DipoleFieldSum(const std::vector<Vec3>& x, const std::vector<double>& radius,
+                               const DipoleSumOptions& o)
+    : n_(x.size()) {
+  check_inputs(x.size(), radius.size(), x.size(), "positions", o);
+  pairs_ =
+      std::make_unique<const Pairs>(x, radius, o, std::vector<double>(x.size(), 1.0), kMu0Over4Pi);
+}
+
+DipoleFieldSum::~DipoleFieldSum() = default;
+
+std::size_t DipoleFieldSum::coupled_pairs() const { return pairs_->size(); }
+
+std::vector<Vec3> DipoleFieldSum::field_T(const std::vector<Vec3>& moment_A_m2) const {
+  if (moment_A_m2.size() != n_) {
+    throw Error(Code::kInvalidInput, "dipole sum: " + std::to_string(moment_A_m2.size()) +
+                                         " moments for " + std::to_string(n_) + " carriers");
+  }
+  std::vector<Vec3> field;
+  pairs_->product(moment_A_m2, field);  // eq. (10)'s sum of eq. (11) fields
+  return field;
+}
+
 std::vector<Vec3> dipole_sum_field_T(const std::vector<Vec3>& x, const std::vector<double>& radius,
                                      const std::vector<Vec3>& moment_A_m2,
                                      const DipoleSumOptions& o) {
   check_inputs(x.size(), radius.size(), moment_A_m2.size(), "moments", o);
-  const PairRows pairs(x, radius, o, std::vector<double>(x.size(), 1.0), kMu0Over4Pi);
-  std::vector<Vec3> field;
-  pairs.product(moment_A_m2, field);  // eq. (10)'s sum of eq. (11) fields
-  return field;
+  return DipoleFieldSum(x, radius, o).field_T(moment_A_m2);
 }
 
 Mat3 image_tail_tensor_per_m3(const Vec3& d, double period, int images) {

@@ -31,6 +31,7 @@
 
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <vector>
 
 #include "core/vec.h"
@@ -77,6 +78,22 @@ std::vector<Vec3> dipole_sum_field_T(const std::vector<Vec3>& x_m,
                                      const std::vector<double>& radius_m,
                                      const std::vector<Vec3>& moment_A_m2,
                                      const DipoleSumOptions& options);
+
+// The same sum with the pairs built once, for the fields of many sets of moments on one
+// configuration (field_T(m) = dipole_sum_field_T(x, r, m, options)).
+class DipoleFieldSum {
+ public:
+  DipoleFieldSum(const std::vector<Vec3>& x_m, const std::vector<double>& radius_m,
+                 const DipoleSumOptions& options);
+  ~DipoleFieldSum();
+  std::vector<Vec3> field_T(const std::vector<Vec3>& moment_A_m2) const;
+  std::size_t coupled_pairs() const;
+
+ private:
+  class Pairs;
+  std::size_t n_;
+  std::unique_ptr<const Pairs> pairs_;
+};
 
 // The field kernel of the images of a dipole beyond the N-th on each side (see above): the
 // integral of T(d + s z) over |s| > (N + 1/2) L, divided by L, for |d_z| <= L / 2. 1/m^3.

@@ -19,6 +19,7 @@
 // not how a brush grown under that cutoff differs (docs/accuracy.md).
 #include <omp.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <iostream>
@@ -47,6 +48,75 @@ struct CutoffBenchOptions {
   // A carrier touches the development roll when its surface is within this fraction of its
   // radius of the roll's (contacts overlap, so touching carriers are below zero).
   double touch_fraction = 0.02;
+  // --far-map H: the far field as a map over the cross-section (cells of H diameters), see
+  // far_map_experiment(); 0 = off.
+  double far_map_cell_diameters = 0.0;
+  double far_map_cutoff_diameters = 2.5;
+  int far_map_iterations = 8;
+  double far_map_relaxation = 0.5;
+};
+
+// A field over the (x, y) cross-section, averaged along z: the carriers' values binned into
+// square cells and interpolated bilinearly between the centres of the cells that hold carriers
+// (weights renormalised over those), for a lab-frame map of the far field.
+class CrossSectionMap {
+ public:
+  CrossSectionMap(const std::vector<Vec3>& x, double cell_m) : cell_(cell_m) {
+    lo_ = Vec3::Constant(std::numeric_limits<double>::infinity());
+    Vec3 hi = -lo_;
+    for (const Vec3& p : x) {
+      lo_ = lo_.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    nx_ = static_cast<int>(std::floor((hi.x() - lo_.x()) / cell_)) + 1;
+    ny_ = static_cast<int>(std::floor((hi.y() - lo_.y()) / cell_)) + 1;
+  }
+
+  // The map of the values v_i at x_i, read back at every x_i.
+  std::vector<Vec3> binned_and_read(const std::vector<Vec3>& x, const std::vector<Vec3>& v) const {
+    std::vector<Vec3> sum(static_cast<std::size_t>(nx_) * ny_, Vec3::Zero());
+    std::vector<int> count(sum.size(), 0);
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      const std::size_t c = cell(x[i]);
+      sum[c] += v[i];
+      ++count[c];
+    }
+    for (std::size_t c = 0; c < sum.size(); ++c) {
+      if (count[c] > 0) sum[c] /= count[c];
+    }
+    std::vector<Vec3> out(x.size());
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      // Cell-centre coordinates: centre of cell k at lo + (k + 1/2) h.
+      const double fx = (x[i].x() - lo_.x()) / cell_ - 0.5, fy = (x[i].y() - lo_.y()) / cell_ - 0.5;
+      const int ix = static_cast<int>(std::floor(fx)), iy = static_cast<int>(std::floor(fy));
+      const double ux = fx - ix, uy = fy - iy;
+      Vec3 acc = Vec3::Zero();
+      double w_sum = 0.0;
+      for (int a = 0; a < 2; ++a) {
+        for (int b = 0; b < 2; ++b) {
+          const int cx = ix + a, cy = iy + b;
+          if (cx < 0 || cy < 0 || cx >= nx_ || cy >= ny_) continue;
+          const std::size_t c = static_cast<std::size_t>(cy) * nx_ + cx;
+          if (count[c] == 0) continue;
+          const double w = (a ? ux : 1.0 - ux) * (b ? uy : 1.0 - uy);
+          acc += w * sum[c];
+          w_sum += w;
+        }
+      }
+      out[i] = w_sum > 0.0 ? Vec3(acc / w_sum) : sum[cell(x[i])];
+    }
+    return out;
+  }
+
+ private:
+  std::size_t cell(const Vec3& p) const {
+    const int ix = std::min(nx_ - 1, static_cast<int>((p.x() - lo_.x()) / cell_));
+    const int iy = std::min(ny_ - 1, static_cast<int>((p.y() - lo_.y()) / cell_));
+    return static_cast<std::size_t>(iy) * nx_ + ix;
+  }
+  double cell_;
+  Vec3 lo_;
+  int nx_ = 1, ny_ = 1;
 };
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
@@ -221,6 +291,76 @@ void run_cutoff_bench(const CutoffBenchOptions& o) {
     rows.push_back(row);
   }
   result["cutoffs"] = rows;
+
+  // --far-map: would a lab-frame map of the far field (the field of the carriers beyond the
+  // cutoff, averaged over cells of the cross-section and along z, read back at the carriers as
+  // an external field) give the cutoff's moment solve the moments of every pair? (a) the map
+  // of the reference's own far field, once; (b) self-consistently: from the cutoff's own
+  // moments, the map of their far field relaxed into the last map, the moments re-solved with
+  // it, repeated, as a run that updates the map every so often would do.
+  if (o.far_map_cell_diameters > 0.0) {
+    const double d = 2.0 * *std::max_element(radius.begin(), radius.end());
+    const CrossSectionMap map(x, o.far_map_cell_diameters * d);
+    DipoleSumOptions near_o = base;
+    near_o.cutoff_diameters = o.far_map_cutoff_diameters;
+    t0 = std::chrono::steady_clock::now();
+    const DipoleFieldSum every(x, radius, base);
+    const DipoleFieldSum near(x, radius, near_o);
+    auto far_of = [&](const std::vector<Vec3>& m) {
+      std::vector<Vec3> far = every.field_T(m);
+      const std::vector<Vec3> nf = near.field_T(m);
+      for (std::size_t i = 0; i < n; ++i) far[i] -= nf[i];
+      return far;
+    };
+    auto solve_with = [&](const std::vector<Vec3>& extra) {
+      std::vector<FieldSample> with = samples;
+      for (std::size_t i = 0; i < n; ++i) with[i].B_T += extra[i];
+      return solve_dipole_sum(x, radius, with, near_o);
+    };
+    auto row_of = [&](const std::string& what, const DipoleSumResult& r) {
+      return nlohmann::json{
+          {"what", what},
+          {"moment_error_nip", relative_difference(r.moment_A_m2, ref.moment_A_m2, nip)},
+          {"mean_moment_nip_percent",
+           percent(mean_norm(r.moment_A_m2, nip), mean_norm(ref.moment_A_m2, nip))},
+          {"force_error_nip", relative_difference(r.force_N, ref.force_N, nip)}};
+    };
+    nlohmann::json far_rows = nlohmann::json::array();
+    // (a) The reference's far field as a map, and as it is at each carrier (no map).
+    std::vector<Vec3> exact_far = far_of(ref.moment_A_m2);
+    far_rows.push_back(row_of("reference's far field, per carrier", solve_with(exact_far)));
+    far_rows.push_back(
+        row_of("reference's far field, mapped", solve_with(map.binned_and_read(x, exact_far))));
+    // (b) Self-consistent.
+    DipoleSumResult r = solve_with(std::vector<Vec3>(n, Vec3::Zero()));
+    far_rows.push_back(row_of("cutoff only", r));
+    std::vector<Vec3> held(n, Vec3::Zero());
+    for (int k = 1; k <= o.far_map_iterations; ++k) {
+      const std::vector<Vec3> fresh = map.binned_and_read(x, far_of(r.moment_A_m2));
+      for (std::size_t i = 0; i < n; ++i) {
+        held[i] += o.far_map_relaxation * (fresh[i] - held[i]);
+      }
+      r = solve_with(held);
+      far_rows.push_back(row_of("self-consistent map, update " + std::to_string(k), r));
+    }
+    result["far_map"] = {{"cell_diameters", o.far_map_cell_diameters},
+                         {"cutoff_diameters", o.far_map_cutoff_diameters},
+                         {"relaxation", o.far_map_relaxation},
+                         {"wall_s", seconds_since(t0)},
+                         {"rows", far_rows}};
+    std::cerr << "far field as a map of cells of " << o.far_map_cell_diameters
+              << " diameters at a cutoff of " << o.far_map_cutoff_diameters
+              << " diameters: moment error in the nip, mean |m| there and force error in the nip "
+                 "against every pair\n";
+    for (const auto& row : far_rows) {
+      char line[200];
+      std::snprintf(line, sizeof line, "  %-40s %8.4f %+8.2f%% %8.4f\n",
+                    row["what"].get<std::string>().c_str(), row["moment_error_nip"].get<double>(),
+                    row["mean_moment_nip_percent"].get<double>(),
+                    row["force_error_nip"].get<double>());
+      std::cerr << line;
+    }
+  }
   std::cerr << "every pair and image: " << ref.coupled_pairs << " pairs, " << ref.iterations
             << " products, residual " << ref.residual << ", " << ref_wall_s << " s; " << nip.size()
             << " carriers in the nip, " << tips.size()
@@ -249,6 +389,16 @@ const BenchRegistrar kCutoffBench("cutoff", [](cli::App& bench) {
       ->check(cli::Range(0, 10000));
   c->add_option("--tolerance", o->tolerance, "relative residual of every solve")
       ->check(cli::Range(1e-14, 0.5));
+  c->add_option("--far-map", o->far_map_cell_diameters,
+                "also try the far field as a cross-section map of cells of this many diameters")
+      ->check(cli::Range(0.0, 1000.0));
+  c->add_option("--far-map-cutoff", o->far_map_cutoff_diameters, "the cutoff under the map")
+      ->check(cli::Range(1.0, 1.0e6));
+  c->add_option("--far-map-iterations", o->far_map_iterations, "map updates")
+      ->check(cli::Range(0, 1000));
+  c->add_option("--far-map-relaxation", o->far_map_relaxation,
+                "each update moves the map this fraction towards the new one")
+      ->check(cli::Range(0.0, 1.0));
   c->callback([o] { run_cutoff_bench(*o); });
 });
 

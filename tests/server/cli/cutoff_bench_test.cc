@@ -71,6 +71,20 @@ TEST(CutoffBench, ComparesCutoffsWithEveryPairOnTheRunsLastState) {
   EXPECT_LT(narrow["left_out_field_along_applied_nip_percent"].get<double>(), 0.0);
   EXPECT_GT(narrow["mean_moment_nip_percent"].get<double>(), 0.0);
 
+  // The far field as a map over the cross-section (cells of 2 diameters, averaged along z),
+  // self-consistent after a few updates: the nip's moments much nearer every pair's than with
+  // the cutoff alone (docs/accuracy.md: 0.047 against 0.46 on the small scene after 1 ms).
+  const auto [map_status, map_out] =
+      run({"bench", "cutoff", result, "--cutoffs", "2.5", "--far-map", "2"}, err);
+  ASSERT_EQ(map_status, 0) << file_text(err);
+  const json map = json::parse(map_out)["far_map"];
+  ASSERT_EQ(map["rows"].size(), 11u);  // 2 with the reference's far field, the cutoff, 8 updates
+  const double cutoff_only = map["rows"][2]["moment_error_nip"].get<double>();
+  const double converged = map["rows"][10]["moment_error_nip"].get<double>();
+  EXPECT_EQ(map["rows"][2]["what"], "cutoff only");
+  EXPECT_LT(converged, cutoff_only / 3.0);
+  EXPECT_LT(map["rows"][0]["moment_error_nip"].get<double>(), 1e-5);  // exact far field
+
   // A file that is not a result: a clear error, no JSON line.
   const std::string not_result = dir.file("not-a-result.h5");
   std::ofstream(not_result) << "not hdf5";
