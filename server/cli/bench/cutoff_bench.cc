@@ -31,6 +31,7 @@
 #include "io/result_reader.h"
 #include "jobs/job_spec.h"
 #include "magnetics/dipole_sum.h"
+#include "magnetics/far_field.h"
 #include "scene/nip_scene.h"
 #include "scene/scene_builder.h"
 #include "server/cli/bench/bench_registry.h"
@@ -54,69 +55,6 @@ struct CutoffBenchOptions {
   double far_map_cutoff_diameters = 2.5;
   int far_map_iterations = 8;
   double far_map_relaxation = 0.5;
-};
-
-// A field over the (x, y) cross-section, averaged along z: the carriers' values binned into
-// square cells and interpolated bilinearly between the centres of the cells that hold carriers
-// (weights renormalised over those), for a lab-frame map of the far field.
-class CrossSectionMap {
- public:
-  CrossSectionMap(const std::vector<Vec3>& x, double cell_m) : cell_(cell_m) {
-    lo_ = Vec3::Constant(std::numeric_limits<double>::infinity());
-    Vec3 hi = -lo_;
-    for (const Vec3& p : x) {
-      lo_ = lo_.cwiseMin(p);
-      hi = hi.cwiseMax(p);
-    }
-    nx_ = static_cast<int>(std::floor((hi.x() - lo_.x()) / cell_)) + 1;
-    ny_ = static_cast<int>(std::floor((hi.y() - lo_.y()) / cell_)) + 1;
-  }
-
-  // The map of the values v_i at x_i, read back at every x_i.
-  std::vector<Vec3> binned_and_read(const std::vector<Vec3>& x, const std::vector<Vec3>& v) const {
-    std::vector<Vec3> sum(static_cast<std::size_t>(nx_) * ny_, Vec3::Zero());
-    std::vector<int> count(sum.size(), 0);
-    for (std::size_t i = 0; i < x.size(); ++i) {
-      const std::size_t c = cell(x[i]);
-      sum[c] += v[i];
-      ++count[c];
-    }
-    for (std::size_t c = 0; c < sum.size(); ++c) {
-      if (count[c] > 0) sum[c] /= count[c];
-    }
-    std::vector<Vec3> out(x.size());
-    for (std::size_t i = 0; i < x.size(); ++i) {
-      // Cell-centre coordinates: centre of cell k at lo + (k + 1/2) h.
-      const double fx = (x[i].x() - lo_.x()) / cell_ - 0.5, fy = (x[i].y() - lo_.y()) / cell_ - 0.5;
-      const int ix = static_cast<int>(std::floor(fx)), iy = static_cast<int>(std::floor(fy));
-      const double ux = fx - ix, uy = fy - iy;
-      Vec3 acc = Vec3::Zero();
-      double w_sum = 0.0;
-      for (int a = 0; a < 2; ++a) {
-        for (int b = 0; b < 2; ++b) {
-          const int cx = ix + a, cy = iy + b;
-          if (cx < 0 || cy < 0 || cx >= nx_ || cy >= ny_) continue;
-          const std::size_t c = static_cast<std::size_t>(cy) * nx_ + cx;
-          if (count[c] == 0) continue;
-          const double w = (a ? ux : 1.0 - ux) * (b ? uy : 1.0 - uy);
-          acc += w * sum[c];
-          w_sum += w;
-        }
-      }
-      out[i] = w_sum > 0.0 ? Vec3(acc / w_sum) : sum[cell(x[i])];
-    }
-    return out;
-  }
-
- private:
-  std::size_t cell(const Vec3& p) const {
-    const int ix = std::min(nx_ - 1, static_cast<int>((p.x() - lo_.x()) / cell_));
-    const int iy = std::min(ny_ - 1, static_cast<int>((p.y() - lo_.y()) / cell_));
-    return static_cast<std::size_t>(iy) * nx_ + ix;
-  }
-  double cell_;
-  Vec3 lo_;
-  int nx_ = 1, ny_ = 1;
 };
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
@@ -331,30 +269,58 @@ void run_cutoff_bench(const CutoffBenchOptions& o) {
     far_rows.push_back(row_of("reference's far field, per carrier", solve_with(exact_far)));
     far_rows.push_back(
         row_of("reference's far field, mapped", solve_with(map.binned_and_read(x, exact_far))));
-    // (b) Self-consistent.
-    DipoleSumResult r = solve_with(std::vector<Vec3>(n, Vec3::Zero()));
-    far_rows.push_back(row_of("cutoff only", r));
-    std::vector<Vec3> held(n, Vec3::Zero());
-    for (int k = 1; k <= o.far_map_iterations; ++k) {
-      const std::vector<Vec3> fresh = map.binned_and_read(x, far_of(r.moment_A_m2));
-      for (std::size_t i = 0; i < n; ++i) {
-        held[i] += o.far_map_relaxation * (fresh[i] - held[i]);
+    // The fast far field (far_field.h: columns near by pair, far as line dipoles) of the
+    // reference's moments against the exact one, over the nip.
+    FarFieldOptions fast_o;
+    fast_o.cutoff_diameters = o.far_map_cutoff_diameters;
+    fast_o.axial_period_m = base.axial_period_m;
+    fast_o.cell_diameters = o.far_map_cell_diameters;
+    fast_o.stencil_cells =
+        static_cast<int>(std::ceil(o.far_map_cutoff_diameters / o.far_map_cell_diameters - 1e-9)) +
+        1;
+    auto fast_of = [&](const std::vector<Vec3>& m) {
+      return far_dipole_field_T(x, radius, m, fast_o);
+    };
+    t0 = std::chrono::steady_clock::now();
+    const std::vector<Vec3> fast_far = fast_of(ref.moment_A_m2);
+    const double fast_wall_s = seconds_since(t0);
+    const double fast_error = relative_difference(fast_far, exact_far, nip);
+    // (b) Self-consistent, with the exact far field and with the fast one.
+    for (const bool fast : {false, true}) {
+      DipoleSumResult r = solve_with(std::vector<Vec3>(n, Vec3::Zero()));
+      if (!fast) far_rows.push_back(row_of("cutoff only", r));
+      std::vector<Vec3> held(n, Vec3::Zero());
+      for (int k = 1; k <= o.far_map_iterations; ++k) {
+        const std::vector<Vec3> fresh =
+            map.binned_and_read(x, fast ? fast_of(r.moment_A_m2) : far_of(r.moment_A_m2));
+        for (std::size_t i = 0; i < n; ++i) {
+          held[i] += o.far_map_relaxation * (fresh[i] - held[i]);
+        }
+        r = solve_with(held);
+        far_rows.push_back(row_of(std::string(fast ? "fast" : "exact") +
+                                      " far field, self-consistent map, update " +
+                                      std::to_string(k),
+                                  r));
       }
-      r = solve_with(held);
-      far_rows.push_back(row_of("self-consistent map, update " + std::to_string(k), r));
     }
     result["far_map"] = {{"cell_diameters", o.far_map_cell_diameters},
                          {"cutoff_diameters", o.far_map_cutoff_diameters},
                          {"relaxation", o.far_map_relaxation},
+                         {"fast_stencil_cells", fast_o.stencil_cells},
+                         {"fast_far_field_error_nip", fast_error},
+                         {"fast_far_field_wall_s", fast_wall_s},
                          {"wall_s", seconds_since(t0)},
                          {"rows", far_rows}};
     std::cerr << "far field as a map of cells of " << o.far_map_cell_diameters
               << " diameters at a cutoff of " << o.far_map_cutoff_diameters
               << " diameters: moment error in the nip, mean |m| there and force error in the nip "
                  "against every pair\n";
+    std::cerr << "  fast far field (columns within " << fast_o.stencil_cells
+              << " cells by pair, the rest as line dipoles) against the exact one in the nip: "
+              << fast_error << ", " << fast_wall_s << " s\n";
     for (const auto& row : far_rows) {
       char line[200];
-      std::snprintf(line, sizeof line, "  %-40s %8.4f %+8.2f%% %8.4f\n",
+      std::snprintf(line, sizeof line, "  %-52s %8.4f %+8.2f%% %8.4f\n",
                     row["what"].get<std::string>().c_str(), row["moment_error_nip"].get<double>(),
                     row["mean_moment_nip_percent"].get<double>(),
                     row["force_error_nip"].get<double>());

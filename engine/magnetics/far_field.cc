@@ -1,0 +1,193 @@
+#include "magnetics/far_field.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <string>
+
+#include "core/error.h"
+#include "magnetics/dipole_pair.h"
+#include "magnetics/dipole_sum.h"
+
+namespace magbrush {
+
+namespace {
+
+constexpr double kZeta3 = 1.2020569031595942;  // Apery's constant, sum 1/n^3
+
+// Square columns of the cross-section: cell index per carrier and the carriers of each cell.
+struct Columns {
+  double size_m = 0.0;
+  double x0 = 0.0, y0 = 0.0;
+  int nx = 1, ny = 1;
+  std::vector<int> cx, cy;                 // per carrier
+  std::vector<std::uint32_t> start, list;  // carriers of cell c: list[start[c] .. start[c+1])
+  std::vector<int> occupied;               // cells that hold carriers
+  std::vector<Vec3> moment;                // summed moment per cell
+  std::vector<Vec3> centre;                // mean position per cell (x, y)
+
+  Columns(const std::vector<Vec3>& x, const std::vector<Vec3>& m, double size)
+      : size_m(size), cx(x.size()), cy(x.size()) {
+    double x1 = -std::numeric_limits<double>::infinity(), y1 = x1;
+    x0 = y0 = std::numeric_limits<double>::infinity();
+    for (const Vec3& p : x) {
+      x0 = std::min(x0, p.x());
+      y0 = std::min(y0, p.y());
+      x1 = std::max(x1, p.x());
+      y1 = std::max(y1, p.y());
+    }
+    nx = static_cast<int>(std::floor((x1 - x0) / size)) + 1;
+    ny = static_cast<int>(std::floor((y1 - y0) / size)) + 1;
+    const std::size_t cells = static_cast<std::size_t>(nx) * ny;
+    std::vector<std::uint32_t> count(cells + 1, 0);
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      cx[i] = std::min(nx - 1, static_cast<int>((x[i].x() - x0) / size));
+      cy[i] = std::min(ny - 1, static_cast<int>((x[i].y() - y0) / size));
+      ++count[index(cx[i], cy[i]) + 1];
+    }
+    start.assign(cells + 1, 0);
+    for (std::size_t c = 0; c < cells; ++c) start[c + 1] = start[c] + count[c + 1];
+    list.resize(x.size());
+    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+    moment.assign(cells, Vec3::Zero());
+    centre.assign(cells, Vec3::Zero());
+    for (std::size_t i = 0; i < x.size(); ++i) {  // ascending: each cell's list is sorted
+      const std::size_t c = index(cx[i], cy[i]);
+      list[fill[c]++] = static_cast<std::uint32_t>(i);
+      moment[c] += m[i];
+      centre[c] += Vec3(x[i].x(), x[i].y(), 0.0);
+    }
+    for (std::size_t c = 0; c < cells; ++c) {
+      const std::uint32_t k = start[c + 1] - start[c];
+      if (k == 0) continue;
+      centre[c] /= static_cast<double>(k);
+      occupied.push_back(static_cast<int>(c));
+    }
+  }
+  std::size_t index(int ix, int iy) const { return static_cast<std::size_t>(iy) * nx + ix; }
+};
+
+}  // namespace
+
+std::vector<Vec3> far_dipole_field_T(const std::vector<Vec3>& x, const std::vector<double>& radius,
+                                     const std::vector<Vec3>& m, const FarFieldOptions& o) {
+  const std::size_t n = x.size();
+  if (radius.size() != n || m.size() != n) {
+    throw Error(Code::kInvalidInput, "far field: positions, radii and moments differ in length (" +
+                                         std::to_string(n) + ", " + std::to_string(radius.size()) +
+                                         ", " + std::to_string(m.size()) + ")");
+  }
+  require_range("far field cutoff_diameters", o.cutoff_diameters, 1.0, 1.0e6);
+  require_range("far field axial_period_m", o.axial_period_m, 1e-9, 1.0);
+  require_range("far field cell_diameters", o.cell_diameters, 0.1, 1.0e4);
+  require_range("far field stencil_cells", o.stencil_cells, 0, 1000);
+  if (o.stencil_cells * o.cell_diameters < o.cutoff_diameters) {
+    // A near pair outside the stencil would be counted again in its column's line dipole.
+    throw Error(Code::kInvalidInput,
+                "far field: the stencil (" + std::to_string(o.stencil_cells) + " cells of " +
+                    std::to_string(o.cell_diameters) + " diameters) must reach the cutoff (" +
+                    std::to_string(o.cutoff_diameters) + " diameters)");
+  }
+  std::vector<Vec3> out(n, Vec3::Zero());
+  if (n == 0) return out;
+  const double L = o.axial_period_m;
+  double r_max = 0.0;
+  for (double r : radius) r_max = std::max(r_max, r);
+  const Columns col(x, m, o.cell_diameters * 2.0 * r_max);
+  const int s = o.stencil_cells;
+  // (mu_0 / 4 pi) times the sum over n != 0 of 1 / |n L|^3.
+  const double self = kMu0Over4Pi * 2.0 * kZeta3 / (L * L * L);
+
+#pragma omp parallel for schedule(dynamic, 64)
+  for (std::size_t i = 0; i < n; ++i) {
+    Vec3 b = self * Vec3(-m[i].x(), -m[i].y(), 2.0 * m[i].z());  // the carrier's own images
+    // Columns within the stencil, pair by pair.
+    for (int iy = std::max(0, col.cy[i] - s); iy <= std::min(col.ny - 1, col.cy[i] + s); ++iy) {
+      for (int ix = std::max(0, col.cx[i] - s); ix <= std::min(col.nx - 1, col.cx[i] + s); ++ix) {
+        const std::size_t c = col.index(ix, iy);
+        for (std::uint32_t k = col.start[c]; k < col.start[c + 1]; ++k) {
+          const std::uint32_t j = col.list[k];
+          if (j == i) continue;
+          Vec3 d = x[i] - x[j];
+          d.z() -= L * std::nearbyint(d.z() / L);
+          const double cut = o.cutoff_diameters * (radius[i] + radius[j]);
+          Mat3 t = dipole_tensor_per_m3(d + Vec3(0, 0, L)) + dipole_tensor_per_m3(d - Vec3(0, 0, L)) +
+                   image_tail_tensor_per_m3(d, L, 1);
+          if (d.squaredNorm() >= cut * cut) t += dipole_tensor_per_m3(d);
+          b += kMu0Over4Pi * (t * m[j]);
+        }
+      }
+    }
+    // Every other column as a line dipole across the cross-section.
+    for (int c : col.occupied) {
+      const int ix = c % col.nx, iy = c / col.nx;
+      if (std::abs(ix - col.cx[i]) <= s && std::abs(iy - col.cy[i]) <= s) continue;
+      const double rx = x[i].x() - col.centre[c].x(), ry = x[i].y() - col.centre[c].y();
+      const double rho2 = rx * rx + ry * ry;
+      const double nx = rx / std::sqrt(rho2), ny = ry / std::sqrt(rho2);
+      const Vec3& M = col.moment[c];
+      const double mn = M.x() * nx + M.y() * ny;
+      const double f = kMu0Over4Pi * 2.0 / (L * rho2);
+      b += f * Vec3(2.0 * mn * nx - M.x(), 2.0 * mn * ny - M.y(), 0.0);
+    }
+    out[i] = b;
+  }
+  return out;
+}
+
+CrossSectionMap::CrossSectionMap(const std::vector<Vec3>& x, double cell_m) : cell_(cell_m) {
+  lo_ = Vec3::Constant(std::numeric_limits<double>::infinity());
+  Vec3 hi = -lo_;
+  for (const Vec3& p : x) {
+    lo_ = lo_.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  if (x.empty()) lo_ = hi = Vec3::Zero();
+  nx_ = static_cast<int>(std::floor((hi.x() - lo_.x()) / cell_)) + 1;
+  ny_ = static_cast<int>(std::floor((hi.y() - lo_.y()) / cell_)) + 1;
+}
+
+std::size_t CrossSectionMap::cell(const Vec3& p) const {
+  const int ix = std::clamp(static_cast<int>((p.x() - lo_.x()) / cell_), 0, nx_ - 1);
+  const int iy = std::clamp(static_cast<int>((p.y() - lo_.y()) / cell_), 0, ny_ - 1);
+  return static_cast<std::size_t>(iy) * nx_ + ix;
+}
+
+std::vector<Vec3> CrossSectionMap::binned_and_read(const std::vector<Vec3>& x,
+                                                   const std::vector<Vec3>& v) const {
+  std::vector<Vec3> sum(static_cast<std::size_t>(nx_) * ny_, Vec3::Zero());
+  std::vector<int> count(sum.size(), 0);
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const std::size_t c = cell(x[i]);
+    sum[c] += v[i];
+    ++count[c];
+  }
+  for (std::size_t c = 0; c < sum.size(); ++c) {
+    if (count[c] > 0) sum[c] /= count[c];
+  }
+  std::vector<Vec3> out(x.size());
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    // Cell-centre coordinates: the centre of cell k is at lo + (k + 1/2) cell.
+    const double fx = (x[i].x() - lo_.x()) / cell_ - 0.5, fy = (x[i].y() - lo_.y()) / cell_ - 0.5;
+    const int ix = static_cast<int>(std::floor(fx)), iy = static_cast<int>(std::floor(fy));
+    const double ux = fx - ix, uy = fy - iy;
+    Vec3 acc = Vec3::Zero();
+    double w_sum = 0.0;
+    for (int a = 0; a < 2; ++a) {
+      for (int b = 0; b < 2; ++b) {
+        const int cx = ix + a, cy = iy + b;
+        if (cx < 0 || cy < 0 || cx >= nx_ || cy >= ny_) continue;
+        const std::size_t c = static_cast<std::size_t>(cy) * nx_ + cx;
+        if (count[c] == 0) continue;
+        const double w = (a ? ux : 1.0 - ux) * (b ? uy : 1.0 - uy);
+        acc += w * sum[c];
+        w_sum += w;
+      }
+    }
+    out[i] = w_sum > 0.0 ? Vec3(acc / w_sum) : sum[cell(x[i])];
+  }
+  return out;
+}
+
+}  // namespace magbrush

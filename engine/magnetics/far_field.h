@@ -1,0 +1,62 @@
+// The far field of the carriers' dipoles: what the engine's dipole cutoff leaves out, fast
+// enough to be updated during a run, and a lab-frame map of it over the cross-section.
+//
+// far_dipole_field_T(): at each carrier i, the field of every other carrier and every axial image
+// (eq. (11), period L along z) minus the pairs the engine's near sum takes (the minimum image
+// within cutoff_diameters (r_i + r_j), induced_dipole.h), as dipole_sum.h's sum over every pair
+// minus its sum at the cutoff, but in O(N) per carrier:
+//   - the carriers are binned into square columns of the cross-section (cell_diameters wide in x
+//     and y, the whole period along z);
+//   - the carriers of the columns within +-stencil_cells of carrier i's column (in x and in y)
+//     are summed pair by pair: the minimum image when it is beyond the cutoff, the images n = +-1
+//     always, the images beyond as dipole_sum.h's tail integral;
+//   - every other column as a line dipole: its summed moment M_c per period L at the column's
+//     mean position X_c, B = (mu_0 / 4 pi) (2 / (L rho^2)) (2 n n - I) M_c across the line
+//     (rho = x_i - X_c in the cross-section, n = rho / |rho|; a line along z of z-moments has no
+//     field). A column's axial structure adds ~ exp(-2 pi rho / L) / sqrt(its carriers) and the
+//     spread of its carriers about X_c ~ (cell / rho)^2 of its field: a few % of the far field
+//     with the defaults (tested against dipole_sum.h);
+//   - a carrier's own images: (2 zeta(3) / L^3) diag(-1, -1, 2) m_i.
+//
+// CrossSectionMap: a field over the (x, y) cross-section, averaged along z: per-carrier values
+// binned into square cells and read back bilinearly between the centres of the cells that hold
+// carriers (weights renormalised over those). The far field as such a map, added to the applied
+// field of the moment solve, gives the moments of every pair within a few % on the nip scene
+// (docs/accuracy.md, "Against every pair").
+#pragma once
+
+#include <cstddef>
+#include <vector>
+
+#include "core/vec.h"
+
+namespace magbrush {
+
+struct FarFieldOptions {
+  double cutoff_diameters = 2.5;  // the near sum's cutoff (induced_dipole.h)
+  double axial_period_m = 0.0;    // L > 0
+  double cell_diameters = 2.0;    // columns, in diameters of the largest carrier
+  int stencil_cells = 2;          // columns summed pair by pair: +-this many in x and in y
+};
+
+// Throws Error(kInvalidInput) for mismatched sizes or options out of range.
+std::vector<Vec3> far_dipole_field_T(const std::vector<Vec3>& x_m,
+                                     const std::vector<double>& radius_m,
+                                     const std::vector<Vec3>& moment_A_m2,
+                                     const FarFieldOptions& options);
+
+class CrossSectionMap {
+ public:
+  // Cells of cell_m over the bounding box of x_m in (x, y).
+  CrossSectionMap(const std::vector<Vec3>& x_m, double cell_m);
+  // The map of values v[i] at x_m[i] (the same points as the constructor's), read back at them.
+  std::vector<Vec3> binned_and_read(const std::vector<Vec3>& x_m, const std::vector<Vec3>& v) const;
+
+ private:
+  std::size_t cell(const Vec3& p) const;
+  double cell_;
+  Vec3 lo_;
+  int nx_ = 1, ny_ = 1;
+};
+
+}  // namespace magbrush
