@@ -918,6 +918,20 @@ const Table<InducedDipoleOptions>& dipoles_table() {
           "list rebuild, reorder, recycle and resume) and held in between; the moments are "
           "then re-solved every max(update_interval_steps, this) steps (docs/engine.md, "
           "\"Held dipole forces\"). 1: every step.")),
+      added_after_cache(integer(
+          "far_field_interval_steps", &S::far_field_interval_steps, 0, 1000000000, "steps",
+          "0: off (the pairs beyond cutoff_diameters are left out). Else every this many steps "
+          "the field of the carriers and axial images beyond the cutoff is recomputed from the "
+          "moments and relaxed into a map over the cross-section held in the lab frame, which "
+          "the moments and forces then see like the magnets' field (docs/accuracy.md, "
+          "\"Against every pair\"; mutual dipoles only).")),
+      added_after_cache(number("far_field_cell_diameters", &S::far_field_cell_diameters,
+                               closed(0.5, 100), "",
+                               "far_field_interval_steps: the map's cells across the "
+                               "cross-section, in carrier diameters.")),
+      added_after_cache(number("far_field_relaxation", &S::far_field_relaxation, above(0, 1), "",
+                               "far_field_interval_steps: each update moves the map this "
+                               "fraction of the way to the new far field.")),
       choice("predictor", &S::predictor,
              {{InducedDipoleOptions::Predictor::kPrevious, "previous"},
               {InducedDipoleOptions::Predictor::kLinear, "linear"}},

@@ -84,10 +84,10 @@ std::vector<Vec3> far_dipole_field_T(const std::vector<Vec3>& x, const std::vect
   require_range("far field stencil_cells", o.stencil_cells, 0, 1000);
   if (o.stencil_cells * o.cell_diameters < o.cutoff_diameters) {
     // A near pair outside the stencil would be counted again in its column's line dipole.
-    throw Error(Code::kInvalidInput,
-                "far field: the stencil (" + std::to_string(o.stencil_cells) + " cells of " +
-                    std::to_string(o.cell_diameters) + " diameters) must reach the cutoff (" +
-                    std::to_string(o.cutoff_diameters) + " diameters)");
+    throw Error(Code::kInvalidInput, "far field: the stencil (" + std::to_string(o.stencil_cells) +
+                                         " cells of " + std::to_string(o.cell_diameters) +
+                                         " diameters) must reach the cutoff (" +
+                                         std::to_string(o.cutoff_diameters) + " diameters)");
   }
   std::vector<Vec3> out(n, Vec3::Zero());
   if (n == 0) return out;
@@ -112,8 +112,8 @@ std::vector<Vec3> far_dipole_field_T(const std::vector<Vec3>& x, const std::vect
           Vec3 d = x[i] - x[j];
           d.z() -= L * std::nearbyint(d.z() / L);
           const double cut = o.cutoff_diameters * (radius[i] + radius[j]);
-          Mat3 t = dipole_tensor_per_m3(d + Vec3(0, 0, L)) + dipole_tensor_per_m3(d - Vec3(0, 0, L)) +
-                   image_tail_tensor_per_m3(d, L, 1);
+          Mat3 t = dipole_tensor_per_m3(d + Vec3(0, 0, L)) +
+                   dipole_tensor_per_m3(d - Vec3(0, 0, L)) + image_tail_tensor_per_m3(d, L, 1);
           if (d.squaredNorm() >= cut * cut) t += dipole_tensor_per_m3(d);
           b += kMu0Over4Pi * (t * m[j]);
         }
@@ -188,6 +188,112 @@ std::vector<Vec3> CrossSectionMap::binned_and_read(const std::vector<Vec3>& x,
     out[i] = w_sum > 0.0 ? Vec3(acc / w_sum) : sum[cell(x[i])];
   }
   return out;
+}
+
+void FarFieldMap::update(const std::vector<Vec3>& x, const std::vector<Vec3>& far,
+                         double relaxation) {
+  if (x.empty()) return;
+  int ix0 = std::numeric_limits<int>::max(), iy0 = ix0, ix1 = std::numeric_limits<int>::min(),
+      iy1 = ix1;
+  for (const Vec3& p : x) {
+    const int ix = static_cast<int>(std::floor(p.x() / cell_));
+    const int iy = static_cast<int>(std::floor(p.y() / cell_));
+    ix0 = std::min(ix0, ix);
+    iy0 = std::min(iy0, iy);
+    ix1 = std::max(ix1, ix);
+    iy1 = std::max(iy1, iy);
+  }
+  const int nx = ix1 - ix0 + 1, ny = iy1 - iy0 + 1;
+  std::vector<Vec3> sum(static_cast<std::size_t>(nx) * ny, Vec3::Zero());
+  std::vector<int> count(sum.size(), 0);
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const int ix = static_cast<int>(std::floor(x[i].x() / cell_)) - ix0;
+    const int iy = static_cast<int>(std::floor(x[i].y() / cell_)) - iy0;
+    const std::size_t c = static_cast<std::size_t>(iy) * nx + ix;
+    sum[c] += far[i];
+    ++count[c];
+  }
+  std::vector<Vec3> value(sum.size(), Vec3::Zero());
+  std::vector<std::uint8_t> held(sum.size(), 0);
+  for (int iy = 0; iy < ny; ++iy) {
+    for (int ix = 0; ix < nx; ++ix) {
+      const std::size_t c = static_cast<std::size_t>(iy) * nx + ix;
+      if (count[c] == 0) continue;
+      const Vec3 fresh = sum[c] / count[c];
+      const int ox = ix + ix0 - ix0_, oy = iy + iy0 - iy0_;  // the same cell in the old map
+      const bool old = ox >= 0 && oy >= 0 && ox < nx_ && oy < ny_ &&
+                       held_[static_cast<std::size_t>(oy) * nx_ + ox];
+      value[c] = old ? Vec3(value_[static_cast<std::size_t>(oy) * nx_ + ox] +
+                            relaxation * (fresh - value_[static_cast<std::size_t>(oy) * nx_ + ox]))
+                     : fresh;
+      held[c] = 1;
+    }
+  }
+  ix0_ = ix0;
+  iy0_ = iy0;
+  nx_ = nx;
+  ny_ = ny;
+  value_ = std::move(value);
+  held_ = std::move(held);
+}
+
+Vec3 FarFieldMap::value_at(double x, double y) const {
+  // Cell-centre coordinates: the centre of cell i is at (i + 1/2) h.
+  const double fx = x / cell_ - 0.5 - ix0_, fy = y / cell_ - 0.5 - iy0_;
+  const int ix = static_cast<int>(std::floor(fx)), iy = static_cast<int>(std::floor(fy));
+  const double ux = fx - ix, uy = fy - iy;
+  Vec3 acc = Vec3::Zero();
+  double w_sum = 0.0;
+  for (int a = 0; a < 2; ++a) {
+    for (int b = 0; b < 2; ++b) {
+      const int cx = ix + a, cy = iy + b;
+      if (cx < 0 || cy < 0 || cx >= nx_ || cy >= ny_) continue;
+      const std::size_t c = static_cast<std::size_t>(cy) * nx_ + cx;
+      if (!held_[c]) continue;
+      const double w = (a ? ux : 1.0 - ux) * (b ? uy : 1.0 - uy);
+      acc += w * value_[c];
+      w_sum += w;
+    }
+  }
+  return w_sum > 0.0 ? Vec3(acc / w_sum) : Vec3::Zero();
+}
+
+FieldSample FarFieldMap::read(const Vec3& p) const {
+  FieldSample s;
+  if (empty()) return s;
+  s.B_T = value_at(p.x(), p.y());
+  const double h = 0.5 * cell_;
+  s.grad_B_T_per_m.col(0) = (value_at(p.x() + h, p.y()) - value_at(p.x() - h, p.y())) / (2 * h);
+  s.grad_B_T_per_m.col(1) = (value_at(p.x(), p.y() + h) - value_at(p.x(), p.y() - h)) / (2 * h);
+  s.grad_B_T_per_m.col(2).setZero();
+  return s;
+}
+
+std::vector<double> FarFieldMap::save() const {
+  std::vector<double> out{cell_, static_cast<double>(ix0_), static_cast<double>(iy0_),
+                          static_cast<double>(nx_), static_cast<double>(ny_)};
+  for (std::size_t c = 0; c < value_.size(); ++c) {
+    out.insert(out.end(),
+               {value_[c].x(), value_[c].y(), value_[c].z(), static_cast<double>(held_[c])});
+  }
+  return out;
+}
+
+void FarFieldMap::load(const std::vector<double>& s) {
+  if (s.size() < 5) throw Error(Code::kIo, "checkpoint far-field map: too short");
+  const std::size_t cells = static_cast<std::size_t>(s[3]) * static_cast<std::size_t>(s[4]);
+  if (s.size() != 5 + 4 * cells) throw Error(Code::kIo, "checkpoint far-field map: wrong size");
+  cell_ = s[0];
+  ix0_ = static_cast<int>(s[1]);
+  iy0_ = static_cast<int>(s[2]);
+  nx_ = static_cast<int>(s[3]);
+  ny_ = static_cast<int>(s[4]);
+  value_.resize(cells);
+  held_.resize(cells);
+  for (std::size_t c = 0; c < cells; ++c) {
+    value_[c] = Vec3(s[5 + 4 * c], s[6 + 4 * c], s[7 + 4 * c]);
+    held_[c] = s[8 + 4 * c] != 0.0;
+  }
 }
 
 }  // namespace magbrush

@@ -26,9 +26,11 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 #include "core/vec.h"
+#include "magnetics/external_field.h"
 
 namespace magbrush {
 
@@ -57,6 +59,34 @@ class CrossSectionMap {
   double cell_;
   Vec3 lo_;
   int nx_ = 1, ny_ = 1;
+};
+
+// FarFieldMap: the far field held in the lab frame between updates, for a run. Cells of the
+// cross-section anchored at the origin (cell (i, j) covers [i h, (i+1) h) x [j h, (j+1) h)), each
+// holding the mean far field of the carriers in it, relaxed at each update:
+//   value <- value + relaxation (fresh - value)   (a cell new to the map takes fresh as it is);
+// cells that hold no carrier at an update are dropped. read() interpolates bilinearly between
+// the centres of held cells (weights renormalised over those; zero where no held cell is near)
+// and gives the gradient in x and y by central differences over half a cell (the map is uniform
+// along z), so the far force (m . grad) B of eq. (9) follows from the same map.
+class FarFieldMap {
+ public:
+  explicit FarFieldMap(double cell_m = 1.0) : cell_(cell_m) {}
+  bool empty() const { return nx_ == 0; }
+  double cell_m() const { return cell_; }
+  void update(const std::vector<Vec3>& x_m, const std::vector<Vec3>& far_T, double relaxation);
+  // B and grad B of the map at p (zero where it holds nothing near p).
+  FieldSample read(const Vec3& p_m) const;
+  // Checkpoints: the whole map as numbers (cell, origin, size, values, held flags), and back.
+  std::vector<double> save() const;
+  void load(const std::vector<double>& state);
+
+ private:
+  Vec3 value_at(double x, double y) const;
+  double cell_;
+  int ix0_ = 0, iy0_ = 0, nx_ = 0, ny_ = 0;  // held cells: [ix0, ix0 + nx) x [iy0, iy0 + ny)
+  std::vector<Vec3> value_;
+  std::vector<std::uint8_t> held_;
 };
 
 }  // namespace magbrush

@@ -49,6 +49,10 @@ void validate(const InducedDipoleOptions& o) {
   require_range("dipoles far_update_factor", o.far_update_factor, 1, 1.0e6);
   require_range("dipoles far_margin_deg", o.far_margin_deg, 0.0, 180.0);
   require_range("dipoles force_interval_steps", o.force_interval_steps, 1, 100);
+  require_range("dipoles far_field_interval_steps", o.far_field_interval_steps, 0, 1.0e9);
+  require_range("dipoles far_field_cell_diameters", o.far_field_cell_diameters, 0.5, 100.0);
+  require_positive("dipoles far_field_relaxation", o.far_field_relaxation);
+  require_range("dipoles far_field_relaxation", o.far_field_relaxation, 0.0, 1.0);
 }
 
 InducedDipoleModel::InducedDipoleModel(std::shared_ptr<const ExternalField> field,
@@ -144,6 +148,9 @@ void InducedDipoleModel::update_and_add(const ParticleStore& p, const ForceConte
                                         int interval, std::vector<Vec3>& force) {
   geometry_current_ = near_geometry_current_ = false;
   sample_field(p);
+  if (options_.far_field_interval_steps > 0 && options_.method == DipoleMethod::kMutual) {
+    add_far_field(p, ctx);
+  }
   if (options_.method == DipoleMethod::kExternal) {
     set_external_moments(p);
     stats_.last_solver = "external";
@@ -193,6 +200,46 @@ void InducedDipoleModel::update_and_add(const ParticleStore& p, const ForceConte
   }
   PhaseScope timed(Phase::kDipoleForces);
   add_forces(p, ctx.box, force);
+}
+
+void InducedDipoleModel::add_far_field(const ParticleStore& p, const ForceContext& ctx) {
+  const std::size_t n = p.size();
+  const std::int64_t interval = options_.far_field_interval_steps;
+  const bool due = solved_ && moment_ids_ == p.id &&
+                   (far_field_updates_ == 0 || ctx.step < last_far_field_step_ ||
+                    ctx.step - last_far_field_step_ >= interval);
+  if (due) {
+    PhaseScope timed(Phase::kDipoleSolverRest);
+    if (!ctx.box.periodic[2]) {
+      throw Error(Code::kInvalidInput,
+                  "dipoles far_field_interval_steps needs a box periodic along z (the axis), "
+                  "whose images it sums",
+                  Where{.model = "induced_dipole"});
+    }
+    double r_max = 0.0;
+    for (double r : p.radius) r_max = std::max(r_max, r);
+    FarFieldOptions fo;
+    fo.cutoff_diameters = options_.cutoff_diameters;
+    fo.axial_period_m = ctx.box.length().z();
+    fo.cell_diameters = options_.far_field_cell_diameters;
+    // The fewest columns by pair that hold every near pair (far_field.h).
+    fo.stencil_cells = static_cast<int>(
+        std::ceil(options_.cutoff_diameters / options_.far_field_cell_diameters - 1e-9));
+    if (far_field_map_.empty()) {
+      far_field_map_ = FarFieldMap(options_.far_field_cell_diameters * 2.0 * r_max);
+    }
+    far_field_map_.update(p.position, far_dipole_field_T(p.position, p.radius, moments_, fo),
+                          options_.far_field_relaxation);
+    last_far_field_step_ = ctx.step;
+    ++far_field_updates_;
+  }
+  if (far_field_map_.empty()) return;
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    const FieldSample f = far_field_map_.read(p.position[i]);
+    sample_[i].B_T += f.B_T;
+    sample_[i].grad_B_T_per_m += f.grad_B_T_per_m;
+  }
 }
 
 void InducedDipoleModel::refresh_far(const ParticleStore& p, const Box& box) {
@@ -775,6 +822,11 @@ void InducedDipoleModel::save_state(StateMap& out) const {
     out[k + "far"] = {static_cast<double>(last_far_step_), static_cast<double>(near_solves_),
                       static_cast<double>(far_updates_)};
   }
+  if (options_.far_field_interval_steps > 0) {
+    out[k + "far_field"] = {static_cast<double>(last_far_field_step_),
+                            static_cast<double>(far_field_updates_)};
+    out[k + "far_field_map"] = far_field_map_.save();
+  }
 }
 
 void InducedDipoleModel::load_state(const StateMap& in) {
@@ -810,6 +862,11 @@ void InducedDipoleModel::load_state(const StateMap& in) {
   if (auto it = in.find("induced_dipole.hold"); it != in.end() && it->second.size() == 2) {
     last_force_step_ = static_cast<std::int64_t>(it->second[0]);
     force_updates_ = static_cast<std::int64_t>(it->second[1]);
+  }
+  if (auto it = in.find("induced_dipole.far_field"); it != in.end() && it->second.size() == 2) {
+    last_far_field_step_ = static_cast<std::int64_t>(it->second[0]);
+    far_field_updates_ = static_cast<std::int64_t>(it->second[1]);
+    far_field_map_.load(state_at(in, "induced_dipole.far_field_map"));
   }
   held_force_.clear();
   invalidate_neighbors();

@@ -64,6 +64,17 @@
 // ~ (J - 1) v_rel dt / d of itself, half that on average (docs/engine.md, "Held dipole
 // forces"). J = 1: every step computes as above (bit for bit the default).
 //
+// The far field (far_field_interval_steps N > 0, method kMutual, z periodic): the pairs beyond
+// the cutoff are not left out. Every N steps (the first at the first step after a solve) the
+// field of every carrier and axial image beyond the near sum (far_field.h: far_dipole_field_T,
+// at the current positions and the last solve's moments) is averaged over square cells of the
+// cross-section and along z and relaxed into a map held in the lab frame (FarFieldMap); at every
+// field sample, the map's B and gradient at each carrier are added to the external field's, so
+// the moments solve with it (eq. (12)) and eq. (9) gives its force. It stands for the mean far
+// field of a brush that is statistically steady in the lab frame: the map's error on the nip
+// scene is ~7 % of the moments' relative L2 against every pair, the cutoff's alone 46-67 %
+// (docs/accuracy.md, "Against every pair"). The map is in checkpoints.
+//
 // Failure detection: with method kMutual the fixed-point iteration diverges for dense
 // arrangements at large mu_r (a touching hexagonal monolayer perpendicular to the field has a
 // mode with eigenvalue -beta S / 8 of the iteration matrix, S ~ 11.03, so plain iteration
@@ -96,6 +107,7 @@
 #include "forces/force_model.h"
 #include "magnetics/dipole_coupling.h"
 #include "magnetics/external_field.h"
+#include "magnetics/far_field.h"
 #include "neighbors/neighbor_list.h"
 
 namespace magbrush {
@@ -145,6 +157,14 @@ struct InducedDipoleOptions {
   // The near region's margin beyond the scene's window of interest, deg (the nip scene: the
   // nip window /outputs/nip_half_angle_deg plus this); in [0, 180].
   double far_margin_deg = 5.0;
+  // The far field (see "The far field" above): every this many steps the field the cutoff
+  // leaves out is recomputed from the current moments and relaxed into a lab-frame map; in
+  // [0, 1e9], 0 = off (the cutoff alone, today's behaviour, bit for bit).
+  int far_field_interval_steps = 0;
+  // The map's cells (and the columns of far_field.h), in diameters of the largest carrier.
+  double far_field_cell_diameters = 2.0;
+  // Each update moves the map this fraction of the way to the new far field; in (0, 1].
+  double far_field_relaxation = 0.5;
   // Initial guess of a solve: kPrevious = the last solution; kLinear = linear extrapolation
   // from the last two solutions, 2 m_n - m_{n-1} (second-order accurate in the time between
   // solves for smooth motion; falls back to kPrevious when only one solution is known).
@@ -228,6 +248,9 @@ class InducedDipoleModel final : public ForceModel {
   void set_near_region(double half_angle_deg) { near_half_angle_deg_ = half_angle_deg; }
   // Far-option counters: carriers far at the last classification, near-only solves, far updates.
   std::size_t far_carriers() const { return far_count_; }
+  // Far-field map updates so far (far_field_interval_steps > 0), and the map.
+  std::int64_t far_field_updates() const { return far_field_updates_; }
+  const FarFieldMap& far_field_map() const { return far_field_map_; }
   std::int64_t near_solves() const { return near_solves_; }
   std::int64_t far_updates() const { return far_updates_; }
 
@@ -312,6 +335,11 @@ class InducedDipoleModel final : public ForceModel {
   std::vector<Vec3> far_force_, near_force_;  // held far-far sums; scratch
   Eigen::VectorXd b_near_;                    // b_ with the far rows zero
   std::int64_t near_solves_ = 0, far_updates_ = 0;
+  // far_field_interval_steps (see "The far field"): adds the map to sample_, updating it when due.
+  void add_far_field(const ParticleStore& p, const ForceContext& ctx);
+  FarFieldMap far_field_map_;
+  std::int64_t last_far_field_step_ = 0;
+  std::int64_t far_field_updates_ = 0;
   // force_interval_steps (see "Held dipole forces"):
   std::vector<Vec3> held_force_;  // eq. (9) per carrier at the last force update
   bool force_refresh_ = true;     // update at the next compute()

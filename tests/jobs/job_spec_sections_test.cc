@@ -140,16 +140,29 @@ TEST(DipolesSection, EmptySectionGivesPaperDefaults) {
 }
 
 TEST(DipolesSection, EveryKeyIsReadAndWrittenBack) {
-  const json j = {{"method", "mutual"},       {"relative_permeability", 500.0},
-                  {"cutoff_diameters", 4.5},  {"skin_diameters", 0.35},
-                  {"solver", "fixed_point"},  {"tolerance", 1e-8},
-                  {"max_iterations", 77},     {"damping", 0.7},
-                  {"on_divergence", "error"}, {"update_interval_steps", 10},
-                  {"predictor", "linear"},    {"inner_tolerance_ratio", 0.5},
-                  {"far_update_factor", 3},   {"far_margin_deg", 2.5},
-                  {"force_interval_steps", 6}};
+  const json j = {{"method", "mutual"},
+                  {"relative_permeability", 500.0},
+                  {"cutoff_diameters", 4.5},
+                  {"skin_diameters", 0.35},
+                  {"solver", "fixed_point"},
+                  {"tolerance", 1e-8},
+                  {"max_iterations", 77},
+                  {"damping", 0.7},
+                  {"on_divergence", "error"},
+                  {"update_interval_steps", 10},
+                  {"predictor", "linear"},
+                  {"inner_tolerance_ratio", 0.5},
+                  {"far_update_factor", 3},
+                  {"far_margin_deg", 2.5},
+                  {"force_interval_steps", 6},
+                  {"far_field_interval_steps", 500},
+                  {"far_field_cell_diameters", 3.0},
+                  {"far_field_relaxation", 0.25}};
   const JobSpec s = parse_job_spec(dipoles(j));
   EXPECT_EQ(s.dipoles.force_interval_steps, 6);
+  EXPECT_EQ(s.dipoles.far_field_interval_steps, 500);
+  EXPECT_EQ(s.dipoles.far_field_cell_diameters, 3.0);
+  EXPECT_EQ(s.dipoles.far_field_relaxation, 0.25);
   EXPECT_EQ(s.dipoles.far_update_factor, 3);
   EXPECT_EQ(s.dipoles.far_margin_deg, 2.5);
   EXPECT_EQ(s.dipoles.solver, DipoleSolver::kFixedPoint);
@@ -182,6 +195,10 @@ TEST(DipolesSection, BadValuesNamePointerValueAndRange) {
   expect({{"force_interval_steps", 2.5}}, "/dipoles/force_interval_steps",
          "force_interval_steps must be an integer");
   expect({{"max_iterations", 2.5}}, "/dipoles/max_iterations", "max_iterations must be an integer");
+  expect({{"far_field_interval_steps", -1}}, "/dipoles/far_field_interval_steps",
+         "far_field_interval_steps = -1 is outside the allowed range [0, 1000000000]");
+  expect({{"far_field_cell_diameters", 0.2}}, "/dipoles/far_field_cell_diameters", "[0.5, 100]");
+  expect({{"far_field_relaxation", 0.0}}, "/dipoles/far_field_relaxation", "(0, 1]");
   expect({{"solver", "gauss"}}, "/dipoles/solver", "\"krylov\", \"fixed_point\"");
   expect({{"cutoff", 3}}, "/dipoles/cutoff", "unknown key \"cutoff\"");
   expect({{"damping", "1"}}, "/dipoles/damping", "damping must be a number");
@@ -262,6 +279,10 @@ TEST(JobSpecHash, NewDefaultedFieldKeepsTheCacheKeys) {
   before["dipoles"].erase("far_margin_deg");
   before["dipoles"].erase("force_interval_steps");  // and the held dipole forces' (issue 11)
   before["run"].erase("tangential_damping");        // and the tangential dashpot's (issue 11)
+  for (const char* key :                            // and the far field's (issue 11)
+       {"far_field_interval_steps", "far_field_cell_diameters", "far_field_relaxation"}) {
+    before["dipoles"].erase(key);
+  }
   EXPECT_EQ(spec_hash(now, "0"), spec_hash(before, "0"));
   EXPECT_EQ(spec_hash_form(now), before);
   json held = spec;  // held dipole forces are another job

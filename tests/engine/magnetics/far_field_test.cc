@@ -41,7 +41,8 @@ Slab slab(int n, std::uint64_t seed) {
     }
     if (!free) continue;
     s.x.push_back(c);
-    s.m.push_back(1e-8 * Vec3(1.0 + 0.3 * (u(rng) - 0.5), 0.3 * (u(rng) - 0.5), 0.3 * (u(rng) - 0.5)));
+    s.m.push_back(1e-8 *
+                  Vec3(1.0 + 0.3 * (u(rng) - 0.5), 0.3 * (u(rng) - 0.5), 0.3 * (u(rng) - 0.5)));
   }
   s.r.assign(n, kRadius_m);
   return s;
