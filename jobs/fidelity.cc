@@ -356,7 +356,8 @@ JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record) {
              ? "; with the counter magnet the shear per contact is 14 % lower at 4.5 diameters "
                "over whole runs"
              : "") +
-        "; docs/accuracy.md, the dipole cutoff)";
+        "; /dipoles/far_field_interval_steps adds the far field; docs/accuracy.md, the dipole "
+        "cutoff)";
     if (choose("/dipoles/cutoff_diameters", "cutoff_diameters", c, spec.dipoles.cutoff_diameters,
                reason)) {
       out.dipoles.cutoff_diameters = c;
