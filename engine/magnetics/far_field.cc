@@ -136,60 +136,6 @@ std::vector<Vec3> far_dipole_field_T(const std::vector<Vec3>& x, const std::vect
   return out;
 }
 
-CrossSectionMap::CrossSectionMap(const std::vector<Vec3>& x, double cell_m) : cell_(cell_m) {
-  lo_ = Vec3::Constant(std::numeric_limits<double>::infinity());
-  Vec3 hi = -lo_;
-  for (const Vec3& p : x) {
-    lo_ = lo_.cwiseMin(p);
-    hi = hi.cwiseMax(p);
-  }
-  if (x.empty()) lo_ = hi = Vec3::Zero();
-  nx_ = static_cast<int>(std::floor((hi.x() - lo_.x()) / cell_)) + 1;
-  ny_ = static_cast<int>(std::floor((hi.y() - lo_.y()) / cell_)) + 1;
-}
-
-std::size_t CrossSectionMap::cell(const Vec3& p) const {
-  const int ix = std::clamp(static_cast<int>((p.x() - lo_.x()) / cell_), 0, nx_ - 1);
-  const int iy = std::clamp(static_cast<int>((p.y() - lo_.y()) / cell_), 0, ny_ - 1);
-  return static_cast<std::size_t>(iy) * nx_ + ix;
-}
-
-std::vector<Vec3> CrossSectionMap::binned_and_read(const std::vector<Vec3>& x,
-                                                   const std::vector<Vec3>& v) const {
-  std::vector<Vec3> sum(static_cast<std::size_t>(nx_) * ny_, Vec3::Zero());
-  std::vector<int> count(sum.size(), 0);
-  for (std::size_t i = 0; i < x.size(); ++i) {
-    const std::size_t c = cell(x[i]);
-    sum[c] += v[i];
-    ++count[c];
-  }
-  for (std::size_t c = 0; c < sum.size(); ++c) {
-    if (count[c] > 0) sum[c] /= count[c];
-  }
-  std::vector<Vec3> out(x.size());
-  for (std::size_t i = 0; i < x.size(); ++i) {
-    // Cell-centre coordinates: the centre of cell k is at lo + (k + 1/2) cell.
-    const double fx = (x[i].x() - lo_.x()) / cell_ - 0.5, fy = (x[i].y() - lo_.y()) / cell_ - 0.5;
-    const int ix = static_cast<int>(std::floor(fx)), iy = static_cast<int>(std::floor(fy));
-    const double ux = fx - ix, uy = fy - iy;
-    Vec3 acc = Vec3::Zero();
-    double w_sum = 0.0;
-    for (int a = 0; a < 2; ++a) {
-      for (int b = 0; b < 2; ++b) {
-        const int cx = ix + a, cy = iy + b;
-        if (cx < 0 || cy < 0 || cx >= nx_ || cy >= ny_) continue;
-        const std::size_t c = static_cast<std::size_t>(cy) * nx_ + cx;
-        if (count[c] == 0) continue;
-        const double w = (a ? ux : 1.0 - ux) * (b ? uy : 1.0 - uy);
-        acc += w * sum[c];
-        w_sum += w;
-      }
-    }
-    out[i] = w_sum > 0.0 ? Vec3(acc / w_sum) : sum[cell(x[i])];
-  }
-  return out;
-}
-
 void FarFieldMap::update(const std::vector<Vec3>& x, const std::vector<Vec3>& far,
                          double relaxation) {
   if (x.empty()) return;

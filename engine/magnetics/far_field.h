@@ -18,11 +18,9 @@
 //     with the defaults (tested against dipole_sum.h);
 //   - a carrier's own images: (2 zeta(3) / L^3) diag(-1, -1, 2) m_i.
 //
-// CrossSectionMap: a field over the (x, y) cross-section, averaged along z: per-carrier values
-// binned into square cells and read back bilinearly between the centres of the cells that hold
-// carriers (weights renormalised over those). The far field as such a map, added to the applied
-// field of the moment solve, gives the moments of every pair within a few % on the nip scene
-// (docs/accuracy.md, "Against every pair").
+// FarFieldMap (below) holds it as a lab-frame map of the cross-section. The far field as such a
+// map, added to the applied field of the moment solve, gives the moments of every pair within a
+// few % on the nip scene (docs/accuracy.md, "Against every pair").
 #pragma once
 
 #include <cstddef>
@@ -47,20 +45,6 @@ std::vector<Vec3> far_dipole_field_T(const std::vector<Vec3>& x_m,
                                      const std::vector<Vec3>& moment_A_m2,
                                      const FarFieldOptions& options);
 
-class CrossSectionMap {
- public:
-  // Cells of cell_m over the bounding box of x_m in (x, y).
-  CrossSectionMap(const std::vector<Vec3>& x_m, double cell_m);
-  // The map of values v[i] at x_m[i] (the same points as the constructor's), read back at them.
-  std::vector<Vec3> binned_and_read(const std::vector<Vec3>& x_m, const std::vector<Vec3>& v) const;
-
- private:
-  std::size_t cell(const Vec3& p) const;
-  double cell_;
-  Vec3 lo_;
-  int nx_ = 1, ny_ = 1;
-};
-
 // FarFieldMap: the far field held in the lab frame between updates, for a run. Cells of the
 // cross-section anchored at the origin (cell (i, j) covers [i h, (i+1) h) x [j h, (j+1) h)), each
 // holding the mean far field of the carriers in it, relaxed at each update:
@@ -74,6 +58,8 @@ class FarFieldMap {
   explicit FarFieldMap(double cell_m = 1.0) : cell_(cell_m) {}
   bool empty() const { return nx_ == 0; }
   double cell_m() const { return cell_; }
+  // Bins far_T[i] (at x_m[i]) into the cells and relaxes the held cells towards the cells'
+  // means (relaxation 1: the means as they are).
   void update(const std::vector<Vec3>& x_m, const std::vector<Vec3>& far_T, double relaxation);
   // B and grad B of the map at p (zero where it holds nothing near p).
   FieldSample read(const Vec3& p_m) const;

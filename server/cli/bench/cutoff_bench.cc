@@ -238,7 +238,14 @@ void run_cutoff_bench(const CutoffBenchOptions& o) {
   // it, repeated, as a run that updates the map every so often would do.
   if (o.far_map_cell_diameters > 0.0) {
     const double d = 2.0 * *std::max_element(radius.begin(), radius.end());
-    const CrossSectionMap map(x, o.far_map_cell_diameters * d);
+    // The map of a far field, read back at the carriers (FarFieldMap with nothing held before).
+    auto mapped = [&](const std::vector<Vec3>& far) {
+      FarFieldMap map(o.far_map_cell_diameters * d);
+      map.update(x, far, 1.0);
+      std::vector<Vec3> out(n);
+      for (std::size_t i = 0; i < n; ++i) out[i] = map.read(x[i]).B_T;
+      return out;
+    };
     DipoleSumOptions near_o = base;
     near_o.cutoff_diameters = o.far_map_cutoff_diameters;
     t0 = std::chrono::steady_clock::now();
@@ -268,7 +275,7 @@ void run_cutoff_bench(const CutoffBenchOptions& o) {
     std::vector<Vec3> exact_far = far_of(ref.moment_A_m2);
     far_rows.push_back(row_of("reference's far field, per carrier", solve_with(exact_far)));
     far_rows.push_back(
-        row_of("reference's far field, mapped", solve_with(map.binned_and_read(x, exact_far))));
+        row_of("reference's far field, mapped", solve_with(mapped(exact_far))));
     // The fast far field (far_field.h: columns near by pair, far as line dipoles) of the
     // reference's moments against the exact one, over the nip.
     FarFieldOptions fast_o;
@@ -292,7 +299,7 @@ void run_cutoff_bench(const CutoffBenchOptions& o) {
       std::vector<Vec3> held(n, Vec3::Zero());
       for (int k = 1; k <= o.far_map_iterations; ++k) {
         const std::vector<Vec3> fresh =
-            map.binned_and_read(x, fast ? fast_of(r.moment_A_m2) : far_of(r.moment_A_m2));
+            mapped(fast ? fast_of(r.moment_A_m2) : far_of(r.moment_A_m2));
         for (std::size_t i = 0; i < n; ++i) {
           held[i] += o.far_map_relaxation * (fresh[i] - held[i]);
         }

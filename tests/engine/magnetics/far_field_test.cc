@@ -9,26 +9,39 @@
 #include "core/error.h"
 #include "core/units.h"
 #include "magnetics/dipole_sum.h"
+#include "magnetics/induced_dipole.h"
 
 namespace magbrush {
 namespace far_field_test {
 
 constexpr double kRadius_m = 2.5e-5;  // carriers of 50 um
 
-// A slab of carriers like the brush on the sleeve: random sequential addition in a box wide in
-// y, a few diameters thick in x and one axial period L long in z (periodic), with moments
-// mostly across the slab and a random part.
+// A slab of carriers like the brush on the sleeve: random sequential addition at solid fraction
+// phi in a box wide in y, 8 diameters thick in x and one axial period L (10 diameters) long in z
+// (periodic), with moments mostly across the slab and a random part, and the box of a model.
 struct Slab {
   std::vector<Vec3> x, m;
   std::vector<double> r;
   double L;
+  ParticleStore store() const {
+    ParticleStore p;
+    for (const Vec3& c : x) p.add(c, kRadius_m, 5000.0);
+    return p;
+  }
+  Box box() const {
+    Box b;
+    b.lo = Vec3(-1e-3, -1e-3, 0.0);
+    b.hi = Vec3(2e-3, 2e-2, L);
+    b.periodic = {false, false, true};
+    return b;
+  }
 };
 
-Slab slab(int n, std::uint64_t seed) {
+Slab slab(int n, double phi, std::uint64_t seed) {
   Slab s;
   s.L = 10.0 * 2.0 * kRadius_m;
   const double thick = 8.0 * 2.0 * kRadius_m;
-  const double wide = n * (4.0 / 3.0 * kPi * std::pow(kRadius_m, 3)) / (0.3 * thick * s.L);
+  const double wide = n * (4.0 / 3.0 * kPi * std::pow(kRadius_m, 3)) / (phi * thick * s.L);
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   while (static_cast<int>(s.x.size()) < n) {
@@ -62,7 +75,7 @@ double relative_difference(const std::vector<Vec3>& a, const std::vector<Vec3>& 
 // pair, so the error is that of the line dipoles beyond (their axial structure and spread),
 // measured 0.2 % on the small nip scene; here within 1 %. A wider stencil is nearer.
 TEST(FarField, MatchesEveryPairMinusTheNearPairs) {
-  const Slab s = slab(600, 4);
+  const Slab s = slab(600, 0.3, 4);
   DipoleSumOptions every;
   every.axial_period_m = s.L;
   DipoleSumOptions near = every;
@@ -84,7 +97,7 @@ TEST(FarField, MatchesEveryPairMinusTheNearPairs) {
 }
 
 TEST(FarField, RefusesAStencilShortOfTheCutoff) {
-  const Slab s = slab(20, 1);
+  const Slab s = slab(20, 0.3, 1);
   FarFieldOptions o;
   o.axial_period_m = s.L;
   o.cutoff_diameters = 4.5;
@@ -96,23 +109,130 @@ TEST(FarField, RefusesAStencilShortOfTheCutoff) {
   EXPECT_THROW(far_dipole_field_T(s.x, s.r, s.m, o), Error);
 }
 
-// The map averages within cells and interpolates between them: a constant is read back exactly,
-// and a field linear in the cross-section to within its change over a cell's spread.
-TEST(CrossSectionMap, ReadsBackConstantsExactlyAndLinearFieldsClosely) {
+// The map averages within cells and interpolates between the centres of held cells: a constant
+// is read back exactly, a field linear in the cross-section closely (cell means sit at the
+// cells' mean points, not their centres: with 40 points per cell ~ 0.05 cell apart, 0.005 of the
+// field's range here); an update relaxes towards the new means, and a cell that holds nothing
+// at an update is dropped.
+TEST(FarFieldMap, ReadsBackConstantsExactlyLinearFieldsCloselyAndRelaxes) {
   std::mt19937_64 rng(2);
   std::uniform_real_distribution<double> u(0.0, 1e-3);
   std::vector<Vec3> x(4000);
-  for (Vec3& p : x) p = Vec3(u(rng), u(rng), 0.5 * u(rng));
-  const CrossSectionMap map(x, 1e-4);
-  const std::vector<Vec3> constant(x.size(), Vec3(1.0, -2.0, 3.0));
-  for (const Vec3& v : map.binned_and_read(x, constant)) {
-    EXPECT_LT((v - Vec3(1.0, -2.0, 3.0)).norm(), 1e-12);
-  }
+  for (Vec3& p : x) p = Vec3(u(rng), u(rng) - 5e-4, 0.5 * u(rng));
+  FarFieldMap map(1e-4);
+  EXPECT_TRUE(map.empty());
+  EXPECT_EQ(map.read(x[0]).B_T, Vec3::Zero());
+  map.update(x, std::vector<Vec3>(x.size(), Vec3(1.0, -2.0, 3.0)), 0.5);  // new cells: as they are
+  for (const Vec3& p : x) EXPECT_LT((map.read(p).B_T - Vec3(1.0, -2.0, 3.0)).norm(), 1e-12);
+  map.update(x, std::vector<Vec3>(x.size(), Vec3(3.0, 0.0, 3.0)), 0.5);  // halfway
+  EXPECT_LT((map.read(x[7]).B_T - Vec3(2.0, -1.0, 3.0)).norm(), 1e-12);
+  EXPECT_LT(map.read(x[7]).grad_B_T_per_m.norm(), 1e-6);  // a uniform map: rounding only
+
   std::vector<Vec3> linear(x.size());
   for (std::size_t i = 0; i < x.size(); ++i) linear[i] = Vec3(x[i].x() * 1e3, x[i].y() * 1e3, 0.0);
-  // Cell averages sit at the cells' mean points, not their centres: with 40 points per cell the
-  // two differ by ~ cell / sqrt(12 x 40) ~ 0.05 cell, i.e. 0.005 of the field's range here.
-  EXPECT_LT(relative_difference(map.binned_and_read(x, linear), linear), 0.03);
+  FarFieldMap lin(1e-4);
+  lin.update(x, linear, 1.0);
+  std::vector<Vec3> read(x.size());
+  for (std::size_t i = 0; i < x.size(); ++i) read[i] = lin.read(x[i]).B_T;
+  EXPECT_LT(relative_difference(read, linear), 0.03);
+  // Its gradient: dB_x/dx = dB_y/dy = 1e3 T/m inside (central differences over half a cell).
+  const FieldSample mid = lin.read(Vec3(5e-4, 0.0, 0.0));
+  EXPECT_NEAR(mid.grad_B_T_per_m(0, 0), 1e3, 100.0);
+  EXPECT_NEAR(mid.grad_B_T_per_m(1, 1), 1e3, 100.0);
+
+  // Checkpoints: the map as numbers and back, the same reads.
+  FarFieldMap back;
+  back.load(lin.save());
+  for (std::size_t i = 0; i < x.size(); i += 97) EXPECT_EQ(back.read(x[i]).B_T, read[i]);
+  // Only the points of the left half now: the right half's cells are dropped.
+  std::vector<Vec3> left;
+  for (const Vec3& p : x) {
+    if (p.x() < 4e-4) left.push_back(p);
+  }
+  lin.update(left, std::vector<Vec3>(left.size(), Vec3::Zero()), 1.0);
+  EXPECT_EQ(lin.read(Vec3(9e-4, 0.0, 0.0)).B_T, Vec3::Zero());
+}
+
+InducedDipoleOptions options(int far_interval) {
+  InducedDipoleOptions o;
+  o.cutoff_diameters = 2.5;
+  o.tolerance = 1e-9;
+  o.far_field_interval_steps = far_interval;
+  return o;
+}
+
+std::vector<Vec3> run_steps(InducedDipoleModel& model, const ParticleStore& p, const Box& box,
+                            int first, int steps) {
+  std::vector<Vec3> f(p.size()), tq(p.size());
+  for (int k = first; k < first + steps; ++k) {
+    std::fill(f.begin(), f.end(), Vec3::Zero());
+    ForceContext ctx{box, 1e-8, k, k * 1e-8, f, tq};
+    model.compute(p, ctx);
+  }
+  return f;
+}
+
+// InducedDipoleModel with the far field (far_field_interval_steps > 0), in a field across the
+// slab (x), as the main pole's across the brush. The far field of the sheet demagnetises it
+// (docs/accuracy.md): with the cutoff alone the moments are 17 % off every pair's (relative L2;
+// a random packing, not the brush's chains); with the map updated at every step they converge on
+// every pair's to the map's own error (averaging over cells and along z): 4 % here.
+TEST(InducedDipoleFarField, MomentsOfASlabApproachEveryPair) {
+  const Slab s = slab(500, 0.35, 3);
+  const ParticleStore p = s.store();
+  const Vec3 B(0.1, 0.01, 0.0);
+  const auto field = std::make_shared<UniformField>(B);
+  DipoleSumOptions every;
+  every.axial_period_m = s.L;
+  const DipoleSumResult ref = solve_dipole_sum(
+      s.x, s.r, std::vector<FieldSample>(s.x.size(), FieldSample{B, Mat3::Zero()}), every);
+
+  InducedDipoleModel cutoff_only(field, options(0));
+  run_steps(cutoff_only, p, s.box(), 0, 1);
+  const double err_cutoff = relative_difference(cutoff_only.moments(), ref.moment_A_m2);
+
+  InducedDipoleModel with_far(field, options(1));
+  run_steps(with_far, p, s.box(), 0, 12);  // the map from each step's moments, relaxed
+  const double err_far = relative_difference(with_far.moments(), ref.moment_A_m2);
+  std::printf("moments against every pair: cutoff alone %.4f, with the far-field map %.4f\n",
+              err_cutoff, err_far);
+  EXPECT_EQ(with_far.far_field_updates(), 11);  // from the second step: the first has no moments
+  EXPECT_GT(err_cutoff, 0.1);
+  EXPECT_LT(err_far, 0.06);
+  EXPECT_LT(err_far, err_cutoff / 3.0);
+}
+
+// The map is part of the model's state: a model restored from another's state at step 5 goes on
+// bit for bit as the original does.
+TEST(InducedDipoleFarField, CheckpointCarriesTheMap) {
+  const Slab s = slab(200, 0.35, 7);
+  const ParticleStore p = s.store();
+  const auto field = std::make_shared<UniformField>(Vec3(0.1, 0.0, 0.02));
+  InducedDipoleModel a(field, options(3));
+  run_steps(a, p, s.box(), 0, 5);
+  StateMap state;
+  a.save_state(state);
+  InducedDipoleModel b(field, options(3));
+  b.load_state(state);
+  a.invalidate_neighbors();  // as the run that writes the checkpoint does
+  const std::vector<Vec3> fa = run_steps(a, p, s.box(), 5, 7);
+  const std::vector<Vec3> fb = run_steps(b, p, s.box(), 5, 7);
+  EXPECT_EQ(a.far_field_updates(), b.far_field_updates());
+  EXPECT_EQ(fa, fb);
+  EXPECT_EQ(a.moments(), b.moments());
+}
+
+TEST(InducedDipoleFarField, NeedsAnAxiallyPeriodicBox) {
+  const Slab s = slab(50, 0.35, 1);
+  const ParticleStore p = s.store();
+  Box open = s.box();
+  open.periodic = {false, false, false};
+  InducedDipoleModel m(std::make_shared<UniformField>(Vec3(0.1, 0, 0)), options(1));
+  run_steps(m, p, open, 0, 1);  // the first step solves; the map is due from the second
+  EXPECT_THROW(run_steps(m, p, open, 1, 1), Error);
+  InducedDipoleOptions bad = options(1);
+  bad.far_field_relaxation = 0.0;
+  EXPECT_THROW(InducedDipoleModel(std::make_shared<UniformField>(Vec3(0.1, 0, 0)), bad), Error);
 }
 
 }  // namespace far_field_test
