@@ -274,8 +274,7 @@ void run_cutoff_bench(const CutoffBenchOptions& o) {
     // (a) The reference's far field as a map, and as it is at each carrier (no map).
     std::vector<Vec3> exact_far = far_of(ref.moment_A_m2);
     far_rows.push_back(row_of("reference's far field, per carrier", solve_with(exact_far)));
-    far_rows.push_back(
-        row_of("reference's far field, mapped", solve_with(mapped(exact_far))));
+    far_rows.push_back(row_of("reference's far field, mapped", solve_with(mapped(exact_far))));
     // The fast far field (far_field.h: columns near by pair, far as line dipoles) of the
     // reference's moments against the exact one, over the nip.
     FarFieldOptions fast_o;

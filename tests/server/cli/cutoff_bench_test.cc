@@ -78,12 +78,15 @@ TEST(CutoffBench, ComparesCutoffsWithEveryPairOnTheRunsLastState) {
       run({"bench", "cutoff", result, "--cutoffs", "2.5", "--far-map", "2"}, err);
   ASSERT_EQ(map_status, 0) << file_text(err);
   const json map = json::parse(map_out)["far_map"];
-  ASSERT_EQ(map["rows"].size(), 11u);  // 2 with the reference's far field, the cutoff, 8 updates
+  // 2 with the reference's far field, the cutoff alone, 8 updates from the exact far field and
+  // 8 from the fast one (far_field.h).
+  ASSERT_EQ(map["rows"].size(), 19u);
   const double cutoff_only = map["rows"][2]["moment_error_nip"].get<double>();
-  const double converged = map["rows"][10]["moment_error_nip"].get<double>();
   EXPECT_EQ(map["rows"][2]["what"], "cutoff only");
-  EXPECT_LT(converged, cutoff_only / 3.0);
+  EXPECT_LT(map["rows"][10]["moment_error_nip"].get<double>(), cutoff_only / 3.0);
+  EXPECT_LT(map["rows"][18]["moment_error_nip"].get<double>(), cutoff_only / 3.0);
   EXPECT_LT(map["rows"][0]["moment_error_nip"].get<double>(), 1e-5);  // exact far field
+  EXPECT_LT(map["fast_far_field_error_nip"].get<double>(), 0.01);
 
   // A file that is not a result: a clear error, no JSON line.
   const std::string not_result = dir.file("not-a-result.h5");
