@@ -8,6 +8,7 @@
 
 #include "core/error.h"
 #include "core/units.h"
+#include "engine/magnetics/dipole_test_support.h"
 #include "magnetics/dipole_pair.h"
 #include "magnetics/induced_dipole.h"
 
@@ -103,31 +104,11 @@ TEST(DipoleSum, InfiniteChainMatchesClosedForm) {
   }
 }
 
-// Random sequential addition of n non-overlapping spheres in a cube of side `side`.
-std::vector<Vec3> random_cluster(int n, double side, std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(0.0, side);
-  std::vector<Vec3> x;
-  while (static_cast<int>(x.size()) < n) {
-    const Vec3 c(u(rng), u(rng), u(rng));
-    bool free = true;
-    for (const Vec3& y : x) {
-      Vec3 dd = c - y;
-      dd.z() -= side * std::nearbyint(dd.z() / side);  // periodic along z
-      if (dd.squaredNorm() < 4.0 * kRadius_m * kRadius_m) free = false;
-    }
-    if (free) x.push_back(c);
-  }
-  return x;
-}
+using dipole_test_support::relative_difference;
 
-double relative_difference(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
-  double num = 0.0, den = 0.0;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    num += (a[i] - b[i]).squaredNorm();
-    den += b[i].squaredNorm();
-  }
-  return std::sqrt(num / den);
+// Random non-overlapping spheres in a cube of side `side`, periodic along z.
+std::vector<Vec3> random_cluster(int n, double side, std::uint64_t seed) {
+  return dipole_test_support::random_spheres(n, Vec3::Constant(side), kRadius_m, true, seed);
 }
 
 // At a finite cutoff the sum is the engine's: the same pairs (minimum image along a periodic z),

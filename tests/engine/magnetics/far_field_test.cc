@@ -8,6 +8,7 @@
 
 #include "core/error.h"
 #include "core/units.h"
+#include "engine/magnetics/dipole_test_support.h"
 #include "magnetics/dipole_sum.h"
 #include "magnetics/induced_dipole.h"
 
@@ -42,33 +43,16 @@ Slab slab(int n, double phi, std::uint64_t seed) {
   s.L = 10.0 * 2.0 * kRadius_m;
   const double thick = 8.0 * 2.0 * kRadius_m;
   const double wide = n * (4.0 / 3.0 * kPi * std::pow(kRadius_m, 3)) / (phi * thick * s.L);
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  while (static_cast<int>(s.x.size()) < n) {
-    const Vec3 c(thick * u(rng), wide * u(rng), s.L * u(rng));
-    bool free = true;
-    for (const Vec3& y : s.x) {
-      Vec3 d = c - y;
-      d.z() -= s.L * std::nearbyint(d.z() / s.L);
-      if (d.squaredNorm() < 4.0 * kRadius_m * kRadius_m) free = false;
-    }
-    if (!free) continue;
-    s.x.push_back(c);
-    s.m.push_back(1e-8 *
-                  Vec3(1.0 + 0.3 * (u(rng) - 0.5), 0.3 * (u(rng) - 0.5), 0.3 * (u(rng) - 0.5)));
-  }
+  s.x = dipole_test_support::random_spheres(n, Vec3(thick, wide, s.L), kRadius_m, true, seed);
+  std::mt19937_64 rng(seed + 1000);
+  std::uniform_real_distribution<double> u(-0.5, 0.5);
+  for (int i = 0; i < n; ++i)
+    s.m.push_back(1e-8 * Vec3(1.0 + 0.3 * u(rng), 0.3 * u(rng), 0.3 * u(rng)));
   s.r.assign(n, kRadius_m);
   return s;
 }
 
-double relative_difference(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
-  double num = 0.0, den = 0.0;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    num += (a[i] - b[i]).squaredNorm();
-    den += b[i].squaredNorm();
-  }
-  return std::sqrt(num / den);
-}
+using dipole_test_support::relative_difference;
 
 // The fast far field against the exact one (dipole_sum.h: every pair and image minus the pairs
 // within the cutoff at their minimum image): the columns within the stencil are summed pair by

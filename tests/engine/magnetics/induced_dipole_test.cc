@@ -10,6 +10,7 @@
 #include "core/error.h"
 #include "core/lanes.h"
 #include "core/units.h"
+#include "engine/magnetics/dipole_test_support.h"
 #include "magnetics/dipole_pair.h"
 
 namespace magbrush {
@@ -89,14 +90,7 @@ Box periodic_box_of_cluster(int n, double phi) {
   return box;
 }
 
-double relative_difference(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
-  double num = 0.0, den = 0.0;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    num += (a[i] - b[i]).squaredNorm();
-    den += b[i].squaredNorm();
-  }
-  return std::sqrt(num / den);
-}
+using dipole_test_support::relative_difference;
 
 const Box kOpenBox{};
 
