@@ -38,6 +38,7 @@ struct FullBenchOptions {
   bool phases = false;
   int far_factor = 1;
   int force_interval = 1;
+  int far_field = 0;
 };
 
 double process_cpu_seconds() {
@@ -54,7 +55,8 @@ void run_full_bench(const FullBenchOptions& o) {
   FullSceneRequest request{.fidelity = o.fidelity,
                            .threads = o.threads,
                            .far_update_factor = o.far_factor,
-                           .force_interval_steps = o.force_interval};
+                           .force_interval_steps = o.force_interval,
+                           .far_field_interval_steps = o.far_field};
   if (!o.spec_patch.empty()) request.user_patch = read_json_file(o.spec_patch);
   const FullSceneSpecs specs = full_scene_specs(request);
   const std::string cache_dir = o.cache_dir.empty() ? default_full_cache_dir() : o.cache_dir;
@@ -220,6 +222,8 @@ void run_full_bench(const FullBenchOptions& o) {
     out["dipole_far_update_factor"] = d->options().far_update_factor;
     out["dipole_far_carriers"] = d->far_carriers();
     out["dipole_force_interval_steps"] = d->options().force_interval_steps;
+    out["dipole_far_field_interval_steps"] = d->options().far_field_interval_steps;
+    out["dipole_far_field_updates"] = d->far_field_updates();
     out["dipole_force_updates_per_1000_steps"] =
         1000.0 * static_cast<double>(d->force_updates() - force_updates0) / o.steps;
     out["dipole_neighbor_builds_per_1000_steps"] =
@@ -289,6 +293,10 @@ const BenchRegistrar kFullBench("full", [](cli::App& bench) {
                 "/dipoles/force_interval_steps of the timed run (the field sample and the dipole "
                 "forces computed every this many steps and held in between)")
       ->check(cli::Range(1, 100));
+  c->add_option("--far-field", o->far_field,
+                "/dipoles/far_field_interval_steps of the timed run (the far field of the dipoles "
+                "recomputed every this many steps into a lab-frame map; 0: the spec's own)")
+      ->check(cli::Range(0, 1000000000));
   c->add_flag("--fill-order", o->fill_order,
               "time the settled carriers in their fill order, without the scene's spatial reorder "
               "(what the reorder gains)");

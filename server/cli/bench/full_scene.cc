@@ -100,6 +100,9 @@ FullSceneSpecs full_scene_specs(const FullSceneRequest& request) {
   if (request.force_interval_steps > 1) {
     timed["dipoles"]["force_interval_steps"] = request.force_interval_steps;
   }
+  if (request.far_field_interval_steps > 0) {
+    timed["dipoles"]["far_field_interval_steps"] = request.far_field_interval_steps;
+  }
   out.timed = canonical_job_spec(timed);
   return out;
 }
@@ -163,6 +166,8 @@ MetricError max_metric_error_percent(const FullSceneSpecs& specs) {
   const auto held = t["dipoles"]["force_interval_steps"].get<std::int64_t>();
   const auto far = t["dipoles"]["far_update_factor"].get<std::int64_t>();
   const bool implicit = t["run"]["tangential_damping"] == "implicit";
+  // No study has measured the far field against the paper's settings (which leave it out).
+  if (t["dipoles"]["far_field_interval_steps"].get<std::int64_t>() > 0) return {};
   for (const KnownError& k : kKnownErrors) {
     if (k.dt_s == dt && k.cutoff_diameters == cutoff && k.update_interval_steps == interval &&
         k.force_interval_steps == held && k.far_update_factor == far &&

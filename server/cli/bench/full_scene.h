@@ -51,6 +51,8 @@ struct FullSceneRequest {
   // --force-interval: /dipoles/force_interval_steps of the timed run only; 1 = the spec's own
   // value.
   int force_interval_steps = 1;
+  // --far-field: /dipoles/far_field_interval_steps of the timed run only; 0 = the spec's own.
+  int far_field_interval_steps = 0;
 };
 
 struct FullSceneSpecs {
