@@ -181,6 +181,7 @@ void FarFieldMap::update(const std::vector<Vec3>& x, const std::vector<Vec3>& fa
   ny_ = ny;
   value_ = std::move(value);
   held_ = std::move(held);
+  set_gradients();
 }
 
 Vec3 FarFieldMap::value_at(double x, double y) const {
@@ -204,14 +205,47 @@ Vec3 FarFieldMap::value_at(double x, double y) const {
   return w_sum > 0.0 ? Vec3(acc / w_sum) : Vec3::Zero();
 }
 
+void FarFieldMap::set_gradients() {
+  gx_.assign(value_.size(), Vec3::Zero());
+  gy_.assign(value_.size(), Vec3::Zero());
+  const double h = 0.5 * cell_;
+  for (int iy = 0; iy < ny_; ++iy) {
+    for (int ix = 0; ix < nx_; ++ix) {
+      const std::size_t c = static_cast<std::size_t>(iy) * nx_ + ix;
+      if (!held_[c]) continue;
+      const double x = (ix0_ + ix + 0.5) * cell_, y = (iy0_ + iy + 0.5) * cell_;
+      gx_[c] = (value_at(x + h, y) - value_at(x - h, y)) / (2 * h);
+      gy_[c] = (value_at(x, y + h) - value_at(x, y - h)) / (2 * h);
+    }
+  }
+}
+
 FieldSample FarFieldMap::read(const Vec3& p) const {
   FieldSample s;
   if (empty()) return s;
-  s.B_T = value_at(p.x(), p.y());
-  const double h = 0.5 * cell_;
-  s.grad_B_T_per_m.col(0) = (value_at(p.x() + h, p.y()) - value_at(p.x() - h, p.y())) / (2 * h);
-  s.grad_B_T_per_m.col(1) = (value_at(p.x(), p.y() + h) - value_at(p.x(), p.y() - h)) / (2 * h);
-  s.grad_B_T_per_m.col(2).setZero();
+  // value_at()'s weights, applied to the cells' values and gradients at once.
+  const double fx = p.x() / cell_ - 0.5 - ix0_, fy = p.y() / cell_ - 0.5 - iy0_;
+  const int ix = static_cast<int>(std::floor(fx)), iy = static_cast<int>(std::floor(fy));
+  const double ux = fx - ix, uy = fy - iy;
+  Vec3 b = Vec3::Zero(), gx = Vec3::Zero(), gy = Vec3::Zero();
+  double w_sum = 0.0;
+  for (int a = 0; a < 2; ++a) {
+    for (int k = 0; k < 2; ++k) {
+      const int cx = ix + a, cy = iy + k;
+      if (cx < 0 || cy < 0 || cx >= nx_ || cy >= ny_) continue;
+      const std::size_t c = static_cast<std::size_t>(cy) * nx_ + cx;
+      if (!held_[c]) continue;
+      const double w = (a ? ux : 1.0 - ux) * (k ? uy : 1.0 - uy);
+      b += w * value_[c];
+      gx += w * gx_[c];
+      gy += w * gy_[c];
+      w_sum += w;
+    }
+  }
+  if (w_sum <= 0.0) return s;
+  s.B_T = b / w_sum;
+  s.grad_B_T_per_m.col(0) = gx / w_sum;
+  s.grad_B_T_per_m.col(1) = gy / w_sum;
   return s;
 }
 
@@ -240,6 +274,7 @@ void FarFieldMap::load(const std::vector<double>& s) {
     value_[c] = Vec3(s[5 + 4 * c], s[6 + 4 * c], s[7 + 4 * c]);
     held_[c] = s[8 + 4 * c] != 0.0;
   }
+  set_gradients();
 }
 
 }  // namespace magbrush

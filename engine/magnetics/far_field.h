@@ -51,8 +51,9 @@ std::vector<Vec3> far_dipole_field_T(const std::vector<Vec3>& x_m,
 //   value <- value + relaxation (fresh - value)   (a cell new to the map takes fresh as it is);
 // cells that hold no carrier at an update are dropped. read() interpolates bilinearly between
 // the centres of held cells (weights renormalised over those; zero where no held cell is near)
-// and gives the gradient in x and y by central differences over half a cell (the map is uniform
-// along z), so the far force (m . grad) B of eq. (9) follows from the same map.
+// the cells' values and their gradients in x and y (central differences of the interpolated map
+// over half a cell at each cell's centre, taken at the update; the map is uniform along z), so
+// the far force (m . grad) B of eq. (9) follows from the same map.
 class FarFieldMap {
  public:
   explicit FarFieldMap(double cell_m = 1.0) : cell_(cell_m) {}
@@ -69,9 +70,10 @@ class FarFieldMap {
 
  private:
   Vec3 value_at(double x, double y) const;
+  void set_gradients();  // gx_, gy_ from value_ (at an update and a load)
   double cell_;
   int ix0_ = 0, iy0_ = 0, nx_ = 0, ny_ = 0;  // held cells: [ix0, ix0 + nx) x [iy0, iy0 + ny)
-  std::vector<Vec3> value_;
+  std::vector<Vec3> value_, gx_, gy_;        // per cell: B, dB/dx, dB/dy
   std::vector<std::uint8_t> held_;
 };
 
