@@ -116,14 +116,10 @@ Mat3 self_kernel(double cutoff_m, const DipoleSumOptions& o) {
   const double L = o.axial_period_m;
   Mat3 t = Mat3::Zero();
   if (L <= 0.0) return t;
-  const Vec3 diag(-1.0, -1.0, 2.0);
-  double sum = 0.0;  // sum over n != 0 of 1 / |n L|^3
-  if (std::isinf(cutoff_m)) {
-    sum = 2.0 * kZeta3 / (L * L * L);
-  } else {
-    for (int n = 1; n * L < cutoff_m; ++n) sum += 2.0 / std::pow(n * L, 3);
-  }
-  t.diagonal() = sum * diag;
+  if (std::isinf(cutoff_m)) return own_images_tensor_per_m3(L);
+  double sum = 0.0;  // sum over 0 < |n L| < cutoff of 1 / |n L|^3
+  for (int n = 1; n * L < cutoff_m; ++n) sum += 2.0 / std::pow(n * L, 3);
+  t.diagonal() = sum * Vec3(-1.0, -1.0, 2.0);
   return t;
 }
 
@@ -246,8 +242,13 @@ std::vector<Vec3> DipoleFieldSum::field_T(const std::vector<Vec3>& moment_A_m2) 
 std::vector<Vec3> dipole_sum_field_T(const std::vector<Vec3>& x, const std::vector<double>& radius,
                                      const std::vector<Vec3>& moment_A_m2,
                                      const DipoleSumOptions& o) {
-  check_inputs(x.size(), radius.size(), moment_A_m2.size(), "moments", o);
-  return DipoleFieldSum(x, radius, o).field_T(moment_A_m2);
+  return DipoleFieldSum(x, radius, o).field_T(moment_A_m2);  // both check their inputs
+}
+
+Mat3 own_images_tensor_per_m3(double period) {
+  Mat3 t = Mat3::Zero();
+  t.diagonal() = (2.0 * kZeta3 / (period * period * period)) * Vec3(-1.0, -1.0, 2.0);
+  return t;
 }
 
 Mat3 image_tail_tensor_per_m3(const Vec3& d, double period, int images) {

@@ -95,6 +95,10 @@ class DipoleFieldSum {
   std::unique_ptr<const Pairs> pairs_;
 };
 
+// The field kernel of a dipole's own axial images (every n != 0): sum T(n L z) =
+// (2 zeta(3) / L^3) diag(-1, -1, 2). 1/m^3.
+Mat3 own_images_tensor_per_m3(double period_m);
+
 // The field kernel of the images of a dipole beyond the N-th on each side (see above): the
 // integral of T(d + s z) over |s| > (N + 1/2) L, divided by L, for |d_z| <= L / 2. 1/m^3.
 Mat3 image_tail_tensor_per_m3(const Vec3& d_m, double period_m, int images);

@@ -14,8 +14,6 @@ namespace magbrush {
 
 namespace {
 
-constexpr double kZeta3 = 1.2020569031595942;  // Apery's constant, sum 1/n^3
-
 // Square columns of the cross-section: cell index per carrier and the carriers of each cell.
 struct Columns {
   double size_m = 0.0;
@@ -96,12 +94,11 @@ std::vector<Vec3> far_dipole_field_T(const std::vector<Vec3>& x, const std::vect
   for (double r : radius) r_max = std::max(r_max, r);
   const Columns col(x, m, o.cell_diameters * 2.0 * r_max);
   const int s = o.stencil_cells;
-  // (mu_0 / 4 pi) times the sum over n != 0 of 1 / |n L|^3.
-  const double self = kMu0Over4Pi * 2.0 * kZeta3 / (L * L * L);
+  const Mat3 own = own_images_tensor_per_m3(L);
 
 #pragma omp parallel for schedule(dynamic, 64)
   for (std::size_t i = 0; i < n; ++i) {
-    Vec3 b = self * Vec3(-m[i].x(), -m[i].y(), 2.0 * m[i].z());  // the carrier's own images
+    Vec3 b = kMu0Over4Pi * (own * m[i]);  // the carrier's own images
     // Columns within the stencil, pair by pair.
     for (int iy = std::max(0, col.cy[i] - s); iy <= std::min(col.ny - 1, col.cy[i] + s); ++iy) {
       for (int ix = std::max(0, col.cx[i] - s); ix <= std::min(col.nx - 1, col.cx[i] + s); ++ix) {
@@ -184,12 +181,12 @@ void FarFieldMap::update(const std::vector<Vec3>& x, const std::vector<Vec3>& fa
   set_gradients();
 }
 
-Vec3 FarFieldMap::value_at(double x, double y) const {
+template <class F>
+double FarFieldMap::for_corners(double x, double y, F&& add) const {
   // Cell-centre coordinates: the centre of cell i is at (i + 1/2) h.
   const double fx = x / cell_ - 0.5 - ix0_, fy = y / cell_ - 0.5 - iy0_;
   const int ix = static_cast<int>(std::floor(fx)), iy = static_cast<int>(std::floor(fy));
   const double ux = fx - ix, uy = fy - iy;
-  Vec3 acc = Vec3::Zero();
   double w_sum = 0.0;
   for (int a = 0; a < 2; ++a) {
     for (int b = 0; b < 2; ++b) {
@@ -198,10 +195,16 @@ Vec3 FarFieldMap::value_at(double x, double y) const {
       const std::size_t c = static_cast<std::size_t>(cy) * nx_ + cx;
       if (!held_[c]) continue;
       const double w = (a ? ux : 1.0 - ux) * (b ? uy : 1.0 - uy);
-      acc += w * value_[c];
+      add(c, w);
       w_sum += w;
     }
   }
+  return w_sum;
+}
+
+Vec3 FarFieldMap::value_at(double x, double y) const {
+  Vec3 acc = Vec3::Zero();
+  const double w_sum = for_corners(x, y, [&](std::size_t c, double w) { acc += w * value_[c]; });
   return w_sum > 0.0 ? Vec3(acc / w_sum) : Vec3::Zero();
 }
 
@@ -224,24 +227,12 @@ FieldSample FarFieldMap::read(const Vec3& p) const {
   FieldSample s;
   if (empty()) return s;
   // value_at()'s weights, applied to the cells' values and gradients at once.
-  const double fx = p.x() / cell_ - 0.5 - ix0_, fy = p.y() / cell_ - 0.5 - iy0_;
-  const int ix = static_cast<int>(std::floor(fx)), iy = static_cast<int>(std::floor(fy));
-  const double ux = fx - ix, uy = fy - iy;
   Vec3 b = Vec3::Zero(), gx = Vec3::Zero(), gy = Vec3::Zero();
-  double w_sum = 0.0;
-  for (int a = 0; a < 2; ++a) {
-    for (int k = 0; k < 2; ++k) {
-      const int cx = ix + a, cy = iy + k;
-      if (cx < 0 || cy < 0 || cx >= nx_ || cy >= ny_) continue;
-      const std::size_t c = static_cast<std::size_t>(cy) * nx_ + cx;
-      if (!held_[c]) continue;
-      const double w = (a ? ux : 1.0 - ux) * (k ? uy : 1.0 - uy);
-      b += w * value_[c];
-      gx += w * gx_[c];
-      gy += w * gy_[c];
-      w_sum += w;
-    }
-  }
+  const double w_sum = for_corners(p.x(), p.y(), [&](std::size_t c, double w) {
+    b += w * value_[c];
+    gx += w * gx_[c];
+    gy += w * gy_[c];
+  });
   if (w_sum <= 0.0) return s;
   s.B_T = b / w_sum;
   s.grad_B_T_per_m.col(0) = gx / w_sum;

@@ -69,6 +69,10 @@ class FarFieldMap {
   void load(const std::vector<double>& state);
 
  private:
+  // Calls add(cell, weight) for the held cells among the four whose centres surround (x, y),
+  // with their bilinear weights; returns the weights' sum (0: none held).
+  template <class F>
+  double for_corners(double x, double y, F&& add) const;
   Vec3 value_at(double x, double y) const;
   void set_gradients();  // gx_, gy_ from value_ (at an update and a load)
   double cell_;

@@ -205,9 +205,10 @@ void InducedDipoleModel::update_and_add(const ParticleStore& p, const ForceConte
 void InducedDipoleModel::add_far_field(const ParticleStore& p, const ForceContext& ctx) {
   const std::size_t n = p.size();
   const std::int64_t interval = options_.far_field_interval_steps;
-  const bool due = solved_ && moment_ids_ == p.id &&
-                   (far_field_updates_ == 0 || ctx.step < last_far_field_step_ ||
-                    ctx.step - last_far_field_step_ >= interval);
+  // The interval first: the ids' comparison (O(N)) only at steps that are due by it.
+  const bool due = (far_field_updates_ == 0 || ctx.step < last_far_field_step_ ||
+                    ctx.step - last_far_field_step_ >= interval) &&
+                   solved_ && moment_ids_ == p.id;
   if (due) {
     PhaseScope timed(Phase::kDipoleSolverRest);
     if (!ctx.box.periodic[2]) {
