@@ -15,6 +15,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 namespace magbrush::testing {
@@ -112,6 +113,19 @@ class Process {
   int status_ = 0;
   std::string buffer_;
 };
+
+// Runs `argv` to completion (stderr to `stderr_file`, `env` added as for Process), reading its
+// stdout line by line until it closes; returns the exit status (128 + the signal when it was
+// killed) and the stdout. Each read and the wait give up after timeout_s.
+inline std::pair<int, std::string> run_to_end(std::vector<std::string> argv,
+                                              std::vector<std::string> env, std::string stderr_file,
+                                              double timeout_s) {
+  Process p(std::move(argv), std::move(env), std::move(stderr_file));
+  std::string out;
+  while (auto line = p.read_line(timeout_s)) out += *line + "\n";
+  const int status = p.wait(timeout_s);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status), out};
+}
 
 // Pids of the direct children of `parent` (from /proc/*/stat).
 inline std::vector<pid_t> children_of(pid_t parent) {

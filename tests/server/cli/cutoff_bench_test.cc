@@ -17,17 +17,12 @@ namespace cutoff_bench_test {
 
 using nlohmann::json;
 using testing::file_text;
-using testing::Process;
 using testing::TempDir;
 
 // Runs the executable with `args`; returns the exit status and stdout (stderr to err_file).
 std::pair<int, std::string> run(std::vector<std::string> args, const std::string& err_file) {
   args.insert(args.begin(), MAGBRUSH_BINARY);
-  Process p(args, {}, err_file);
-  std::string out;
-  while (auto line = p.read_line(600.0)) out += *line + "\n";
-  const int status = p.wait(600.0);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status), out};
+  return testing::run_to_end(args, {}, err_file, 600.0);
 }
 
 TEST(CutoffBench, ComparesCutoffsWithEveryPairOnTheRunsLastState) {

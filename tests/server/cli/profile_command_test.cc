@@ -20,18 +20,13 @@ namespace profile_command_test {
 
 using nlohmann::json;
 using testing::file_text;
-using testing::Process;
 using testing::TempDir;
 
 // Runs the executable with `args`; returns the exit status (128 + signal when killed) and
 // stdout; stderr goes to `err_file`.
 std::pair<int, std::string> run(std::vector<std::string> args, const std::string& err_file) {
   args.insert(args.begin(), MAGBRUSH_BINARY);
-  Process p(args, {}, err_file);
-  std::string out;
-  while (auto line = p.read_line(300.0)) out += *line + "\n";
-  const int status = p.wait(300.0);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status), out};
+  return testing::run_to_end(args, {}, err_file, 300.0);
 }
 
 std::vector<std::string> split(const std::string& text, char separator) {

@@ -16,7 +16,6 @@ namespace serve_test {
 
 using nlohmann::json;
 using testing::eventually;
-using testing::Process;
 using testing::ServeProcess;
 using testing::TempDir;
 
@@ -31,11 +30,7 @@ json load_example(const std::string& name) {
 std::pair<int, std::string> run_cli(std::vector<std::string> args,
                                     std::vector<std::string> env = {}) {
   args.insert(args.begin(), MAGBRUSH_BINARY);
-  Process p(args, env, "/dev/null");
-  std::string out;
-  while (auto line = p.read_line(120.0)) out += *line + "\n";
-  const int status = p.wait(120.0);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status), out};
+  return testing::run_to_end(args, env, "/dev/null", 120.0);
 }
 
 // True when this build has `magbrush worker` (it needs the engine's run_job).

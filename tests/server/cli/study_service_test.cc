@@ -23,7 +23,6 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using testing::eventually;
 using testing::file_text;
-using testing::Process;
 using testing::ServeProcess;
 using testing::TempDir;
 
@@ -33,11 +32,7 @@ const std::string kTiny = std::string(MAGBRUSH_SOURCE_DIR) + "/schemas/examples/
 std::pair<int, std::string> run_cli(std::vector<std::string> args, const std::string& log,
                                     double timeout_s = 560.0) {
   args.insert(args.begin(), MAGBRUSH_BINARY);
-  Process p(args, {}, log);
-  std::string out;
-  while (auto line = p.read_line(timeout_s)) out += *line + "\n";
-  const int status = p.wait(timeout_s);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status), out};
+  return testing::run_to_end(args, {}, log, timeout_s);
 }
 
 // CSV lines split into cells (quoted cells kept with their quotes: compared as text).
