@@ -68,6 +68,62 @@ struct Columns {
 
 }  // namespace
 
+AxialImageTable::AxialImageTable(double period_m, double rho_max_m, int nodes_per_period)
+    : period_(period_m), h_(period_m / nodes_per_period) {
+  require_range("axial image table period_m", period_m, 1e-9, 1.0);
+  require_range("axial image table rho_max_m", rho_max_m, 0.0, 1e3 * period_m);
+  require_range("axial image table nodes_per_period", nodes_per_period, 4, 4096);
+  nr_ = static_cast<int>(std::ceil(rho_max_m / h_)) + 2;  // up to rho_max + h, and one beyond
+  nz_ = nodes_per_period / 2 + 2;                         // |z| in [0, L/2], and one beyond
+  node_.assign(static_cast<std::size_t>(nr_) * nz_, {});
+  const Vec3 ez(0, 0, period_m);
+  // T_images at (rho, 0, z): T(0, 0) = a rho^2 - b, T(1, 1) = -b, T(2, 2) = c - b, T(0, 2) = e rho.
+  auto images = [&](double rho, double z) {
+    const Vec3 d(rho, 0.0, z);
+    return Mat3(dipole_tensor_per_m3(d + ez) + dipole_tensor_per_m3(d - ez) +
+                image_tail_tensor_per_m3(d, period_m, 1));
+  };
+  for (int iz = 0; iz < nz_; ++iz) {
+    const double z = iz * h_;
+    for (int ir = 1; ir < nr_; ++ir) {
+      const double rho = ir * h_;
+      const Mat3 t = images(rho, z);
+      const double b = -t(1, 1);
+      node_[index(ir, iz)] = {(t(0, 0) + b) / (rho * rho), b, t(2, 2) + b, t(0, 2) / rho};
+    }
+    // On the axis a and e are limits (rho^2 a and rho e vanish there): extrapolated
+    // quadratically from the next two nodes (error O(h^2), like the interpolation's).
+    const Mat3 t0 = images(0.0, z);
+    const Node& n1 = node_[index(1, iz)];
+    const Node& n2 = node_[index(2, iz)];
+    node_[index(0, iz)] = {(4.0 * n1[0] - n2[0]) / 3.0, -t0(1, 1), t0(2, 2) - t0(1, 1),
+                           (4.0 * n1[3] - n2[3]) / 3.0};
+  }
+}
+
+Vec3 AxialImageTable::field_T(const Vec3& d, const Vec3& m) const {
+  const double rho2 = d.x() * d.x() + d.y() * d.y();
+  const double fr = std::sqrt(rho2) / h_;
+  const double az = std::abs(d.z());
+  const double fz = az / h_;
+  const int ir = std::min(static_cast<int>(fr), nr_ - 2);
+  const int iz = std::min(static_cast<int>(fz), nz_ - 2);
+  const double wr = fr - ir, wz = fz - iz;
+  const Node& n00 = node_[index(ir, iz)];
+  const Node& n10 = node_[index(ir + 1, iz)];
+  const Node& n01 = node_[index(ir, iz + 1)];
+  const Node& n11 = node_[index(ir + 1, iz + 1)];
+  Node v;
+  for (int k = 0; k < 4; ++k) {
+    v[k] = (1 - wz) * ((1 - wr) * n00[k] + wr * n10[k]) + wz * ((1 - wr) * n01[k] + wr * n11[k]);
+  }
+  const double e = d.z() < 0 ? -v[3] : v[3];  // odd in z
+  const double rm = d.x() * m.x() + d.y() * m.y();
+  return kMu0Over4Pi * Vec3(v[0] * d.x() * rm - v[1] * m.x() + e * d.x() * m.z(),
+                            v[0] * d.y() * rm - v[1] * m.y() + e * d.y() * m.z(),
+                            (v[2] - v[1]) * m.z() + e * rm);
+}
+
 std::vector<Vec3> far_dipole_field_T(const std::vector<Vec3>& x, const std::vector<double>& radius,
                                      const std::vector<Vec3>& m, const FarFieldOptions& o) {
   const std::size_t n = x.size();
@@ -95,6 +151,8 @@ std::vector<Vec3> far_dipole_field_T(const std::vector<Vec3>& x, const std::vect
   const Columns col(x, m, o.cell_diameters * 2.0 * r_max);
   const int s = o.stencil_cells;
   const Mat3 own = own_images_tensor_per_m3(L);
+  // The stencil's columns reach (s + 1) cells from a carrier in x and in y.
+  const AxialImageTable images(L, std::sqrt(2.0) * (s + 1) * col.size_m);
 
 #pragma omp parallel for schedule(dynamic, 64)
   for (std::size_t i = 0; i < n; ++i) {
@@ -109,10 +167,8 @@ std::vector<Vec3> far_dipole_field_T(const std::vector<Vec3>& x, const std::vect
           Vec3 d = x[i] - x[j];
           d.z() -= L * std::nearbyint(d.z() / L);
           const double cut = o.cutoff_diameters * (radius[i] + radius[j]);
-          Mat3 t = dipole_tensor_per_m3(d + Vec3(0, 0, L)) +
-                   dipole_tensor_per_m3(d - Vec3(0, 0, L)) + image_tail_tensor_per_m3(d, L, 1);
-          if (d.squaredNorm() >= cut * cut) t += dipole_tensor_per_m3(d);
-          b += kMu0Over4Pi * (t * m[j]);
+          b += images.field_T(d, m[j]);
+          if (d.squaredNorm() >= cut * cut) b += kMu0Over4Pi * (dipole_tensor_per_m3(d) * m[j]);
         }
       }
     }

@@ -8,8 +8,8 @@
 //   - the carriers are binned into square columns of the cross-section (cell_diameters wide in x
 //     and y, the whole period along z);
 //   - the carriers of the columns within +-stencil_cells of carrier i's column (in x and in y)
-//     are summed pair by pair: the minimum image when it is beyond the cutoff, the images n = +-1
-//     always, the images beyond as dipole_sum.h's tail integral;
+//     are summed pair by pair: the minimum image when it is beyond the cutoff, and the axial
+//     images (n != 0) from AxialImageTable;
 //   - every other column as a line dipole: its summed moment M_c per period L at the column's
 //     mean position X_c, B = (mu_0 / 4 pi) (2 / (L rho^2)) (2 n n - I) M_c across the line
 //     (rho = x_i - X_c in the cross-section, n = rho / |rho|; a line along z of z-moments has no
@@ -23,6 +23,7 @@
 // few % on the nip scene (docs/accuracy.md, "Against every pair").
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -37,6 +38,28 @@ struct FarFieldOptions {
   double axial_period_m = 0.0;    // L > 0
   double cell_diameters = 2.0;    // columns, in diameters of the largest carrier
   int stencil_cells = 2;          // columns summed pair by pair: +-this many in x and in y
+};
+
+// The axial images of a pair, sum over n != 0 of T(d + n L e_z) (eq. (11)'s tensor; the
+// images beyond n = +-1 as dipole_sum.h's tail), for |d_z| <= L/2 (the minimum image) and
+// transverse distances up to rho_max, from a table: by the symmetry about the axis
+//   T_images(d) = a r r^T - b I + c e_z e_z^T + e (r e_z^T + e_z r^T),  r = (d_x, d_y, 0),
+// with a, b, c even in d_z and e odd, tabulated over (|r|, |d_z|) on nodes L / nodes_per_period
+// apart and interpolated bilinearly. Every image is at least L/2 away, so the table is smooth:
+// at 64 nodes per period it is within ~2e-3 of the images' field at the worst point (a pair
+// at z = L/2) and far closer elsewhere (far_field_test).
+class AxialImageTable {
+ public:
+  AxialImageTable(double period_m, double rho_max_m, int nodes_per_period = 64);
+  // B at a carrier from the images of a moment m_A_m2 at separation d_m (minimum image).
+  Vec3 field_T(const Vec3& d_m, const Vec3& m_A_m2) const;
+
+ private:
+  using Node = std::array<double, 4>;  // a, b, c, e
+  std::size_t index(int ir, int iz) const { return static_cast<std::size_t>(iz) * nr_ + ir; }
+  double period_, h_;
+  int nr_ = 0, nz_ = 0;
+  std::vector<Node> node_;
 };
 
 // Throws Error(kInvalidInput) for mismatched sizes or options out of range.

@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "core/units.h"
 #include "engine/magnetics/dipole_test_support.h"
+#include "magnetics/dipole_pair.h"
 #include "magnetics/dipole_sum.h"
 #include "magnetics/induced_dipole.h"
 
@@ -78,6 +79,43 @@ TEST(FarField, MatchesEveryPairMinusTheNearPairs) {
   std::printf("far field against every pair: stencil 2: %.4g, stencil 4: %.4g\n", err2, err4);
   EXPECT_LT(err2, 0.01);
   EXPECT_LT(err4, err2);
+}
+
+// The axial-image table against the images summed directly (the +-1 images and dipole_sum.h's
+// tail): over separations within its range the error is the bilinear interpolation's,
+// h^2 / 8 |f''| with h = L / 64 and |f''| / f ~ 12 / r^2 at the nearest image (r >= L / 2):
+// ~ 1.5e-3 of the images' field at worst; within 3e-3 of its norm at every point, 1e-3 in the
+// root mean square. The field flips with d_z for z-moments, as the images' does.
+TEST(AxialImageTable, MatchesTheImagesSummedDirectly) {
+  const double L = 10.0 * 2.0 * kRadius_m, rho_max = 8.5 * 2.0 * kRadius_m;
+  const AxialImageTable table(L, rho_max);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  double worst = 0.0, sum2 = 0.0, ref2 = 0.0;
+  for (int k = 0; k < 4000; ++k) {
+    const double rho = rho_max * std::sqrt(0.5 * (u(rng) + 1.0)), phi = kPi * u(rng);
+    const Vec3 d(rho * std::cos(phi), rho * std::sin(phi), 0.5 * L * u(rng));
+    const Vec3 m(u(rng), u(rng), u(rng));
+    const Mat3 t = dipole_tensor_per_m3(d + Vec3(0, 0, L)) +
+                   dipole_tensor_per_m3(d - Vec3(0, 0, L)) + image_tail_tensor_per_m3(d, L, 1);
+    const Vec3 exact = kMu0Over4Pi * (t * m);
+    const Vec3 got = table.field_T(d, m);
+    worst = std::max(worst, (got - exact).norm() / exact.norm());
+    sum2 += (got - exact).squaredNorm();
+    ref2 += exact.squaredNorm();
+  }
+  std::printf("axial image table: worst %.3g, rms %.3g\n", worst, std::sqrt(sum2 / ref2));
+  EXPECT_LT(worst, 3e-3);
+  EXPECT_LT(std::sqrt(sum2 / ref2), 1e-3);
+  // On the axis (the extrapolated nodes) and at d_z = -L/2.
+  for (const Vec3& d : {Vec3(0, 0, 0.3 * L), Vec3(0, 0, -0.3 * L), Vec3(1e-9, 0, 0.5 * L),
+                        Vec3(0.2 * L, -0.1 * L, -0.5 * L)}) {
+    const Vec3 m(0.3, -0.5, 1.0);
+    const Mat3 t = dipole_tensor_per_m3(d + Vec3(0, 0, L)) +
+                   dipole_tensor_per_m3(d - Vec3(0, 0, L)) + image_tail_tensor_per_m3(d, L, 1);
+    const Vec3 exact = kMu0Over4Pi * (t * m);
+    EXPECT_LT((table.field_T(d, m) - exact).norm(), 3e-3 * exact.norm()) << d.transpose();
+  }
 }
 
 TEST(FarField, RefusesAStencilShortOfTheCutoff) {
