@@ -52,35 +52,43 @@ struct MetricCoefficients {
   double cutoff_pct;
   double grid_pct;
   double poisson_pct;
+  double far_field_pct;  // % per diameter of travel between far-field map updates
 };
 
 constexpr MetricCoefficients kFidelityCoefficients[] = {
     // name, electric, dt explicit and implicit (% per (dt/dt_c)^2), update (% per diameter),
     // held forces (% per diameter; -1: not allowed), cutoff (% at 2 d), grid (% per (h/d)^2),
-    // Poisson (% per bias period). Shear and contacts: the four-seed calibration study
-    // (study-calib.json) for the explicit time step and the update interval, the three-seed
-    // study of the tangential dashpot (study-dt.json) for the implicit time step (the brush
-    // speeds and the electric rows keep the explicit coefficients there: not resolved), the
-    // held-force study (study-hold.json) for the held forces. The other rows' time-step
-    // coefficients are their earlier linear ones at the
+    // Poisson (% per bias period), far field (% per diameter). Shear and contacts: the
+    // four-seed calibration study (study-calib.json) for the explicit time step and the update
+    // interval, the three-seed study of the tangential dashpot (study-dt.json) for the
+    // implicit time step (the brush speeds and the electric rows keep the explicit
+    // coefficients there: not resolved), the held-force study (study-hold.json) for the held
+    // forces. The other rows' time-step coefficients are their earlier linear ones at the
     // point they were measured (dt 5e-8 s = 0.276 dt_c) divided by 0.276; the brush-speed
     // update rows are the earlier fits times the validation factors (x1.95 x2.27 in the nip,
-    // x2.8 x3.5 upstream).
-    {"brush_speed_ratio_nip", false, 194.0, 194.0, 1192.0, 1160.0, 72.6, 0.0, 0.0},
-    {"brush_speed_ratio_upstream", false, 152.0, 152.0, 3272.0, 1300.0, 63.7, 0.0, 0.0},
-    {"carriers_in_nip", false, 7.6, 6.9, 443.0, 220.0, 65.9, 0.0,
-     0.0},  // as development_roll_contacts
-    {"development_roll_contacts", false, 7.6, 6.9, 443.0, 220.0, 65.9, 0.0, 0.0},
+    // x2.8 x3.5 upstream). Far field (version 3): whole small-scene runs with the map re-made
+    // every 250, 1,000 and 4,000 steps at dt 5e-8 s (0.06, 0.24, 0.96 diameters of travel),
+    // three seeds each, the window 3-5 ms, the deviations from every 250 steps fitted through
+    // the origin (docs/accuracy.md, "The far field in the automatic fidelity"); the shear's
+    // cutoff row is measured with the far field on (cutoff 2 against 2.5: -10.4 %), the other
+    // cutoff rows without it. The nip count takes the contacts' rows (saturated on the small
+    // scene); drag, torque and the electric metrics take the largest far-field row (not
+    // measured).
+    {"brush_speed_ratio_nip", false, 194.0, 194.0, 1192.0, 1160.0, 72.6, 0.0, 0.0, 6.7},
+    {"brush_speed_ratio_upstream", false, 152.0, 152.0, 3272.0, 1300.0, 63.7, 0.0, 0.0, 14.1},
+    {"carriers_in_nip", false, 7.6, 6.9, 443.0, 220.0, 65.9, 0.0, 0.0,
+     7.6},  // as development_roll_contacts
+    {"development_roll_contacts", false, 7.6, 6.9, 443.0, 220.0, 65.9, 0.0, 0.0, 7.6},
     // Drag and torque: net tangential forces, small signed means whose standard errors exceed
     // 10-40 % of them; time step as shear, update interval as the contacts' earlier
     // (conservative) row, held forces not allowed (every J > 1 moved them by 45-77 %).
-    {"development_roll_drag_per_contact_uN", false, 22.9, 8.4, 2645.0, -1.0, 65.9, 0.0, 0.0},
-    {"development_roll_torque_N_m", false, 22.9, 8.4, 2645.0, -1.0, 65.9, 0.0, 0.0},
+    {"development_roll_drag_per_contact_uN", false, 22.9, 8.4, 2645.0, -1.0, 65.9, 0.0, 0.0, 14.1},
+    {"development_roll_torque_N_m", false, 22.9, 8.4, 2645.0, -1.0, 65.9, 0.0, 0.0, 14.1},
     // Electric: held forces not measured with the potential on: not allowed.
-    {"field_fluctuation_relative_std", true, 15.6, 15.6, 1554.0, -1.0, 21.3, 317.0, 0.47},
-    {"field_mean_enhancement", true, 1.81, 1.81, 193.0, -1.0, 3.3, 101.0,
-     0.47},  // Poisson: as above
-    {"shear_per_contact_uN", false, 22.9, 8.4, 423.0, 60.0, 2.1, 0.0, 0.0},
+    {"field_fluctuation_relative_std", true, 15.6, 15.6, 1554.0, -1.0, 21.3, 317.0, 0.47, 14.1},
+    {"field_mean_enhancement", true, 1.81, 1.81, 193.0, -1.0, 3.3, 101.0, 0.47,
+     14.1},  // Poisson: as above
+    {"shear_per_contact_uN", false, 22.9, 8.4, 423.0, 60.0, 10.4, 0.0, 0.0, 3.3},
 };
 
 // The reference's settings the models are relative to, and the cutoff model's exponent.
@@ -112,6 +120,8 @@ constexpr double kMinCutoffDiameters = 2.0;  // the narrowest cutoff measured
 constexpr double kMaxGridDiameters = 0.4;    // the coarsest grid measured, h / d
 constexpr double kMaxPoissonPeriods = 0.15;  // the longest solve interval measured, f dt_solve
 constexpr std::int64_t kMaxUpdateInterval = 100;
+constexpr double kMaxFarFieldTravelDiameters = 0.96;   // the far field's longest measured interval
+constexpr std::int64_t kMaxFarFieldInterval = 100000;  // surfaces at rest
 
 // The covered range: the scenes the coefficients are taken to hold for (calibrated on the
 // paper's carriers, 50 um, E 0.1 GPa, mu_r 1e4, at the paper's speeds).
@@ -203,6 +213,7 @@ const std::vector<std::string>& fidelity_method_fields() {
                                     "/dipoles/update_interval_steps",
                                     "/dipoles/force_interval_steps",
                                     "/dipoles/far_update_factor",
+                                    "/dipoles/far_field_interval_steps",
                                     "/electric/enabled",
                                     "/electric/solve_every",
                                     "/electric/grid_spacing_m"};
@@ -348,15 +359,11 @@ JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record) {
         num(c_ref) + "^-" + num(p) + ") / (2^-" + num(p) + " - " + num(c_ref) + "^-" + num(p) +
         ") <= " + num(share.cutoff) + " T (coefficient of " + k.metric + "), in [" +
         num(kMinCutoffDiameters) + ", " + num(c_ref) + "] diameters, rounded up to 0.05" +
-        "; the bound holds against a reference at the same cutoff, and no cutoff is converged: "
-        "on the paper's scene the moments in the nip at 2.5 diameters are 30 % (without the "
-        "counter magnet) and 66 % (with it) above those of every pair and axial image, which "
-        "the far carriers demagnetise (magbrush bench cutoff" +
-        (listed(fid.metrics, "shear_per_contact_uN")
-             ? "; with the counter magnet the shear per contact is 14 % lower at 4.5 diameters "
-               "over whole runs"
-             : "") +
-        "; /dipoles/far_field_interval_steps adds the far field; docs/accuracy.md, the dipole "
+        "; the shear's row is measured with the far field on, the others without it; the pairs "
+        "beyond the cutoff come from the far field (/dipoles/far_field_interval_steps): without "
+        "it no cutoff is converged, the moments in the nip of the paper's scene at 2.5 "
+        "diameters being 30 % (without the counter magnet) and 66 % (with it) above those of "
+        "every pair and axial image (magbrush bench cutoff; docs/accuracy.md, the dipole "
         "cutoff)";
     if (choose("/dipoles/cutoff_diameters", "cutoff_diameters", c, spec.dipoles.cutoff_diameters,
                reason)) {
@@ -491,6 +498,51 @@ JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record) {
     const double hd = out.electric.grid_spacing_m / d;
     predicted += std::max(0.0, g.value * (hd * hd - h_ref * h_ref)) +
                  pc.value * f * static_cast<double>(out.electric.solve_every) * out.run.dt_s;
+  }
+  // The far field (/dipoles/far_field_interval_steps): with mutual dipoles the pairs beyond
+  // the cutoff and the axial images are added from a lab-frame map re-made every n_ff steps
+  // (without them the nip's moments are 26-66 % too high on the paper's scene and the small
+  // scene's shear per contact doubles). Its error, far_field_pct v n_ff dt / d, takes what the
+  // other choices leave of T: n_ff is the longest interval that fits it, at least the moment
+  // update interval and at most kMaxFarFieldTravelDiameters of travel (the longest measured).
+  {
+    const bool mutual = out.dipoles.method == DipoleMethod::kMutual;
+    const Largest f = largest(fid.metrics, &MetricCoefficients::far_field_pct);
+    const double v = std::max(std::abs(spec.motion.magnet_sleeve_speed_m_per_s),
+                              std::abs(spec.motion.development_roll_speed_m_per_s));
+    const double travel_per_step = v * out.run.dt_s / d;  // diameters
+    const double left = std::max(0.0, T - predicted);
+    std::int64_t n = 0;
+    std::string reason = "no mutual dipoles: no far field";
+    if (mutual) {
+      const double allowed = f.value > 0 ? std::min(left / f.value, kMaxFarFieldTravelDiameters)
+                                         : kMaxFarFieldTravelDiameters;  // diameters
+      const double steps = travel_per_step > 0 ? std::floor(allowed / travel_per_step)
+                                               : static_cast<double>(kMaxFarFieldInterval);
+      n = static_cast<std::int64_t>(
+          std::clamp(steps, static_cast<double>(std::max(1, out.dipoles.update_interval_steps)),
+                     static_cast<double>(kMaxFarFieldInterval)));
+      reason = "n = (T - " + num(predicted) + " % left by the other choices) / " + num(f.value) +
+               " % / (v dt / d) with v = " + num(v) +
+               " m/s: the map of the far field (the pairs "
+               "beyond the cutoff and the axial images) is re-made every " +
+               num(travel_per_step * static_cast<double>(n)) +
+               " diameters of travel "
+               "(coefficient of " +
+               f.metric + "; at least the update interval, at most " +
+               num(kMaxFarFieldTravelDiameters) +
+               " diameters); without it the moments in the "
+               "nip are 26-66 % too high on the paper's scene (docs/accuracy.md, the dipole "
+               "cutoff)";
+    }
+    if (choose("/dipoles/far_field_interval_steps", "far_field_interval_steps",
+               static_cast<double>(n), static_cast<double>(spec.dipoles.far_field_interval_steps),
+               reason)) {
+      out.dipoles.far_field_interval_steps = static_cast<int>(n);
+    }
+    if (mutual && out.dipoles.far_field_interval_steps > 0) {
+      predicted += f.value * travel_per_step * out.dipoles.far_field_interval_steps;
+    }
   }
   rec.predicted_error_percent = predicted;
   if (record) *record = rec;

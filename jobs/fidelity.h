@@ -42,7 +42,7 @@ namespace magbrush {
 
 // The version of the rule and its coefficients: recorded in each result. (The spec hash of an
 // auto spec follows the rule's choices themselves: they are resolved into its canonical form.)
-inline constexpr int kFidelityRuleVersion = 2;
+inline constexpr int kFidelityRuleVersion = 3;
 
 // The summary metrics /fidelity/metrics may name: the base names of the summary's
 // <name>_mean keys (carriers_in_nip, shear_per_contact_uN, ..., brush_speed_ratio_nip) and the

@@ -152,9 +152,14 @@ TEST(FidelityRule, SmallSceneChoicesFollowTheFormulas) {
   EXPECT_EQ(r.critical_time_step_s,
             contact_critical_time_step_s(s.carriers, TangentialDamping::kImplicit));
   EXPECT_GT(r.critical_time_step_s, 1.8110885e-7);
-  // Predicted: 8.4 x (9.009009e-8 / 1.8110885e-7)^2 + 0 (the reference cutoff)
-  //   + 663 x 4 x 4.324324e-4 + 0.35 = 2.0785 + 1.1468 + 0.35 = 3.575 %.
-  EXPECT_NEAR(r.predicted_error_percent, 3.575, 0.001);
+  // Predicted before the far field: 8.4 x (9.009009e-8 / 1.8110885e-7)^2 + 0 (the reference
+  //   cutoff) + 663 x 4 x 4.324324e-4 + 0.35 = 2.0785 + 1.1468 + 0.35 = 3.575 %. The far field
+  //   takes the rest of T: n = floor((5 - 3.575) / 7.6 / 4.324324e-4) = floor(433.6) = 433
+  //   steps, adding 7.6 x 433 x 4.324324e-4 = 1.4231 %.
+  EXPECT_EQ(s.dipoles.far_field_interval_steps, 433);
+  EXPECT_NE(choice(r, "far_field_interval_steps").reason.find("left by the other choices"),
+            std::string::npos);
+  EXPECT_NEAR(r.predicted_error_percent, 3.575 + 1.4231, 0.001);
   EXPECT_LE(r.predicted_error_percent, 5.0);
 }
 
@@ -171,6 +176,34 @@ TEST(FidelityRule, AGivenExplicitDashpotTakesItsOwnCoefficients) {
   EXPECT_NEAR(s.run.dt_s, 1e-5 / 177, 1e-20);
   EXPECT_EQ(s.dipoles.update_interval_steps, 6);
   EXPECT_EQ(s.dipoles.force_interval_steps, 6);
+}
+
+// The far field (rule version 3) takes what the other choices leave of T. A given time step
+// near the stability limit leaves nothing: the map is then re-made at every moment solve (the
+// shortest interval the rule takes) and the bound exceeds T. Without mutual dipoles there is
+// no far field. At T = 50 % the interval stops at the longest travel measured, 0.96
+// diameters: floor(0.96 / 4.324324e-4) = 2220 steps.
+TEST(FidelityRule, TheFarFieldTakesWhatTheOtherChoicesLeave) {
+  json spec = with_fidelity(example("small.json"), {{"mode", "auto"}});
+  spec["run"]["dt_s"] = 1.5e-7;
+  spec["dipoles"].erase("cutoff_diameters");
+  JobSpec s = parse_job_spec(spec);
+  FidelityRecord r;
+  resolve_fidelity(s, &r);
+  EXPECT_GT(r.predicted_error_percent, 5.0);
+  EXPECT_EQ(s.dipoles.far_field_interval_steps, s.dipoles.update_interval_steps);
+
+  spec["dipoles"]["method"] = "external";
+  s = parse_job_spec(spec);
+  resolve_fidelity(s, &r);
+  EXPECT_EQ(s.dipoles.far_field_interval_steps, 0);
+  EXPECT_NE(choice(r, "far_field_interval_steps").reason.find("no mutual dipoles"),
+            std::string::npos);
+
+  s = parse_job_spec(
+      with_fidelity(example("small.json"),
+                    {{"mode", "auto"}, {"given", json::array()}, {"tolerance_percent", 50}}));
+  EXPECT_EQ(s.dipoles.far_field_interval_steps, 2220);
 }
 
 // Drag or torque asked for: no held forces (J > 1 moved them by 45-77 %), and the update
@@ -283,7 +316,8 @@ TEST(FidelityRule, EveryMethodFieldCanBeGiven) {
         {"cutoff_diameters", 2.2},
         {"update_interval_steps", 3},
         {"force_interval_steps", 2},
-        {"far_update_factor", 2}}},
+        {"far_update_factor", 2},
+        {"far_field_interval_steps", 300}}},
       {"electric", {{"enabled", true}, {"solve_every", 700}, {"grid_spacing_m", 8e-6}}},
       {"fidelity", {{"mode", "auto"}}}};
   const JobSpec s = parse_job_spec(spec);
@@ -299,7 +333,8 @@ TEST(FidelityRule, EveryMethodFieldCanBeGiven) {
   EXPECT_EQ(s.electric.grid_spacing_m, 8e-6);
   FidelityRecord r;
   resolve_fidelity(s, &r);
-  ASSERT_EQ(r.choices.size(), 10u);
+  EXPECT_EQ(s.dipoles.far_field_interval_steps, 300);
+  ASSERT_EQ(r.choices.size(), 11u);
   for (const FidelityChoice& c : r.choices) EXPECT_TRUE(c.given) << c.pointer;
 }
 

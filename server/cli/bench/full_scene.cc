@@ -166,12 +166,14 @@ MetricError max_metric_error_percent(const FullSceneSpecs& specs) {
   const auto held = t["dipoles"]["force_interval_steps"].get<std::int64_t>();
   const auto far = t["dipoles"]["far_update_factor"].get<std::int64_t>();
   const bool implicit = t["run"]["tangential_damping"] == "implicit";
-  // No study has measured the far field against the paper's settings (which leave it out).
-  if (t["dipoles"]["far_field_interval_steps"].get<std::int64_t>() > 0) return {};
+  // The table's studies ran without the far field (against the paper's settings, which leave
+  // it out); the rule's bound is against a reference with it.
+  const bool far_field = t["dipoles"]["far_field_interval_steps"].get<std::int64_t>() > 0;
   for (const KnownError& k : kKnownErrors) {
-    if (k.dt_s == dt && k.cutoff_diameters == cutoff && k.update_interval_steps == interval &&
-        k.force_interval_steps == held && k.far_update_factor == far &&
-        k.implicit_dashpot == implicit && std::isfinite(k.error_percent)) {
+    if (!far_field && k.dt_s == dt && k.cutoff_diameters == cutoff &&
+        k.update_interval_steps == interval && k.force_interval_steps == held &&
+        k.far_update_factor == far && k.implicit_dashpot == implicit &&
+        std::isfinite(k.error_percent)) {
       return {k.error_percent, "full-scene study table (against the paper's settings)"};
     }
   }
