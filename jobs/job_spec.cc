@@ -949,12 +949,13 @@ const Table<FidelitySpec>& fidelity_table() {
       choice("mode", &S::mode, {{FidelityMode::kManual, "manual"}, {FidelityMode::kAuto, "auto"}},
              "`manual`: the method fields as the spec writes them (or their defaults); `auto`: "
              "the rule of docs/accuracy.md (\"Automatic fidelity\") picks the method fields "
-             "the spec does not set itself (/run/dt_s, /dipoles/method, cutoff_diameters, "
-             "update_interval_steps, /electric/enabled, solve_every, grid_spacing_m); those it "
-             "sets are kept (\"given\")."),
+             "the spec does not set itself (the list of /fidelity/given: the time step and "
+             "dashpot, the dipole method, cutoff, intervals and far field, the Poisson "
+             "settings); those it sets are kept (\"given\")."),
       number("tolerance_percent", &S::tolerance_percent, above(0, 100), "%",
              "Auto: the asked metrics stay within this many percent of the reference (dt "
-             "1e-8 s, moments every step at a wide cutoff, Poisson at every observables row)."),
+             "1e-8 s, moments every step at a wide cutoff with the far field, Poisson at every "
+             "observables row)."),
       string_set("metrics", &S::metrics, 1, &fidelity_metric_names,
                  "Auto: the summary metrics the run is for (base names of the summary's "
                  "<name>_mean keys, or the electric field_* keys); none electric: no Poisson "
