@@ -66,29 +66,30 @@ constexpr MetricCoefficients kFidelityCoefficients[] = {
     // forces. The other rows' time-step coefficients are their earlier linear ones at the
     // point they were measured (dt 5e-8 s = 0.276 dt_c) divided by 0.276; the brush-speed
     // update rows are the earlier fits times the validation factors (x1.95 x2.27 in the nip,
-    // x2.8 x3.5 upstream). Far field (version 3): whole small-scene runs with the map re-made
-    // every 250, 1,000 and 4,000 steps at dt 5e-8 s (0.06, 0.24, 0.96 diameters of travel),
-    // three seeds each, the window 3-5 ms, the deviations from every 250 steps fitted through
-    // the origin (docs/accuracy.md, "The far field in the automatic fidelity"); the shear's
-    // cutoff row is measured with the far field on (cutoff 2 against 2.5: -10.4 %), the other
-    // cutoff rows without it. The nip count takes the contacts' rows (saturated on the small
+    // x2.8 x3.5 upstream). Far field (version 3): whole small-scene runs with each carrier's
+    // own far field (far_field_mode "carriers") re-made every 250, 1,000 and 4,000 steps at dt
+    // 5e-8 s (0.06, 0.24, 0.96 diameters of travel), three seeds each, the window 3-5 ms, the
+    // deviations from every 250 steps fitted through the origin (docs/accuracy.md, "The far
+    // field in the automatic fidelity"); the shear's cutoff row is measured with the far field
+    // on (a map of it; cutoff 2 against 2.5: -10.4 %), the other cutoff rows without it. The nip
+    // count takes the contacts' rows (saturated on the small
     // scene); drag, torque and the electric metrics take the largest far-field row (not
     // measured).
-    {"brush_speed_ratio_nip", false, 194.0, 194.0, 1192.0, 1160.0, 72.6, 0.0, 0.0, 6.7},
-    {"brush_speed_ratio_upstream", false, 152.0, 152.0, 3272.0, 1300.0, 63.7, 0.0, 0.0, 14.1},
+    {"brush_speed_ratio_nip", false, 194.0, 194.0, 1192.0, 1160.0, 72.6, 0.0, 0.0, 12.2},
+    {"brush_speed_ratio_upstream", false, 152.0, 152.0, 3272.0, 1300.0, 63.7, 0.0, 0.0, 2.1},
     {"carriers_in_nip", false, 7.6, 6.9, 443.0, 220.0, 65.9, 0.0, 0.0,
-     7.6},  // as development_roll_contacts
-    {"development_roll_contacts", false, 7.6, 6.9, 443.0, 220.0, 65.9, 0.0, 0.0, 7.6},
+     3.7},  // as development_roll_contacts
+    {"development_roll_contacts", false, 7.6, 6.9, 443.0, 220.0, 65.9, 0.0, 0.0, 3.7},
     // Drag and torque: net tangential forces, small signed means whose standard errors exceed
     // 10-40 % of them; time step as shear, update interval as the contacts' earlier
     // (conservative) row, held forces not allowed (every J > 1 moved them by 45-77 %).
-    {"development_roll_drag_per_contact_uN", false, 22.9, 8.4, 2645.0, -1.0, 65.9, 0.0, 0.0, 14.1},
-    {"development_roll_torque_N_m", false, 22.9, 8.4, 2645.0, -1.0, 65.9, 0.0, 0.0, 14.1},
+    {"development_roll_drag_per_contact_uN", false, 22.9, 8.4, 2645.0, -1.0, 65.9, 0.0, 0.0, 12.2},
+    {"development_roll_torque_N_m", false, 22.9, 8.4, 2645.0, -1.0, 65.9, 0.0, 0.0, 12.2},
     // Electric: held forces not measured with the potential on: not allowed.
-    {"field_fluctuation_relative_std", true, 15.6, 15.6, 1554.0, -1.0, 21.3, 317.0, 0.47, 14.1},
+    {"field_fluctuation_relative_std", true, 15.6, 15.6, 1554.0, -1.0, 21.3, 317.0, 0.47, 12.2},
     {"field_mean_enhancement", true, 1.81, 1.81, 193.0, -1.0, 3.3, 101.0, 0.47,
-     14.1},  // Poisson: as above
-    {"shear_per_contact_uN", false, 22.9, 8.4, 423.0, 60.0, 10.4, 0.0, 0.0, 3.3},
+     12.2},  // Poisson: as above
+    {"shear_per_contact_uN", false, 22.9, 8.4, 423.0, 60.0, 10.4, 0.0, 0.0, 4.2},
 };
 
 // The reference's settings the models are relative to, and the cutoff model's exponent.
@@ -214,6 +215,7 @@ const std::vector<std::string>& fidelity_method_fields() {
                                     "/dipoles/force_interval_steps",
                                     "/dipoles/far_update_factor",
                                     "/dipoles/far_field_interval_steps",
+                                    "/dipoles/far_field_mode",
                                     "/electric/enabled",
                                     "/electric/solve_every",
                                     "/electric/grid_spacing_m"};
@@ -524,8 +526,8 @@ JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record) {
                      static_cast<double>(kMaxFarFieldInterval)));
       reason = "n = (T - " + num(predicted) + " % left by the other choices) / " + num(f.value) +
                " % / (v dt / d) with v = " + num(v) +
-               " m/s: the map of the far field (the pairs "
-               "beyond the cutoff and the axial images) is re-made every " +
+               " m/s: the far field (the pairs beyond the cutoff and the axial images) is "
+               "re-made every " +
                num(travel_per_step * static_cast<double>(n)) +
                " diameters of travel "
                "(coefficient of " +
@@ -542,6 +544,19 @@ JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record) {
     }
     if (mutual && out.dipoles.far_field_interval_steps > 0) {
       predicted += f.value * travel_per_step * out.dipoles.far_field_interval_steps;
+    }
+    // Each carrier's own far field and gradient: a map's gradient misses 40-80 % of the far
+    // force against every pair, each carrier's own 1-2 %, and the map's cell size moved the
+    // contacts by up to 15 % where each carrier's own moved them by 3 %.
+    using Mode = InducedDipoleOptions::FarFieldMode;
+    const std::string mode_reason =
+        mutual ? "each carrier's own far field and gradient (the far force): a map's gradient "
+                 "misses 40-80 % of the far force against every pair, each carrier's own 1-2 % "
+                 "(docs/accuracy.md)"
+               : "no mutual dipoles: no far field";
+    if (choose("/dipoles/far_field_mode", "far_field_carriers", mutual ? 1.0 : 0.0,
+               spec.dipoles.far_field_mode == Mode::kCarriers ? 1.0 : 0.0, mode_reason)) {
+      out.dipoles.far_field_mode = mutual ? Mode::kCarriers : Mode::kMap;
     }
   }
   rec.predicted_error_percent = predicted;

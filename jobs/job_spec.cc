@@ -932,6 +932,15 @@ const Table<InducedDipoleOptions>& dipoles_table() {
       added_after_cache(number("far_field_relaxation", &S::far_field_relaxation, above(0, 1), "",
                                "far_field_interval_steps: each update moves the map this "
                                "fraction of the way to the new far field.")),
+      added_after_cache(choice(
+          "far_field_mode", &S::far_field_mode,
+          {{InducedDipoleOptions::FarFieldMode::kMap, "map"},
+           {InducedDipoleOptions::FarFieldMode::kCarriers, "carriers"}},
+          "far_field_interval_steps: where the far field and its gradient (the far force) are "
+          "held between updates: the lab-frame map's cells (map), or each carrier's own from "
+          "the update (carriers; the map's for a carrier that has moved more than a cell "
+          "since). Against every pair the map's gradient misses 40-80 % of the far force, each "
+          "carrier's own 1-2 % (docs/accuracy.md).")),
       choice("predictor", &S::predictor,
              {{InducedDipoleOptions::Predictor::kPrevious, "previous"},
               {InducedDipoleOptions::Predictor::kLinear, "linear"}},

@@ -265,6 +265,53 @@ Mat3 image_tail_tensor_per_m3(const Vec3& d, double period, int images) {
                             dipole_tensor_dz(Vec3(d.x(), d.y(), -z_down)));
 }
 
+// Eq. (9)'s external part and the pair forces over the images (within the cutoff) at the
+// moments m.
+std::vector<Vec3> pair_forces(const PairRows& pairs, const std::vector<Vec3>& x,
+                              const std::vector<double>& radius, const std::vector<Vec3>& m,
+                              const std::vector<FieldSample>& external, const DipoleSumOptions& o) {
+  const std::size_t n = x.size();
+  const int threads = omp_get_max_threads();
+  std::vector<std::vector<Vec3>> force(threads, std::vector<Vec3>(n, Vec3::Zero()));
+  const double L = o.axial_period_m;
+#pragma omp parallel num_threads(threads)
+  {
+    std::vector<Vec3>& f = force[omp_get_thread_num()];
+#pragma omp for schedule(static, 32)
+    for (std::size_t i = 0; i < n; ++i) {
+      for (const PairEntry& e : pairs.row(i)) {
+        const std::size_t j = e.j;
+        const Vec3 d = separation(x[i], x[j], L);
+        const double cut = o.cutoff_diameters * (radius[i] + radius[j]);
+        int lo = 0, hi = 0;
+        if (L > 0.0) {
+          lo = -o.force_images;
+          hi = o.force_images;
+          if (!std::isinf(cut)) {
+            lo = std::max(lo, static_cast<int>(std::floor((-cut - d.z()) / L)));
+            hi = std::min(hi, static_cast<int>(std::ceil((cut - d.z()) / L)));
+          }
+        }
+        Vec3 fij = Vec3::Zero();
+        for (int k = lo; k <= hi; ++k) {
+          const Vec3 dk(d.x(), d.y(), d.z() + k * L);
+          if (!std::isinf(cut) && dk.squaredNorm() >= cut * cut) continue;
+          fij += dipole_pair_force_N(m[i], m[j], dk);
+        }
+        f[i] += fij;
+        f[j] -= fij;
+      }
+    }
+  }
+  std::vector<Vec3> out(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    Vec3 sum = external[i].grad_B_T_per_m * m[i];  // eq. (9), external part
+    for (int t = 0; t < threads; ++t) sum += force[t][i];
+    out[i] = sum;
+  }
+  return out;
+}
+
 DipoleSumResult solve_dipole_sum(const std::vector<Vec3>& x, const std::vector<double>& radius,
                                  const std::vector<FieldSample>& external,
                                  const DipoleSumOptions& o) {
@@ -332,48 +379,22 @@ DipoleSumResult solve_dipole_sum(const std::vector<Vec3>& x, const std::vector<d
     // (K y)_i = y_i - (S y)_i = beta s_i sum_j T_ij m_j: eq. (10)'s dipole part over mu_0/4pi.
     if (beta > 0.0) out.field_T[i] = kMu0Over4Pi * (y[i] - sp[i]) / (beta * s[i]);
   }
-  const std::vector<Vec3>& m = out.moment_A_m2;
-
-  // Forces: eq. (9)'s external part, and the pair forces over the images (within the cutoff).
-  const int threads = omp_get_max_threads();
-  std::vector<std::vector<Vec3>> force(threads, std::vector<Vec3>(n, Vec3::Zero()));
-  const double L = o.axial_period_m;
-#pragma omp parallel num_threads(threads)
-  {
-    std::vector<Vec3>& f = force[omp_get_thread_num()];
-#pragma omp for schedule(static, 32)
-    for (std::size_t i = 0; i < n; ++i) {
-      for (const PairEntry& e : pairs.row(i)) {
-        const std::size_t j = e.j;
-        const Vec3 d = separation(x[i], x[j], L);
-        const double cut = o.cutoff_diameters * (radius[i] + radius[j]);
-        int lo = 0, hi = 0;
-        if (L > 0.0) {
-          lo = -o.force_images;
-          hi = o.force_images;
-          if (!std::isinf(cut)) {
-            lo = std::max(lo, static_cast<int>(std::floor((-cut - d.z()) / L)));
-            hi = std::min(hi, static_cast<int>(std::ceil((cut - d.z()) / L)));
-          }
-        }
-        Vec3 fij = Vec3::Zero();
-        for (int k = lo; k <= hi; ++k) {
-          const Vec3 dk(d.x(), d.y(), d.z() + k * L);
-          if (!std::isinf(cut) && dk.squaredNorm() >= cut * cut) continue;
-          fij += dipole_pair_force_N(m[i], m[j], dk);
-        }
-        f[i] += fij;
-        f[j] -= fij;
-      }
-    }
-  }
-  out.force_N.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    Vec3 sum = external[i].grad_B_T_per_m * m[i];  // eq. (9), external part
-    for (int t = 0; t < threads; ++t) sum += force[t][i];
-    out.force_N[i] = sum;
-  }
+  out.force_N = pair_forces(pairs, x, radius, out.moment_A_m2, external, o);
   return out;
+}
+
+std::vector<Vec3> dipole_sum_force_N(const std::vector<Vec3>& x, const std::vector<double>& radius,
+                                     const std::vector<Vec3>& moment_A_m2,
+                                     const std::vector<FieldSample>& external,
+                                     const DipoleSumOptions& o) {
+  const std::size_t n = x.size();
+  check_inputs(n, radius.size(), external.size(), "field samples", o);
+  check_inputs(n, radius.size(), moment_A_m2.size(), "moments", o);
+  const double beta = (o.relative_permeability - 1.0) / (o.relative_permeability + 2.0);
+  std::vector<double> s(n);
+  for (std::size_t i = 0; i < n; ++i) s[i] = std::pow(radius[i], 1.5);
+  const PairRows pairs(x, radius, o, s, beta);
+  return pair_forces(pairs, x, radius, moment_A_m2, external, o);
 }
 
 }  // namespace magbrush

@@ -79,6 +79,13 @@ std::vector<Vec3> dipole_sum_field_T(const std::vector<Vec3>& x_m,
                                      const std::vector<Vec3>& moment_A_m2,
                                      const DipoleSumOptions& options);
 
+// The forces of eq. (9) (external part and pairs, as solve_dipole_sum's) at given moments.
+std::vector<Vec3> dipole_sum_force_N(const std::vector<Vec3>& x_m,
+                                     const std::vector<double>& radius_m,
+                                     const std::vector<Vec3>& moment_A_m2,
+                                     const std::vector<FieldSample>& external,
+                                     const DipoleSumOptions& options);
+
 // The same sum with the pairs built once, for the fields of many sets of moments on one
 // configuration (field_T(m) = dipole_sum_field_T(x, r, m, options)).
 class DipoleFieldSum {

@@ -66,6 +66,23 @@ struct Columns {
   std::size_t index(int ix, int iy) const { return static_cast<std::size_t>(iy) * nx + ix; }
 };
 
+// The images of a stencil pair in the gradient: +-1 and +-2 (with +-1 alone the far force in the
+// small scene's nip is 5 % off every pair's, with +-2 1 %; its period is 6 diameters).
+constexpr int kGradientImages = 2;
+
+// The gradient of eq. (11)'s field of a dipole m at separation d (from the dipole to the point):
+// G(a, b) = dB_a / dd_b = (mu_0 / 4 pi) 3 / r^5 [(m . d) I + d m^T + m d^T - 5 (m . d) d d^T /
+// r^2], symmetric (the field is curl-free), traceless (divergence-free).
+Mat3 dipole_field_gradient(const Vec3& d, const Vec3& m) {
+  const double r2 = d.squaredNorm();
+  const double inv_r2 = 1.0 / r2;
+  const double inv_r5 = inv_r2 * inv_r2 / std::sqrt(r2);
+  const double md = m.dot(d);
+  const Mat3 g = md * Mat3::Identity() + d * m.transpose() + m * d.transpose() -
+                 (5.0 * md * inv_r2) * (d * d.transpose());
+  return (3.0 * kMu0Over4Pi * inv_r5) * g;
+}
+
 }  // namespace
 
 AxialImageTable::AxialImageTable(double period_m, double rho_max_m, int nodes_per_period)
@@ -125,7 +142,8 @@ Vec3 AxialImageTable::field_T(const Vec3& d, const Vec3& m) const {
 }
 
 std::vector<Vec3> far_dipole_field_T(const std::vector<Vec3>& x, const std::vector<double>& radius,
-                                     const std::vector<Vec3>& m, const FarFieldOptions& o) {
+                                     const std::vector<Vec3>& m, const FarFieldOptions& o,
+                                     std::vector<Mat3>* gradient) {
   const std::size_t n = x.size();
   if (radius.size() != n || m.size() != n) {
     throw Error(Code::kInvalidInput, "far field: positions, radii and moments differ in length (" +
@@ -144,6 +162,7 @@ std::vector<Vec3> far_dipole_field_T(const std::vector<Vec3>& x, const std::vect
                                          std::to_string(o.cutoff_diameters) + " diameters)");
   }
   std::vector<Vec3> out(n, Vec3::Zero());
+  if (gradient) gradient->assign(n, Mat3::Zero());
   if (n == 0) return out;
   const double L = o.axial_period_m;
   double r_max = 0.0;
@@ -156,7 +175,8 @@ std::vector<Vec3> far_dipole_field_T(const std::vector<Vec3>& x, const std::vect
 
 #pragma omp parallel for schedule(dynamic, 64)
   for (std::size_t i = 0; i < n; ++i) {
-    Vec3 b = kMu0Over4Pi * (own * m[i]);  // the carrier's own images
+    Vec3 b = kMu0Over4Pi * (own * m[i]);  // the carrier's own images (they move with it)
+    Mat3 g = Mat3::Zero();
     // Columns within the stencil, pair by pair.
     for (int iy = std::max(0, col.cy[i] - s); iy <= std::min(col.ny - 1, col.cy[i] + s); ++iy) {
       for (int ix = std::max(0, col.cx[i] - s); ix <= std::min(col.nx - 1, col.cx[i] + s); ++ix) {
@@ -168,7 +188,16 @@ std::vector<Vec3> far_dipole_field_T(const std::vector<Vec3>& x, const std::vect
           d.z() -= L * std::nearbyint(d.z() / L);
           const double cut = o.cutoff_diameters * (radius[i] + radius[j]);
           b += images.field_T(d, m[j]);
-          if (d.squaredNorm() >= cut * cut) b += kMu0Over4Pi * (dipole_tensor_per_m3(d) * m[j]);
+          const bool beyond = d.squaredNorm() >= cut * cut;
+          if (beyond) b += kMu0Over4Pi * (dipole_tensor_per_m3(d) * m[j]);
+          if (gradient) {
+            // The images n = +-1, +-2 (kGradientImages); beyond, at 2.5 L and more, left out.
+            if (beyond) g += dipole_field_gradient(d, m[j]);
+            for (int k = 1; k <= kGradientImages; ++k) {
+              g += dipole_field_gradient(d + Vec3(0, 0, k * L), m[j]) +
+                   dipole_field_gradient(d - Vec3(0, 0, k * L), m[j]);
+            }
+          }
         }
       }
     }
@@ -183,8 +212,21 @@ std::vector<Vec3> far_dipole_field_T(const std::vector<Vec3>& x, const std::vect
       const double mn = M.x() * nx + M.y() * ny;
       const double f = kMu0Over4Pi * 2.0 / (L * rho2);
       b += f * Vec3(2.0 * mn * nx - M.x(), 2.0 * mn * ny - M.y(), 0.0);
+      if (gradient) {
+        // d/drho of K (2 rho s / rho^4 - M / rho^2), s = rho . M, K = (mu_0 / 4 pi) 2 / L:
+        // K [2 s I + 2 (rho M^T + M rho^T) - 8 s rho rho^T / rho^2] / rho^4 in the plane.
+        const double K = kMu0Over4Pi * 2.0 / L, s_m = rx * M.x() + ry * M.y();
+        const double inv4 = 1.0 / (rho2 * rho2);
+        const double q = 8.0 * s_m / rho2;
+        g(0, 0) += K * inv4 * (2.0 * s_m + 4.0 * rx * M.x() - q * rx * rx);
+        g(1, 1) += K * inv4 * (2.0 * s_m + 4.0 * ry * M.y() - q * ry * ry);
+        const double xy = K * inv4 * (2.0 * (rx * M.y() + M.x() * ry) - q * rx * ry);
+        g(0, 1) += xy;
+        g(1, 0) += xy;
+      }
     }
     out[i] = b;
+    if (gradient) (*gradient)[i] = g;
   }
   return out;
 }

@@ -62,11 +62,15 @@ class AxialImageTable {
   std::vector<Node> node_;
 };
 
+// With `gradient`, also each carrier's gradient of the far field, G(a, b) = dB_a / dx_b (T/m;
+// the far force is G m_i): the pairs of the stencil and their images n = +-1, +-2 (the images
+// beyond, at least 2.5 L away, are left out), the line dipoles' gradients in the cross-section.
 // Throws Error(kInvalidInput) for mismatched sizes or options out of range.
 std::vector<Vec3> far_dipole_field_T(const std::vector<Vec3>& x_m,
                                      const std::vector<double>& radius_m,
                                      const std::vector<Vec3>& moment_A_m2,
-                                     const FarFieldOptions& options);
+                                     const FarFieldOptions& options,
+                                     std::vector<Mat3>* gradient = nullptr);
 
 // FarFieldMap: the far field held in the lab frame between updates, for a run. Cells of the
 // cross-section anchored at the origin (cell (i, j) covers [i h, (i+1) h) x [j h, (j+1) h)), each

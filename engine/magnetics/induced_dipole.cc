@@ -6,6 +6,7 @@
 #include <limits>
 #include <sstream>
 #include <type_traits>
+#include <unordered_map>
 
 #include "core/error.h"
 #include "core/number_text.h"
@@ -229,18 +230,69 @@ void InducedDipoleModel::add_far_field(const ParticleStore& p, const ForceContex
     if (far_field_map_.empty()) {
       far_field_map_ = FarFieldMap(options_.far_field_cell_diameters * 2.0 * r_max);
     }
-    far_field_map_.update(p.position, far_dipole_field_T(p.position, p.radius, moments_, fo),
-                          options_.far_field_relaxation);
+    const bool own = options_.far_field_mode == InducedDipoleOptions::FarFieldMode::kCarriers;
+    std::vector<Mat3> gradient;
+    const std::vector<Vec3> far =
+        far_dipole_field_T(p.position, p.radius, moments_, fo, own ? &gradient : nullptr);
+    far_field_map_.update(p.position, far, options_.far_field_relaxation);
+    if (own) {
+      // Each carrier's values relaxed like the map's; a carrier new to them takes them as they are.
+      const bool had = !carrier_far_ids_.empty();
+      if (had) follow_carrier_far(p);
+      carrier_far_.resize(n, Vec3::Zero());
+      carrier_far_grad_.resize(n, Mat3::Zero());
+      carrier_far_at_.resize(n, Vec3::Constant(std::numeric_limits<double>::infinity()));
+      const double r = options_.far_field_relaxation;
+      for (std::size_t i = 0; i < n; ++i) {
+        const bool old = had && std::isfinite(carrier_far_at_[i].x());
+        carrier_far_[i] = old ? Vec3(carrier_far_[i] + r * (far[i] - carrier_far_[i])) : far[i];
+        carrier_far_grad_[i] =
+            old ? Mat3(carrier_far_grad_[i] + r * (gradient[i] - carrier_far_grad_[i]))
+                : gradient[i];
+        carrier_far_at_[i] = p.position[i];
+      }
+      carrier_far_ids_ = p.id;
+    }
     last_far_field_step_ = ctx.step;
     ++far_field_updates_;
   }
   if (far_field_map_.empty()) return;
+  const bool carriers = !carrier_far_ids_.empty();
+  if (carriers) follow_carrier_far(p);
+  // A carrier further than a cell from where its value was taken (recycled) reads the map.
+  const double moved2 = far_field_map_.cell_m() * far_field_map_.cell_m();
 #pragma omp parallel for schedule(static)
   for (std::size_t i = 0; i < n; ++i) {
-    const FieldSample f = far_field_map_.read(p.position[i]);
-    sample_[i].B_T += f.B_T;
-    sample_[i].grad_B_T_per_m += f.grad_B_T_per_m;
+    if (carriers && (p.position[i] - carrier_far_at_[i]).squaredNorm() <= moved2) {
+      sample_[i].B_T += carrier_far_[i];
+      sample_[i].grad_B_T_per_m += carrier_far_grad_[i];
+    } else {
+      const FieldSample f = far_field_map_.read(p.position[i]);
+      sample_[i].B_T += f.B_T;
+      sample_[i].grad_B_T_per_m += f.grad_B_T_per_m;
+    }
   }
+}
+
+void InducedDipoleModel::follow_carrier_far(const ParticleStore& p) {
+  if (carrier_far_ids_ == p.id) return;
+  std::unordered_map<std::int64_t, std::size_t> at;
+  at.reserve(carrier_far_ids_.size());
+  for (std::size_t j = 0; j < carrier_far_ids_.size(); ++j) at.emplace(carrier_far_ids_[j], j);
+  std::vector<Vec3> value(p.size(), Vec3::Zero());
+  std::vector<Mat3> grad(p.size(), Mat3::Zero());
+  std::vector<Vec3> where(p.size(), Vec3::Constant(std::numeric_limits<double>::infinity()));
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (auto it = at.find(p.id[i]); it != at.end()) {
+      value[i] = carrier_far_[it->second];
+      grad[i] = carrier_far_grad_[it->second];
+      where[i] = carrier_far_at_[it->second];
+    }
+  }
+  carrier_far_ = std::move(value);
+  carrier_far_grad_ = std::move(grad);
+  carrier_far_at_ = std::move(where);
+  carrier_far_ids_ = p.id;
 }
 
 void InducedDipoleModel::refresh_far(const ParticleStore& p, const Box& box) {
@@ -827,6 +879,14 @@ void InducedDipoleModel::save_state(StateMap& out) const {
     out[k + "far_field"] = {static_cast<double>(last_far_field_step_),
                             static_cast<double>(far_field_updates_)};
     out[k + "far_field_map"] = far_field_map_.save();
+    if (!carrier_far_ids_.empty()) {
+      out[k + "far_field_carriers"] = flatten(carrier_far_);
+      std::vector<double>& g = out[k + "far_field_carriers_gradient"];
+      g.reserve(9 * carrier_far_grad_.size());
+      for (const Mat3& m : carrier_far_grad_) g.insert(g.end(), m.data(), m.data() + 9);
+      out[k + "far_field_carriers_at"] = flatten(carrier_far_at_);
+      out[k + "far_field_carrier_ids"].assign(carrier_far_ids_.begin(), carrier_far_ids_.end());
+    }
   }
 }
 
@@ -868,6 +928,26 @@ void InducedDipoleModel::load_state(const StateMap& in) {
     last_far_field_step_ = static_cast<std::int64_t>(it->second[0]);
     far_field_updates_ = static_cast<std::int64_t>(it->second[1]);
     far_field_map_.load(state_at(in, "induced_dipole.far_field_map"));
+  }
+  carrier_far_.clear();
+  carrier_far_grad_.clear();
+  carrier_far_at_.clear();
+  carrier_far_ids_.clear();
+  if (auto it = in.find("induced_dipole.far_field_carrier_ids"); it != in.end()) {
+    carrier_far_ = unflatten(state_at(in, "induced_dipole.far_field_carriers"));
+    carrier_far_at_ = unflatten(state_at(in, "induced_dipole.far_field_carriers_at"));
+    carrier_far_ids_.assign(it->second.begin(), it->second.end());
+    const std::vector<double>& g = state_at(in, "induced_dipole.far_field_carriers_gradient");
+    carrier_far_grad_.resize(g.size() / 9);
+    for (std::size_t i = 0; i < carrier_far_grad_.size(); ++i) {
+      carrier_far_grad_[i] = Eigen::Map<const Mat3>(g.data() + 9 * i);
+    }
+    if (carrier_far_.size() != carrier_far_ids_.size() ||
+        carrier_far_grad_.size() != carrier_far_ids_.size() || g.size() % 9 != 0 ||
+        carrier_far_at_.size() != carrier_far_ids_.size()) {
+      throw Error(Code::kIo, "checkpoint induced_dipole far-field carriers have the wrong size",
+                  Where{.model = "induced_dipole"});
+    }
   }
   held_force_.clear();
   invalidate_neighbors();

@@ -165,6 +165,13 @@ struct InducedDipoleOptions {
   double far_field_cell_diameters = 2.0;
   // Each update moves the map this fraction of the way to the new far field; in (0, 1].
   double far_field_relaxation = 0.5;
+  // Where the far field is held between updates: kMap, the lab-frame map (its cells' means of
+  // B, interpolated, and the map's gradient for the far force); kCarriers, each carrier's own B
+  // and gradient from the update (far_dipole_field_T's, relaxed like the map's, by id), with
+  // the map's for a carrier that has none or has moved more than a cell since (a recycled
+  // one). Against every pair the map's gradient misses 40-80 % of the far force, each
+  // carrier's own 1-2 % (docs/accuracy.md).
+  enum class FarFieldMode { kMap, kCarriers } far_field_mode = FarFieldMode::kMap;
   // Initial guess of a solve: kPrevious = the last solution; kLinear = linear extrapolation
   // from the last two solutions, 2 m_n - m_{n-1} (second-order accurate in the time between
   // solves for smooth motion; falls back to kPrevious when only one solution is known).
@@ -338,6 +345,14 @@ class InducedDipoleModel final : public ForceModel {
   // far_field_interval_steps (see "The far field"): adds the map to sample_, updating it when due.
   void add_far_field(const ParticleStore& p, const ForceContext& ctx);
   FarFieldMap far_field_map_;
+  // kCarriers: each carrier's far field at the last update, its position then, and the ids they
+  // belong to (the store's order at the last update or the last remap).
+  std::vector<Vec3> carrier_far_, carrier_far_at_;
+  std::vector<Mat3> carrier_far_grad_;  // and its gradient (the far force is grad m)
+  std::vector<std::int64_t> carrier_far_ids_;
+  // Reorders carrier_far_ / carrier_far_at_ to p's order by id (a carrier not found gets no
+  // value: its position is set to infinity, so the map's B stands in).
+  void follow_carrier_far(const ParticleStore& p);
   std::int64_t last_far_field_step_ = 0;
   std::int64_t far_field_updates_ = 0;
   // force_interval_steps (see "Held dipole forces"):

@@ -154,12 +154,13 @@ TEST(FidelityRule, SmallSceneChoicesFollowTheFormulas) {
   EXPECT_GT(r.critical_time_step_s, 1.8110885e-7);
   // Predicted before the far field: 8.4 x (9.009009e-8 / 1.8110885e-7)^2 + 0 (the reference
   //   cutoff) + 663 x 4 x 4.324324e-4 + 0.35 = 2.0785 + 1.1468 + 0.35 = 3.575 %. The far field
-  //   takes the rest of T: n = floor((5 - 3.575) / 7.6 / 4.324324e-4) = floor(433.6) = 433
-  //   steps, adding 7.6 x 433 x 4.324324e-4 = 1.4231 %.
-  EXPECT_EQ(s.dipoles.far_field_interval_steps, 433);
+  //   (each carrier's own) takes the rest of T: n = floor((5 - 3.575) / 4.2 / 4.324324e-4) =
+  //   floor(784.4) = 784 steps, adding 4.2 x 784 x 4.324324e-4 = 1.4239 %.
+  EXPECT_EQ(s.dipoles.far_field_interval_steps, 784);
+  EXPECT_EQ(s.dipoles.far_field_mode, InducedDipoleOptions::FarFieldMode::kCarriers);
   EXPECT_NE(choice(r, "far_field_interval_steps").reason.find("left by the other choices"),
             std::string::npos);
-  EXPECT_NEAR(r.predicted_error_percent, 3.575 + 1.4231, 0.001);
+  EXPECT_NEAR(r.predicted_error_percent, 3.575 + 1.4239, 0.001);
   EXPECT_LE(r.predicted_error_percent, 5.0);
 }
 
@@ -197,6 +198,7 @@ TEST(FidelityRule, TheFarFieldTakesWhatTheOtherChoicesLeave) {
   s = parse_job_spec(spec);
   resolve_fidelity(s, &r);
   EXPECT_EQ(s.dipoles.far_field_interval_steps, 0);
+  EXPECT_EQ(s.dipoles.far_field_mode, InducedDipoleOptions::FarFieldMode::kMap);
   EXPECT_NE(choice(r, "far_field_interval_steps").reason.find("no mutual dipoles"),
             std::string::npos);
 
@@ -317,7 +319,8 @@ TEST(FidelityRule, EveryMethodFieldCanBeGiven) {
         {"update_interval_steps", 3},
         {"force_interval_steps", 2},
         {"far_update_factor", 2},
-        {"far_field_interval_steps", 300}}},
+        {"far_field_interval_steps", 300},
+        {"far_field_mode", "map"}}},
       {"electric", {{"enabled", true}, {"solve_every", 700}, {"grid_spacing_m", 8e-6}}},
       {"fidelity", {{"mode", "auto"}}}};
   const JobSpec s = parse_job_spec(spec);
@@ -334,7 +337,8 @@ TEST(FidelityRule, EveryMethodFieldCanBeGiven) {
   FidelityRecord r;
   resolve_fidelity(s, &r);
   EXPECT_EQ(s.dipoles.far_field_interval_steps, 300);
-  ASSERT_EQ(r.choices.size(), 11u);
+  EXPECT_EQ(s.dipoles.far_field_mode, InducedDipoleOptions::FarFieldMode::kMap);
+  ASSERT_EQ(r.choices.size(), 12u);
   for (const FidelityChoice& c : r.choices) EXPECT_TRUE(c.given) << c.pointer;
 }
 

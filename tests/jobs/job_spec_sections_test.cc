@@ -157,8 +157,10 @@ TEST(DipolesSection, EveryKeyIsReadAndWrittenBack) {
                   {"force_interval_steps", 6},
                   {"far_field_interval_steps", 500},
                   {"far_field_cell_diameters", 3.0},
-                  {"far_field_relaxation", 0.25}};
+                  {"far_field_relaxation", 0.25},
+                  {"far_field_mode", "carriers"}};
   const JobSpec s = parse_job_spec(dipoles(j));
+  EXPECT_EQ(s.dipoles.far_field_mode, InducedDipoleOptions::FarFieldMode::kCarriers);
   EXPECT_EQ(s.dipoles.force_interval_steps, 6);
   EXPECT_EQ(s.dipoles.far_field_interval_steps, 500);
   EXPECT_EQ(s.dipoles.far_field_cell_diameters, 3.0);
@@ -280,7 +282,8 @@ TEST(JobSpecHash, NewDefaultedFieldKeepsTheCacheKeys) {
   before["dipoles"].erase("force_interval_steps");  // and the held dipole forces' (issue 11)
   before["run"].erase("tangential_damping");        // and the tangential dashpot's (issue 11)
   for (const char* key :                            // and the far field's (issue 11)
-       {"far_field_interval_steps", "far_field_cell_diameters", "far_field_relaxation"}) {
+       {"far_field_interval_steps", "far_field_cell_diameters", "far_field_relaxation",
+        "far_field_mode"}) {
     before["dipoles"].erase(key);
   }
   EXPECT_EQ(spec_hash(now, "0"), spec_hash(before, "0"));

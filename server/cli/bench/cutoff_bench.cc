@@ -309,7 +309,36 @@ void run_cutoff_bench(const CutoffBenchOptions& o) {
                                   r));
       }
     }
+    // The far force (eq. (9) beyond the cutoff) at the reference's moments: every pair's force
+    // minus the near pairs', against what a run takes from the map of the reference's far
+    // field, its gradient (grad B) m, in the nip and at the carriers touching the roll.
+    const std::vector<Vec3> near_force =
+        dipole_sum_force_N(x, radius, ref.moment_A_m2, samples, near_o);
+    std::vector<Vec3> far_force(n), map_force(n);
+    FarFieldMap exact_map(o.far_map_cell_diameters * d);
+    exact_map.update(x, exact_far, 1.0);
+    for (std::size_t i = 0; i < n; ++i) {
+      far_force[i] = ref.force_N[i] - near_force[i];
+      map_force[i] = exact_map.read(x[i]).grad_B_T_per_m * ref.moment_A_m2[i];
+    }
+    // Each carrier's own far force from the fast far field's gradient (far_field.h), no map.
+    std::vector<Mat3> fast_gradient;
+    (void)far_dipole_field_T(x, radius, ref.moment_A_m2, fast_o, &fast_gradient);
+    std::vector<Vec3> fast_force(n);
+    for (std::size_t i = 0; i < n; ++i) fast_force[i] = fast_gradient[i] * ref.moment_A_m2[i];
+    const Loads far_loads = loads(far_force), map_loads = loads(map_force),
+                fast_loads = loads(fast_force);
+    const nlohmann::json far_force_json = {
+        {"map_error_nip", relative_difference(map_force, far_force, nip)},
+        {"map_error_tips", relative_difference(map_force, far_force, tips)},
+        {"far_over_total_nip", relative_difference(near_force, ref.force_N, nip)},  // |far| / |all|
+        {"tip_load_exact_N", far_loads.tip_N},
+        {"tip_load_map_N", map_loads.tip_N},
+        {"fast_error_nip", relative_difference(fast_force, far_force, nip)},
+        {"fast_error_tips", relative_difference(fast_force, far_force, tips)},
+        {"tip_load_fast_N", fast_loads.tip_N}};
     result["far_map"] = {{"cell_diameters", o.far_map_cell_diameters},
+                         {"far_force", far_force_json},
                          {"cutoff_diameters", o.far_map_cutoff_diameters},
                          {"relaxation", o.far_map_relaxation},
                          {"fast_stencil_cells", fast_o.stencil_cells},
@@ -324,6 +353,17 @@ void run_cutoff_bench(const CutoffBenchOptions& o) {
     std::cerr << "  fast far field (columns within " << fast_o.stencil_cells
               << " cells by pair, the rest as line dipoles) against the exact one in the nip: "
               << fast_error << ", " << fast_wall_s << " s\n";
+    std::cerr << "  far force (every pair minus the near pairs, at the reference's moments) "
+                 "against the map's gradient: error in the nip "
+              << far_force_json["map_error_nip"].get<double>() << ", at the tips "
+              << far_force_json["map_error_tips"].get<double>() << "; tip load " << far_loads.tip_N
+              << " N exact, " << map_loads.tip_N
+              << " N from the map; far over total force in the nip "
+              << far_force_json["far_over_total_nip"].get<double>() << "\n"
+              << "  far force from the fast far field's gradient per carrier: error in the nip "
+              << far_force_json["fast_error_nip"].get<double>() << ", at the tips "
+              << far_force_json["fast_error_tips"].get<double>() << "; tip load "
+              << fast_loads.tip_N << " N\n";
     for (const auto& row : far_rows) {
       char line[200];
       std::snprintf(line, sizeof line, "  %-52s %8.4f %+8.2f%% %8.4f\n",

@@ -118,6 +118,44 @@ TEST(AxialImageTable, MatchesTheImagesSummedDirectly) {
   }
 }
 
+// The gradient (far_dipole_field_T's optional output) gives each carrier's far force, G m_i,
+// against the exact far force of dipole_sum.h (every pair's force minus the near pairs', at the
+// same moments): within 3 % here (the images beyond n = +-2 of the stencil's pairs left out and
+// the line dipoles' error); a map's gradient gets 40-80 % wrong on the nip scene
+// (docs/accuracy.md). The gradient is symmetric and traceless, as a curl- and divergence-free
+// field's.
+TEST(FarField, GradientGivesTheFarForce) {
+  const Slab s = slab(600, 0.3, 4);
+  DipoleSumOptions every;
+  every.axial_period_m = s.L;
+  DipoleSumOptions near = every;
+  near.cutoff_diameters = 2.5;
+  const std::vector<FieldSample> none(s.x.size(), FieldSample{Vec3::Zero(), Mat3::Zero()});
+  std::vector<Vec3> exact = dipole_sum_force_N(s.x, s.r, s.m, none, every);
+  const std::vector<Vec3> nf = dipole_sum_force_N(s.x, s.r, s.m, none, near);
+  for (std::size_t i = 0; i < exact.size(); ++i) exact[i] -= nf[i];
+  FarFieldOptions o;
+  o.cutoff_diameters = 2.5;
+  o.axial_period_m = s.L;
+  o.cell_diameters = 2.0;
+  o.stencil_cells = 2;
+  std::vector<Mat3> g;
+  const std::vector<Vec3> b = far_dipole_field_T(s.x, s.r, s.m, o, &g);
+  EXPECT_EQ(b, far_dipole_field_T(s.x, s.r, s.m, o));  // the field does not depend on it
+  std::vector<Vec3> f(s.x.size());
+  double worst_asym = 0.0, worst_trace = 0.0;
+  for (std::size_t i = 0; i < f.size(); ++i) {
+    f[i] = g[i] * s.m[i];
+    worst_asym = std::max(worst_asym, (g[i] - g[i].transpose()).norm() / g[i].norm());
+    worst_trace = std::max(worst_trace, std::abs(g[i].trace()) / g[i].norm());
+  }
+  const double err = relative_difference(f, exact);
+  std::printf("far force from the gradient against every pair's: %.4g\n", err);
+  EXPECT_LT(err, 0.03);
+  EXPECT_LT(worst_asym, 1e-12);
+  EXPECT_LT(worst_trace, 1e-12);
+}
+
 TEST(FarField, RefusesAStencilShortOfTheCutoff) {
   const Slab s = slab(20, 0.3, 1);
   FarFieldOptions o;
@@ -216,32 +254,73 @@ TEST(InducedDipoleFarField, MomentsOfASlabApproachEveryPair) {
   InducedDipoleModel with_far(field, options(1));
   run_steps(with_far, p, s.box(), 0, 12);  // the map from each step's moments, relaxed
   const double err_far = relative_difference(with_far.moments(), ref.moment_A_m2);
-  std::printf("moments against every pair: cutoff alone %.4f, with the far-field map %.4f\n",
-              err_cutoff, err_far);
+  InducedDipoleOptions own = options(1);
+  own.far_field_mode = InducedDipoleOptions::FarFieldMode::kCarriers;
+  InducedDipoleModel with_own(field, own);
+  run_steps(with_own, p, s.box(), 0, 12);
+  const double err_own = relative_difference(with_own.moments(), ref.moment_A_m2);
+  std::printf(
+      "moments against every pair: cutoff alone %.4f, with the far-field map %.4f, with each "
+      "carrier's own far field %.4f\n",
+      err_cutoff, err_far, err_own);
   EXPECT_EQ(with_far.far_field_updates(), 11);  // from the second step: the first has no moments
   EXPECT_GT(err_cutoff, 0.1);
   EXPECT_LT(err_far, 0.06);
   EXPECT_LT(err_far, err_cutoff / 3.0);
+  // Each carrier's own far field leaves out no averaging: only the fast far field's own error
+  // (0.7 %, FarField.MatchesEveryPairMinusTheNearPairs) and the solve's.
+  EXPECT_LT(err_own, 0.02);
+}
+
+// kCarriers follows the carriers by id when the store is reordered: the same carriers in the
+// reverse order from the fifth step on (between two updates) give the same moments (mapped
+// back) as the unpermuted run, within the solve's tolerance.
+TEST(InducedDipoleFarField, CarriersModeFollowsAReorderById) {
+  const Slab s = slab(200, 0.35, 9);
+  const ParticleStore p = s.store();
+  ParticleStore reversed;
+  for (std::size_t i = p.size(); i-- > 0;) {
+    reversed.add(p.position[i], p.radius[i], 5000.0);
+    reversed.id.back() = p.id[i];
+  }
+  const auto field = std::make_shared<UniformField>(Vec3(0.1, 0.0, 0.02));
+  InducedDipoleOptions o = options(2);
+  o.far_field_mode = InducedDipoleOptions::FarFieldMode::kCarriers;
+  InducedDipoleModel a(field, o), b(field, o);
+  run_steps(a, p, s.box(), 0, 8);
+  run_steps(b, p, s.box(), 0, 4);  // the map's updates fall at steps 1, 3, 5, 7
+  run_steps(b, reversed, s.box(), 4, 4);
+  std::vector<Vec3> back(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i) back[p.size() - 1 - i] = b.moments()[i];
+  EXPECT_LT(relative_difference(back, a.moments()), 1e-6);
 }
 
 // The map is part of the model's state: a model restored from another's state at step 5 goes on
 // bit for bit as the original does.
+// Each carrier's own values too (kCarriers).
 TEST(InducedDipoleFarField, CheckpointCarriesTheMap) {
   const Slab s = slab(200, 0.35, 7);
   const ParticleStore p = s.store();
   const auto field = std::make_shared<UniformField>(Vec3(0.1, 0.0, 0.02));
-  InducedDipoleModel a(field, options(3));
-  run_steps(a, p, s.box(), 0, 5);
-  StateMap state;
-  a.save_state(state);
-  InducedDipoleModel b(field, options(3));
-  b.load_state(state);
-  a.invalidate_neighbors();  // as the run that writes the checkpoint does
-  const std::vector<Vec3> fa = run_steps(a, p, s.box(), 5, 7);
-  const std::vector<Vec3> fb = run_steps(b, p, s.box(), 5, 7);
-  EXPECT_EQ(a.far_field_updates(), b.far_field_updates());
-  EXPECT_EQ(fa, fb);
-  EXPECT_EQ(a.moments(), b.moments());
+  for (const auto mode :
+       {InducedDipoleOptions::FarFieldMode::kMap, InducedDipoleOptions::FarFieldMode::kCarriers}) {
+    InducedDipoleOptions o = options(3);
+    o.far_field_mode = mode;
+    InducedDipoleModel a(field, o);
+    run_steps(a, p, s.box(), 0, 5);
+    StateMap state;
+    a.save_state(state);
+    EXPECT_EQ(state.count("induced_dipole.far_field_carrier_ids"),
+              mode == InducedDipoleOptions::FarFieldMode::kCarriers ? 1u : 0u);
+    InducedDipoleModel b(field, o);
+    b.load_state(state);
+    a.invalidate_neighbors();  // as the run that writes the checkpoint does
+    const std::vector<Vec3> fa = run_steps(a, p, s.box(), 5, 7);
+    const std::vector<Vec3> fb = run_steps(b, p, s.box(), 5, 7);
+    EXPECT_EQ(a.far_field_updates(), b.far_field_updates());
+    EXPECT_EQ(fa, fb);
+    EXPECT_EQ(a.moments(), b.moments());
+  }
 }
 
 TEST(InducedDipoleFarField, NeedsAnAxiallyPeriodicBox) {

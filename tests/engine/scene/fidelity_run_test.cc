@@ -66,6 +66,7 @@ TEST(FidelityRun, ChoicesAppearInTheSummaryAndTheResult) {
   EXPECT_EQ(summary["fidelity_poisson_interval_steps"], 555.0);
   // The far field: the rest of T, at most 0.96 diameters of travel (floor(0.96 / 4.324324e-4)).
   EXPECT_EQ(summary["fidelity_far_field_interval_steps"], 2220.0);
+  EXPECT_EQ(summary["fidelity_far_field_carriers"], 1.0);
   // The run used what it recorded: its steps and its own critical-step estimate.
   EXPECT_EQ(summary["steps"], 2220);
   EXPECT_NEAR(summary["fidelity_critical_time_step_s"].get<double>(),
@@ -91,7 +92,7 @@ TEST(FidelityRun, ChoicesAppearInTheSummaryAndTheResult) {
   EXPECT_EQ(g.attribute_double("update_interval_steps"), 14.0);
   EXPECT_NE(g.attribute_string("electric_reason").find("electric metric"), std::string::npos);
   const json record = json::parse(g.attribute_string("record_json"));
-  EXPECT_EQ(record["choices"].size(), 11u);
+  EXPECT_EQ(record["choices"].size(), 12u);
   EXPECT_EQ(record["rule_version"], kFidelityRuleVersion);
 }
 
