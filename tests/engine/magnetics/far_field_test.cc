@@ -55,24 +55,37 @@ Slab slab(int n, double phi, std::uint64_t seed) {
 
 using dipole_test_support::relative_difference;
 
+// Every pair and image of the slab, the engine's near pairs (2.5 diameters), and the runs' fast
+// far field (cells of 2 diameters, the fewest columns that hold every near pair).
+DipoleSumOptions every_pair(const Slab& s) {
+  DipoleSumOptions o;
+  o.axial_period_m = s.L;
+  return o;
+}
+DipoleSumOptions near_pairs(const Slab& s) {
+  DipoleSumOptions o = every_pair(s);
+  o.cutoff_diameters = 2.5;
+  return o;
+}
+FarFieldOptions runs_far_field(const Slab& s) {
+  FarFieldOptions o;
+  o.cutoff_diameters = 2.5;
+  o.axial_period_m = s.L;
+  o.cell_diameters = 2.0;
+  o.stencil_cells = 2;
+  return o;
+}
+
 // The fast far field against the exact one (dipole_sum.h: every pair and image minus the pairs
 // within the cutoff at their minimum image): the columns within the stencil are summed pair by
 // pair, so the error is that of the line dipoles beyond (their axial structure and spread),
 // measured 0.2 % on the small nip scene; here within 1 %. A wider stencil is nearer.
 TEST(FarField, MatchesEveryPairMinusTheNearPairs) {
   const Slab s = slab(600, 0.3, 4);
-  DipoleSumOptions every;
-  every.axial_period_m = s.L;
-  DipoleSumOptions near = every;
-  near.cutoff_diameters = 2.5;
-  std::vector<Vec3> exact = dipole_sum_field_T(s.x, s.r, s.m, every);
-  const std::vector<Vec3> nf = dipole_sum_field_T(s.x, s.r, s.m, near);
+  std::vector<Vec3> exact = dipole_sum_field_T(s.x, s.r, s.m, every_pair(s));
+  const std::vector<Vec3> nf = dipole_sum_field_T(s.x, s.r, s.m, near_pairs(s));
   for (std::size_t i = 0; i < exact.size(); ++i) exact[i] -= nf[i];
-  FarFieldOptions o;
-  o.cutoff_diameters = 2.5;
-  o.axial_period_m = s.L;
-  o.cell_diameters = 2.0;
-  o.stencil_cells = 2;
+  FarFieldOptions o = runs_far_field(s);
   const double err2 = relative_difference(far_dipole_field_T(s.x, s.r, s.m, o), exact);
   o.stencil_cells = 4;
   const double err4 = relative_difference(far_dipole_field_T(s.x, s.r, s.m, o), exact);
@@ -126,19 +139,11 @@ TEST(AxialImageTable, MatchesTheImagesSummedDirectly) {
 // field's.
 TEST(FarField, GradientGivesTheFarForce) {
   const Slab s = slab(600, 0.3, 4);
-  DipoleSumOptions every;
-  every.axial_period_m = s.L;
-  DipoleSumOptions near = every;
-  near.cutoff_diameters = 2.5;
   const std::vector<FieldSample> none(s.x.size(), FieldSample{Vec3::Zero(), Mat3::Zero()});
-  std::vector<Vec3> exact = dipole_sum_force_N(s.x, s.r, s.m, none, every);
-  const std::vector<Vec3> nf = dipole_sum_force_N(s.x, s.r, s.m, none, near);
+  std::vector<Vec3> exact = dipole_sum_force_N(s.x, s.r, s.m, none, every_pair(s));
+  const std::vector<Vec3> nf = dipole_sum_force_N(s.x, s.r, s.m, none, near_pairs(s));
   for (std::size_t i = 0; i < exact.size(); ++i) exact[i] -= nf[i];
-  FarFieldOptions o;
-  o.cutoff_diameters = 2.5;
-  o.axial_period_m = s.L;
-  o.cell_diameters = 2.0;
-  o.stencil_cells = 2;
+  const FarFieldOptions o = runs_far_field(s);
   std::vector<Mat3> g;
   const std::vector<Vec3> b = far_dipole_field_T(s.x, s.r, s.m, o, &g);
   EXPECT_EQ(b, far_dipole_field_T(s.x, s.r, s.m, o));  // the field does not depend on it
