@@ -35,6 +35,8 @@ constexpr double kZeta3 = 1.2020569031595942;  // Apery's constant: the chain su
 //                                                                c in diameters, beta eq. (12)
 //   grid spacing:     grid_pct    x ((h / d)^2 - (h_ref / d)^2)   second-order differences
 //   Poisson interval: poisson_pct x f dt_solve                  bias periods between solves
+//   far field:        far_field_pct x v n_ff dt / d             carriers' travel between the
+//                                                                far field's updates
 // so that cutoff_pct is the deviation at a cutoff of 2 diameters, the others the deviation
 // per unit of their variable. The coefficients are least-squares fits through the origin of
 // the deviations measured on the small scene (docs/accuracy.md, "Automatic fidelity": the
@@ -52,7 +54,7 @@ struct MetricCoefficients {
   double cutoff_pct;
   double grid_pct;
   double poisson_pct;
-  double far_field_pct;  // % per diameter of travel between far-field map updates
+  double far_field_pct;  // % per diameter of travel between far-field updates
 };
 
 constexpr MetricCoefficients kFidelityCoefficients[] = {
@@ -501,12 +503,13 @@ JobSpec resolve_fidelity(const JobSpec& spec, FidelityRecord* record) {
     predicted += std::max(0.0, g.value * (hd * hd - h_ref * h_ref)) +
                  pc.value * f * static_cast<double>(out.electric.solve_every) * out.run.dt_s;
   }
-  // The far field (/dipoles/far_field_interval_steps): with mutual dipoles the pairs beyond
-  // the cutoff and the axial images are added from a lab-frame map re-made every n_ff steps
-  // (without them the nip's moments are 26-66 % too high on the paper's scene and the small
-  // scene's shear per contact doubles). Its error, far_field_pct v n_ff dt / d, takes what the
-  // other choices leave of T: n_ff is the longest interval that fits it, at least the moment
-  // update interval and at most kMaxFarFieldTravelDiameters of travel (the longest measured).
+  // The far field (/dipoles/far_field_interval_steps, far_field_mode): with mutual dipoles the
+  // pairs beyond the cutoff and the axial images are added, each carrier holding its own far
+  // field and gradient re-made every n_ff steps (without them the nip's moments are 26-66 %
+  // too high on the paper's scene and the small scene's shear per contact nearly doubles). Its
+  // error, far_field_pct v n_ff dt / d, takes what the other choices leave of T: n_ff is the
+  // longest interval that fits it, at least the moment update interval and at most
+  // kMaxFarFieldTravelDiameters of travel (the longest measured).
   {
     const bool mutual = out.dipoles.method == DipoleMethod::kMutual;
     const Largest f = largest(fid.metrics, &MetricCoefficients::far_field_pct);

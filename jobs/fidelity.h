@@ -20,6 +20,9 @@
 //     its share; the cutoff from the
 //     dipole coupling beta = (mu_r - 1) / (mu_r + 2) (eq. 12); the Poisson interval from the
 //     bias frequency and the grid spacing from the carrier diameter;
+//   - with mutual dipoles, each carrier's own far field and gradient (the pairs beyond the
+//     cutoff and the axial images, far_field.h), re-made at the longest interval whose error
+//     fits what the other choices leave of T (rule version 3);
 //   - no Poisson solve when no electric metric is asked for (the potential is one-way: it does
 //     not act on the carriers, so the other metrics are bit-identical without it);
 //   - mutual dipoles are dropped (method "external") only when the mutual amplification of the
