@@ -41,6 +41,20 @@ inline Vec3 dipole_field_T(const Vec3& m_j_A_m2, const Vec3& r_ij_m) {
   return kMu0Over4Pi * (dipole_tensor_per_m3(r_ij_m) * m_j_A_m2);
 }
 
+// The gradient of that field at x_i, G(a, b) = dB_ij,a / dx_i,b in T/m:
+//   G = (3 k / r^5) [(m_j . r) I + r m_j^T + m_j r^T - 5 (m_j . r) r r^T / r^2],
+// symmetric (curl-free) and traceless (divergence-free); G m_i = dipole_pair_force_N (eq. (9)).
+inline Mat3 dipole_field_gradient_T_per_m(const Vec3& m_j_A_m2, const Vec3& r_ij_m) {
+  const double r2 = r_ij_m.squaredNorm();
+  const double inv_r2 = 1.0 / r2;
+  const double inv_r5 = inv_r2 * inv_r2 / std::sqrt(r2);
+  const double mr = m_j_A_m2.dot(r_ij_m);
+  const Mat3 g = mr * Mat3::Identity() + r_ij_m * m_j_A_m2.transpose() +
+                 m_j_A_m2 * r_ij_m.transpose() -
+                 (5.0 * mr * inv_r2) * (r_ij_m * r_ij_m.transpose());
+  return (3.0 * kMu0Over4Pi * inv_r5) * g;
+}
+
 // Pair energy of two fixed dipoles, J.
 inline double dipole_pair_energy_J(const Vec3& m_i_A_m2, const Vec3& m_j_A_m2, const Vec3& r_ij_m) {
   return -m_i_A_m2.dot(dipole_field_T(m_j_A_m2, r_ij_m));

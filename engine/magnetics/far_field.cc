@@ -70,23 +70,10 @@ struct Columns {
 // small scene's nip is 5 % off every pair's, with +-2 1 %; its period is 6 diameters).
 constexpr int kGradientImages = 2;
 
-// The gradient of eq. (11)'s field of a dipole m at separation d (from the dipole to the point):
-// G(a, b) = dB_a / dd_b = (mu_0 / 4 pi) 3 / r^5 [(m . d) I + d m^T + m d^T - 5 (m . d) d d^T /
-// r^2], symmetric (the field is curl-free), traceless (divergence-free).
-Mat3 dipole_field_gradient(const Vec3& d, const Vec3& m) {
-  const double r2 = d.squaredNorm();
-  const double inv_r2 = 1.0 / r2;
-  const double inv_r5 = inv_r2 * inv_r2 / std::sqrt(r2);
-  const double md = m.dot(d);
-  const Mat3 g = md * Mat3::Identity() + d * m.transpose() + m * d.transpose() -
-                 (5.0 * md * inv_r2) * (d * d.transpose());
-  return (3.0 * kMu0Over4Pi * inv_r5) * g;
-}
-
 }  // namespace
 
 AxialImageTable::AxialImageTable(double period_m, double rho_max_m, int nodes_per_period)
-    : period_(period_m), h_(period_m / nodes_per_period) {
+    : h_(period_m / nodes_per_period) {
   require_range("axial image table period_m", period_m, 1e-9, 1.0);
   require_range("axial image table rho_max_m", rho_max_m, 0.0, 1e3 * period_m);
   require_range("axial image table nodes_per_period", nodes_per_period, 4, 4096);
@@ -192,10 +179,10 @@ std::vector<Vec3> far_dipole_field_T(const std::vector<Vec3>& x, const std::vect
           if (beyond) b += kMu0Over4Pi * (dipole_tensor_per_m3(d) * m[j]);
           if (gradient) {
             // The images n = +-1, +-2 (kGradientImages); beyond, at 2.5 L and more, left out.
-            if (beyond) g += dipole_field_gradient(d, m[j]);
+            if (beyond) g += dipole_field_gradient_T_per_m(m[j], d);
             for (int k = 1; k <= kGradientImages; ++k) {
-              g += dipole_field_gradient(d + Vec3(0, 0, k * L), m[j]) +
-                   dipole_field_gradient(d - Vec3(0, 0, k * L), m[j]);
+              g += dipole_field_gradient_T_per_m(m[j], d + Vec3(0, 0, k * L)) +
+                   dipole_field_gradient_T_per_m(m[j], d - Vec3(0, 0, k * L));
             }
           }
         }

@@ -57,7 +57,7 @@ class AxialImageTable {
  private:
   using Node = std::array<double, 4>;  // a, b, c, e
   std::size_t index(int ir, int iz) const { return static_cast<std::size_t>(iz) * nr_ + ir; }
-  double period_, h_;
+  double h_;  // node spacing
   int nr_ = 0, nz_ = 0;
   std::vector<Node> node_;
 };

@@ -238,14 +238,19 @@ void run_cutoff_bench(const CutoffBenchOptions& o) {
   // it, repeated, as a run that updates the map every so often would do.
   if (o.far_map_cell_diameters > 0.0) {
     const double d = 2.0 * *std::max_element(radius.begin(), radius.end());
-    // The map of a far field, read back at the carriers (FarFieldMap with nothing held before).
-    auto mapped = [&](const std::vector<Vec3>& far) {
+    // The map of a far field (FarFieldMap with nothing held before), and its B read back at the
+    // carriers.
+    auto map_of = [&](const std::vector<Vec3>& far) {
       FarFieldMap map(o.far_map_cell_diameters * d);
       map.update(x, far, 1.0);
+      return map;
+    };
+    auto read_back = [&](const FarFieldMap& map) {
       std::vector<Vec3> out(n);
       for (std::size_t i = 0; i < n; ++i) out[i] = map.read(x[i]).B_T;
       return out;
     };
+    auto mapped = [&](const std::vector<Vec3>& far) { return read_back(map_of(far)); };
     DipoleSumOptions near_o = base;
     near_o.cutoff_diameters = o.far_map_cutoff_diameters;
     t0 = std::chrono::steady_clock::now();
@@ -274,7 +279,8 @@ void run_cutoff_bench(const CutoffBenchOptions& o) {
     // (a) The reference's far field as a map, and as it is at each carrier (no map).
     std::vector<Vec3> exact_far = far_of(ref.moment_A_m2);
     far_rows.push_back(row_of("reference's far field, per carrier", solve_with(exact_far)));
-    far_rows.push_back(row_of("reference's far field, mapped", solve_with(mapped(exact_far))));
+    const FarFieldMap exact_map = map_of(exact_far);
+    far_rows.push_back(row_of("reference's far field, mapped", solve_with(read_back(exact_map))));
     // The fast far field (far_field.h: columns near by pair, far as line dipoles) of the
     // reference's moments against the exact one, over the nip.
     FarFieldOptions fast_o;
@@ -315,8 +321,6 @@ void run_cutoff_bench(const CutoffBenchOptions& o) {
     const std::vector<Vec3> near_force =
         dipole_sum_force_N(x, radius, ref.moment_A_m2, samples, near_o);
     std::vector<Vec3> far_force(n), map_force(n);
-    FarFieldMap exact_map(o.far_map_cell_diameters * d);
-    exact_map.update(x, exact_far, 1.0);
     for (std::size_t i = 0; i < n; ++i) {
       far_force[i] = ref.force_N[i] - near_force[i];
       map_force[i] = exact_map.read(x[i]).grad_B_T_per_m * ref.moment_A_m2[i];

@@ -66,6 +66,31 @@ TEST(DipolePair, ForceIsMinusEnergyGradientForRandomPairs) {
   }
 }
 
+TEST(DipolePair, FieldGradientIsTheFieldsDerivativeAndGivesTheForce) {
+  // Central differences of B_ij in x_i (the same truncation and round-off as above: 1e-7), and
+  // G m_i against the closed-form force (rounding only: 1e-12); G symmetric and traceless.
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> u(0.5, 2.0);
+  for (int trial = 0; trial < 50; ++trial) {
+    const Vec3 mi = 1e-8 * u(rng) * random_unit(rng);
+    const Vec3 mj = 1e-8 * u(rng) * random_unit(rng);
+    const Vec3 r = 5e-5 * u(rng) * random_unit(rng);
+    const Mat3 g = dipole_field_gradient_T_per_m(mj, r);
+    const double h = 1e-5 * r.norm();
+    Mat3 numeric;
+    for (int k = 0; k < 3; ++k) {
+      Vec3 e = Vec3::Zero();
+      e[k] = h;
+      numeric.col(k) = (dipole_field_T(mj, r + e) - dipole_field_T(mj, r - e)) / (2.0 * h);
+    }
+    EXPECT_LT((numeric - g).norm(), 1e-7 * g.norm()) << "trial " << trial;
+    const Vec3 f = dipole_pair_force_N(mi, mj, r);
+    EXPECT_LT((g * mi - f).norm(), 1e-12 * f.norm()) << "trial " << trial;
+    EXPECT_LT((g - g.transpose()).norm(), 1e-12 * g.norm());
+    EXPECT_LT(std::abs(g.trace()), 1e-12 * g.norm());
+  }
+}
+
 TEST(DipolePair, ForcesAreEqualAndOppositeBitForBit) {
   // F_ji(m_j, m_i, -r) = -F_ij(m_i, m_j, r): every term is odd in n and symmetric in the
   // moments, so the negation is exact in floating point.
