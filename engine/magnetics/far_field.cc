@@ -66,20 +66,30 @@ struct Columns {
   std::size_t index(int ix, int iy) const { return static_cast<std::size_t>(iy) * nx + ix; }
 };
 
-// The images of a stencil pair in the gradient: +-1 and +-2 (with +-1 alone the far force in the
-// small scene's nip is 5 % off every pair's, with +-2 1 %; its period is 6 diameters).
+// The images of a pair summed directly in the gradient table: +-1 and +-2; those beyond as the
+// derivative of dipole_sum.h's tail, by central differences of step kTailStep L (their error,
+// ~ kTailStep^2, and rounding's, ~ 1e-16 / kTailStep, both far below the table's ~1e-3).
 constexpr int kGradientImages = 2;
+constexpr double kTailStep = 1e-4;
 
 }  // namespace
 
-AxialImageTable::AxialImageTable(double period_m, double rho_max_m, int nodes_per_period)
-    : h_(period_m / nodes_per_period) {
+AxialImageTable::AxialImageTable(double period_m, double rho_max_m, int nodes_per_period,
+                                 bool with_gradient)
+    : h_(period_m / nodes_per_period), stride_(with_gradient ? 8 : 4) {
   require_range("axial image table period_m", period_m, 1e-9, 1.0);
   require_range("axial image table rho_max_m", rho_max_m, 0.0, 1e3 * period_m);
   require_range("axial image table nodes_per_period", nodes_per_period, 4, 4096);
   nr_ = static_cast<int>(std::ceil(rho_max_m / h_)) + 2;  // up to rho_max + h, and one beyond
   nz_ = nodes_per_period / 2 + 2;                         // |z| in [0, L/2], and one beyond
-  node_.assign(static_cast<std::size_t>(nr_) * nz_, {});
+  node_.assign(static_cast<std::size_t>(nr_) * nz_ * stride_, 0.0);
+  auto set = [&](int ir, int iz, std::size_t offset, const std::array<double, 4>& v) {
+    std::copy(v.begin(), v.end(),
+              node_.begin() + static_cast<std::ptrdiff_t>(index(ir, iz) + offset));
+  };
+  auto on_axis = [&](int iz, std::size_t k) {  // see below
+    return (4.0 * node_[index(1, iz) + k] - node_[index(2, iz) + k]) / 3.0;
+  };
   const Vec3 ez(0, 0, period_m);
   // T_images at (rho, 0, z): T(0, 0) = a rho^2 - b, T(1, 1) = -b, T(2, 2) = c - b, T(0, 2) = e rho.
   auto images = [&](double rho, double z) {
@@ -87,25 +97,60 @@ AxialImageTable::AxialImageTable(double period_m, double rho_max_m, int nodes_pe
     return Mat3(dipole_tensor_per_m3(d + ez) + dipole_tensor_per_m3(d - ez) +
                 image_tail_tensor_per_m3(d, period_m, 1));
   };
+  // On the axis the coefficients that multiply powers of r are limits (rho^2 a and rho e vanish
+  // there; for the gradient, rho^3 A, rho B and rho^2 D): extrapolated quadratically in rho from
+  // the next two nodes (they are even in rho; error O(h^2), like the interpolation's).
   for (int iz = 0; iz < nz_; ++iz) {
     const double z = iz * h_;
     for (int ir = 1; ir < nr_; ++ir) {
       const double rho = ir * h_;
       const Mat3 t = images(rho, z);
       const double b = -t(1, 1);
-      node_[index(ir, iz)] = {(t(0, 0) + b) / (rho * rho), b, t(2, 2) + b, t(0, 2) / rho};
+      set(ir, iz, 0, {(t(0, 0) + b) / (rho * rho), b, t(2, 2) + b, t(0, 2) / rho});
     }
-    // On the axis a and e are limits (rho^2 a and rho e vanish there): extrapolated
-    // quadratically from the next two nodes (error O(h^2), like the interpolation's).
     const Mat3 t0 = images(0.0, z);
-    const Node& n1 = node_[index(1, iz)];
-    const Node& n2 = node_[index(2, iz)];
-    node_[index(0, iz)] = {(4.0 * n1[0] - n2[0]) / 3.0, -t0(1, 1), t0(2, 2) - t0(1, 1),
-                           (4.0 * n1[3] - n2[3]) / 3.0};
+    set(0, iz, 0, {on_axis(iz, 0), -t0(1, 1), t0(2, 2) - t0(1, 1), on_axis(iz, 3)});
+  }
+  if (!with_gradient) return;
+  // S at (rho, 0, z): S_xxx = A rho^3 + 3 B rho, S_yyx = B rho, S_xxz = D rho^2 + E, S_yyz = E;
+  // S_abx and S_abz are the gradients of the field of unit moments along x and z.
+  auto gradients = [&](double rho, double z, Mat3& sx, Mat3& sz) {
+    const Vec3 d(rho, 0.0, z);
+    sx.setZero();
+    sz.setZero();
+    for (int k = 1; k <= kGradientImages; ++k) {
+      for (const double sign : {1.0, -1.0}) {
+        sx += dipole_field_gradient_T_per_m(Vec3::UnitX(), d + sign * k * ez);
+        sz += dipole_field_gradient_T_per_m(Vec3::UnitZ(), d + sign * k * ez);
+      }
+    }
+    sx /= kMu0Over4Pi;
+    sz /= kMu0Over4Pi;
+    // The tail's: S_abx = d_x T_ab and S_abz = d_z T_ab (S is symmetric in all its indices).
+    const double step = kTailStep * period_m;
+    auto tail = [&](const Vec3& p) {
+      return image_tail_tensor_per_m3(p, period_m, kGradientImages);
+    };
+    sx += (tail(d + Vec3(step, 0, 0)) - tail(d - Vec3(step, 0, 0))) / (2.0 * step);
+    sz += (tail(d + Vec3(0, 0, step)) - tail(d - Vec3(0, 0, step))) / (2.0 * step);
+  };
+  for (int iz = 0; iz < nz_; ++iz) {
+    const double z = iz * h_;
+    Mat3 sx, sz;
+    for (int ir = 1; ir < nr_; ++ir) {
+      const double rho = ir * h_;
+      gradients(rho, z, sx, sz);
+      const double B = sx(1, 1) / rho, E = sz(1, 1);
+      set(ir, iz, 4,
+          {(sx(0, 0) - 3.0 * B * rho) / (rho * rho * rho), B, (sz(0, 0) - E) / (rho * rho), E});
+    }
+    gradients(0.0, z, sx, sz);
+    set(0, iz, 4, {on_axis(iz, 4), on_axis(iz, 5), on_axis(iz, 6), sz(1, 1)});
   }
 }
 
-Vec3 AxialImageTable::field_T(const Vec3& d, const Vec3& m) const {
+template <bool kGradient>
+Vec3 AxialImageTable::lookup(const Vec3& d, const Vec3& m, Mat3* gradient) const {
   const double rho2 = d.x() * d.x() + d.y() * d.y();
   const double fr = std::sqrt(rho2) / h_;
   const double az = std::abs(d.z());
@@ -113,19 +158,52 @@ Vec3 AxialImageTable::field_T(const Vec3& d, const Vec3& m) const {
   const int ir = std::min(static_cast<int>(fr), nr_ - 2);
   const int iz = std::min(static_cast<int>(fz), nz_ - 2);
   const double wr = fr - ir, wz = fz - iz;
-  const Node& n00 = node_[index(ir, iz)];
-  const Node& n10 = node_[index(ir + 1, iz)];
-  const Node& n01 = node_[index(ir, iz + 1)];
-  const Node& n11 = node_[index(ir + 1, iz + 1)];
-  Node v;
-  for (int k = 0; k < 4; ++k) {
-    v[k] = (1 - wz) * ((1 - wr) * n00[k] + wr * n10[k]) + wz * ((1 - wr) * n01[k] + wr * n11[k]);
-  }
+  auto interpolate = [&](std::size_t offset) {
+    const double* n00 = node_.data() + index(ir, iz) + offset;
+    const double* n10 = node_.data() + index(ir + 1, iz) + offset;
+    const double* n01 = node_.data() + index(ir, iz + 1) + offset;
+    const double* n11 = node_.data() + index(ir + 1, iz + 1) + offset;
+    std::array<double, 4> v;
+    for (int k = 0; k < 4; ++k) {
+      v[k] = (1 - wz) * ((1 - wr) * n00[k] + wr * n10[k]) + wz * ((1 - wr) * n01[k] + wr * n11[k]);
+    }
+    return v;
+  };
+  const std::array<double, 4> v = interpolate(0);
   const double e = d.z() < 0 ? -v[3] : v[3];  // odd in z
   const double rm = d.x() * m.x() + d.y() * m.y();
+  if constexpr (kGradient) {
+    const std::array<double, 4> w = interpolate(4);
+    const double sign = d.z() < 0 ? -1.0 : 1.0;  // D and E are odd in z
+    const double A = w[0], B = w[1], D = sign * w[2], E = sign * w[3];
+    const double b_plus_c = -A * rho2 - 4.0 * B, three_e_plus_f = -D * rho2 - 2.0 * E;
+    const double rx = d.x(), ry = d.y(), mz = m.z();
+    // G_ab = S_abc m_c with S above (r_z = 0): the in-plane block, the (a, z) column, and G_zz.
+    const double arm_dmz = A * rm + D * mz;
+    const double xz = b_plus_c * mz + D * rm;
+    Mat3 g;
+    g(0, 0) = arm_dmz * rx * rx + B * (2.0 * rx * m.x() + rm) + E * mz;
+    g(1, 1) = arm_dmz * ry * ry + B * (2.0 * ry * m.y() + rm) + E * mz;
+    g(0, 1) = g(1, 0) = arm_dmz * rx * ry + B * (rx * m.y() + ry * m.x());
+    g(0, 2) = g(2, 0) = xz * rx + E * m.x();
+    g(1, 2) = g(2, 1) = xz * ry + E * m.y();
+    g(2, 2) = b_plus_c * rm + three_e_plus_f * mz;
+    *gradient += kMu0Over4Pi * g;
+  }
   return kMu0Over4Pi * Vec3(v[0] * d.x() * rm - v[1] * m.x() + e * d.x() * m.z(),
                             v[0] * d.y() * rm - v[1] * m.y() + e * d.y() * m.z(),
                             (v[2] - v[1]) * m.z() + e * rm);
+}
+
+Vec3 AxialImageTable::field_T(const Vec3& d, const Vec3& m) const {
+  return lookup<false>(d, m, nullptr);
+}
+
+Vec3 AxialImageTable::field_T(const Vec3& d, const Vec3& m, Mat3& gradient) const {
+  if (stride_ < 8) {
+    throw Error(Code::kInternal, "axial image table: built without the gradient");
+  }
+  return lookup<true>(d, m, &gradient);
 }
 
 std::vector<Vec3> far_dipole_field_T(const std::vector<Vec3>& x, const std::vector<double>& radius,
@@ -158,7 +236,7 @@ std::vector<Vec3> far_dipole_field_T(const std::vector<Vec3>& x, const std::vect
   const int s = o.stencil_cells;
   const Mat3 own = own_images_tensor_per_m3(L);
   // The stencil's columns reach (s + 1) cells from a carrier in x and in y.
-  const AxialImageTable images(L, std::sqrt(2.0) * (s + 1) * col.size_m);
+  const AxialImageTable images(L, std::sqrt(2.0) * (s + 1) * col.size_m, 64, gradient != nullptr);
 
 #pragma omp parallel for schedule(dynamic, 64)
   for (std::size_t i = 0; i < n; ++i) {
@@ -174,17 +252,14 @@ std::vector<Vec3> far_dipole_field_T(const std::vector<Vec3>& x, const std::vect
           Vec3 d = x[i] - x[j];
           d.z() -= L * std::nearbyint(d.z() / L);
           const double cut = o.cutoff_diameters * (radius[i] + radius[j]);
-          b += images.field_T(d, m[j]);
           const bool beyond = d.squaredNorm() >= cut * cut;
-          if (beyond) b += kMu0Over4Pi * (dipole_tensor_per_m3(d) * m[j]);
           if (gradient) {
-            // The images n = +-1, +-2 (kGradientImages); beyond, at 2.5 L and more, left out.
+            b += images.field_T(d, m[j], g);
             if (beyond) g += dipole_field_gradient_T_per_m(m[j], d);
-            for (int k = 1; k <= kGradientImages; ++k) {
-              g += dipole_field_gradient_T_per_m(m[j], d + Vec3(0, 0, k * L)) +
-                   dipole_field_gradient_T_per_m(m[j], d - Vec3(0, 0, k * L));
-            }
+          } else {
+            b += images.field_T(d, m[j]);
           }
+          if (beyond) b += kMu0Over4Pi * (dipole_tensor_per_m3(d) * m[j]);
         }
       }
     }

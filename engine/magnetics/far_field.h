@@ -48,23 +48,41 @@ struct FarFieldOptions {
 // apart and interpolated bilinearly. Every image is at least L/2 away, so the table is smooth:
 // at 64 nodes per period it is within ~2e-3 of the images' field at the worst point (a pair
 // at z = L/2) and far closer elsewhere (far_field_test).
+//
+// With_gradient, the table also holds the images' gradient, the symmetric rank-3 tensor
+// S_abc = d_c T_images,ab (every image: +-1 and +-2 directly, the tail's by central differences),
+// which by the same symmetry is
+//   S = A r r r + B sym(r I) + C sym(r e_z e_z) + D sym(e_z r r) + E sym(e_z I) + F e_z e_z e_z
+// (sym: the sum over the distinct orderings of the indices), A, B, C even in d_z and D, E, F
+// odd. A, B, D and E are tabulated; C = -A rho^2 - 5 B and F = -D rho^2 - 5 E, from the
+// tracelessness of a field that is curl- and divergence-free, so the gradient is exactly
+// symmetric and traceless wherever it is read.
 class AxialImageTable {
  public:
-  AxialImageTable(double period_m, double rho_max_m, int nodes_per_period = 64);
+  AxialImageTable(double period_m, double rho_max_m, int nodes_per_period = 64,
+                  bool with_gradient = false);
   // B at a carrier from the images of a moment m_A_m2 at separation d_m (minimum image).
   Vec3 field_T(const Vec3& d_m, const Vec3& m_A_m2) const;
+  // The same B (to the bit), and the images' gradient of it, G(a, b) = dB_a / dd_b in T/m,
+  // added to gradient. Needs a table built with_gradient.
+  Vec3 field_T(const Vec3& d_m, const Vec3& m_A_m2, Mat3& gradient) const;
 
  private:
-  using Node = std::array<double, 4>;  // a, b, c, e
-  std::size_t index(int ir, int iz) const { return static_cast<std::size_t>(iz) * nr_ + ir; }
+  // Per node a, b, c, e and, with the gradient, A, B, D, E after them (one cache line).
+  std::size_t index(int ir, int iz) const {
+    return (static_cast<std::size_t>(iz) * nr_ + ir) * stride_;
+  }
+  template <bool kGradient>
+  Vec3 lookup(const Vec3& d, const Vec3& m, Mat3* gradient) const;
   double h_;  // node spacing
   int nr_ = 0, nz_ = 0;
-  std::vector<Node> node_;
+  std::size_t stride_ = 4;
+  std::vector<double> node_;
 };
 
 // With `gradient`, also each carrier's gradient of the far field, G(a, b) = dB_a / dx_b (T/m;
-// the far force is G m_i): the pairs of the stencil and their images n = +-1, +-2 (the images
-// beyond, at least 2.5 L away, are left out), the line dipoles' gradients in the cross-section.
+// the far force is G m_i): the pairs of the stencil and their images (AxialImageTable), the line
+// dipoles' gradients in the cross-section.
 // Throws Error(kInvalidInput) for mismatched sizes or options out of range.
 std::vector<Vec3> far_dipole_field_T(const std::vector<Vec3>& x_m,
                                      const std::vector<double>& radius_m,

@@ -131,12 +131,65 @@ TEST(AxialImageTable, MatchesTheImagesSummedDirectly) {
   }
 }
 
+// The table's gradient of the images' field against the gradients of the images n = +-1 ..
+// +-2000 summed directly (the rest, ~ 1 / (3 n^3) of the first image's, below 1e-10): the same
+// bilinear error as the field's, h^2 / 8 |f''| with |f''| / f ~ 20 / r^2 at the nearest image,
+// ~ 2.5e-3 at worst; within 4e-3 of its norm at every point and 1.5e-3 in the root mean square.
+// The field read with it is the field read without it, to the bit; the gradient is symmetric and
+// traceless (its C and F come from the trace), and it flips with d_z as the images' does.
+TEST(AxialImageTable, GradientMatchesTheImagesSummedDirectly) {
+  const double L = 10.0 * 2.0 * kRadius_m, rho_max = 8.5 * 2.0 * kRadius_m;
+  const AxialImageTable table(L, rho_max, 64, true);
+  auto direct = [&](const Vec3& d, const Vec3& m) {
+    Mat3 g = Mat3::Zero();
+    for (int n = 2000; n >= 1; --n) {  // small terms first
+      g += dipole_field_gradient_T_per_m(m, d + Vec3(0, 0, n * L)) +
+           dipole_field_gradient_T_per_m(m, d - Vec3(0, 0, n * L));
+    }
+    return g;
+  };
+  std::mt19937_64 rng(6);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  double worst = 0.0, sum2 = 0.0, ref2 = 0.0, worst_asym = 0.0, worst_trace = 0.0;
+  for (int k = 0; k < 1000; ++k) {
+    const double rho = rho_max * std::sqrt(0.5 * (u(rng) + 1.0)), phi = kPi * u(rng);
+    const Vec3 d(rho * std::cos(phi), rho * std::sin(phi), 0.5 * L * u(rng));
+    const Vec3 m(u(rng), u(rng), u(rng));
+    const Mat3 exact = direct(d, m);
+    Mat3 got = Mat3::Zero();
+    EXPECT_EQ(table.field_T(d, m, got), table.field_T(d, m));
+    worst = std::max(worst, (got - exact).norm() / exact.norm());
+    sum2 += (got - exact).squaredNorm();
+    ref2 += exact.squaredNorm();
+    worst_asym = std::max(worst_asym, (got - got.transpose()).norm() / got.norm());
+    worst_trace = std::max(worst_trace, std::abs(got.trace()) / got.norm());
+  }
+  std::printf("axial image table's gradient: worst %.3g, rms %.3g\n", worst,
+              std::sqrt(sum2 / ref2));
+  EXPECT_LT(worst, 4e-3);
+  EXPECT_LT(std::sqrt(sum2 / ref2), 1.5e-3);
+  EXPECT_LT(worst_asym, 1e-14);
+  EXPECT_LT(worst_trace, 1e-12);
+  // On the axis (the extrapolated nodes), at d_z = -L/2, and a gradient added to what it holds.
+  for (const Vec3& d : {Vec3(0, 0, 0.3 * L), Vec3(0, 0, -0.3 * L), Vec3(1e-9, 0, 0.5 * L),
+                        Vec3(0.2 * L, -0.1 * L, -0.5 * L)}) {
+    const Vec3 m(0.3, -0.5, 1.0);
+    Mat3 got = Mat3::Identity();
+    (void)table.field_T(d, m, got);
+    got -= Mat3::Identity();
+    const Mat3 exact = direct(d, m);
+    EXPECT_LT((got - exact).norm(), 4e-3 * exact.norm()) << d.transpose();
+  }
+  // A table without the gradient refuses to give one.
+  Mat3 g = Mat3::Zero();
+  EXPECT_THROW((void)AxialImageTable(L, rho_max).field_T(Vec3(L, 0, 0), Vec3(1, 0, 0), g), Error);
+}
+
 // The gradient (far_dipole_field_T's optional output) gives each carrier's far force, G m_i,
 // against the exact far force of dipole_sum.h (every pair's force minus the near pairs', at the
-// same moments): within 3 % here (the images beyond n = +-2 of the stencil's pairs left out and
-// the line dipoles' error); a map's gradient gets 40-80 % wrong on the nip scene
-// (docs/accuracy.md). The gradient is symmetric and traceless, as a curl- and divergence-free
-// field's.
+// same moments): within 3 % here (the line dipoles' error and the image table's); a map's gradient
+// gets 40-80 % wrong on the nip scene (docs/accuracy.md). The gradient is symmetric and traceless,
+// as a curl- and divergence-free field's.
 TEST(FarField, GradientGivesTheFarForce) {
   const Slab s = slab(600, 0.3, 4);
   const std::vector<FieldSample> none(s.x.size(), FieldSample{Vec3::Zero(), Mat3::Zero()});
