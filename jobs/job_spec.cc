@@ -71,6 +71,9 @@ Range at_least(double lo) { return {lo, kInf, false, false}; }       // [lo, inf
 Range positive() { return {0, kInf, true, false}; }                  // (0, inf)
 
 // A field of an object S: parser, canonical value, schema and reference row.
+// When spec_hash_form() leaves a field out, given its value and its section's.
+using HashOmits = std::function<bool(const json& value, const json& section)>;
+
 template <class S>
 struct Field {
   std::string key;
@@ -92,9 +95,12 @@ struct Field {
   // its default, so that the cache keys of earlier results stay (spec_hash_form()). Fields of
   // sections only (not of array items).
   bool hash_omits_default = false;
-  // Sections: collect the pointers and defaults of such fields below them.
+  // Or left out where this says so, given its value and its section's (a default changed after
+  // results were cached: the hash leaves out the old default's value, not the new one).
+  HashOmits hash_omits;
+  // Sections: collect the pointers of such fields below them, with when each is left out.
   std::function<void(const std::string&, const S& defaults,
-                     std::vector<std::pair<std::string, json>>&)>
+                     std::vector<std::pair<std::string, HashOmits>>&)>
       nested_hash_omitted;
 };
 
@@ -111,6 +117,13 @@ Field<S> required(Field<S> f) {
 template <class S>
 Field<S> added_after_cache(Field<S> f) {
   f.hash_omits_default = true;
+  return f;
+}
+
+// Marks a field whose place in the spec hash spec_hash_form() decides by `omits`.
+template <class S>
+Field<S> omitted_from_hash_where(Field<S> f, HashOmits omits) {
+  f.hash_omits = std::move(omits);
   return f;
 }
 
@@ -402,9 +415,13 @@ void reference_table(const Table<S>& table, const std::string& path, const std::
 // The pointers below `path` of the fields marked added_after_cache, with their defaults.
 template <class S>
 void hash_omitted_fields(const Table<S>& table, const std::string& path, const S& defaults,
-                         std::vector<std::pair<std::string, json>>& out) {
+                         std::vector<std::pair<std::string, HashOmits>>& out) {
   for (const auto& f : table) {
-    if (f.hash_omits_default) out.emplace_back(path + "/" + f.key, f.write(defaults));
+    if (f.hash_omits_default) {
+      out.emplace_back(path + "/" + f.key,
+                       [d = f.write(defaults)](const json& v, const json&) { return v == d; });
+    }
+    if (f.hash_omits) out.emplace_back(path + "/" + f.key, f.hash_omits);
     if (f.nested_hash_omitted) f.nested_hash_omitted(path + "/" + f.key, defaults, out);
   }
 }
@@ -424,7 +441,7 @@ Field<S> section(std::string key, T S::*m, const Table<T>& (*table)(), std::stri
     reference_table(table(), path, doc, d.*m, out);
   };
   f.nested_hash_omitted = [=](const std::string& path, const S& d,
-                              std::vector<std::pair<std::string, json>>& out) {
+                              std::vector<std::pair<std::string, HashOmits>>& out) {
     hash_omitted_fields(table(), path, d.*m, out);
   };
   return f;
@@ -932,15 +949,22 @@ const Table<InducedDipoleOptions>& dipoles_table() {
       added_after_cache(number("far_field_relaxation", &S::far_field_relaxation, above(0, 1), "",
                                "far_field_interval_steps: each update moves the map this "
                                "fraction of the way to the new far field.")),
-      added_after_cache(choice(
-          "far_field_mode", &S::far_field_mode,
-          {{InducedDipoleOptions::FarFieldMode::kMap, "map"},
-           {InducedDipoleOptions::FarFieldMode::kCarriers, "carriers"}},
-          "far_field_interval_steps: where the far field and its gradient (the far force) are "
-          "held between updates: the lab-frame map's cells (map), or each carrier's own from "
-          "the update (carriers; the map's for a carrier that has moved more than a cell "
-          "since). Against every pair the map's gradient misses 40-80 % of the far force, each "
-          "carrier's own 1-2 % (docs/accuracy.md).")),
+      // Its default was "map" until the map's gradient was found to miss most of the far force;
+      // the cache keys of the results from then hold no far_field_mode, so the hash leaves out
+      // "map" (and the mode wherever the far field is off), not the default.
+      omitted_from_hash_where(
+          choice("far_field_mode", &S::far_field_mode,
+                 {{InducedDipoleOptions::FarFieldMode::kMap, "map"},
+                  {InducedDipoleOptions::FarFieldMode::kCarriers, "carriers"}},
+                 "far_field_interval_steps: where the far field and its gradient (the far force) "
+                 "are held between updates: each carrier's own from the update (carriers; the "
+                 "map's for a carrier that has moved more than a cell since), or the lab-frame "
+                 "map's cells (map). Against every pair the map's gradient misses 40-80 % of the "
+                 "far force, each carrier's own 1-2 % (docs/accuracy.md)."),
+          [](const json& v, const json& dipoles) {
+            const auto interval = dipoles.find("far_field_interval_steps");
+            return v == "map" || interval == dipoles.end() || *interval == 0;
+          }),
       choice("predictor", &S::predictor,
              {{InducedDipoleOptions::Predictor::kPrevious, "previous"},
               {InducedDipoleOptions::Predictor::kLinear, "linear"}},
@@ -1168,15 +1192,19 @@ json to_json(const MagnetConfig& magnets) { return write_table(magnets_table(), 
 json canonical_job_spec(const json& spec) { return to_json(parse_job_spec(spec)); }
 
 json spec_hash_form(const json& canonical_spec) {
-  static const std::vector<std::pair<std::string, json>> omitted = [] {
-    std::vector<std::pair<std::string, json>> out;
+  static const std::vector<std::pair<std::string, HashOmits>> omitted = [] {
+    std::vector<std::pair<std::string, HashOmits>> out;
     hash_omitted_fields(job_table(), "", JobSpec{}, out);
     return out;
   }();
+  // Each field's test sees its section as the canonical spec has it (before any is left out).
   json out = canonical_spec;
-  for (const auto& [pointer, default_value] : omitted) {
+  for (const auto& [pointer, omits] : omitted) {
     const json::json_pointer p(pointer);
-    if (out.contains(p) && out.at(p) == default_value) out.at(p.parent_pointer()).erase(p.back());
+    if (!canonical_spec.contains(p)) continue;
+    if (omits(canonical_spec.at(p), canonical_spec.at(p.parent_pointer()))) {
+      out.at(p.parent_pointer()).erase(p.back());
+    }
   }
   return out;
 }

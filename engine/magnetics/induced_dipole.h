@@ -165,13 +165,13 @@ struct InducedDipoleOptions {
   double far_field_cell_diameters = 2.0;
   // Each update moves the map this fraction of the way to the new far field; in (0, 1].
   double far_field_relaxation = 0.5;
-  // Where the far field is held between updates: kMap, the lab-frame map (its cells' means of
-  // B, interpolated, and the map's gradient for the far force); kCarriers, each carrier's own B
-  // and gradient from the update (far_dipole_field_T's, relaxed like the map's, by id), with
-  // the map's for a carrier that has none or has moved more than a cell since (a recycled
-  // one). Against every pair the map's gradient misses 40-80 % of the far force, each
+  // Where the far field is held between updates: kCarriers, each carrier's own B and gradient
+  // from the update (far_dipole_field_T's, relaxed like the map's, by id), with the map's for a
+  // carrier that has none or has moved more than a cell since (a recycled one); kMap, the
+  // lab-frame map (its cells' means of B, interpolated, and the map's gradient for the far
+  // force). Against every pair the map's gradient misses 40-80 % of the far force, each
   // carrier's own 1-2 % (docs/accuracy.md).
-  enum class FarFieldMode { kMap, kCarriers } far_field_mode = FarFieldMode::kMap;
+  enum class FarFieldMode { kMap, kCarriers } far_field_mode = FarFieldMode::kCarriers;
   // Initial guess of a solve: kPrevious = the last solution; kLinear = linear extrapolation
   // from the last two solutions, 2 m_n - m_{n-1} (second-order accurate in the time between
   // solves for smooth motion; falls back to kPrevious when only one solution is known).

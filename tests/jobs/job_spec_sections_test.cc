@@ -300,6 +300,31 @@ TEST(JobSpecHash, NewDefaultedFieldKeepsTheCacheKeys) {
   EXPECT_EQ(spec_hash_form(canonical_job_spec(monitor))["run"]["stability_check"], "monitor");
   // Any JSON is accepted: a spec without the section is left as it is.
   EXPECT_EQ(spec_hash_form(json::object()), json::object());
+  EXPECT_EQ(spec_hash_form(json{{"dipoles", {{"far_field_mode", "carriers"}}}}),
+            (json{{"dipoles", json::object()}}));
+}
+
+// far_field_mode's default changed from "map" to "carriers" after results were cached: those
+// results' keys hold no far_field_mode, so the hash leaves out "map", not the default. A spec
+// that names "map" finds them; one that leaves the mode to its default (each carrier's own) is
+// another job, the same as one that names "carriers" (as the runs since then did); with the far
+// field off the mode is left out, so no other spec's key changes.
+TEST(JobSpecSections, FarFieldModesDefaultChangeKeepsTheCacheKeys) {
+  const json on = {{"dipoles", {{"far_field_interval_steps", 1000}}}};
+  json map = on, carriers = on, off = json::object();
+  map["dipoles"]["far_field_mode"] = "map";
+  carriers["dipoles"]["far_field_mode"] = "carriers";
+  off["dipoles"]["far_field_mode"] = "map";
+  const auto hash = [](const json& j) { return spec_hash(canonical_job_spec(j), "0"); };
+  EXPECT_EQ(parse_job_spec(on).dipoles.far_field_mode,
+            InducedDipoleOptions::FarFieldMode::kCarriers);
+  EXPECT_FALSE(spec_hash_form(canonical_job_spec(map))["dipoles"].contains("far_field_mode"));
+  EXPECT_EQ(spec_hash_form(canonical_job_spec(on))["dipoles"]["far_field_mode"], "carriers");
+  EXPECT_EQ(hash(on), hash(carriers));
+  EXPECT_NE(hash(on), hash(map));
+  EXPECT_EQ(hash(off), hash(json::object()));
+  EXPECT_FALSE(
+      spec_hash_form(canonical_job_spec(json::object()))["dipoles"].contains("far_field_mode"));
   EXPECT_EQ(spec_hash_form(json{{"run", 1}}), (json{{"run", 1}}));
 }
 

@@ -309,12 +309,12 @@ TEST(InducedDipoleFarField, MomentsOfASlabApproachEveryPair) {
   run_steps(cutoff_only, p, s.box(), 0, 1);
   const double err_cutoff = relative_difference(cutoff_only.moments(), ref.moment_A_m2);
 
-  InducedDipoleModel with_far(field, options(1));
+  InducedDipoleOptions mapped = options(1);
+  mapped.far_field_mode = InducedDipoleOptions::FarFieldMode::kMap;
+  InducedDipoleModel with_far(field, mapped);
   run_steps(with_far, p, s.box(), 0, 12);  // the map from each step's moments, relaxed
   const double err_far = relative_difference(with_far.moments(), ref.moment_A_m2);
-  InducedDipoleOptions own = options(1);
-  own.far_field_mode = InducedDipoleOptions::FarFieldMode::kCarriers;
-  InducedDipoleModel with_own(field, own);
+  InducedDipoleModel with_own(field, options(1));  // each carrier's own (the default)
   run_steps(with_own, p, s.box(), 0, 12);
   const double err_own = relative_difference(with_own.moments(), ref.moment_A_m2);
   std::printf(
