@@ -1,7 +1,10 @@
 #include "magnetics/far_field.h"
 
+#include <omp.h>
+
 #include <algorithm>
 #include <cmath>
+#include <complex>
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -150,60 +153,90 @@ AxialImageTable::AxialImageTable(double period_m, double rho_max_m, int nodes_pe
 }
 
 template <bool kGradient>
-Vec3 AxialImageTable::lookup(const Vec3& d, const Vec3& m, Mat3* gradient) const {
-  const double rho2 = d.x() * d.x() + d.y() * d.y();
-  const double fr = std::sqrt(rho2) / h_;
-  const double az = std::abs(d.z());
-  const double fz = az / h_;
+AxialImageTable::At AxialImageTable::at(const Vec3& d) const {
+  At c;
+  c.rho2 = d.x() * d.x() + d.y() * d.y();
+  const double fr = std::sqrt(c.rho2) / h_;
+  const double fz = std::abs(d.z()) / h_;
   const int ir = std::min(static_cast<int>(fr), nr_ - 2);
   const int iz = std::min(static_cast<int>(fz), nz_ - 2);
   const double wr = fr - ir, wz = fz - iz;
-  auto interpolate = [&](std::size_t offset) {
+  auto interpolate = [&](std::size_t offset, std::array<double, 4>& v) {
     const double* n00 = node_.data() + index(ir, iz) + offset;
     const double* n10 = node_.data() + index(ir + 1, iz) + offset;
     const double* n01 = node_.data() + index(ir, iz + 1) + offset;
     const double* n11 = node_.data() + index(ir + 1, iz + 1) + offset;
-    std::array<double, 4> v;
     for (int k = 0; k < 4; ++k) {
       v[k] = (1 - wz) * ((1 - wr) * n00[k] + wr * n10[k]) + wz * ((1 - wr) * n01[k] + wr * n11[k]);
     }
-    return v;
   };
-  const std::array<double, 4> v = interpolate(0);
-  const double e = d.z() < 0 ? -v[3] : v[3];  // odd in z
-  const double rm = d.x() * m.x() + d.y() * m.y();
+  const double sign = d.z() < 0 ? -1.0 : 1.0;  // e, D and E are odd in z
+  interpolate(0, c.field);
+  c.field[3] *= sign;
   if constexpr (kGradient) {
-    const std::array<double, 4> w = interpolate(4);
-    const double sign = d.z() < 0 ? -1.0 : 1.0;  // D and E are odd in z
-    const double A = w[0], B = w[1], D = sign * w[2], E = sign * w[3];
-    const double b_plus_c = -A * rho2 - 4.0 * B, three_e_plus_f = -D * rho2 - 2.0 * E;
-    const double rx = d.x(), ry = d.y(), mz = m.z();
-    // G_ab = S_abc m_c with S above (r_z = 0): the in-plane block, the (a, z) column, and G_zz.
-    const double arm_dmz = A * rm + D * mz;
-    const double xz = b_plus_c * mz + D * rm;
-    Mat3 g;
-    g(0, 0) = arm_dmz * rx * rx + B * (2.0 * rx * m.x() + rm) + E * mz;
-    g(1, 1) = arm_dmz * ry * ry + B * (2.0 * ry * m.y() + rm) + E * mz;
-    g(0, 1) = g(1, 0) = arm_dmz * rx * ry + B * (rx * m.y() + ry * m.x());
-    g(0, 2) = g(2, 0) = xz * rx + E * m.x();
-    g(1, 2) = g(2, 1) = xz * ry + E * m.y();
-    g(2, 2) = b_plus_c * rm + three_e_plus_f * mz;
-    *gradient += kMu0Over4Pi * g;
+    interpolate(4, c.gradient);
+    c.gradient[2] *= sign;
+    c.gradient[3] *= sign;
   }
-  return kMu0Over4Pi * Vec3(v[0] * d.x() * rm - v[1] * m.x() + e * d.x() * m.z(),
-                            v[0] * d.y() * rm - v[1] * m.y() + e * d.y() * m.z(),
-                            (v[2] - v[1]) * m.z() + e * rm);
+  return c;
+}
+
+Vec3 AxialImageTable::field_of(const At& c, const Vec3& d, const Vec3& m) {
+  const auto& [a, b, cz, e] = c.field;
+  const double rm = d.x() * m.x() + d.y() * m.y();
+  return kMu0Over4Pi * Vec3(a * d.x() * rm - b * m.x() + e * d.x() * m.z(),
+                            a * d.y() * rm - b * m.y() + e * d.y() * m.z(),
+                            (cz - b) * m.z() + e * rm);
+}
+
+Mat3 AxialImageTable::gradient_of(const At& c, const Vec3& d, const Vec3& m) {
+  const auto& [A, B, D, E] = c.gradient;
+  const double b_plus_c = -A * c.rho2 - 4.0 * B, three_e_plus_f = -D * c.rho2 - 2.0 * E;
+  const double rx = d.x(), ry = d.y(), mz = m.z();
+  const double rm = rx * m.x() + ry * m.y();
+  // G_ab = S_abc m_c with S above (r_z = 0): the in-plane block, the (a, z) column, and G_zz.
+  const double arm_dmz = A * rm + D * mz;
+  const double xz = b_plus_c * mz + D * rm;
+  Mat3 g;
+  g(0, 0) = arm_dmz * rx * rx + B * (2.0 * rx * m.x() + rm) + E * mz;
+  g(1, 1) = arm_dmz * ry * ry + B * (2.0 * ry * m.y() + rm) + E * mz;
+  g(0, 1) = g(1, 0) = arm_dmz * rx * ry + B * (rx * m.y() + ry * m.x());
+  g(0, 2) = g(2, 0) = xz * rx + E * m.x();
+  g(1, 2) = g(2, 1) = xz * ry + E * m.y();
+  g(2, 2) = b_plus_c * rm + three_e_plus_f * mz;
+  return kMu0Over4Pi * g;
 }
 
 Vec3 AxialImageTable::field_T(const Vec3& d, const Vec3& m) const {
-  return lookup<false>(d, m, nullptr);
+  return field_of(at<false>(d), d, m);
+}
+
+void AxialImageTable::require_gradient() const {
+  if (stride_ < 8) throw Error(Code::kInternal, "axial image table: built without the gradient");
 }
 
 Vec3 AxialImageTable::field_T(const Vec3& d, const Vec3& m, Mat3& gradient) const {
-  if (stride_ < 8) {
-    throw Error(Code::kInternal, "axial image table: built without the gradient");
+  require_gradient();
+  const At c = at<true>(d);
+  gradient += gradient_of(c, d, m);
+  return field_of(c, d, m);
+}
+
+void AxialImageTable::add_pair(const Vec3& d, const Vec3& m_i, const Vec3& m_j, Vec3& b_i,
+                               Vec3& b_j, Mat3* g_i, Mat3* g_j) const {
+  // T_images is even in d and S odd: j sees i's images through T(d) and S(-d) = -S(d).
+  if (g_i) {
+    require_gradient();
+    const At c = at<true>(d);
+    b_i += field_of(c, d, m_j);
+    b_j += field_of(c, d, m_i);
+    *g_i += gradient_of(c, d, m_j);
+    *g_j -= gradient_of(c, d, m_i);
+  } else {
+    const At c = at<false>(d);
+    b_i += field_of(c, d, m_j);
+    b_j += field_of(c, d, m_i);
   }
-  return lookup<true>(d, m, &gradient);
 }
 
 std::vector<Vec3> far_dipole_field_T(const std::vector<Vec3>& x, const std::vector<double>& radius,
@@ -238,54 +271,117 @@ std::vector<Vec3> far_dipole_field_T(const std::vector<Vec3>& x, const std::vect
   // The stencil's columns reach (s + 1) cells from a carrier in x and in y.
   const AxialImageTable images(L, std::sqrt(2.0) * (s + 1) * col.size_m, 64, gradient != nullptr);
 
+  // The stencil's pairs, each once (columns c <= c2 in index order, j > i within a column), into
+  // each thread's sums; a static schedule over the columns and the sums added in thread order
+  // keep the result the same for a given number of threads.
+  const int threads = omp_get_max_threads();
+  std::vector<std::vector<Vec3>> pair_b(threads, std::vector<Vec3>(n, Vec3::Zero()));
+  std::vector<std::vector<Mat3>> pair_g(gradient ? threads : 0, std::vector<Mat3>(n, Mat3::Zero()));
+#pragma omp parallel
+  {
+    const int t = omp_get_thread_num();
+    std::vector<Vec3>& pb = pair_b[t];
+    Mat3* pg = gradient ? pair_g[t].data() : nullptr;
+#pragma omp for schedule(static, 1)
+    for (std::size_t q = 0; q < col.occupied.size(); ++q) {
+      const std::size_t c = static_cast<std::size_t>(col.occupied[q]);
+      const int cx = static_cast<int>(c) % col.nx, cy = static_cast<int>(c) / col.nx;
+      for (int iy = cy; iy <= std::min(col.ny - 1, cy + s); ++iy) {
+        for (int ix = std::max(0, cx - s); ix <= std::min(col.nx - 1, cx + s); ++ix) {
+          const std::size_t c2 = col.index(ix, iy);
+          if (c2 < c) continue;
+          for (std::uint32_t k = col.start[c]; k < col.start[c + 1]; ++k) {
+            const std::uint32_t i = col.list[k];
+            for (std::uint32_t l = c2 == c ? k + 1 : col.start[c2]; l < col.start[c2 + 1]; ++l) {
+              const std::uint32_t j = col.list[l];
+              Vec3 d = x[i] - x[j];
+              d.z() -= L * std::nearbyint(d.z() / L);
+              images.add_pair(d, m[i], m[j], pb[i], pb[j], pg ? pg + i : nullptr,
+                              pg ? pg + j : nullptr);
+              const double cut = o.cutoff_diameters * (radius[i] + radius[j]);
+              if (d.squaredNorm() < cut * cut) continue;
+              // Beyond the cutoff: the minimum image itself, eq. (11)'s field (even in d) and
+              // dipole_field_gradient_T_per_m's gradient (odd), with one square root for both.
+              const double inv2 = 1.0 / d.squaredNorm();
+              const double inv3 = inv2 * std::sqrt(inv2);
+              const double mi_d = m[i].dot(d), mj_d = m[j].dot(d);
+              pb[i] += (kMu0Over4Pi * inv3) * (3.0 * mj_d * inv2 * d - m[j]);
+              pb[j] += (kMu0Over4Pi * inv3) * (3.0 * mi_d * inv2 * d - m[i]);
+              if (pg) {
+                const double k5 = 3.0 * kMu0Over4Pi * inv3 * inv2;
+                const Mat3 dd = (5.0 * inv2) * (d * d.transpose());
+                pg[i] += k5 * (mj_d * (Mat3::Identity() - dd) + d * m[j].transpose() +
+                               m[j] * d.transpose());
+                pg[j] -= k5 * (mi_d * (Mat3::Identity() - dd) + d * m[i].transpose() +
+                               m[i] * d.transpose());
+              }
+            }
+          }
+        }
+      }
+    }
+  }
+
+  // Every column beyond a carrier's stencil acts on it as a line dipole across the cross-section.
+  // In complex form (w = x + i y from the line to the carrier, M~ = M_x + i M_y) a line dipole's
+  // field is analytic: F(w) = B_x - i B_y = K M~ / w^2, K = (mu_0 / 4 pi) 2 / L (at w real it is
+  // K (M_x, -M_y) / rho^2, (2 n n - I) M / rho^2 with n = e_x). Every carrier of a column has the
+  // same stencil, so the lines beyond it are summed once per column, as the local expansion
+  // F(w_0 + delta) = sum_k c_k delta^k about the column's centre, c_k = sum K M~ (k + 1) (-delta)^k
+  // / w_0^(k + 2); delta is within 0.71 cells and |w_0| at least 2.5, so kLocalTerms = N terms
+  // leave ~ (N + 1) 0.28^N / (1 - 0.28)^2 of the nearest line's field (N = 16: 6e-8), and N times
+  // that of its gradient, far below the lines' own error (a few %, above). The in-plane gradient
+  // follows from F' = a + i b (Cauchy-Riemann): dB_x/dx = a = -dB_y/dy, dB_x/dy = dB_y/dx = -b.
+  using Complex = std::complex<double>;
+  constexpr int kLocalTerms = 16;
+  const double K = kMu0Over4Pi * 2.0 / L;
+  std::vector<std::array<Complex, kLocalTerms>> local(col.occupied.size());
+  auto cell_centre = [&](int ix, int iy) {
+    return Complex(col.x0 + (ix + 0.5) * col.size_m, col.y0 + (iy + 0.5) * col.size_m);
+  };
+#pragma omp parallel for schedule(dynamic, 4)
+  for (std::size_t q = 0; q < col.occupied.size(); ++q) {
+    const int c = col.occupied[q], ix = c % col.nx, iy = c / col.nx;
+    const Complex centre = cell_centre(ix, iy);
+    std::array<Complex, kLocalTerms>& coef = local[q];
+    coef.fill(Complex(0.0, 0.0));
+    for (int c2 : col.occupied) {
+      const int jx = c2 % col.nx, jy = c2 / col.nx;
+      if (std::abs(jx - ix) <= s && std::abs(jy - iy) <= s) continue;
+      const Complex inv = 1.0 / (centre - Complex(col.centre[c2].x(), col.centre[c2].y()));
+      Complex term = K * Complex(col.moment[c2].x(), col.moment[c2].y()) * inv * inv;
+      for (int k = 0; k < kLocalTerms; ++k) {
+        coef[k] += static_cast<double>(k + 1) * term;
+        term *= -inv;
+      }
+    }
+  }
+  std::vector<int> slot(static_cast<std::size_t>(col.nx) * col.ny, -1);
+  for (std::size_t q = 0; q < col.occupied.size(); ++q) slot[col.occupied[q]] = static_cast<int>(q);
+
 #pragma omp parallel for schedule(dynamic, 64)
   for (std::size_t i = 0; i < n; ++i) {
     Vec3 b = kMu0Over4Pi * (own * m[i]);  // the carrier's own images (they move with it)
     Mat3 g = Mat3::Zero();
-    // Columns within the stencil, pair by pair.
-    for (int iy = std::max(0, col.cy[i] - s); iy <= std::min(col.ny - 1, col.cy[i] + s); ++iy) {
-      for (int ix = std::max(0, col.cx[i] - s); ix <= std::min(col.nx - 1, col.cx[i] + s); ++ix) {
-        const std::size_t c = col.index(ix, iy);
-        for (std::uint32_t k = col.start[c]; k < col.start[c + 1]; ++k) {
-          const std::uint32_t j = col.list[k];
-          if (j == i) continue;
-          Vec3 d = x[i] - x[j];
-          d.z() -= L * std::nearbyint(d.z() / L);
-          const double cut = o.cutoff_diameters * (radius[i] + radius[j]);
-          const bool beyond = d.squaredNorm() >= cut * cut;
-          if (gradient) {
-            b += images.field_T(d, m[j], g);
-            if (beyond) g += dipole_field_gradient_T_per_m(m[j], d);
-          } else {
-            b += images.field_T(d, m[j]);
-          }
-          if (beyond) b += kMu0Over4Pi * (dipole_tensor_per_m3(d) * m[j]);
-        }
-      }
+    for (int t = 0; t < threads; ++t) {
+      b += pair_b[t][i];
+      if (gradient) g += pair_g[t][i];
     }
-    // Every other column as a line dipole across the cross-section.
-    for (int c : col.occupied) {
-      const int ix = c % col.nx, iy = c / col.nx;
-      if (std::abs(ix - col.cx[i]) <= s && std::abs(iy - col.cy[i]) <= s) continue;
-      const double rx = x[i].x() - col.centre[c].x(), ry = x[i].y() - col.centre[c].y();
-      const double rho2 = rx * rx + ry * ry;
-      const double nx = rx / std::sqrt(rho2), ny = ry / std::sqrt(rho2);
-      const Vec3& M = col.moment[c];
-      const double mn = M.x() * nx + M.y() * ny;
-      const double f = kMu0Over4Pi * 2.0 / (L * rho2);
-      b += f * Vec3(2.0 * mn * nx - M.x(), 2.0 * mn * ny - M.y(), 0.0);
-      if (gradient) {
-        // d/drho of K (2 rho s / rho^4 - M / rho^2), s = rho . M, K = (mu_0 / 4 pi) 2 / L:
-        // K [2 s I + 2 (rho M^T + M rho^T) - 8 s rho rho^T / rho^2] / rho^4 in the plane.
-        const double K = kMu0Over4Pi * 2.0 / L, s_m = rx * M.x() + ry * M.y();
-        const double inv4 = 1.0 / (rho2 * rho2);
-        const double q = 8.0 * s_m / rho2;
-        g(0, 0) += K * inv4 * (2.0 * s_m + 4.0 * rx * M.x() - q * rx * rx);
-        g(1, 1) += K * inv4 * (2.0 * s_m + 4.0 * ry * M.y() - q * ry * ry);
-        const double xy = K * inv4 * (2.0 * (rx * M.y() + M.x() * ry) - q * rx * ry);
-        g(0, 1) += xy;
-        g(1, 0) += xy;
-      }
+    const std::array<Complex, kLocalTerms>& coef =
+        local[static_cast<std::size_t>(slot[col.index(col.cx[i], col.cy[i])])];
+    const Complex delta = Complex(x[i].x(), x[i].y()) - cell_centre(col.cx[i], col.cy[i]);
+    Complex f = coef[kLocalTerms - 1], df(0.0, 0.0);  // Horner: F and F' at delta
+    for (int k = kLocalTerms - 2; k >= 0; --k) {
+      df = df * delta + f;
+      f = f * delta + coef[k];
+    }
+    b.x() += f.real();
+    b.y() -= f.imag();
+    if (gradient) {
+      g(0, 0) += df.real();
+      g(1, 1) -= df.real();
+      g(0, 1) -= df.imag();
+      g(1, 0) -= df.imag();
     }
     out[i] = b;
     if (gradient) (*gradient)[i] = g;

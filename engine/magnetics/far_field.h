@@ -66,14 +66,27 @@ class AxialImageTable {
   // The same B (to the bit), and the images' gradient of it, G(a, b) = dB_a / dd_b in T/m,
   // added to gradient. Needs a table built with_gradient.
   Vec3 field_T(const Vec3& d_m, const Vec3& m_A_m2, Mat3& gradient) const;
+  // A pair at d_m = x_i - x_j, from one look-up: adds the field of j's images at i to b_i and of
+  // i's at j to b_j (the images' tensor is even in d) and, with g_i and g_j (then g_j too, and a
+  // table built with_gradient), their gradients (odd in d).
+  void add_pair(const Vec3& d_m, const Vec3& m_i_A_m2, const Vec3& m_j_A_m2, Vec3& b_i_T,
+                Vec3& b_j_T, Mat3* g_i_T_per_m, Mat3* g_j_T_per_m) const;
 
  private:
   // Per node a, b, c, e and, with the gradient, A, B, D, E after them (one cache line).
   std::size_t index(int ir, int iz) const {
     return (static_cast<std::size_t>(iz) * nr_ + ir) * stride_;
   }
+  // The functions at d: a, b, c, e and (kGradient) A, B, D, E, the odd ones with d_z's sign.
+  struct At {
+    std::array<double, 4> field, gradient;
+    double rho2;
+  };
   template <bool kGradient>
-  Vec3 lookup(const Vec3& d, const Vec3& m, Mat3* gradient) const;
+  At at(const Vec3& d) const;
+  static Vec3 field_of(const At& c, const Vec3& d, const Vec3& m);
+  static Mat3 gradient_of(const At& c, const Vec3& d, const Vec3& m);
+  void require_gradient() const;
   double h_;  // node spacing
   int nr_ = 0, nz_ = 0;
   std::size_t stride_ = 4;

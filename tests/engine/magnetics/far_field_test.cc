@@ -180,6 +180,18 @@ TEST(AxialImageTable, GradientMatchesTheImagesSummedDirectly) {
     const Mat3 exact = direct(d, m);
     EXPECT_LT((got - exact).norm(), 4e-3 * exact.norm()) << d.transpose();
   }
+  // add_pair: one look-up for both carriers of a pair, as field_T at d for i and at -d for j.
+  for (const Vec3& d : {Vec3(0.3 * L, 0.1 * L, 0.2 * L), Vec3(-0.05 * L, 0.4 * L, -0.45 * L)}) {
+    const Vec3 mi(0.3, -0.5, 1.0), mj(-0.7, 0.2, 0.4);
+    Vec3 bi = Vec3::Zero(), bj = Vec3::Zero();
+    Mat3 gi = Mat3::Zero(), gj = Mat3::Zero(), ei = Mat3::Zero(), ej = Mat3::Zero();
+    table.add_pair(d, mi, mj, bi, bj, &gi, &gj);
+    const Vec3 fi = table.field_T(d, mj, ei), fj = table.field_T(-d, mi, ej);
+    EXPECT_LT((bi - fi).norm(), 1e-14 * fi.norm());
+    EXPECT_LT((bj - fj).norm(), 1e-14 * fj.norm());
+    EXPECT_LT((gi - ei).norm(), 1e-14 * ei.norm());
+    EXPECT_LT((gj - ej).norm(), 1e-14 * ej.norm());
+  }
   // A table without the gradient refuses to give one.
   Mat3 g = Mat3::Zero();
   EXPECT_THROW((void)AxialImageTable(L, rho_max).field_T(Vec3(L, 0, 0), Vec3(1, 0, 0), g), Error);
@@ -212,6 +224,52 @@ TEST(FarField, GradientGivesTheFarForce) {
   EXPECT_LT(err, 0.03);
   EXPECT_LT(worst_asym, 1e-12);
   EXPECT_LT(worst_trace, 1e-12);
+}
+
+// Columns beyond a carrier's stencil act on it as line dipoles (far_field.h), summed as one local
+// expansion per column: against the lines summed directly, B = (mu_0 / 4 pi) (2 / (L rho^2))
+// (2 n n - I) M and its in-plane gradient, with each carrier alone in its column (so the line
+// sits at the carrier), the nearest at the stencil's edge (3 cells off, the expansion's worst
+// ratio): within 1e-6 (16 terms: ~ 17 x 0.28^16 / 0.52 ~ 6e-8 of the nearest line's field at
+// worst, 16 times that of its gradient).
+TEST(FarField, LinesLocalExpansionMatchesTheLinesSummedDirectly) {
+  const double L = 10.0 * 2.0 * kRadius_m, cell = 4.0 * kRadius_m;  // cells of 2 diameters
+  // The columns start at the smallest x and y: carrier 0 sits there, at its cell's corner (delta
+  // at its largest); the others 3 to 9 cells away from it and from one another.
+  const std::vector<Vec3> x = {Vec3(0.0, 0.0, 0.1 * L), Vec3(3.3 * cell, 0.5 * cell, 0.4 * L),
+                               Vec3(0.99 * cell, 3.5 * cell, 0.0),
+                               Vec3(9.2 * cell, 6.1 * cell, 0.7 * L)};
+  const std::vector<Vec3> m = {Vec3(1.0, 0.2, -0.1), Vec3(0.3, -1.0, 0.5), Vec3(-0.4, 0.6, 0.2),
+                               Vec3(1.0, 1.0, -1.0)};
+  const std::vector<double> r(x.size(), kRadius_m);
+  FarFieldOptions o;
+  o.cutoff_diameters = 2.5;
+  o.axial_period_m = L;
+  o.cell_diameters = 2.0;
+  o.stencil_cells = 2;
+  std::vector<Mat3> g;
+  const std::vector<Vec3> b = far_dipole_field_T(x, r, m, o, &g);
+  const Mat3 own = own_images_tensor_per_m3(L);
+  const double K = kMu0Over4Pi * 2.0 / L;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    const Vec3 own_b = kMu0Over4Pi * (own * m[i]);  // the carrier's own images, compared apart
+    Vec3 want = Vec3::Zero();
+    Mat3 want_g = Mat3::Zero();
+    for (std::size_t j = 0; j < x.size(); ++j) {
+      if (j == i) continue;
+      const Vec3 rho(x[i].x() - x[j].x(), x[i].y() - x[j].y(), 0.0);
+      const Vec3 M(m[j].x(), m[j].y(), 0.0);
+      const double r2 = rho.squaredNorm(), s_m = rho.dot(M);
+      want += K * (2.0 * s_m * rho / (r2 * r2) - M / r2);
+      // d/drho of the same: K [2 s I + 2 (rho M^T + M rho^T) - 8 s rho rho^T / rho^2] / rho^4.
+      Mat3 d = 2.0 * s_m * Mat3::Identity() + 2.0 * (rho * M.transpose() + M * rho.transpose()) -
+               (8.0 * s_m / r2) * rho * rho.transpose();
+      d(2, 2) = 0.0;
+      want_g += K / (r2 * r2) * d;
+    }
+    EXPECT_LT((b[i] - own_b - want).norm(), 1e-6 * want.norm()) << i;
+    EXPECT_LT((g[i] - want_g).norm(), 1e-6 * want_g.norm()) << i;
+  }
 }
 
 TEST(FarField, RefusesAStencilShortOfTheCutoff) {
