@@ -327,7 +327,9 @@ void run_cutoff_bench(const CutoffBenchOptions& o) {
     }
     // Each carrier's own far force from the fast far field's gradient (far_field.h), no map.
     std::vector<Mat3> fast_gradient;
+    const auto t_gradient = std::chrono::steady_clock::now();
     (void)far_dipole_field_T(x, radius, ref.moment_A_m2, fast_o, &fast_gradient);
+    const double fast_gradient_wall_s = seconds_since(t_gradient);
     std::vector<Vec3> fast_force(n);
     for (std::size_t i = 0; i < n; ++i) fast_force[i] = fast_gradient[i] * ref.moment_A_m2[i];
     const Loads far_loads = loads(far_force), map_loads = loads(map_force),
@@ -348,6 +350,7 @@ void run_cutoff_bench(const CutoffBenchOptions& o) {
                          {"fast_stencil_cells", fast_o.stencil_cells},
                          {"fast_far_field_error_nip", fast_error},
                          {"fast_far_field_wall_s", fast_wall_s},
+                         {"fast_far_field_with_gradient_wall_s", fast_gradient_wall_s},
                          {"wall_s", seconds_since(t0)},
                          {"rows", far_rows}};
     std::cerr << "far field as a map of cells of " << o.far_map_cell_diameters
@@ -356,7 +359,8 @@ void run_cutoff_bench(const CutoffBenchOptions& o) {
                  "against every pair\n";
     std::cerr << "  fast far field (columns within " << fast_o.stencil_cells
               << " cells by pair, the rest as line dipoles) against the exact one in the nip: "
-              << fast_error << ", " << fast_wall_s << " s\n";
+              << fast_error << ", " << fast_wall_s << " s (" << fast_gradient_wall_s
+              << " s with each carrier's gradient)\n";
     std::cerr << "  far force (every pair minus the near pairs, at the reference's moments) "
                  "against the map's gradient: error in the nip "
               << far_force_json["map_error_nip"].get<double>() << ", at the tips "
