@@ -192,6 +192,45 @@ class PairRows {
   mutable std::vector<std::vector<Vec3>> scratch_;
 };
 
+// The coupled pairs (j > i) alone, for the forces at given moments: pair_kernel's test without
+// its kernel (an image couples when it is within the cutoff, and the minimum image is the
+// nearest; every pair at an infinite cutoff).
+class CoupledPairs {
+ public:
+  CoupledPairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
+               const DipoleSumOptions& o)
+      : rows_(x.size()) {
+    const std::size_t n = x.size();
+#pragma omp parallel for schedule(dynamic, 16)
+    for (std::size_t i = 0; i < n; ++i) {
+      for (std::size_t j = i + 1; j < n; ++j) {
+        const double cut = o.cutoff_diameters * (radius[i] + radius[j]);
+        if (std::isinf(cut) || separation(x[i], x[j], o.axial_period_m).squaredNorm() < cut * cut) {
+          rows_[i].push_back(static_cast<std::uint32_t>(j));
+        }
+      }
+    }
+  }
+  const std::vector<std::uint32_t>& row(std::size_t i) const { return rows_[i]; }
+
+ private:
+  std::vector<std::vector<std::uint32_t>> rows_;
+};
+
+std::size_t pair_index(const PairEntry& e) { return e.j; }
+std::size_t pair_index(std::uint32_t j) { return j; }
+
+// Eq. (12)'s scale of the moments: beta = (mu_r - 1) / (mu_r + 2) and s_i = r_i^1.5 (so that
+// K_ij = beta s_i s_j T_ij is symmetric).
+double moment_beta(const DipoleSumOptions& o) {
+  return (o.relative_permeability - 1.0) / (o.relative_permeability + 2.0);
+}
+std::vector<double> moment_scales(const std::vector<double>& radius) {
+  std::vector<double> s(radius.size());
+  for (std::size_t i = 0; i < radius.size(); ++i) s[i] = std::pow(radius[i], 1.5);
+  return s;
+}
+
 void check_inputs(std::size_t n, std::size_t radii, std::size_t other, const char* what,
                   const DipoleSumOptions& o) {
   if (radii != n || other != n) {
@@ -267,7 +306,8 @@ Mat3 image_tail_tensor_per_m3(const Vec3& d, double period, int images) {
 
 // Eq. (9)'s external part and the pair forces over the images (within the cutoff) at the
 // moments m.
-std::vector<Vec3> pair_forces(const PairRows& pairs, const std::vector<Vec3>& x,
+template <class Pairs>
+std::vector<Vec3> pair_forces(const Pairs& pairs, const std::vector<Vec3>& x,
                               const std::vector<double>& radius, const std::vector<Vec3>& m,
                               const std::vector<FieldSample>& external, const DipoleSumOptions& o) {
   const std::size_t n = x.size();
@@ -279,8 +319,8 @@ std::vector<Vec3> pair_forces(const PairRows& pairs, const std::vector<Vec3>& x,
     std::vector<Vec3>& f = force[omp_get_thread_num()];
 #pragma omp for schedule(static, 32)
     for (std::size_t i = 0; i < n; ++i) {
-      for (const PairEntry& e : pairs.row(i)) {
-        const std::size_t j = e.j;
+      for (const auto& e : pairs.row(i)) {
+        const std::size_t j = pair_index(e);
         const Vec3 d = separation(x[i], x[j], L);
         const double cut = o.cutoff_diameters * (radius[i] + radius[j]);
         int lo = 0, hi = 0;
@@ -317,10 +357,9 @@ DipoleSumResult solve_dipole_sum(const std::vector<Vec3>& x, const std::vector<d
                                  const DipoleSumOptions& o) {
   const std::size_t n = x.size();
   check_inputs(n, radius.size(), external.size(), "field samples", o);
-  const double beta = (o.relative_permeability - 1.0) / (o.relative_permeability + 2.0);
+  const double beta = moment_beta(o);
   const double m0_factor = 4.0 * kPi / kMu0_H_per_m * beta;  // eq. (12): m0 = that r^3 B_ext
-  std::vector<double> s(n);
-  for (std::size_t i = 0; i < n; ++i) s[i] = std::pow(radius[i], 1.5);
+  const std::vector<double> s = moment_scales(radius);
 
   const PairRows pairs(x, radius, o, s, beta);
   DipoleSumResult out;
@@ -390,11 +429,7 @@ std::vector<Vec3> dipole_sum_force_N(const std::vector<Vec3>& x, const std::vect
   const std::size_t n = x.size();
   check_inputs(n, radius.size(), external.size(), "field samples", o);
   check_inputs(n, radius.size(), moment_A_m2.size(), "moments", o);
-  const double beta = (o.relative_permeability - 1.0) / (o.relative_permeability + 2.0);
-  std::vector<double> s(n);
-  for (std::size_t i = 0; i < n; ++i) s[i] = std::pow(radius[i], 1.5);
-  const PairRows pairs(x, radius, o, s, beta);
-  return pair_forces(pairs, x, radius, moment_A_m2, external, o);
+  return pair_forces(CoupledPairs(x, radius, o), x, radius, moment_A_m2, external, o);
 }
 
 }  // namespace magbrush

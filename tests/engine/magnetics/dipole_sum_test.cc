@@ -190,6 +190,24 @@ TEST(DipoleSum, FieldOfTheSolvedMomentsIsSelfConsistent) {
   EXPECT_LT(relative_difference(res.field_T, field), 1e-10);
 }
 
+// dipole_sum_force_N (the forces at given moments, from the coupled pairs alone, no kernels) is
+// the solve's own force at the solve's moments, to the bit: the same pairs in the same order, at a
+// finite cutoff (the minimum image decides whether a pair couples) and at every pair.
+TEST(DipoleSum, ForcesAtGivenMomentsAreTheSolvesForces) {
+  const int n = 120;
+  const double side = kRadius_m * std::cbrt(n * 4.0 / 3.0 * kPi / 0.3);
+  const std::vector<Vec3> x = random_cluster(n, side, 5);
+  const std::vector<double> r(n, kRadius_m);
+  const std::vector<FieldSample> external = uniform_samples(n, Vec3(0.03, 0.0, kField_T));
+  for (const double cutoff : {2.5, std::numeric_limits<double>::infinity()}) {
+    DipoleSumOptions o;
+    o.axial_period_m = side;
+    o.cutoff_diameters = cutoff;
+    const DipoleSumResult res = solve_dipole_sum(x, r, external, o);
+    EXPECT_EQ(dipole_sum_force_N(x, r, res.moment_A_m2, external, o), res.force_N) << cutoff;
+  }
+}
+
 TEST(DipoleSum, RefusesBadInput) {
   const std::vector<Vec3> x{Vec3::Zero(), Vec3(0, 0, 1e-4)};
   DipoleSumOptions o;
