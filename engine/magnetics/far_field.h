@@ -16,7 +16,11 @@
 //     field). A column's axial structure adds ~ exp(-2 pi rho / L) / sqrt(its carriers) and the
 //     spread of its carriers about X_c ~ (cell / rho)^2 of its field: a few % of the far field
 //     with the defaults (tested against dipole_sum.h);
+//     the lines beyond a column's stencil are summed once per column, as a local expansion of
+//     their analytic field about its centre (far_field.cc);
 //   - a carrier's own images: (2 zeta(3) / L^3) diag(-1, -1, 2) m_i.
+// Each stencil pair is taken once for both carriers and summed per OpenMP thread: the result is
+// the same for a given number of threads.
 //
 // FarFieldMap (below) holds it as a lab-frame map of the cross-section. The far field as such a
 // map, added to the applied field of the moment solve, gives the moments of every pair within a
@@ -73,7 +77,7 @@ class AxialImageTable {
                 Vec3& b_j_T, Mat3* g_i_T_per_m, Mat3* g_j_T_per_m) const;
 
  private:
-  // Per node a, b, c, e and, with the gradient, A, B, D, E after them (one cache line).
+  // Per node a, b, c, e and, with the gradient, A, B, D, E after them (read together).
   std::size_t index(int ir, int iz) const {
     return (static_cast<std::size_t>(iz) * nr_ + ir) * stride_;
   }
