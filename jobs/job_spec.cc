@@ -70,10 +70,10 @@ Range above(double lo, double hi) { return {lo, hi, true, false}; }  // (lo, hi]
 Range at_least(double lo) { return {lo, kInf, false, false}; }       // [lo, inf)
 Range positive() { return {0, kInf, true, false}; }                  // (0, inf)
 
-// A field of an object S: parser, canonical value, schema and reference row.
 // When spec_hash_form() leaves a field out, given its value and its section's.
 using HashOmits = std::function<bool(const json& value, const json& section)>;
 
+// A field of an object S: parser, canonical value, schema and reference row.
 template <class S>
 struct Field {
   std::string key;

@@ -84,31 +84,33 @@ Mat3 dipole_tensor_dz(const Vec3& x) {
          15.0 * x.z() * inv_r5 / r2 * (x * x.transpose()) + 3.0 * x.z() * inv_r5 * Mat3::Identity();
 }
 
-// sum over the images of d within the cutoff (every image: explicit |n| <= images, the tail
-// beyond) of T, and whether any image coupled.
-bool pair_kernel(const Vec3& d, double cutoff_m, const DipoleSumOptions& o, Mat3& t) {
+// Whether a pair at minimum-image separation d couples: every pair at an infinite cutoff, else
+// when an image is within the cutoff, and the minimum image is the nearest.
+bool couples(const Vec3& d, double cutoff_m) {
+  return std::isinf(cutoff_m) || d.squaredNorm() < cutoff_m * cutoff_m;
+}
+
+// For a pair that couples, the sum over the images of d within the cutoff (every image: explicit
+// |n| <= images, the tail beyond) of T.
+void pair_kernel(const Vec3& d, double cutoff_m, const DipoleSumOptions& o, Mat3& t) {
   t.setZero();
   const double L = o.axial_period_m;
   const bool all = std::isinf(cutoff_m);
   if (L <= 0.0) {
-    if (!all && d.squaredNorm() >= cutoff_m * cutoff_m) return false;
     t = dipole_tensor_per_m3(d);
-    return true;
+    return;
   }
   int lo = -o.images, hi = o.images;
   if (!all) {
     lo = static_cast<int>(std::floor((-cutoff_m - d.z()) / L));
     hi = static_cast<int>(std::ceil((cutoff_m - d.z()) / L));
   }
-  bool any = false;
   for (int n = lo; n <= hi; ++n) {
     const Vec3 dn(d.x(), d.y(), d.z() + n * L);
     if (!all && dn.squaredNorm() >= cutoff_m * cutoff_m) continue;
     t += dipole_tensor_per_m3(dn);
-    any = true;
   }
   if (all) t += image_tail_tensor_per_m3(d, L, o.images);
-  return any || all;
 }
 
 // K_ii / (beta s_i^2): the carrier's own images within the cutoff.
@@ -139,8 +141,10 @@ class PairRows {
       std::vector<PairEntry>& row = rows_[i];
       for (std::size_t j = i + 1; j < n; ++j) {
         const Vec3 d = separation(x[i], x[j], o.axial_period_m);
+        const double cut = o.cutoff_diameters * (radius[i] + radius[j]);
+        if (!couples(d, cut)) continue;
         Mat3 t;
-        if (!pair_kernel(d, o.cutoff_diameters * (radius[i] + radius[j]), o, t)) continue;
+        pair_kernel(d, cut, o, t);
         PairEntry e{static_cast<std::uint32_t>(j), {}};
         e.k.fill(0.0);
         add_scaled(e.k, t, factor * s[i] * s[j]);
@@ -192,9 +196,7 @@ class PairRows {
   mutable std::vector<std::vector<Vec3>> scratch_;
 };
 
-// The coupled pairs (j > i) alone, for the forces at given moments: pair_kernel's test without
-// its kernel (an image couples when it is within the cutoff, and the minimum image is the
-// nearest; every pair at an infinite cutoff).
+// The coupled pairs (j > i) alone (couples()), for the forces at given moments.
 class CoupledPairs {
  public:
   CoupledPairs(const std::vector<Vec3>& x, const std::vector<double>& radius,
@@ -204,8 +206,8 @@ class CoupledPairs {
 #pragma omp parallel for schedule(dynamic, 16)
     for (std::size_t i = 0; i < n; ++i) {
       for (std::size_t j = i + 1; j < n; ++j) {
-        const double cut = o.cutoff_diameters * (radius[i] + radius[j]);
-        if (std::isinf(cut) || separation(x[i], x[j], o.axial_period_m).squaredNorm() < cut * cut) {
+        if (couples(separation(x[i], x[j], o.axial_period_m),
+                    o.cutoff_diameters * (radius[i] + radius[j]))) {
           rows_[i].push_back(static_cast<std::uint32_t>(j));
         }
       }

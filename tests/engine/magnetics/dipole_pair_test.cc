@@ -13,6 +13,15 @@ Vec3 random_unit(std::mt19937_64& rng) {
   return Vec3(g(rng), g(rng), g(rng)).normalized();
 }
 
+// The central difference of f along axis k at r, step h (of f's own type, not an expression).
+template <class F>
+auto central_difference(F f, const Vec3& r, int k, double h) {
+  using T = decltype(f(r));
+  Vec3 e = Vec3::Zero();
+  e[k] = h;
+  return T((f(r + e) - f(r - e)) / (2.0 * h));
+}
+
 TEST(DipolePair, CoaxialPairAttractsWithClosedFormForce) {
   // m_i = m_j = m e_z, r_ij = r e_z: F_i = -(3 mu0 m^2 / (2 pi r^4)) e_z (towards j).
   const double m = 1.6e-8;
@@ -55,13 +64,9 @@ TEST(DipolePair, ForceIsMinusEnergyGradientForRandomPairs) {
     const Vec3 r = 5e-5 * u(rng) * random_unit(rng);
     const Vec3 f = dipole_pair_force_N(mi, mj, r);
     const double h = 1e-5 * r.norm();
+    const auto energy = [&](const Vec3& p) { return dipole_pair_energy_J(mi, mj, p); };
     Vec3 numeric;
-    for (int k = 0; k < 3; ++k) {
-      Vec3 e = Vec3::Zero();
-      e[k] = h;
-      numeric[k] =
-          -(dipole_pair_energy_J(mi, mj, r + e) - dipole_pair_energy_J(mi, mj, r - e)) / (2.0 * h);
-    }
+    for (int k = 0; k < 3; ++k) numeric[k] = -central_difference(energy, r, k, h);
     EXPECT_LT((numeric - f).norm(), 1e-7 * f.norm()) << "trial " << trial;
   }
 }
@@ -77,12 +82,9 @@ TEST(DipolePair, FieldGradientIsTheFieldsDerivativeAndGivesTheForce) {
     const Vec3 r = 5e-5 * u(rng) * random_unit(rng);
     const Mat3 g = dipole_field_gradient_T_per_m(mj, r);
     const double h = 1e-5 * r.norm();
+    const auto field = [&](const Vec3& p) { return Vec3(dipole_field_T(mj, p)); };
     Mat3 numeric;
-    for (int k = 0; k < 3; ++k) {
-      Vec3 e = Vec3::Zero();
-      e[k] = h;
-      numeric.col(k) = (dipole_field_T(mj, r + e) - dipole_field_T(mj, r - e)) / (2.0 * h);
-    }
+    for (int k = 0; k < 3; ++k) numeric.col(k) = central_difference(field, r, k, h);
     EXPECT_LT((numeric - g).norm(), 1e-7 * g.norm()) << "trial " << trial;
     const Vec3 f = dipole_pair_force_N(mi, mj, r);
     EXPECT_LT((g * mi - f).norm(), 1e-12 * f.norm()) << "trial " << trial;
