@@ -13,6 +13,20 @@ Vec3 random_unit(std::mt19937_64& rng) {
   return Vec3(g(rng), g(rng), g(rng)).normalized();
 }
 
+// A random pair: moments of 0.5-2 x 1e-8 A m^2 and a separation of 0.5-2 x 50 um, in random
+// directions (drawn in this order from rng).
+struct RandomPair {
+  Vec3 mi, mj, r;
+};
+RandomPair random_pair(std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(0.5, 2.0);
+  RandomPair p;
+  p.mi = 1e-8 * u(rng) * random_unit(rng);
+  p.mj = 1e-8 * u(rng) * random_unit(rng);
+  p.r = 5e-5 * u(rng) * random_unit(rng);
+  return p;
+}
+
 // The central difference of f along axis k at r, step h (of f's own type, not an expression).
 template <class F>
 auto central_difference(F f, const Vec3& r, int k, double h) {
@@ -57,11 +71,8 @@ TEST(DipolePair, ForceIsMinusEnergyGradientForRandomPairs) {
   // Central differences of U at fixed moments: truncation ~ (h/r)^2 / 6 * |U'''| h^2 terms, with
   // h = 1e-5 r that is ~1e-10 relative; round-off ~ eps |U| / h ~ 1e-11 relative. Tolerance 1e-7.
   std::mt19937_64 rng(7);
-  std::uniform_real_distribution<double> u(0.5, 2.0);
   for (int trial = 0; trial < 50; ++trial) {
-    const Vec3 mi = 1e-8 * u(rng) * random_unit(rng);
-    const Vec3 mj = 1e-8 * u(rng) * random_unit(rng);
-    const Vec3 r = 5e-5 * u(rng) * random_unit(rng);
+    const auto [mi, mj, r] = random_pair(rng);
     const Vec3 f = dipole_pair_force_N(mi, mj, r);
     const double h = 1e-5 * r.norm();
     const auto energy = [&](const Vec3& p) { return dipole_pair_energy_J(mi, mj, p); };
@@ -75,11 +86,8 @@ TEST(DipolePair, FieldGradientIsTheFieldsDerivativeAndGivesTheForce) {
   // Central differences of B_ij in x_i (the same truncation and round-off as above: 1e-7), and
   // G m_i against the closed-form force (rounding only: 1e-12); G symmetric and traceless.
   std::mt19937_64 rng(9);
-  std::uniform_real_distribution<double> u(0.5, 2.0);
   for (int trial = 0; trial < 50; ++trial) {
-    const Vec3 mi = 1e-8 * u(rng) * random_unit(rng);
-    const Vec3 mj = 1e-8 * u(rng) * random_unit(rng);
-    const Vec3 r = 5e-5 * u(rng) * random_unit(rng);
+    const auto [mi, mj, r] = random_pair(rng);
     const Mat3 g = dipole_field_gradient_T_per_m(mj, r);
     const double h = 1e-5 * r.norm();
     const auto field = [&](const Vec3& p) { return Vec3(dipole_field_T(mj, p)); };
